@@ -1,0 +1,1 @@
+//! dem-calib (under construction).

@@ -1,0 +1,1 @@
+//! dem-domain (under construction).
