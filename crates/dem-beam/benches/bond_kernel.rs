@@ -1,1 +1,97 @@
-fn main() {}
+//! The bond kernel alone: forces and torques of many deformed bonds, one core.
+//!
+//! Reports bond-updates per second (criterion's element throughput). The states are stored
+//! struct-of-arrays, as a solver keeps them, and visited in bond order.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use dem_beam::{BeamBond, BeamMaterial, ElementPose, FailureCriterion};
+use glam::{DQuat, DVec3};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::hint::black_box;
+
+struct Bonds {
+    bonds: Vec<BeamBond>,
+    ends: Vec<[u32; 2]>,
+    positions: Vec<DVec3>,
+    orientations: Vec<DQuat>,
+}
+
+fn setup(n: usize) -> Bonds {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+    let m = BeamMaterial::elastic(600e9, 0.5);
+    let (mut bonds, mut ends, mut positions, mut orientations) = (vec![], vec![], vec![], vec![]);
+    for b in 0..n {
+        let p1 = DVec3::new(rng.random_range(0.0..1.0), 0.0, 0.0);
+        let dir = DVec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            1.0,
+        )
+        .normalize();
+        let poses = [ElementPose::at(p1), ElementPose::at(p1 + dir * 2e-3)];
+        bonds.push(BeamBond::new(poses, [1e-3, 1e-3], [&m, &m]).unwrap());
+        ends.push([2 * b as u32, 2 * b as u32 + 1]);
+        for p in poses {
+            let jitter = DVec3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
+            positions.push(p.position + jitter * 1e-6);
+            orientations.push(DQuat::from_scaled_axis(jitter * 1e-3));
+        }
+    }
+    Bonds {
+        bonds,
+        ends,
+        positions,
+        orientations,
+    }
+}
+
+fn kernel(c: &mut Criterion) {
+    let n = 10_000;
+    let s = setup(n);
+    let pose = |i: u32| ElementPose {
+        position: s.positions[i as usize],
+        orientation: s.orientations[i as usize],
+    };
+    let mut group = c.benchmark_group("bond_kernel");
+    group.throughput(Throughput::Elements(n as u64));
+    group.bench_function("load", |b| {
+        b.iter(|| {
+            let mut acc = DVec3::ZERO;
+            for (bond, [i, j]) in s.bonds.iter().zip(&s.ends) {
+                let l = bond.load([pose(*i), pose(*j)], 0.0);
+                acc += l.force[0] + l.torque[1];
+            }
+            black_box(acc)
+        })
+    });
+    group.bench_function("load_and_failure_check", |b| {
+        b.iter(|| {
+            let mut broken = 0usize;
+            for (bond, [i, j]) in s.bonds.iter().zip(&s.ends) {
+                let l = bond.load([pose(*i), pose(*j)], -100.0);
+                broken +=
+                    (bond.failure_ratio(&l, FailureCriterion::MaxNormalStress) > 1e-3) as usize;
+            }
+            black_box(broken)
+        })
+    });
+    group.throughput(Throughput::Elements(1000));
+    group.bench_function("stiffness_12x12", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for (bond, [i, j]) in s.bonds.iter().zip(&s.ends).take(1000) {
+                acc += bond.stiffness([pose(*i), pose(*j)], 0.0)[0][0];
+            }
+            black_box(acc)
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, kernel);
+criterion_main!(benches);
