@@ -1,1 +1,104 @@
-//! dem-solve (under construction).
+//! Thermo-mechanical solvers for bonded discrete element samples.
+//!
+//! # What this crate owns
+//!
+//! - [`BondedModel`]: elements and the [`dem_beam::BeamBond`]s between them — the
+//!   mechanical view of a sample.
+//! - The static solver for frozen samples: block-sparse assembly with a symbolic/numeric
+//!   split ([`sparse`]), preconditioned conjugate gradients ([`cg`]) and the tensile test
+//!   that turns one solve into E_M and ν_M ([`TensileTest`]).
+//!
+//! # Architecture invariant
+//!
+//! dem-solve knows nothing of files, configs, TOML or the command line: every result comes
+//! back as a value. It knows packings only through element indices and positions (boundary
+//! sets are passed in), and beams only through dem-beam's kernel: the force law lives in one
+//! place. Parallel reductions go through fixed chunks ([`par`]), so the same input gives the
+//! same numbers on any number of threads.
+//!
+//! # Example
+//!
+//! A 4×4×4 simple cubic lattice pulled along x: E_M = E_μ·π r_m²/4 exactly, ν_M = 0.
+//!
+//! ```
+//! use dem_beam::BeamMaterial;
+//! use dem_solve::{BondedModel, TensileTest};
+//! use glam::DVec3;
+//!
+//! let (n, r) = (4usize, 1e-3);
+//! let id = |i: usize, j: usize, k: usize| ((i * n + j) * n + k) as u32;
+//! let mut positions = vec![];
+//! let mut ends = vec![];
+//! for i in 0..n { for j in 0..n { for k in 0..n {
+//!     positions.push(DVec3::new(i as f64, j as f64, k as f64) * 2.0 * r);
+//!     if i + 1 < n { ends.push([id(i, j, k), id(i + 1, j, k)]); }
+//!     if j + 1 < n { ends.push([id(i, j, k), id(i, j + 1, k)]); }
+//!     if k + 1 < n { ends.push([id(i, j, k), id(i, j, k + 1)]); }
+//! }}}
+//! let m = BeamMaterial::elastic(100e9, 0.5);
+//! let model = BondedModel::build(positions, vec![r; n * n * n], ends, |_| [m, m]).unwrap();
+//! let layer = |axis: usize, value: usize| -> Vec<u32> {
+//!     (0..n * n * n).filter(|&e| [e / (n * n), (e / n) % n, e % n][axis] == value).map(|e| e as u32).collect()
+//! };
+//! let faces = [layer(0, 0), layer(0, n - 1), layer(1, 0), layer(1, n - 1), layer(2, 0), layer(2, n - 1)];
+//! let result = TensileTest::default().run(&model, &faces).unwrap();
+//! let analytic = 100e9 * std::f64::consts::PI * 0.25 / 4.0;
+//! assert!((result.young_modulus / analytic - 1.0).abs() < 1e-9);
+//! assert!(result.poisson_ratio.abs() < 1e-9);
+//! ```
+
+pub mod cg;
+mod model;
+pub mod par;
+pub mod sparse;
+mod tensile;
+
+pub use cg::{CgParams, CgReport};
+pub use model::BondedModel;
+pub use tensile::{FaceSets, TensileProtocol, TensileResult, TensileTest};
+
+/// What can go wrong in a solve.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    /// The model's arrays do not fit together.
+    #[error("invalid model: {0}")]
+    InvalidModel(String),
+    /// The load case or boundary sets are not usable.
+    #[error("invalid test set-up: {0}")]
+    InvalidSetup(String),
+    /// A bond could not be made.
+    #[error("bond {bond}: {source}")]
+    Bond {
+        /// Bond index.
+        bond: usize,
+        /// The beam's error.
+        source: dem_beam::BeamError,
+    },
+    /// No bond path joins the two loaded faces: the sample is broken through.
+    #[error("no bonded path joins the two loaded faces: the sample carries no load")]
+    NoLoadPath,
+    /// An element's stiffness block is singular although the element was kept.
+    #[error("element {element} has a singular stiffness block (no bonds and not held)")]
+    SingularElement {
+        /// Element index.
+        element: usize,
+    },
+    /// The conjugate-gradient solve did not reach its tolerance.
+    #[error(
+        "conjugate gradients stopped after {iterations} iterations at relative residual {relative_residual:e}"
+    )]
+    NotConverged {
+        /// Iterations done.
+        iterations: usize,
+        /// Relative residual reached.
+        relative_residual: f64,
+    },
+    /// The system is not positive definite (an unconstrained mode remained).
+    #[error(
+        "the stiffness matrix is not positive definite on the free DOFs (iteration {iteration}): a rigid mode is not held"
+    )]
+    NotPositiveDefinite {
+        /// Iteration at which it showed.
+        iteration: usize,
+    },
+}

@@ -1,0 +1,248 @@
+//! Preconditioned conjugate gradients on a [`BlockMatrix`] with prescribed degrees of freedom.
+//!
+//! Prescribed DOFs are eliminated by masking: the iteration runs on the free DOFs of
+//! K_ff u_f = f_f − K_fp u_p, with the prescribed values held in `u` throughout. The
+//! preconditioner is block-Jacobi: the inverse of each element's 6×6 diagonal block (with its
+//! prescribed rows and columns replaced by the identity), which also removes the scale gap
+//! between translational (N/m) and rotational (N·m/rad) stiffness.
+//!
+//! Convergence is measured as ‖r_f‖ / ‖f_f − K_fp u_p‖, the free-DOF residual relative to the
+//! effective load, so a warm start does not change what "converged" means.
+
+use rayon::prelude::*;
+
+use crate::SolveError;
+use crate::par;
+use crate::sparse::{Block, BlockMatrix};
+
+/// Settings of the conjugate-gradient solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CgParams {
+    /// Relative residual at which the solve stops. 1e-10 by default: E_M and ν_M are then
+    /// converged far beyond the 1e-4 the calibration needs, at ~30 % more iterations than 1e-6.
+    pub tolerance: f64,
+    /// Iteration cap; reaching it is an error, not a silent result.
+    pub max_iterations: usize,
+}
+
+impl Default for CgParams {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-10,
+            max_iterations: 50_000,
+        }
+    }
+}
+
+/// How a solve went.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CgReport {
+    /// Iterations taken.
+    pub iterations: usize,
+    /// Final ‖r_f‖ / ‖f_f − K_fp u_p‖.
+    pub relative_residual: f64,
+}
+
+/// The block-Jacobi preconditioner: one inverted 6×6 block per element.
+pub struct BlockJacobi {
+    inverse: Vec<Block>,
+}
+
+impl BlockJacobi {
+    /// Inverts the diagonal blocks of `a`, with prescribed DOFs (`fixed`) decoupled.
+    pub fn new(a: &BlockMatrix, fixed: &[bool]) -> Result<Self, SolveError> {
+        let n = a.pattern().len();
+        let inverse = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let mut b = *a.diagonal_block(i);
+                for d in 0..6 {
+                    if fixed[6 * i + d] {
+                        for k in 0..6 {
+                            b[d][k] = 0.0;
+                            b[k][d] = 0.0;
+                        }
+                        b[d][d] = 1.0;
+                    }
+                }
+                invert6(&b).ok_or(SolveError::SingularElement { element: i })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self { inverse })
+    }
+
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        z.par_chunks_mut(6).enumerate().for_each(|(i, zi)| {
+            let m = &self.inverse[i];
+            let ri = &r[6 * i..6 * i + 6];
+            for a in 0..6 {
+                zi[a] = (0..6).map(|b| m[a][b] * ri[b]).sum();
+            }
+        });
+    }
+}
+
+/// Solves K u = f on the free DOFs; `u` holds the prescribed values on entry (and a warm
+/// start on the free DOFs) and the solution on exit.
+pub fn solve(
+    a: &BlockMatrix,
+    fixed: &[bool],
+    f: &[f64],
+    u: &mut [f64],
+    params: &CgParams,
+) -> Result<CgReport, SolveError> {
+    let n = u.len();
+    let precond = BlockJacobi::new(a, fixed)?;
+    let mask = |v: &mut [f64]| {
+        v.par_iter_mut().zip(fixed.par_iter()).for_each(|(x, &fx)| {
+            if fx {
+                *x = 0.0;
+            }
+        })
+    };
+    let residual = |u: &[f64], r: &mut [f64]| {
+        a.multiply(u, r);
+        r.par_iter_mut()
+            .zip(f.par_iter())
+            .for_each(|(r, f)| *r = f - *r);
+        mask(r);
+    };
+
+    // Reference norm: the effective load with the free DOFs at zero.
+    let mut r = vec![0.0; n];
+    let prescribed: Vec<f64> = u
+        .iter()
+        .zip(fixed)
+        .map(|(v, &fx)| if fx { *v } else { 0.0 })
+        .collect();
+    residual(&prescribed, &mut r);
+    let reference = par::dot(&r, &r).sqrt();
+    residual(u, &mut r);
+    if reference == 0.0 {
+        return Ok(CgReport {
+            iterations: 0,
+            relative_residual: 0.0,
+        });
+    }
+
+    let mut z = vec![0.0; n];
+    precond.apply(&r, &mut z);
+    mask(&mut z);
+    let mut p = z.clone();
+    let mut q = vec![0.0; n];
+    let mut rz = par::dot(&r, &z);
+    let mut rel = par::dot(&r, &r).sqrt() / reference;
+    let mut iterations = 0;
+    while rel > params.tolerance {
+        if iterations >= params.max_iterations {
+            return Err(SolveError::NotConverged {
+                iterations,
+                relative_residual: rel,
+            });
+        }
+        a.multiply(&p, &mut q);
+        mask(&mut q);
+        let pq = par::dot(&p, &q);
+        if pq.is_nan() || pq <= 0.0 {
+            return Err(SolveError::NotPositiveDefinite {
+                iteration: iterations,
+            });
+        }
+        let alpha = rz / pq;
+        u.par_iter_mut()
+            .zip(p.par_iter())
+            .for_each(|(u, p)| *u += alpha * p);
+        r.par_iter_mut()
+            .zip(q.par_iter())
+            .for_each(|(r, q)| *r -= alpha * q);
+        iterations += 1;
+        // Recompute the true residual now and then: the recurrence drifts at tight tolerances.
+        if iterations % 500 == 0 {
+            residual(u, &mut r);
+        }
+        precond.apply(&r, &mut z);
+        mask(&mut z);
+        let rz_new = par::dot(&r, &z);
+        let beta = rz_new / rz;
+        rz = rz_new;
+        p.par_iter_mut()
+            .zip(z.par_iter())
+            .for_each(|(p, z)| *p = z + beta * *p);
+        rel = par::dot(&r, &r).sqrt() / reference;
+        if !rel.is_finite() {
+            return Err(SolveError::NotConverged {
+                iterations,
+                relative_residual: rel,
+            });
+        }
+    }
+    // Report the true residual, not the recurrence's.
+    residual(u, &mut r);
+    let relative_residual = par::dot(&r, &r).sqrt() / reference;
+    Ok(CgReport {
+        iterations,
+        relative_residual,
+    })
+}
+
+/// Inverse of a 6×6 matrix by Gauss–Jordan elimination with partial pivoting; `None` when a
+/// pivot vanishes against the matrix's scale.
+fn invert6(m: &Block) -> Option<Block> {
+    let scale = m.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+    if scale == 0.0 || !scale.is_finite() {
+        return None;
+    }
+    let mut a = *m;
+    let mut inv = [[0.0; 6]; 6];
+    for (i, row) in inv.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    for c in 0..6 {
+        let p = (c..6).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
+        if a[p][c].abs() <= 1e-14 * scale {
+            return None;
+        }
+        a.swap(c, p);
+        inv.swap(c, p);
+        let d = 1.0 / a[c][c];
+        for k in 0..6 {
+            a[c][k] *= d;
+            inv[c][k] *= d;
+        }
+        for r in 0..6 {
+            if r != c {
+                let f = a[r][c];
+                if f != 0.0 {
+                    for k in 0..6 {
+                        a[r][k] -= f * a[c][k];
+                        inv[r][k] -= f * inv[c][k];
+                    }
+                }
+            }
+        }
+    }
+    Some(inv)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invert6_inverts() {
+        let mut m = [[0.0; 6]; 6];
+        for i in 0..6 {
+            for j in 0..6 {
+                m[i][j] = 1.0 / (1.0 + i as f64 + j as f64) + if i == j { 2.0 } else { 0.0 };
+            }
+        }
+        let inv = invert6(&m).unwrap();
+        for i in 0..6 {
+            for j in 0..6 {
+                let v: f64 = (0..6).map(|k| m[i][k] * inv[k][j]).sum();
+                assert!((v - if i == j { 1.0 } else { 0.0 }).abs() < 1e-13);
+            }
+        }
+        assert!(invert6(&[[0.0; 6]; 6]).is_none());
+    }
+}

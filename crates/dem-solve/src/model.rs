@@ -1,0 +1,130 @@
+//! The bonded network both solvers work on: elements and the beams between them.
+
+use dem_beam::{BeamBond, BeamMaterial, ElementPose};
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::SolveError;
+
+/// Elements (reference positions and radii) and the cohesive beams joining them, with
+/// orientations taken as the identity in the reference state.
+///
+/// This is the mechanical view of a sample: which phase an element belongs to only matters
+/// through the beam parameters already baked into [`BondedModel::beams`].
+#[derive(Clone, Debug)]
+pub struct BondedModel {
+    /// Reference centres, m.
+    pub positions: Vec<DVec3>,
+    /// Radii, m.
+    pub radii: Vec<f64>,
+    /// The two elements of each bond.
+    pub ends: Vec<[u32; 2]>,
+    /// The beam of each bond, made in the reference state.
+    pub beams: Vec<BeamBond>,
+}
+
+impl BondedModel {
+    /// Makes a beam for every pair in `ends`; `materials(b)` gives the parameters of the two
+    /// segments of bond `b` (element `ends[b][0]`'s side first).
+    pub fn build(
+        positions: Vec<DVec3>,
+        radii: Vec<f64>,
+        ends: Vec<[u32; 2]>,
+        materials: impl Fn(usize) -> [BeamMaterial; 2] + Sync,
+    ) -> Result<Self, SolveError> {
+        if positions.len() != radii.len() {
+            return Err(SolveError::InvalidModel(format!(
+                "{} positions but {} radii",
+                positions.len(),
+                radii.len()
+            )));
+        }
+        let n = positions.len();
+        if let Some((b, e)) = ends
+            .iter()
+            .enumerate()
+            .find(|(_, e)| e[0] as usize >= n || e[1] as usize >= n || e[0] == e[1])
+        {
+            return Err(SolveError::InvalidModel(format!(
+                "bond {b} joins elements {} and {} of a model with {n} elements",
+                e[0], e[1]
+            )));
+        }
+        let beams = ends
+            .par_iter()
+            .enumerate()
+            .map(|(b, &[i, j])| {
+                let (i, j) = (i as usize, j as usize);
+                let [m1, m2] = materials(b);
+                BeamBond::new(
+                    [ElementPose::at(positions[i]), ElementPose::at(positions[j])],
+                    [radii[i], radii[j]],
+                    [&m1, &m2],
+                )
+                .map_err(|source| SolveError::Bond { bond: b, source })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            positions,
+            radii,
+            ends,
+            beams,
+        })
+    }
+
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Whether the model has no elements.
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    /// The reference pose of element `i`.
+    pub fn reference_pose(&self, i: u32) -> ElementPose {
+        ElementPose::at(self.positions[i as usize])
+    }
+
+    /// The bounding box of the spheres (centres ± radii).
+    pub fn bounding_box(&self) -> (DVec3, DVec3) {
+        self.positions.iter().zip(&self.radii).fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), (p, r)| (lo.min(*p - *r), hi.max(*p + *r)),
+        )
+    }
+
+    /// Connected components of the bond graph: a component id per element, and the number
+    /// of components. Ids are numbered by their smallest element, so they are deterministic.
+    pub fn components(&self) -> (Vec<u32>, usize) {
+        let n = self.len();
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        fn find(parent: &mut [u32], mut i: u32) -> u32 {
+            while parent[i as usize] != i {
+                let p = parent[i as usize];
+                parent[i as usize] = parent[p as usize];
+                i = p;
+            }
+            i
+        }
+        for &[a, b] in &self.ends {
+            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+            if ra != rb {
+                let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+                parent[hi as usize] = lo;
+            }
+        }
+        let mut id = vec![u32::MAX; n];
+        let mut count = 0;
+        for i in 0..n {
+            let root = find(&mut parent, i as u32) as usize;
+            if id[root] == u32::MAX {
+                id[root] = count;
+                count += 1;
+            }
+            id[i] = id[root];
+        }
+        (id, count as usize)
+    }
+}

@@ -1,0 +1,193 @@
+//! Block-sparse stiffness matrices with 6×6 blocks (3 translations, 3 rotations per element).
+//!
+//! The symbolic/numeric split: a [`BlockPattern`] is built once per bond topology (which
+//! blocks exist, and where each bond's four blocks live); a [`BlockMatrix`] holds values on it
+//! and is refilled whenever the beams change (new parameters, broken bonds) without touching
+//! the structure. Rows are stored whole (not only one triangle) so that the product runs in
+//! parallel over rows with no write conflicts and a fixed summation order.
+
+use rayon::prelude::*;
+
+use crate::model::BondedModel;
+
+/// One 6×6 block, row-major.
+pub type Block = [[f64; 6]; 6];
+
+const ZERO_BLOCK: Block = [[0.0; 6]; 6];
+
+/// Which 6×6 blocks of the global matrix are structurally non-zero.
+#[derive(Clone, Debug)]
+pub struct BlockPattern {
+    n: usize,
+    row_start: Vec<usize>,
+    cols: Vec<u32>,
+    diagonal: Vec<usize>,
+    /// Positions of the blocks (i,i), (i,j), (j,i), (j,j) of each pair.
+    pair_slots: Vec<[usize; 4]>,
+}
+
+impl BlockPattern {
+    /// The pattern of `n` elements joined by `pairs` (each a bond or a contact).
+    pub fn new(n: usize, pairs: &[[u32; 2]]) -> Self {
+        let mut degree = vec![1usize; n];
+        for &[i, j] in pairs {
+            degree[i as usize] += 1;
+            degree[j as usize] += 1;
+        }
+        let mut neighbours: Vec<Vec<u32>> = (0..n)
+            .map(|i| {
+                let mut v = Vec::with_capacity(degree[i]);
+                v.push(i as u32);
+                v
+            })
+            .collect();
+        for &[i, j] in pairs {
+            neighbours[i as usize].push(j);
+            neighbours[j as usize].push(i);
+        }
+        let mut row_start = Vec::with_capacity(n + 1);
+        let mut cols = Vec::new();
+        row_start.push(0);
+        for row in &mut neighbours {
+            row.sort_unstable();
+            row.dedup();
+            cols.extend_from_slice(row);
+            row_start.push(cols.len());
+        }
+        let find = |i: usize, j: u32| -> usize {
+            let row = &cols[row_start[i]..row_start[i + 1]];
+            row_start[i] + row.binary_search(&j).expect("block in pattern")
+        };
+        let diagonal = (0..n).map(|i| find(i, i as u32)).collect();
+        let pair_slots = pairs
+            .iter()
+            .map(|&[i, j]| {
+                let (iu, ju) = (i as usize, j as usize);
+                [find(iu, i), find(iu, j), find(ju, i), find(ju, j)]
+            })
+            .collect();
+        Self {
+            n,
+            row_start,
+            cols,
+            diagonal,
+            pair_slots,
+        }
+    }
+
+    /// Number of block rows (elements).
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether the pattern has no rows.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Number of stored 6×6 blocks.
+    pub fn block_count(&self) -> usize {
+        self.cols.len()
+    }
+}
+
+/// A block-sparse symmetric stiffness matrix on a [`BlockPattern`].
+#[derive(Clone, Debug)]
+pub struct BlockMatrix {
+    pattern: BlockPattern,
+    values: Vec<Block>,
+}
+
+/// Bonds per parallel work unit during assembly: the 12×12 matrices of one unit are
+/// computed in parallel, then scattered in bond order, so the sums never depend on threads.
+const ASSEMBLY_CHUNK: usize = 16_384;
+
+impl BlockMatrix {
+    /// A zero matrix on `pattern`.
+    pub fn zeros(pattern: BlockPattern) -> Self {
+        let values = vec![ZERO_BLOCK; pattern.cols.len()];
+        Self { pattern, values }
+    }
+
+    /// The pattern of the model's bonds, filled with their stiffness about the reference
+    /// state.
+    pub fn beam_stiffness(model: &BondedModel) -> Self {
+        let mut m = Self::zeros(BlockPattern::new(model.len(), &model.ends));
+        m.refill(model, None);
+        m
+    }
+
+    /// The structure.
+    pub fn pattern(&self) -> &BlockPattern {
+        &self.pattern
+    }
+
+    /// Refills the values from the model's beams about the reference state. Bonds with
+    /// `active[b] == false` (broken) contribute nothing; the structure is kept.
+    pub fn refill(&mut self, model: &BondedModel, active: Option<&[bool]>) {
+        assert_eq!(
+            model.ends.len(),
+            self.pattern.pair_slots.len(),
+            "pattern built for another topology"
+        );
+        self.values.fill(ZERO_BLOCK);
+        let bonds: Vec<usize> = (0..model.ends.len())
+            .filter(|&b| active.is_none_or(|a| a[b]))
+            .collect();
+        for chunk in bonds.chunks(ASSEMBLY_CHUNK) {
+            let local: Vec<[[f64; 12]; 12]> = chunk
+                .par_iter()
+                .map(|&b| {
+                    let [i, j] = model.ends[b];
+                    model.beams[b]
+                        .stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0)
+                })
+                .collect();
+            for (k, &b) in local.iter().zip(chunk) {
+                self.add_pair(b, k);
+            }
+        }
+    }
+
+    /// Adds a pair's 12×12 matrix (DOF order P₁, ω₁, P₂, ω₂) to its four blocks.
+    pub fn add_pair(&mut self, pair: usize, k: &[[f64; 12]; 12]) {
+        let slots = self.pattern.pair_slots[pair];
+        for (s, (br, bc)) in slots.iter().zip([(0, 0), (0, 6), (6, 0), (6, 6)]) {
+            let block = &mut self.values[*s];
+            for r in 0..6 {
+                for c in 0..6 {
+                    block[r][c] += k[br + r][bc + c];
+                }
+            }
+        }
+    }
+
+    /// The diagonal block of element `i`.
+    pub fn diagonal_block(&self, i: usize) -> &Block {
+        &self.values[self.pattern.diagonal[i]]
+    }
+
+    /// y = A x, in parallel over block rows.
+    pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
+        let p = &self.pattern;
+        debug_assert_eq!(x.len(), 6 * p.n);
+        y.par_chunks_mut(6).enumerate().for_each(|(i, yi)| {
+            let mut acc = [0.0; 6];
+            for k in p.row_start[i]..p.row_start[i + 1] {
+                let j = p.cols[k] as usize;
+                let xj = &x[6 * j..6 * j + 6];
+                let a = &self.values[k];
+                for r in 0..6 {
+                    let row = &a[r];
+                    acc[r] += row[0] * xj[0]
+                        + row[1] * xj[1]
+                        + row[2] * xj[2]
+                        + row[3] * xj[3]
+                        + row[4] * xj[4]
+                        + row[5] * xj[5];
+                }
+            }
+            yi.copy_from_slice(&acc);
+        });
+    }
+}

@@ -1,0 +1,281 @@
+//! The static tensile test: one linear solve gives E_M and ν_M of a frozen sample.
+//!
+//! # Protocol (what a calibration law is only valid for)
+//!
+//! - Load: a displacement δ = ε·L along the test axis on the elements of the "max" end face,
+//!   zero on the "min" end face. [`TensileProtocol::AxialEnds`] prescribes only the axial DOF
+//!   (lateral motion and rotations free, as in André et al. 2012); three pins on the min face
+//!   remove the remaining rigid modes without loading the sample.
+//!   [`TensileProtocol::ClampedEnds`] fixes all six DOFs of both end faces.
+//! - Strain: ε = δ / L, with L the distance between the mean axial positions of the two end
+//!   sets (element centres).
+//! - Stress: σ = F / A, F the axial reaction on the max face, A the cross-section of the
+//!   bounding box of the spheres (so a simple cubic lattice of pitch 2R gets the area 4R²
+//!   per chain).
+//! - Poisson's ratio: for each lateral axis, ε_lat from the mean lateral displacement of
+//!   the two lateral face sets over the distance of their mean positions; ν = −⟨ε_lat⟩/ε.
+//!   Only elements whose axial position lies in `lateral_region` (fractions of the sample
+//!   length) count, so clamped ends can be kept out of ν.
+//!
+//! Elements not connected through bonds to *both* end faces (detached clusters, isolated
+//! elements, fragments hanging from one face) carry no load and would make K singular: they
+//! are excluded (held fixed) and reported.
+
+use std::time::Instant;
+
+use glam::DVec3;
+
+use crate::SolveError;
+use crate::cg::{self, CgParams, CgReport};
+use crate::model::BondedModel;
+use crate::sparse::BlockMatrix;
+
+/// How the ends of the sample are held.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TensileProtocol {
+    /// Axial displacement prescribed on both end faces; lateral DOFs and rotations free.
+    #[default]
+    AxialEnds,
+    /// All six DOFs of both end faces prescribed (lateral contraction blocked at the ends).
+    ClampedEnds,
+}
+
+/// The six boundary sets of a box-shaped sample, element indices:
+/// `[x_min, x_max, y_min, y_max, z_min, z_max]`.
+pub type FaceSets = [Vec<u32>; 6];
+
+/// A static tensile test.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TensileTest {
+    /// Test axis: 0 = x, 1 = y, 2 = z.
+    pub axis: usize,
+    /// Applied axial strain. The problem is linear, so its size only matters against
+    /// round-off; 1e-4 is the order of a real elastic test.
+    pub strain: f64,
+    /// How the ends are held.
+    pub protocol: TensileProtocol,
+    /// The part of the sample length (as fractions 0..1 along the axis) whose lateral face
+    /// elements measure ν. The whole length for free ends; the middle half for clamped ends.
+    pub lateral_region: (f64, f64),
+    /// Linear solver settings.
+    pub cg: CgParams,
+}
+
+impl Default for TensileTest {
+    fn default() -> Self {
+        Self {
+            axis: 0,
+            strain: 1e-4,
+            protocol: TensileProtocol::AxialEnds,
+            lateral_region: (0.0, 1.0),
+            cg: CgParams::default(),
+        }
+    }
+}
+
+/// What a tensile test measured.
+#[derive(Clone, Debug)]
+pub struct TensileResult {
+    /// Apparent Young's modulus E_M, Pa.
+    pub young_modulus: f64,
+    /// Apparent Poisson's ratio ν_M (mean of the two lateral directions).
+    pub poisson_ratio: f64,
+    /// ν_M of each lateral direction (in axis order, skipping the test axis).
+    pub poisson_ratios: [f64; 2],
+    /// Applied strain ε.
+    pub strain: f64,
+    /// Axial stress σ, Pa.
+    pub stress: f64,
+    /// Axial reactions on the min and max end faces, N (equal and opposite at equilibrium).
+    pub reactions: [f64; 2],
+    /// Linear solve report.
+    pub solve: CgReport,
+    /// Elements excluded as not load-bearing.
+    pub excluded_elements: usize,
+    /// Bond-graph components excluded.
+    pub excluded_components: usize,
+    /// Displacement of each element, m.
+    pub displacement: Vec<DVec3>,
+    /// Rotation vector of each element, rad.
+    pub rotation: Vec<DVec3>,
+    /// Wall time of assembly and solve, s.
+    pub wall_seconds: f64,
+}
+
+impl TensileTest {
+    /// Runs the test on `model` with boundary sets `faces`.
+    pub fn run(&self, model: &BondedModel, faces: &FaceSets) -> Result<TensileResult, SolveError> {
+        let start = Instant::now();
+        if self.axis > 2 {
+            return Err(SolveError::InvalidSetup(format!(
+                "test axis {} is not 0, 1 or 2",
+                self.axis
+            )));
+        }
+        if !(self.strain.is_finite() && self.strain != 0.0) {
+            return Err(SolveError::InvalidSetup(format!(
+                "applied strain {} must be finite and non-zero",
+                self.strain
+            )));
+        }
+        let n = model.len();
+        let a = self.axis;
+        let lateral = [(a + 1) % 3, (a + 2) % 3];
+        let [lo_face, hi_face] = [&faces[2 * a], &faces[2 * a + 1]];
+        if lo_face.is_empty() || hi_face.is_empty() {
+            return Err(SolveError::InvalidSetup("an end face set is empty".into()));
+        }
+
+        // Keep the bond-graph components that reach both end faces.
+        let (component, count) = model.components();
+        let mut touches = vec![[false; 2]; count];
+        for (side, face) in [lo_face, hi_face].into_iter().enumerate() {
+            for &e in face {
+                touches[component[e as usize] as usize][side] = true;
+            }
+        }
+        let kept: Vec<bool> = touches.iter().map(|t| t[0] && t[1]).collect();
+        if !kept.iter().any(|&k| k) {
+            return Err(SolveError::NoLoadPath);
+        }
+        let active = |e: u32| kept[component[e as usize] as usize];
+        let excluded_elements = (0..n as u32).filter(|&e| !active(e)).count();
+        let excluded_components = kept.iter().filter(|&&k| !k).count();
+
+        let axial_pos = |e: u32| model.positions[e as usize][a];
+        let mean = |set: &[u32], f: &dyn Fn(u32) -> f64| {
+            let v: Vec<f64> = set.iter().copied().filter(|&e| active(e)).map(f).collect();
+            v.iter().sum::<f64>() / v.len() as f64
+        };
+        let length = mean(hi_face, &axial_pos) - mean(lo_face, &axial_pos);
+        let delta = self.strain * length;
+
+        // Prescribed DOFs and values.
+        let mut fixed = vec![false; 6 * n];
+        let mut u = vec![0.0; 6 * n];
+        for e in 0..n as u32 {
+            if !active(e) {
+                fixed[6 * e as usize..6 * e as usize + 6].fill(true);
+            }
+        }
+        for (face, value) in [(lo_face, 0.0), (hi_face, delta)] {
+            for &e in face.iter().filter(|&&e| active(e)) {
+                let d = 6 * e as usize;
+                match self.protocol {
+                    TensileProtocol::AxialEnds => fixed[d + a] = true,
+                    TensileProtocol::ClampedEnds => fixed[d..d + 6].fill(true),
+                }
+                u[d + a] = value;
+            }
+        }
+        if self.protocol == TensileProtocol::AxialEnds {
+            self.pin_rigid_modes(model, lo_face, &component, &kept, &mut fixed);
+        }
+
+        let k = BlockMatrix::beam_stiffness(model);
+        let f = vec![0.0; 6 * n];
+        let solve = cg::solve(&k, &fixed, &f, &mut u, &self.cg)?;
+
+        // Reactions: the internal forces on the prescribed faces.
+        let mut ku = vec![0.0; 6 * n];
+        k.multiply(&u, &mut ku);
+        let reaction = |face: &[u32]| -> f64 {
+            face.iter()
+                .copied()
+                .filter(|&e| active(e))
+                .map(|e| ku[6 * e as usize + a])
+                .sum()
+        };
+        let reactions = [reaction(lo_face), reaction(hi_face)];
+        let (bb_lo, bb_hi) = model.bounding_box();
+        let extent = bb_hi - bb_lo;
+        let area = extent[lateral[0]] * extent[lateral[1]];
+        let stress = reactions[1] / area;
+
+        let in_region = |e: u32| {
+            let s = (model.positions[e as usize][a] - bb_lo[a]) / extent[a];
+            s >= self.lateral_region.0 && s <= self.lateral_region.1
+        };
+        let mut poisson_ratios = [0.0; 2];
+        for (k, &l) in lateral.iter().enumerate() {
+            let set = |face: &[u32]| -> Vec<u32> {
+                face.iter()
+                    .copied()
+                    .filter(|&e| active(e) && in_region(e))
+                    .collect()
+            };
+            let (lo, hi) = (set(&faces[2 * l]), set(&faces[2 * l + 1]));
+            if lo.is_empty() || hi.is_empty() {
+                return Err(SolveError::InvalidSetup(format!(
+                    "no lateral face elements on axis {l} in the measurement region"
+                )));
+            }
+            let width = mean(&hi, &|e| model.positions[e as usize][l])
+                - mean(&lo, &|e| model.positions[e as usize][l]);
+            let opening =
+                mean(&hi, &|e| u[6 * e as usize + l]) - mean(&lo, &|e| u[6 * e as usize + l]);
+            poisson_ratios[k] = -(opening / width) / self.strain;
+        }
+        let displacement = (0..n)
+            .map(|e| DVec3::new(u[6 * e], u[6 * e + 1], u[6 * e + 2]))
+            .collect();
+        let rotation = (0..n)
+            .map(|e| DVec3::new(u[6 * e + 3], u[6 * e + 4], u[6 * e + 5]))
+            .collect();
+        Ok(TensileResult {
+            young_modulus: stress / self.strain,
+            poisson_ratio: 0.5 * (poisson_ratios[0] + poisson_ratios[1]),
+            poisson_ratios,
+            strain: self.strain,
+            stress,
+            reactions,
+            solve,
+            excluded_elements,
+            excluded_components,
+            displacement,
+            rotation,
+            wall_seconds: start.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// With only the axial DOF prescribed at the ends, each kept component can still
+    /// translate laterally and spin about the axis. On its min face, pin both lateral
+    /// translations and the axial spin of the element nearest the face centre: the beams tie
+    /// every other element to it, so that removes exactly those three modes and loads nothing.
+    fn pin_rigid_modes(
+        &self,
+        model: &BondedModel,
+        lo_face: &[u32],
+        component: &[u32],
+        kept: &[bool],
+        fixed: &mut [bool],
+    ) {
+        let a = self.axis;
+        let lateral = [(a + 1) % 3, (a + 2) % 3];
+        for (c, _) in kept.iter().enumerate().filter(|(_, k)| **k) {
+            let members: Vec<u32> = lo_face
+                .iter()
+                .copied()
+                .filter(|&e| component[e as usize] as usize == c)
+                .collect();
+            let centroid = members
+                .iter()
+                .map(|&e| model.positions[e as usize])
+                .sum::<DVec3>()
+                / members.len() as f64;
+            let off_axis = |e: u32| {
+                let d = model.positions[e as usize] - centroid;
+                d[lateral[0]].hypot(d[lateral[1]])
+            };
+            let centre = members
+                .iter()
+                .copied()
+                .min_by(|&i, &j| off_axis(i).total_cmp(&off_axis(j)).then(i.cmp(&j)))
+                .expect("a kept component touches the min face");
+            let d = 6 * centre as usize;
+            fixed[d + lateral[0]] = true;
+            fixed[d + lateral[1]] = true;
+            fixed[d + 3 + a] = true;
+        }
+    }
+}
