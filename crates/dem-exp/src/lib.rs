@@ -1,1 +1,98 @@
-//! dem-exp (under construction).
+//! The experiment runner: TOML experiment files, the `dem` command line, tables, figures.
+//!
+//! # What this crate owns
+//!
+//! Everything that touches the outside world: reading and validating experiment files
+//! ([`config`]), running experiments ([`calibration`], [`validation`], …) into an output
+//! folder with results written atomically and sweeps that resume and shard ([`store`],
+//! [`run`]), calibration-law files ([`law_file`]), Hashin–Shtrikman bounds for the reports
+//! ([`bounds`]).
+//!
+//! # Architecture invariant
+//!
+//! This is the only crate that opens files, parses TOML or reads the command line. It holds
+//! no physics of its own beyond bookkeeping: packings come from dem-domain, mechanics from
+//! dem-solve and dem-beam, fits from dem-calib. The `dem` binary is a thin shell over it.
+//!
+//! # Example
+//!
+//! Hashin–Shtrikman bounds for the study's glass and alumina at 30 % alumina:
+//!
+//! ```
+//! use dem_exp::bounds::{hashin_shtrikman, Isotropic};
+//! let glass = Isotropic { young_modulus: 72e9, poisson_ratio: 0.23 };
+//! let alumina = Isotropic { young_modulus: 340e9, poisson_ratio: 0.24 };
+//! let b = hashin_shtrikman(glass, alumina, 0.30);
+//! assert!((b.lower.young_modulus / 1e9 - 106.89).abs() < 0.01);
+//! ```
+
+use std::path::PathBuf;
+
+pub mod bounds;
+pub mod calibration;
+pub mod config;
+pub mod law_file;
+pub mod run;
+pub mod samples;
+pub mod store;
+pub mod validation;
+
+/// The code version recorded in every result.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The experiment kinds an experiment file can name.
+pub const KINDS: [&str; 2] = ["calibration", "validation"];
+
+/// What can go wrong in an experiment.
+#[derive(Debug, thiserror::Error)]
+pub enum ExpError {
+    /// A file could not be read or written.
+    #[error("{}: {message}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What happened.
+        message: String,
+    },
+    /// The experiment file is not valid TOML for its kind (toml's message names line,
+    /// column and key).
+    #[error("{}: {message}", path.display())]
+    Toml {
+        /// The file.
+        path: PathBuf,
+        /// toml's message.
+        message: String,
+    },
+    /// A value is physically meaningless.
+    #[error("{}{}: key `{key}`: {message}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// Line of the key, when found.
+        line: Option<usize>,
+        /// Dotted key path.
+        key: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// Building a sample failed.
+    #[error("{}{source}", path.as_ref().map(|p| format!("{}: ", p.display())).unwrap_or_default())]
+    Sample {
+        /// The sample file, if it came from one.
+        path: Option<PathBuf>,
+        /// The domain error.
+        source: dem_domain::DomainError,
+    },
+    /// A solve failed.
+    #[error(transparent)]
+    Solve(#[from] dem_solve::SolveError),
+    /// A fit or inversion failed.
+    #[error(transparent)]
+    Calib(#[from] dem_calib::CalibError),
+}
+
+impl From<dem_domain::DomainError> for ExpError {
+    fn from(source: dem_domain::DomainError) -> Self {
+        ExpError::Sample { path: None, source }
+    }
+}

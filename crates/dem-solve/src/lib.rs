@@ -54,7 +54,7 @@ pub mod sparse;
 mod tensile;
 
 pub use cg::{CgParams, CgReport};
-pub use model::BondedModel;
+pub use model::{BondedModel, InterfaceRule, face_sets};
 pub use tensile::{FaceSets, TensileProtocol, TensileResult, TensileTest};
 
 /// What can go wrong in a solve.

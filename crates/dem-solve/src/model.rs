@@ -128,3 +128,76 @@ impl BondedModel {
         (id, count as usize)
     }
 }
+
+/// How a bond between two phases gets its beam (the interface bonds of a composite).
+///
+/// In every rule each half of the beam expands with the CTE of its own element's phase, so
+/// an interface bond's free length follows the radius-weighted mix of the two CTEs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum InterfaceRule {
+    /// Two beam segments in series, split at the contact point, each with its own phase's
+    /// E_μ, r_m and strength. Default: with it the residual stress field around an inclusion
+    /// follows the concentric-sphere solution within a few percent from r/a ≈ 1.3 outwards,
+    /// where the weaker-phase rule comes out 8–10 % low (model-notes §3).
+    #[default]
+    Series,
+    /// The whole beam with the parameters (E_μ, r_m, strength) of the phase with the smaller
+    /// E_μ: the weak phase governs.
+    WeakerPhase,
+    /// The arithmetic mean of the two phases' E_μ, r_m and strength.
+    Mean,
+}
+
+impl BondedModel {
+    /// The mechanical model of a bonded sample: phase `p` of the sample uses `phases[p]`;
+    /// bonds between phases follow `rule`.
+    pub fn from_sample(
+        sample: &dem_domain::Sample,
+        phases: &[BeamMaterial],
+        rule: InterfaceRule,
+    ) -> Result<Self, SolveError> {
+        if let Some(p) = sample.phases.iter().find(|&&p| p as usize >= phases.len()) {
+            return Err(SolveError::InvalidModel(format!(
+                "the sample has phase {p} but only {} phase materials were given",
+                phases.len()
+            )));
+        }
+        let ends: Vec<[u32; 2]> = sample.bonds.iter().map(|b| [b.i, b.j]).collect();
+        let material = |e: u32| phases[sample.phases[e as usize] as usize];
+        let pair = |b: usize| -> [BeamMaterial; 2] {
+            let [i, j] = ends[b];
+            let (mi, mj) = (material(i), material(j));
+            if sample.phases[i as usize] == sample.phases[j as usize] {
+                return [mi, mj];
+            }
+            let with_own_cte = |m: BeamMaterial, own: &BeamMaterial| BeamMaterial {
+                thermal_expansion: own.thermal_expansion,
+                ..m
+            };
+            match rule {
+                InterfaceRule::Series => [mi, mj],
+                InterfaceRule::WeakerPhase => {
+                    let weak = if mi.young_modulus <= mj.young_modulus { mi } else { mj };
+                    [with_own_cte(weak, &mi), with_own_cte(weak, &mj)]
+                }
+                InterfaceRule::Mean => {
+                    let mean = BeamMaterial {
+                        young_modulus: 0.5 * (mi.young_modulus + mj.young_modulus),
+                        poisson_ratio: 0.5 * (mi.poisson_ratio + mj.poisson_ratio),
+                        radius_ratio: 0.5 * (mi.radius_ratio + mj.radius_ratio),
+                        thermal_expansion: 0.0,
+                        strength: 0.5 * (mi.strength + mj.strength),
+                    };
+                    [with_own_cte(mean, &mi), with_own_cte(mean, &mj)]
+                }
+            }
+        };
+        Self::build(sample.positions.clone(), sample.radii.clone(), ends, pair)
+    }
+}
+
+/// The six face sets of a box-shaped sample, in [`crate::FaceSets`] order.
+pub fn face_sets(sample: &dem_domain::Sample) -> crate::FaceSets {
+    use dem_domain::Face;
+    [Face::XMin, Face::XMax, Face::YMin, Face::YMax, Face::ZMin, Face::ZMax].map(|f| sample.face_set(f))
+}

@@ -1,0 +1,225 @@
+//! The calibration sweep (the paper's Tab. 2 grid) and the laws fitted to it.
+//!
+//! A case is one (sample, cn): the k-th packing bonded to cn, then a static tensile test for
+//! every (E_m, r_m) of the grid — each solved from scratch, so E_M ∝ E_m is measured, not
+//! assumed. Cases are stored one file each and can be resumed and sharded.
+
+use std::collections::BTreeMap;
+use std::sync::Mutex;
+use std::time::Instant;
+
+use dem_beam::BeamMaterial;
+use dem_calib::{CalibrationFits, CalibrationLaw, CalibrationPoint, Provenance, calibrate};
+use dem_domain::Sample;
+use dem_solve::{BondedModel, InterfaceRule, face_sets};
+use serde::{Deserialize, Serialize};
+
+use crate::ExpError;
+use crate::config::{CN_DEFINITION, SampleConfig, Source, TestConfig, check_cn};
+use crate::run::{RunOptions, StageTime, Stopwatch, run_cases};
+use crate::samples::{self, SampleInfo};
+use crate::store::{write_atomic, write_json};
+
+/// A calibration experiment file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationExperiment {
+    /// "calibration".
+    pub kind: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// How samples are made (its `coordination` is ignored: the sweep sets cn).
+    #[serde(default)]
+    pub sample: SampleConfig,
+    /// The tensile test.
+    #[serde(default)]
+    pub test: TestConfig,
+    /// The grid.
+    pub sweep: SweepConfig,
+}
+
+/// The Tab. 2 grid.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepConfig {
+    /// Beam Young's moduli E_m, GPa.
+    pub young_modulus_gpa: Vec<f64>,
+    /// Radius ratios r_m.
+    pub radius_ratio: Vec<f64>,
+    /// Coordination numbers.
+    pub coordination: Vec<f64>,
+    /// Random samples per grid point.
+    pub samples: usize,
+}
+
+/// One tensile test of a case.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TestRecord {
+    /// E_m, GPa.
+    pub micro_young_modulus_gpa: f64,
+    /// r_m.
+    pub radius_ratio: f64,
+    /// Measured E_M, GPa.
+    pub young_modulus_gpa: f64,
+    /// Measured ν_M.
+    pub poisson_ratio: f64,
+    /// CG iterations.
+    pub iterations: usize,
+    /// Final relative residual.
+    pub residual: f64,
+    /// Wall time of the solve, s.
+    pub wall_s: f64,
+}
+
+/// One finished case.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CaseResult {
+    /// Sample index in the series.
+    pub sample: u32,
+    /// The sample made.
+    pub info: SampleInfo,
+    /// Its tests.
+    pub tests: Vec<TestRecord>,
+    /// Wall time of the case, s.
+    pub wall_s: f64,
+}
+
+/// What a calibration run produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct CalibrationOutcome {
+    /// The law (None when this shard did not have every case).
+    pub law: Option<CalibrationLaw>,
+    /// The fits behind it.
+    pub fits: Option<CalibrationFits>,
+    /// Number of tensile tests in the store.
+    pub tests: usize,
+    /// Largest relative deviation from E_M ∝ E_m over the sweep.
+    pub linearity_deviation: f64,
+    /// Stage times.
+    pub stages: Vec<StageTime>,
+}
+
+impl CalibrationExperiment {
+    /// Checks the file's values.
+    pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
+        self.sample.validate(source, "sample")?;
+        self.test.resolve(source, "test")?;
+        let s = &self.sweep;
+        if s.young_modulus_gpa.is_empty() || s.young_modulus_gpa.iter().any(|&e| !(e.is_finite() && e > 0.0)) {
+            return Err(source.invalid("sweep.young_modulus_gpa", "give one or more beam moduli > 0 GPa"));
+        }
+        if s.radius_ratio.len() < 4 || s.radius_ratio.iter().any(|&r| !(r.is_finite() && r > 0.0)) {
+            return Err(source.invalid("sweep.radius_ratio", "give four or more radius ratios > 0 (f1 and f2 are cubics)"));
+        }
+        if s.coordination.len() < 5 {
+            return Err(source.invalid("sweep.coordination", "give five or more coordination numbers (g1 has four parameters)"));
+        }
+        for &cn in &s.coordination {
+            check_cn(source, "sweep.coordination", cn)?;
+        }
+        if s.samples == 0 {
+            return Err(source.invalid("sweep.samples", "need at least one sample per grid point"));
+        }
+        Ok(())
+    }
+
+    /// Runs the sweep and fits the laws.
+    pub fn run(&self, source: &Source, options: &RunOptions) -> Result<CalibrationOutcome, ExpError> {
+        let clock = Stopwatch::start();
+        let test = self.test.resolve(source, "test")?;
+        let cases: Vec<(u32, f64)> = (0..self.sweep.samples as u32)
+            .flat_map(|k| self.sweep.coordination.iter().map(move |&cn| (k, cn)))
+            .collect();
+        let packings: Mutex<BTreeMap<u32, Sample>> = Mutex::new(BTreeMap::new());
+        let packing = |k: u32| -> Result<Sample, ExpError> {
+            if let Some(s) = packings.lock().expect("no poisoned lock").get(&k) {
+                return Ok(s.clone());
+            }
+            let s = samples::pack(&self.sample, k as u64)?;
+            packings.lock().expect("no poisoned lock").insert(k, s.clone());
+            Ok(s)
+        };
+        let (results, complete) = run_cases(
+            options,
+            &cases,
+            |&(k, cn)| format!("sample{k}_cn{cn:05.2}"),
+            |&(k, cn)| {
+                let start = Instant::now();
+                let mut sample = packing(k)?;
+                let info = samples::bond(&mut sample, cn, self.sample.seed + k as u64)?;
+                let faces = face_sets(&sample);
+                let mut tests = vec![];
+                for &r in &self.sweep.radius_ratio {
+                    for &em in &self.sweep.young_modulus_gpa {
+                        let material = BeamMaterial::elastic(em * 1e9, r);
+                        let model = BondedModel::from_sample(&sample, &[material], InterfaceRule::Series)?;
+                        let result = test.run(&model, &faces)?;
+                        tests.push(TestRecord {
+                            micro_young_modulus_gpa: em,
+                            radius_ratio: r,
+                            young_modulus_gpa: result.young_modulus / 1e9,
+                            poisson_ratio: result.poisson_ratio,
+                            iterations: result.solve.iterations,
+                            residual: result.solve.relative_residual,
+                            wall_s: result.wall_seconds,
+                        });
+                    }
+                }
+                Ok(CaseResult { sample: k, info, tests, wall_s: start.elapsed().as_secs_f64() })
+            },
+            "calibration",
+        )?;
+        let mut stages = vec![clock.stage("sweep")];
+        let results: Vec<CaseResult> = results.into_iter().flatten().collect();
+        write_sweep_csv(options, &results)?;
+        let points: Vec<CalibrationPoint> = results
+            .iter()
+            .flat_map(|c| {
+                c.tests.iter().map(move |t| CalibrationPoint {
+                    cn: c.info.target_cn,
+                    micro_young_modulus: t.micro_young_modulus_gpa * 1e9,
+                    radius_ratio: t.radius_ratio,
+                    young_modulus: t.young_modulus_gpa * 1e9,
+                    poisson_ratio: t.poisson_ratio,
+                    sample: c.sample,
+                })
+            })
+            .collect();
+        let tests = points.len();
+        if !complete {
+            return Ok(CalibrationOutcome { law: None, fits: None, tests, linearity_deviation: f64::NAN, stages });
+        }
+        let provenance = Provenance {
+            protocol: self.test.describe(),
+            cn_definition: CN_DEFINITION.into(),
+            packing: format!(
+                "{} of {} elements, radii uniform with max/min {:.4}, FIRE jamming (dem-domain), bonds to the closest pairs",
+                self.sample.shape, self.sample.elements, self.sample.radius_max_over_min
+            ),
+            elements_per_sample: self.sample.elements,
+            samples_per_point: self.sweep.samples,
+            seeds: (0..self.sweep.samples as u64).map(|k| self.sample.seed + k).collect(),
+            code_version: crate::VERSION.into(),
+        };
+        let (law, fits) = calibrate(&points, provenance)?;
+        let linearity_deviation = fits.per_cn.iter().map(|f| f.linearity_deviation).fold(0.0, f64::max);
+        crate::law_file::write(&options.out.join("calibration_law.toml"), &law)?;
+        write_json(&options.out.join("fits.json"), &fits)?;
+        stages.push(clock.stage("fits"));
+        Ok(CalibrationOutcome { law: Some(law), fits: Some(fits), tests, linearity_deviation, stages })
+    }
+}
+
+fn write_sweep_csv(options: &RunOptions, results: &[CaseResult]) -> Result<(), ExpError> {
+    let mut csv = String::from("sample,seed,cn_target,cn,elements,bonds,E_m_gpa,r_m,E_M_gpa,nu_M,iterations,residual,wall_s\n");
+    for c in results {
+        for t in &c.tests {
+            csv.push_str(&format!(
+                "{},{},{},{},{},{},{},{},{},{},{},{:e},{:.4}\n",
+                c.sample, c.info.seed, c.info.target_cn, c.info.cn, c.info.elements, c.info.bonds, t.micro_young_modulus_gpa, t.radius_ratio, t.young_modulus_gpa, t.poisson_ratio, t.iterations, t.residual, t.wall_s
+            ));
+        }
+    }
+    write_atomic(&options.out.join("sweep.csv"), csv.as_bytes())
+}

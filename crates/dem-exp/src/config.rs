@@ -1,0 +1,290 @@
+//! Experiment files: TOML in, validated values in SI units out.
+//!
+//! Unknown keys and wrong types are rejected by serde with toml's own message, which names
+//! the line, the column and the key; physical nonsense (a negative modulus, ν ≥ 0.5, …) is
+//! caught after parsing and reported with the line of the offending key, found again in the
+//! document's spans. Units are in the key names (`young_modulus_gpa`, `temperature_c`) and
+//! are converted here, once.
+
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use crate::ExpError;
+
+/// An experiment file's text and where it came from, for error messages.
+#[derive(Clone, Debug)]
+pub struct Source {
+    /// The file.
+    pub path: PathBuf,
+    /// Its text.
+    pub text: String,
+}
+
+impl Source {
+    /// Reads a file.
+    pub fn read(path: &Path) -> Result<Self, ExpError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ExpError::Io {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Ok(Self { path: path.to_path_buf(), text })
+    }
+
+    /// Deserialises the whole document as `T`.
+    pub fn parse<T: DeserializeOwned>(&self) -> Result<T, ExpError> {
+        toml::from_str(&self.text).map_err(|e| ExpError::Toml {
+            path: self.path.clone(),
+            message: e.to_string(),
+        })
+    }
+
+    /// An error about the value at `key` (dotted path; `material.1.young_modulus_gpa` for
+    /// the second `[[material]]`), with its line when the key is in the file.
+    pub fn invalid(&self, key: &str, message: impl Into<String>) -> ExpError {
+        ExpError::Invalid {
+            path: self.path.clone(),
+            line: self.line_of(key),
+            key: key.to_string(),
+            message: message.into(),
+        }
+    }
+
+    /// The 1-based line of a dotted key path, if the document has it.
+    pub fn line_of(&self, key: &str) -> Option<usize> {
+        use toml::de::{DeTable, DeValue};
+        let doc = DeTable::parse(&self.text).ok()?;
+        let mut table = doc.get_ref();
+        let mut span = None;
+        let parts: Vec<&str> = key.split('.').collect();
+        let mut k = 0;
+        while k < parts.len() {
+            let (name, value) = table.iter().find(|(n, _)| n.get_ref().as_ref() == parts[k])?;
+            span = Some(name.span());
+            k += 1;
+            match value.get_ref() {
+                DeValue::Table(t) => table = t,
+                DeValue::Array(items) if k < parts.len() => {
+                    let index: usize = parts[k].parse().ok()?;
+                    k += 1;
+                    match items.get(index)?.get_ref() {
+                        DeValue::Table(t) => table = t,
+                        _ => break,
+                    }
+                }
+                _ => break,
+            }
+        }
+        let offset = span?.start;
+        Some(self.text[..offset].matches('\n').count() + 1)
+    }
+}
+
+/// Reads only the `kind` key, so the right schema can then parse the file with full spans.
+pub fn experiment_kind(source: &Source) -> Result<String, ExpError> {
+    #[derive(Deserialize)]
+    struct Kind {
+        kind: Option<String>,
+    }
+    let k: Kind = source.parse()?;
+    k.kind.ok_or_else(|| source.invalid("kind", format!("missing `kind`: one of {}", crate::KINDS.join(", "))))
+}
+
+/// How a sample is made.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SampleConfig {
+    /// Number of elements.
+    #[serde(default = "default_elements")]
+    pub elements: usize,
+    /// "cube" or "cylinder" (height = 2 diameters).
+    #[serde(default = "default_shape")]
+    pub shape: String,
+    /// Mean element radius, mm.
+    #[serde(default = "default_radius_mm")]
+    pub element_radius_mm: f64,
+    /// Largest over smallest element radius (uniform distribution); 1 for monodisperse.
+    #[serde(default = "default_polydispersity")]
+    pub radius_max_over_min: f64,
+    /// Coordination number to bond to (experiments with a single cn).
+    #[serde(default)]
+    pub coordination: Option<f64>,
+    /// Packing seed (the first of a series: sample k uses seed + k).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// A sample made elsewhere: element and bond CSV files (relative to the experiment file).
+    #[serde(default)]
+    pub elements_csv: Option<PathBuf>,
+    /// Bond CSV of a sample made elsewhere.
+    #[serde(default)]
+    pub bonds_csv: Option<PathBuf>,
+}
+
+fn default_elements() -> usize {
+    5000
+}
+fn default_shape() -> String {
+    "cube".into()
+}
+fn default_radius_mm() -> f64 {
+    0.05
+}
+fn default_polydispersity() -> f64 {
+    5.0 / 3.0
+}
+fn default_seed() -> u64 {
+    1
+}
+
+impl Default for SampleConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("every sample key has a default")
+    }
+}
+
+impl SampleConfig {
+    /// Checks ranges; `prefix` is the table the section sits in (for messages).
+    pub fn validate(&self, source: &Source, prefix: &str) -> Result<(), ExpError> {
+        let key = |k: &str| format!("{prefix}.{k}");
+        if self.elements < 8 && self.elements_csv.is_none() {
+            return Err(source.invalid(&key("elements"), format!("{} elements: a sample needs at least 8", self.elements)));
+        }
+        if !matches!(self.shape.as_str(), "cube" | "cylinder") {
+            return Err(source.invalid(&key("shape"), format!("unknown shape \"{}\": use \"cube\" or \"cylinder\"", self.shape)));
+        }
+        if !(self.element_radius_mm.is_finite() && self.element_radius_mm > 0.0) {
+            return Err(source.invalid(&key("element_radius_mm"), format!("element radius {} mm must be > 0", self.element_radius_mm)));
+        }
+        if !(self.radius_max_over_min >= 1.0 && self.radius_max_over_min <= 10.0) {
+            return Err(source.invalid(&key("radius_max_over_min"), format!("radius ratio {} must lie in [1, 10]", self.radius_max_over_min)));
+        }
+        if let Some(cn) = self.coordination {
+            check_cn(source, &key("coordination"), cn)?;
+        }
+        if self.elements_csv.is_some() != self.bonds_csv.is_some() {
+            return Err(source.invalid(&key("elements_csv"), "give both elements_csv and bonds_csv, or neither"));
+        }
+        Ok(())
+    }
+}
+
+/// Checks a coordination number lies where bonding can reach it.
+pub fn check_cn(source: &Source, key: &str, cn: f64) -> Result<(), ExpError> {
+    if !(dem_domain::MIN_CN..=dem_domain::MAX_CN).contains(&cn) {
+        return Err(source.invalid(key, format!("coordination number {cn} is unreachable: bonding reaches {} to {}", dem_domain::MIN_CN, dem_domain::MAX_CN)));
+    }
+    Ok(())
+}
+
+/// The tensile test protocol and solver settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TestConfig {
+    /// "axial_ends" (lateral motion free, as in André et al. 2012) or "clamped_ends".
+    #[serde(default = "default_protocol")]
+    pub protocol: String,
+    /// Applied axial strain.
+    #[serde(default = "default_strain")]
+    pub strain: f64,
+    /// Relative residual of the linear solve.
+    #[serde(default = "default_tolerance")]
+    pub cg_tolerance: f64,
+}
+
+fn default_protocol() -> String {
+    "axial_ends".into()
+}
+fn default_strain() -> f64 {
+    1e-4
+}
+fn default_tolerance() -> f64 {
+    1e-8
+}
+
+impl Default for TestConfig {
+    fn default() -> Self {
+        toml::from_str("").expect("every test key has a default")
+    }
+}
+
+impl TestConfig {
+    /// Checks ranges and builds the solver's test.
+    pub fn resolve(&self, source: &Source, prefix: &str) -> Result<dem_solve::TensileTest, ExpError> {
+        let key = |k: &str| format!("{prefix}.{k}");
+        let protocol = match self.protocol.as_str() {
+            "axial_ends" => dem_solve::TensileProtocol::AxialEnds,
+            "clamped_ends" => dem_solve::TensileProtocol::ClampedEnds,
+            other => return Err(source.invalid(&key("protocol"), format!("unknown protocol \"{other}\": use \"axial_ends\" or \"clamped_ends\""))),
+        };
+        if !(self.strain.is_finite() && self.strain != 0.0 && self.strain.abs() < 0.01) {
+            return Err(source.invalid(&key("strain"), format!("strain {} must be non-zero and below 1 % (a linear test)", self.strain)));
+        }
+        if !(self.cg_tolerance > 0.0 && self.cg_tolerance < 1e-2) {
+            return Err(source.invalid(&key("cg_tolerance"), format!("tolerance {} must lie in (0, 1e-2)", self.cg_tolerance)));
+        }
+        Ok(dem_solve::TensileTest {
+            strain: self.strain,
+            protocol,
+            lateral_region: match protocol {
+                dem_solve::TensileProtocol::AxialEnds => (0.0, 1.0),
+                dem_solve::TensileProtocol::ClampedEnds => (0.25, 0.75),
+            },
+            cg: dem_solve::CgParams { tolerance: self.cg_tolerance, ..Default::default() },
+            ..Default::default()
+        })
+    }
+
+    /// The protocol as a calibration law records it.
+    pub fn describe(&self) -> String {
+        match self.protocol.as_str() {
+            "clamped_ends" => "clamped-ends; E from end reaction over bounding-box area and mean end-face strain; nu from lateral faces, middle half".into(),
+            _ => "axial-ends; E from end reaction over bounding-box area and mean end-face strain; nu from lateral faces, whole length".into(),
+        }
+    }
+}
+
+/// The cn definition every sample here uses.
+pub const CN_DEFINITION: &str = "2*bonds/elements over the whole sample";
+
+/// A material's macroscopic properties (the paper's Tab. 1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialConfig {
+    /// Name, e.g. "glass".
+    pub name: String,
+    /// Macroscopic Young's modulus E_M, GPa.
+    pub young_modulus_gpa: f64,
+    /// Macroscopic Poisson's ratio ν_M.
+    pub poisson_ratio: f64,
+    /// Macroscopic tensile strength σ_Mf, MPa.
+    #[serde(default)]
+    pub tensile_strength_mpa: Option<f64>,
+    /// Linear thermal expansion coefficient α_M, 1/K.
+    #[serde(default)]
+    pub thermal_expansion_per_k: Option<f64>,
+}
+
+impl MaterialConfig {
+    /// Checks ranges; `key` is the table path, e.g. `material.0`.
+    pub fn validate(&self, source: &Source, key: &str) -> Result<(), ExpError> {
+        let k = |f: &str| format!("{key}.{f}");
+        if !(self.young_modulus_gpa.is_finite() && self.young_modulus_gpa > 0.0) {
+            return Err(source.invalid(&k("young_modulus_gpa"), format!("Young's modulus {} GPa must be > 0", self.young_modulus_gpa)));
+        }
+        if !(self.poisson_ratio > -1.0 && self.poisson_ratio < 0.5) {
+            return Err(source.invalid(&k("poisson_ratio"), format!("Poisson's ratio {} must lie in (-1, 0.5)", self.poisson_ratio)));
+        }
+        if let Some(s) = self.tensile_strength_mpa
+            && !(s.is_finite() && s > 0.0)
+        {
+            return Err(source.invalid(&k("tensile_strength_mpa"), format!("tensile strength {s} MPa must be > 0")));
+        }
+        if let Some(a) = self.thermal_expansion_per_k
+            && !(a.is_finite() && a.abs() < 1e-3)
+        {
+            return Err(source.invalid(&k("thermal_expansion_per_k"), format!("thermal expansion {a} /K is not a solid's (|α| < 1e-3 /K)")));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,30 @@
+//! Calibration-law files (TOML): the 32 coefficients with their provenance.
+
+use std::path::Path;
+
+use dem_calib::CalibrationLaw;
+
+use crate::ExpError;
+use crate::config::Source;
+use crate::store::write_atomic;
+
+/// Writes a law, atomically, with a header saying what it is.
+pub fn write(path: &Path, law: &CalibrationLaw) -> Result<(), ExpError> {
+    let body = toml::to_string_pretty(law).map_err(|e| ExpError::Io { path: path.to_path_buf(), message: e.to_string() })?;
+    let text = format!(
+        "# dem calibration law: nu_M = f1(r_m), E_M = E_m f2(r_m) (seed paper eqs. 2-5).\n\
+         # g1 rows are a1, b1, c1, d1 as [A, B, C, D] of A + B tanh(C (cn - 7) + D);\n\
+         # g2 rows are a2, b2, c2, d2 as [A, B, C, D] of A + B cn + C cn^2 + D cn^3.\n\
+         # Valid only for the protocol and cn definition recorded in [provenance].\n\n{body}"
+    );
+    write_atomic(path, text.as_bytes())
+}
+
+/// Reads a law file.
+pub fn read(path: &Path) -> Result<CalibrationLaw, ExpError> {
+    let source = Source::read(path).map_err(|e| match e {
+        ExpError::Io { path, message } => ExpError::Io { path, message: format!("{message} (no calibration law here: run a calibration experiment first, or point `law` at its calibration_law.toml)") },
+        other => other,
+    })?;
+    source.parse()
+}

@@ -1,0 +1,100 @@
+//! What every experiment run shares: the output folder, resume and shard settings, progress.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use crate::ExpError;
+use crate::store::{CaseStore, Shard};
+
+/// How to run an experiment.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Output folder.
+    pub out: PathBuf,
+    /// Skip cases already finished in `out`.
+    pub resume: bool,
+    /// The slice of the sweep to run.
+    pub shard: Shard,
+    /// No progress bars.
+    pub quiet: bool,
+    /// Quick mode: smaller samples and sweeps, same pipeline (tests and `--quick`).
+    pub quick: bool,
+}
+
+impl RunOptions {
+    /// Defaults for a run into `out`.
+    pub fn new(out: impl Into<PathBuf>) -> Self {
+        Self { out: out.into(), resume: false, shard: Shard::ALL, quiet: true, quick: false }
+    }
+
+    /// A progress bar with an ETA, hidden in quiet mode.
+    pub fn progress(&self, len: usize, what: &str) -> ProgressBar {
+        if self.quiet {
+            return ProgressBar::hidden();
+        }
+        let bar = ProgressBar::new(len as u64);
+        bar.set_style(ProgressStyle::with_template("{msg:>14} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}").expect("valid template").progress_chars("=> "));
+        bar.set_message(what.to_string());
+        bar
+    }
+}
+
+/// Wall time of one stage.
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
+pub struct StageTime {
+    /// Stage name.
+    pub stage: String,
+    /// Seconds.
+    pub wall_s: f64,
+}
+
+/// Runs the cases this shard owns (skipping finished ones on resume), each saved
+/// atomically as it finishes, and returns every case result present in the store, in case
+/// order, plus whether all cases are present.
+pub fn run_cases<C, R>(
+    options: &RunOptions,
+    cases: &[C],
+    id: impl Fn(&C) -> String + Sync,
+    work: impl Fn(&C) -> Result<R, ExpError> + Sync,
+    what: &str,
+) -> Result<(Vec<Option<R>>, bool), ExpError>
+where
+    C: Sync,
+    R: Serialize + DeserializeOwned + Send,
+{
+    let store = CaseStore::new(&options.out);
+    let todo: Vec<usize> = (0..cases.len())
+        .filter(|&k| options.shard.owns(k))
+        .filter(|&k| !(options.resume && store.load::<R>(&id(&cases[k])).is_some()))
+        .collect();
+    let bar = options.progress(todo.len(), what);
+    todo.par_iter().try_for_each(|&k| -> Result<(), ExpError> {
+        let result = work(&cases[k])?;
+        store.save(&id(&cases[k]), &result)?;
+        bar.inc(1);
+        Ok(())
+    })?;
+    bar.finish_and_clear();
+    let results: Vec<Option<R>> = cases.iter().map(|c| store.load(&id(c))).collect();
+    let complete = results.iter().all(Option::is_some);
+    Ok((results, complete))
+}
+
+/// A stopwatch for stage times.
+pub struct Stopwatch(Instant);
+
+impl Stopwatch {
+    /// Starts now.
+    pub fn start() -> Self {
+        Self(Instant::now())
+    }
+    /// A stage time since start.
+    pub fn stage(&self, stage: &str) -> StageTime {
+        StageTime { stage: stage.to_string(), wall_s: self.0.elapsed().as_secs_f64() }
+    }
+}
