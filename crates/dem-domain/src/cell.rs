@@ -1,0 +1,216 @@
+//! Uniform-grid cell list for neighbour search.
+//!
+//! Build once from the positions with a cell edge at least as long as the largest query
+//! distance; then every point within `cell_size` of a query point is found among the
+//! members of the 3×3×3 block of cells around it. Members are stored contiguously by cell
+//! (counting sort, ascending element index inside a cell), which is also a good memory
+//! order: [`CellList::order`] gives that permutation so a caller can reorder its particles
+//! for cache locality.
+//!
+//! Everything here is deterministic: the same positions give the same cells, the same
+//! member order and the same pair list whatever the number of rayon threads.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Particles per parallel work unit; fixed so results never depend on the thread count.
+pub(crate) const CHUNK: usize = 4096;
+
+/// A uniform grid over the bounding box of a point set, with the points binned by cell.
+#[derive(Debug, Clone)]
+pub struct CellList {
+    origin: DVec3,
+    cell_size: f64,
+    inv_cell: f64,
+    dims: [usize; 3],
+    /// `cell_start[c]..cell_start[c + 1]` indexes `entries` for cell `c`.
+    cell_start: Vec<u32>,
+    /// Point indices sorted by cell.
+    entries: Vec<u32>,
+}
+
+impl CellList {
+    /// Bins `positions` into cubic cells of edge `cell_size` (grows the cells if needed so
+    /// the grid has at most ~`8·N + 64` cells; a non-finite or non-positive size is
+    /// replaced by the bounding-box extent).
+    pub fn build(positions: &[DVec3], cell_size: f64) -> Self {
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for p in positions {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        if positions.is_empty() {
+            lo = DVec3::ZERO;
+            hi = DVec3::ZERO;
+        }
+        let extent = (hi - lo).max(DVec3::splat(0.0));
+        let mut cs = cell_size;
+        if !(cs.is_finite() && cs > 0.0) {
+            cs = extent.max_element().max(1.0);
+        }
+        let max_cells = 8 * positions.len() + 64;
+        let dims = loop {
+            let d = [
+                (extent.x / cs) as usize + 1,
+                (extent.y / cs) as usize + 1,
+                (extent.z / cs) as usize + 1,
+            ];
+            if d[0].saturating_mul(d[1]).saturating_mul(d[2]) <= max_cells {
+                break d;
+            }
+            cs *= 1.5;
+        };
+        let ncell = dims[0] * dims[1] * dims[2];
+        let mut cl = CellList {
+            origin: lo,
+            cell_size: cs,
+            inv_cell: 1.0 / cs,
+            dims,
+            cell_start: vec![0; ncell + 1],
+            entries: vec![0; positions.len()],
+        };
+        let cells: Vec<u32> = positions
+            .par_iter()
+            .map(|p| cl.cell_index(*p) as u32)
+            .collect();
+        for &c in &cells {
+            cl.cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            cl.cell_start[c + 1] += cl.cell_start[c];
+        }
+        let mut next = cl.cell_start.clone();
+        for (i, &c) in cells.iter().enumerate() {
+            let slot = &mut next[c as usize];
+            cl.entries[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+        cl
+    }
+
+    /// Cell edge length actually used.
+    pub fn cell_size(&self) -> f64 {
+        self.cell_size
+    }
+
+    /// Number of cells along x, y, z.
+    pub fn dims(&self) -> [usize; 3] {
+        self.dims
+    }
+
+    /// Integer cell coordinates of `p` (clamped into the grid).
+    pub fn cell_coords(&self, p: DVec3) -> [usize; 3] {
+        let q = (p - self.origin) * self.inv_cell;
+        let c = |v: f64, n: usize| -> usize {
+            if v.is_nan() || v <= 0.0 {
+                0
+            } else {
+                (v as usize).min(n - 1)
+            }
+        };
+        [
+            c(q.x, self.dims[0]),
+            c(q.y, self.dims[1]),
+            c(q.z, self.dims[2]),
+        ]
+    }
+
+    fn cell_index(&self, p: DVec3) -> usize {
+        let [x, y, z] = self.cell_coords(p);
+        (z * self.dims[1] + y) * self.dims[0] + x
+    }
+
+    /// Indices of the points binned in cell `coords` (ascending).
+    pub fn cell_members(&self, coords: [usize; 3]) -> &[u32] {
+        let c = (coords[2] * self.dims[1] + coords[1]) * self.dims[0] + coords[0];
+        &self.entries[self.cell_start[c] as usize..self.cell_start[c + 1] as usize]
+    }
+
+    /// All point indices sorted by cell: a locality-preserving permutation.
+    pub fn order(&self) -> &[u32] {
+        &self.entries
+    }
+
+    /// Calls `f(j)` for every point `j` binned in the 27 cells around `p`: a superset of the
+    /// points within `cell_size` of `p`, visited in a fixed order.
+    pub fn for_each_candidate(&self, p: DVec3, mut f: impl FnMut(u32)) {
+        let [cx, cy, cz] = self.cell_coords(p);
+        let r = |c: usize, n: usize| c.saturating_sub(1)..=(c + 1).min(n - 1);
+        for z in r(cz, self.dims[2]) {
+            for y in r(cy, self.dims[1]) {
+                let row = (z * self.dims[1] + y) * self.dims[0];
+                let xs = r(cx, self.dims[0]);
+                let (a, b) = (row + *xs.start(), row + *xs.end());
+                for &j in
+                    &self.entries[self.cell_start[a] as usize..self.cell_start[b + 1] as usize]
+                {
+                    f(j);
+                }
+            }
+        }
+    }
+
+    /// Pairs `(i, j)`, `i < j`, with `|x_i − x_j| ≤ cutoff_factor · (r_i + r_j)`, sorted.
+    ///
+    /// The list must have been built from these `positions` with a cell size of at least
+    /// `2 · cutoff_factor · max(r)`; otherwise pairs are missed.
+    pub fn pairs_within(
+        &self,
+        positions: &[DVec3],
+        radii: &[f64],
+        cutoff_factor: f64,
+    ) -> Vec<(u32, u32)> {
+        let n = positions.len();
+        let chunks: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut out = Vec::new();
+                let mut js = Vec::new();
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let (pi, ri) = (positions[i], radii[i]);
+                    js.clear();
+                    self.for_each_candidate(pi, |j| {
+                        let ju = j as usize;
+                        if ju > i {
+                            let reach = cutoff_factor * (ri + radii[ju]);
+                            if pi.distance_squared(positions[ju]) <= reach * reach {
+                                js.push(j);
+                            }
+                        }
+                    });
+                    js.sort_unstable();
+                    out.extend(js.iter().map(|&j| (i as u32, j)));
+                }
+                out
+            })
+            .collect();
+        chunks.concat()
+    }
+}
+
+/// All pairs `(i, j)`, `i < j`, with `|x_i − x_j| ≤ cutoff_factor · (r_i + r_j)`, sorted
+/// lexicographically. Builds a [`CellList`] with cells of `2 · cutoff_factor · max(r)`.
+pub fn neighbour_pairs(positions: &[DVec3], radii: &[f64], cutoff_factor: f64) -> Vec<(u32, u32)> {
+    let rmax = radii.iter().copied().fold(0.0, f64::max);
+    let cl = CellList::build(positions, 2.0 * cutoff_factor * rmax);
+    cl.pairs_within(positions, radii, cutoff_factor)
+}
+
+/// Sum of `f(range)` over fixed chunks of `0..n`, combined in chunk order: the result does
+/// not depend on the number of threads.
+pub(crate) fn chunked_sum<const K: usize>(
+    n: usize,
+    f: impl Fn(std::ops::Range<usize>) -> [f64; K] + Sync,
+) -> [f64; K] {
+    let parts: Vec<[f64; K]> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| f(c * CHUNK..((c + 1) * CHUNK).min(n)))
+        .collect();
+    let mut acc = [0.0; K];
+    for p in parts {
+        for k in 0..K {
+            acc[k] += p[k];
+        }
+    }
+    acc
+}

@@ -1,0 +1,409 @@
+//! Dense random packing of polydisperse spheres in a cuboid or a cylinder.
+//!
+//! # Algorithm
+//!
+//! A frictionless soft-sphere jamming protocol (O'Hern et al., PRE 68, 011306, 2003), made
+//! cheap by decompressing from above instead of bisecting from below:
+//!
+//! 1. Radii are drawn from the [`RadiusDistribution`] and centres uniformly inside the
+//!    container, with the radii scaled to a container packing fraction of
+//!    [`PackingParams::initial_fraction`] (0.70, well above jamming). Elements are then
+//!    reordered by grid cell so that neighbours are close in memory.
+//! 2. The harmonic overlap energy `Σ ½ δ²` (walls are half-spaces repelling with the same
+//!    law, acting on the sphere surface so spheres end up inside) is minimised by FIRE
+//!    (Bitzek et al. 2006) over a Verlet list. From random points this is an infinitely fast
+//!    quench, which for frictionless spheres lands on the random-close-packing branch
+//!    (φ_J ≈ 0.64 in the bulk for monodisperse spheres, a little more when polydisperse).
+//! 3. Decompression: all radii are shrunk by the mean relative overlap of the contacts and
+//!    the energy is minimised again, until the largest overlap is below a tenth of the
+//!    tolerance. This converges onto the jamming point of the basin from above, so the
+//!    final state is jammed, with contacts just touching.
+//! 4. Clean-up: any pair still overlapping by more than `overlap_tolerance / 5` of the
+//!    smaller radius has both radii reduced to touching, and any sphere crossing a wall is
+//!    shrunk to fit. These corrections touch very few elements by ≤ 1e-3 R.
+//! 5. Units: with a size computed from `n` (cuboid or cylinder aspect), the packing is
+//!    scaled so the mean radius is exactly `mean_radius_m`; with a container given in m the
+//!    radii are those of jamming and `mean_radius_m` only sets the starting scale.
+//!
+//! Everything runs in fixed-size chunks with ordered combination, so a seed gives a
+//! bit-identical sample on any number of rayon threads.
+//!
+//! # The wall layer
+//!
+//! Walls are flat and frictionless, so the spheres along them form a layer whose centres
+//! sit at one radius from the wall: the packing fraction is lower there. Measured on a
+//! 100k-element cube (default distribution; `examples/measure.rs`), the local packing
+//! fraction in slabs parallel to a face is about 0.47 in the first half-diameter, ~0.70
+//! (overshoot of the ordered layer) in the second, and within ±0.02 of the bulk value
+//! (≈ 0.655) beyond 1.5–2 mean diameters. So the disturbed layer spans about **two mean
+//! diameters**, which is why [`Sample::face_set`] takes elements within one diameter of a
+//! face and why strains should be measured from face sets or displacements of the
+//! interior rather than from the container walls.
+
+use glam::DVec3;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+use crate::cell::CellList;
+use crate::error::{DomainError, check_positive, invalid};
+use crate::relax::Relaxer;
+use crate::sample::{Container, Sample};
+
+/// Shape (and optionally size) of the container to pack.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContainerShape {
+    /// Axis-aligned box with edge lengths proportional to `aspect`; its size follows from
+    /// `n_elements` and `mean_radius_m`. A cube is `aspect = (1, 1, 1)`.
+    Cuboid {
+        /// Relative edge lengths (x, y, z), all > 0.
+        aspect: DVec3,
+    },
+    /// Cylinder with its axis along z; its size follows from `n_elements` and
+    /// `mean_radius_m`.
+    Cylinder {
+        /// Height / diameter, > 0 (2 for a standard compression specimen).
+        height_over_diameter: f64,
+    },
+    /// A container of fixed size in m; the radii are scaled to jam it, so the final mean
+    /// radius is an output and `mean_radius_m` only sets the starting scale.
+    Given(Container),
+}
+
+impl ContainerShape {
+    /// A cube whose size follows from the number of elements.
+    pub fn cube() -> Self {
+        ContainerShape::Cuboid { aspect: DVec3::ONE }
+    }
+}
+
+impl Default for ContainerShape {
+    fn default() -> Self {
+        Self::cube()
+    }
+}
+
+/// Distribution of element radii, relative to the mean radius.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RadiusDistribution {
+    /// All radii equal. Prone to crystallisation along walls; prefer mild polydispersity.
+    Monodisperse,
+    /// Radii uniform in `[r_min, r_max]` with `r_max / r_min = max_over_min` (≥ 1) and mean
+    /// radius 1: `r_min = 2/(1+ρ)`, `r_max = 2ρ/(1+ρ)`.
+    Uniform {
+        /// Ratio of the largest to the smallest radius.
+        max_over_min: f64,
+    },
+}
+
+impl Default for RadiusDistribution {
+    /// Uniform in `[0.75, 1.25]` × mean (`max_over_min = 5/3`): mild polydispersity is
+    /// enough to prevent crystallisation while keeping elements of similar size, so a bond
+    /// stiffness calibrated on the mean radius applies to all.
+    fn default() -> Self {
+        RadiusDistribution::Uniform {
+            max_over_min: 5.0 / 3.0,
+        }
+    }
+}
+
+impl RadiusDistribution {
+    /// `(min, max)` radius over mean radius.
+    pub fn bounds(&self) -> (f64, f64) {
+        match *self {
+            RadiusDistribution::Monodisperse => (1.0, 1.0),
+            RadiusDistribution::Uniform { max_over_min: r } => {
+                (2.0 / (1.0 + r), 2.0 * r / (1.0 + r))
+            }
+        }
+    }
+}
+
+/// Parameters of [`pack`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PackingParams {
+    /// Number of elements, ≥ 1. Default 10 000: enough for a representative cube
+    /// (≈ 18 diameters across) while packing in about a second.
+    pub n_elements: usize,
+    /// Container shape and size. Default: a cube sized from `n_elements`.
+    pub container: ContainerShape,
+    /// Radius distribution. Default: uniform in `[0.75, 1.25]` × mean.
+    pub radius_distribution: RadiusDistribution,
+    /// Mean element radius, m (> 0). Default 0.5 mm; elements are numerical, so this only
+    /// sets the length scale.
+    pub mean_radius_m: f64,
+    /// Seed of the random generator (Xoshiro256++). Same seed, same sample, bit for bit.
+    pub seed: u64,
+    /// Container packing fraction of the initial random (overlapping) configuration, in
+    /// (0, 0.9]. Default 0.70: above jamming, so the quench lands on a jammed state and
+    /// decompression only has to remove the overlaps.
+    pub initial_fraction: f64,
+    /// Largest accepted pair overlap in the result, relative to the smaller radius.
+    /// Default 1e-3; the clean-up actually leaves at most a fifth of it.
+    pub overlap_tolerance: f64,
+    /// FIRE iterations of the initial quench. Default 500: enough to resolve the random
+    /// overlaps into a jammed network; converging it further changes φ by < 0.005 and
+    /// costs several times more.
+    pub quench_steps: usize,
+    /// FIRE iterations per decompression round. Default 200 (typically 5–8 rounds).
+    pub relax_steps: usize,
+    /// Radii shrink per round by this factor × the mean relative contact overlap.
+    /// Default 1.5: 1 converges onto the jamming point more slowly (φ +0.003, 2–3× the
+    /// time); 2 overshoots below it (φ −0.007).
+    pub decompression_factor: f64,
+}
+
+impl Default for PackingParams {
+    fn default() -> Self {
+        Self {
+            n_elements: 10_000,
+            container: ContainerShape::default(),
+            radius_distribution: RadiusDistribution::default(),
+            mean_radius_m: 0.5e-3,
+            seed: 0,
+            initial_fraction: 0.70,
+            overlap_tolerance: 1e-3,
+            quench_steps: 500,
+            relax_steps: 200,
+            decompression_factor: 1.5,
+        }
+    }
+}
+
+impl PackingParams {
+    fn validate(&self) -> Result<(), DomainError> {
+        if self.n_elements == 0 {
+            return Err(DomainError::InvalidCount {
+                name: "n_elements",
+                value: 0,
+                reason: "a sample needs at least one element",
+            });
+        }
+        if self.n_elements > u32::MAX as usize / 2 {
+            return Err(DomainError::InvalidCount {
+                name: "n_elements",
+                value: self.n_elements,
+                reason: "element indices are u32",
+            });
+        }
+        check_positive("mean_radius_m", self.mean_radius_m)?;
+        if let RadiusDistribution::Uniform { max_over_min } = self.radius_distribution
+            && !(max_over_min.is_finite() && max_over_min >= 1.0)
+        {
+            return Err(invalid("max_over_min", max_over_min, "must be ≥ 1"));
+        }
+        if !(self.initial_fraction > 0.0 && self.initial_fraction <= 0.9) {
+            return Err(invalid(
+                "initial_fraction",
+                self.initial_fraction,
+                "must be in (0, 0.9]",
+            ));
+        }
+        check_positive("overlap_tolerance", self.overlap_tolerance)?;
+        check_positive("decompression_factor", self.decompression_factor)?;
+        match self.container {
+            ContainerShape::Cuboid { aspect } => {
+                for v in aspect.to_array() {
+                    check_positive("aspect", v)?;
+                }
+            }
+            ContainerShape::Cylinder {
+                height_over_diameter,
+            } => check_positive("height_over_diameter", height_over_diameter)?,
+            ContainerShape::Given(c) => match c {
+                Container::Cuboid { min, max } => {
+                    for v in (max - min).to_array() {
+                        check_positive("container edge (max - min)", v)?;
+                    }
+                }
+                Container::Cylinder { radius, height, .. } => {
+                    check_positive("container radius", radius)?;
+                    check_positive("container height", height)?;
+                }
+            },
+        }
+        Ok(())
+    }
+}
+
+fn sphere_volume_sum(radii: &[f64]) -> f64 {
+    radii.iter().map(|r| r * r * r).sum::<f64>() * 4.0 / 3.0 * std::f64::consts::PI
+}
+
+/// Random point uniformly inside `c`, at least `margin` from its walls when possible.
+fn random_point(c: &Container, margin: f64, rng: &mut Xoshiro256PlusPlus) -> DVec3 {
+    match *c {
+        Container::Cuboid { min, max } => {
+            let mut p = DVec3::ZERO;
+            for a in 0..3 {
+                let (lo, hi) = (min[a] + margin, max[a] - margin);
+                p[a] = if hi > lo {
+                    lo + rng.random::<f64>() * (hi - lo)
+                } else {
+                    0.5 * (min[a] + max[a])
+                };
+            }
+            p
+        }
+        Container::Cylinder {
+            base_center,
+            radius,
+            height,
+        } => {
+            let rr = (radius - margin).max(0.0);
+            let (zlo, zhi) = if height > 2.0 * margin {
+                (margin, height - margin)
+            } else {
+                (0.5 * height, 0.5 * height)
+            };
+            loop {
+                let x = 2.0 * rng.random::<f64>() - 1.0;
+                let y = 2.0 * rng.random::<f64>() - 1.0;
+                let z = zlo + rng.random::<f64>() * (zhi - zlo);
+                if x * x + y * y <= 1.0 {
+                    return base_center + DVec3::new(x * rr, y * rr, z);
+                }
+            }
+        }
+    }
+}
+
+/// Packs `params.n_elements` spheres densely and randomly in the container (no bonds).
+///
+/// See the [module documentation](self) for the algorithm and the wall layer.
+///
+/// # Errors
+/// [`DomainError::InvalidCount`] for `n_elements = 0`, [`DomainError::InvalidParameter`]
+/// for a non-positive radius, aspect, size or tolerance.
+pub fn pack(params: &PackingParams) -> Result<Sample, DomainError> {
+    params.validate()?;
+    let n = params.n_elements;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(params.seed);
+
+    // Radii in units of the mean radius.
+    let (rlo, rhi) = params.radius_distribution.bounds();
+    let mut radii: Vec<f64> = (0..n)
+        .map(|_| rlo + (rhi - rlo) * rng.random::<f64>())
+        .collect();
+
+    // Container in the same units.
+    let vs = sphere_volume_sum(&radii);
+    let nominal_v = vs / 0.62;
+    let container = match params.container {
+        ContainerShape::Cuboid { aspect } => {
+            let s = (nominal_v / (aspect.x * aspect.y * aspect.z)).cbrt();
+            Container::Cuboid {
+                min: DVec3::ZERO,
+                max: aspect * s,
+            }
+        }
+        ContainerShape::Cylinder {
+            height_over_diameter: q,
+        } => {
+            let r = (nominal_v / (2.0 * std::f64::consts::PI * q)).cbrt();
+            Container::Cylinder {
+                base_center: DVec3::ZERO,
+                radius: r,
+                height: 2.0 * r * q,
+            }
+        }
+        ContainerShape::Given(c) => c.scaled(1.0 / params.mean_radius_m),
+    };
+    let s0 = (params.initial_fraction * container.volume() / vs).cbrt();
+    radii.iter_mut().for_each(|r| *r *= s0);
+
+    let mut positions: Vec<DVec3> = radii
+        .iter()
+        .map(|&r| random_point(&container, r, &mut rng))
+        .collect();
+
+    // Reorder by cell for memory locality (a deterministic permutation).
+    let rmax = radii.iter().copied().fold(0.0, f64::max);
+    let cl = CellList::build(&positions, 2.0 * rmax);
+    let order = cl.order().to_vec();
+    positions = order.iter().map(|&i| positions[i as usize]).collect();
+    radii = order.iter().map(|&i| radii[i as usize]).collect();
+
+    let mut relax = Relaxer::new(positions, radii, container, 1.0);
+    let tol = params.overlap_tolerance;
+    let mut ftol = 1e-4;
+    let dbg = std::env::var_os("DEM_DEBUG").is_some();
+    let t0 = std::time::Instant::now();
+    let (steps0, steps, epsfac) = (
+        params.quench_steps,
+        params.relax_steps,
+        params.decompression_factor,
+    );
+    let mut r = relax.fire(steps0, ftol);
+    for _round in 0..60 {
+        let st = relax.overlap_stats();
+        if dbg {
+            eprintln!(
+                "round {_round} fire {r:?} rebuilds {} nbr {} stats {st:?} t={:.2}",
+                relax.rebuilds,
+                relax.nbr_len(),
+                t0.elapsed().as_secs_f64()
+            );
+        }
+        if st.max_pair < 0.1 * tol && st.max_wall < 0.1 * tol {
+            break;
+        }
+        let eps = (epsfac * st.mean_pair).max(0.02 * tol);
+        relax.scale_radii(1.0 - eps);
+        ftol = (0.02 * eps).max(1e-8);
+        r = relax.fire(steps, ftol);
+    }
+    if dbg {
+        eprintln!(
+            "final {:?} t={:.2}",
+            relax.overlap_stats(),
+            t0.elapsed().as_secs_f64()
+        );
+    }
+    cleanup(&mut relax, 0.2 * tol);
+
+    let Relaxer {
+        pos: mut positions,
+        radii: mut radii,
+        ..
+    } = relax;
+    // Back to SI.
+    let scale = match params.container {
+        ContainerShape::Given(_) => params.mean_radius_m,
+        _ => params.mean_radius_m * n as f64 / radii.iter().sum::<f64>(),
+    };
+    positions.iter_mut().for_each(|p| *p *= scale);
+    radii.iter_mut().for_each(|r| *r *= scale);
+    let container = match params.container {
+        ContainerShape::Given(c) => c,
+        _ => container.scaled(scale),
+    };
+    Ok(Sample::new(positions, radii, container))
+}
+
+/// Shrinks radii so no pair overlaps by more than `tol` × the smaller radius and no sphere
+/// crosses a wall.
+fn cleanup(relax: &mut Relaxer, tol: f64) {
+    for _ in 0..10 {
+        let pairs = relax.overlapping_pairs();
+        let mut changed = false;
+        for (i, j, _) in pairs {
+            let (i, j) = (i as usize, j as usize);
+            let ov = relax.radii[i] + relax.radii[j] - relax.pos[i].distance(relax.pos[j]);
+            if ov > tol * relax.radii[i].min(relax.radii[j]) {
+                relax.radii[i] -= 0.5 * ov;
+                relax.radii[j] -= 0.5 * ov;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    let c = *relax.container();
+    for i in 0..relax.pos.len() {
+        let d = c.wall_distance(relax.pos[i]);
+        if d < relax.radii[i] {
+            relax.radii[i] = d.max(1e-3 * relax.radii[i]);
+        }
+    }
+}

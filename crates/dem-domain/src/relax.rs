@@ -1,0 +1,381 @@
+//! Soft-sphere energy minimisation (FIRE) of spheres in a container: the engine behind
+//! packing and inclusion placement.
+//!
+//! Pairs interact through a harmonic overlap energy `½ k δ²`, `δ = r_i + r_j − d_ij`, and
+//! the walls through the same law with `δ = w·r_i − distance to the wall` (`w = 1`: the whole
+//! sphere is kept inside; `w = 0`: only the centre). Units are whatever the caller uses
+//! (the packer works in mean radii, k = 1, unit masses). Per-element sums run over a Verlet
+//! list in a fixed order and global sums over fixed chunks, so a run is bit-identical on any
+//! number of threads.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::cell::{CHUNK, CellList};
+use crate::sample::Container;
+
+/// Statistics of the current overlaps.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct OverlapStats {
+    /// Largest pair overlap divided by the smaller radius.
+    pub max_pair: f64,
+    /// Mean pair overlap divided by `r_i + r_j`, over overlapping pairs.
+    pub mean_pair: f64,
+    /// Largest wall penetration divided by the radius.
+    pub max_wall: f64,
+}
+
+/// Soft spheres in a container, with a FIRE minimiser.
+pub(crate) struct Relaxer {
+    pub pos: Vec<DVec3>,
+    pub radii: Vec<f64>,
+    container: Container,
+    wall_factor: f64,
+    vel: Vec<DVec3>,
+    force: Vec<DVec3>,
+    nbr_start: Vec<u32>,
+    nbr: Vec<u32>,
+    pos_at_build: Vec<DVec3>,
+    skin: f64,
+    /// Largest step any particle may take in one iteration.
+    max_step: f64,
+    pub rebuilds: usize,
+}
+
+impl Relaxer {
+    pub(crate) fn new(
+        pos: Vec<DVec3>,
+        radii: Vec<f64>,
+        container: Container,
+        wall_factor: f64,
+    ) -> Self {
+        let n = pos.len();
+        let rmean = radii.iter().sum::<f64>() / n.max(1) as f64;
+        let mut r = Relaxer {
+            pos,
+            radii,
+            container,
+            wall_factor,
+            vel: vec![DVec3::ZERO; n],
+            force: vec![DVec3::ZERO; n],
+            nbr_start: Vec::new(),
+            nbr: Vec::new(),
+            pos_at_build: Vec::new(),
+            skin: 0.3 * rmean,
+            max_step: 0.1 * rmean,
+            rebuilds: 0,
+        };
+        r.rebuild();
+        r
+    }
+
+    pub(crate) fn nbr_len(&self) -> usize {
+        self.nbr.len()
+    }
+
+    /// The container the spheres are confined to.
+    pub(crate) fn container(&self) -> &Container {
+        &self.container
+    }
+
+    /// Multiplies every radius by `s` and rebuilds the neighbour list.
+    pub(crate) fn scale_radii(&mut self, s: f64) {
+        self.radii.iter_mut().for_each(|r| *r *= s);
+        self.skin *= s;
+        self.max_step *= s;
+        self.rebuild();
+    }
+
+    /// Called after radii were changed by hand.
+    pub(crate) fn rebuild(&mut self) {
+        let n = self.pos.len();
+        let rmax = self.radii.iter().copied().fold(0.0, f64::max);
+        let cl = CellList::build(&self.pos, 2.0 * rmax + self.skin);
+        let (pos, radii, skin) = (&self.pos, &self.radii, self.skin);
+        let parts: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut counts = Vec::with_capacity(CHUNK);
+                let mut list = Vec::new();
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let before = list.len();
+                    let (pi, ri) = (pos[i], radii[i]);
+                    cl.for_each_candidate(pi, |j| {
+                        let ju = j as usize;
+                        if ju != i {
+                            let reach = ri + radii[ju] + skin;
+                            if pi.distance_squared(pos[ju]) < reach * reach {
+                                list.push(j);
+                            }
+                        }
+                    });
+                    counts.push((list.len() - before) as u32);
+                }
+                (counts, list)
+            })
+            .collect();
+        self.nbr_start.clear();
+        self.nbr_start.reserve(n + 1);
+        self.nbr_start.push(0);
+        self.nbr.clear();
+        let mut acc = 0u32;
+        for (counts, list) in parts {
+            for c in counts {
+                acc += c;
+                self.nbr_start.push(acc);
+            }
+            self.nbr.extend_from_slice(&list);
+        }
+        self.pos_at_build.clone_from(&self.pos);
+    }
+
+    /// Computes forces; returns `[Σ F·v, Σ |F|², max |F_i|]`.
+    fn compute_forces(&mut self) -> [f64; 3] {
+        let (pos, radii, vel) = (&self.pos, &self.radii, &self.vel);
+        let (start, nbr) = (&self.nbr_start, &self.nbr);
+        let (container, wall_factor) = (self.container, self.wall_factor);
+        let parts: Vec<[f64; 3]> = self
+            .force
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, fch)| {
+                let mut acc = [0.0, 0.0, 0.0f64];
+                for (k, f) in fch.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    let (pi, ri) = (pos[i], radii[i]);
+                    let mut fi = wall_force(&container, wall_factor, pi, ri);
+                    for &j in &nbr[start[i] as usize..start[i + 1] as usize] {
+                        let ju = j as usize;
+                        let d = pi - pos[ju];
+                        let sum = ri + radii[ju];
+                        let d2 = d.length_squared();
+                        if d2 < sum * sum {
+                            let len = d2.sqrt();
+                            if len > 0.0 {
+                                fi += d * ((sum - len) / len);
+                            } else {
+                                // Coincident centres: push apart along x, by index.
+                                let s = if i < ju { 1.0 } else { -1.0 };
+                                fi += DVec3::new(s * sum, 0.0, 0.0);
+                            }
+                        }
+                    }
+                    *f = fi;
+                    acc[0] += fi.dot(vel[i]);
+                    let f2 = fi.length_squared();
+                    acc[1] += f2;
+                    acc[2] = acc[2].max(f2);
+                }
+                acc
+            })
+            .collect();
+        let mut out = [0.0, 0.0, 0.0];
+        for p in parts {
+            out[0] += p[0];
+            out[1] += p[1];
+            out[2] = out[2].max(p[2]);
+        }
+        out[2] = out[2].sqrt();
+        out
+    }
+
+    /// FIRE minimisation until `max |F_i| < ftol` or `max_steps`; returns
+    /// `(steps, final max |F_i|)`.
+    pub(crate) fn fire(&mut self, max_steps: usize, ftol: f64) -> (usize, f64) {
+        let n = self.pos.len();
+        if n == 0 {
+            return (0, 0.0);
+        }
+        // Time step in units where k = 1 and m = 1; the stiffest mode of a jammed harmonic
+        // packing has ω ≈ 5, so dt_max = 0.25 keeps semi-implicit Euler stable.
+        let (dt0, dt_max, dt_min): (f64, f64, f64) = (0.05, 0.25, 1e-3);
+        let (n_delay, f_inc, f_dec, alpha0, f_alpha): (usize, f64, f64, f64, f64) =
+            (5, 1.1, 0.5, 0.1, 0.99);
+        let mut dt = dt0;
+        let mut alpha = alpha0;
+        let mut n_pos = 0usize;
+        self.vel.iter_mut().for_each(|v| *v = DVec3::ZERO);
+        let mut g = self.compute_forces();
+        for step in 0..max_steps {
+            if g[2] < ftol {
+                return (step, g[2]);
+            }
+            let p = g[0];
+            if p > 0.0 {
+                n_pos += 1;
+                if n_pos > n_delay {
+                    dt = (dt * f_inc).min(dt_max);
+                    alpha *= f_alpha;
+                }
+            } else {
+                n_pos = 0;
+                if step > n_delay {
+                    dt = (dt * f_dec).max(dt_min);
+                }
+                alpha = alpha0;
+                let half = 0.5 * dt;
+                self.pos
+                    .par_iter_mut()
+                    .zip(self.vel.par_iter_mut())
+                    .for_each(|(x, v)| {
+                        *x -= *v * half;
+                        *v = DVec3::ZERO;
+                    });
+            }
+            // v += dt F, then |v|².
+            let v2 = {
+                let force = &self.force;
+                let parts: Vec<f64> = self
+                    .vel
+                    .par_chunks_mut(CHUNK)
+                    .enumerate()
+                    .map(|(c, vch)| {
+                        let mut s = 0.0;
+                        for (k, v) in vch.iter_mut().enumerate() {
+                            *v += force[c * CHUNK + k] * dt;
+                            s += v.length_squared();
+                        }
+                        s
+                    })
+                    .collect();
+                parts.iter().sum::<f64>()
+            };
+            let fnorm = g[1].sqrt();
+            let mix = if fnorm > 0.0 {
+                alpha * v2.sqrt() / fnorm
+            } else {
+                0.0
+            };
+            let max_step = self.max_step;
+            let (force, pab) = (&self.force, &self.pos_at_build);
+            let disp2 = self
+                .pos
+                .par_chunks_mut(CHUNK)
+                .zip(self.vel.par_chunks_mut(CHUNK))
+                .enumerate()
+                .map(|(c, (xch, vch))| {
+                    let mut m: f64 = 0.0;
+                    for (k, (x, v)) in xch.iter_mut().zip(vch.iter_mut()).enumerate() {
+                        let i = c * CHUNK + k;
+                        *v = *v * (1.0 - alpha) + force[i] * mix;
+                        let mut dx = *v * dt;
+                        let l = dx.length();
+                        if l > max_step {
+                            dx *= max_step / l;
+                        }
+                        *x += dx;
+                        m = m.max(x.distance_squared(pab[i]));
+                    }
+                    m
+                })
+                .reduce(|| 0.0, f64::max);
+            if disp2.sqrt() > 0.5 * self.skin {
+                self.rebuilds += 1;
+                self.rebuild();
+            }
+            g = self.compute_forces();
+        }
+        (max_steps, g[2])
+    }
+
+    /// Overlap statistics over the current neighbour list.
+    pub(crate) fn overlap_stats(&self) -> OverlapStats {
+        let n = self.pos.len();
+        let (pos, radii, start, nbr) = (&self.pos, &self.radii, &self.nbr_start, &self.nbr);
+        let parts: Vec<[f64; 4]> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut a = [0.0f64; 4];
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let (pi, ri) = (pos[i], radii[i]);
+                    for &j in &nbr[start[i] as usize..start[i + 1] as usize] {
+                        let ju = j as usize;
+                        if ju < i {
+                            continue;
+                        }
+                        let sum = ri + radii[ju];
+                        let ov = sum - pi.distance(pos[ju]);
+                        if ov > 0.0 {
+                            a[0] = a[0].max(ov / ri.min(radii[ju]));
+                            a[1] += ov / sum;
+                            a[2] += 1.0;
+                        }
+                    }
+                    let wd = self.container.wall_distance(pi);
+                    let pen = self.wall_factor * ri - wd;
+                    if pen > 0.0 {
+                        a[3] = a[3].max(pen / ri);
+                    }
+                }
+                a
+            })
+            .collect();
+        let mut s = OverlapStats::default();
+        let (mut sum, mut cnt) = (0.0, 0.0);
+        for a in parts {
+            s.max_pair = s.max_pair.max(a[0]);
+            sum += a[1];
+            cnt += a[2];
+            s.max_wall = s.max_wall.max(a[3]);
+        }
+        s.mean_pair = if cnt > 0.0 { sum / cnt } else { 0.0 };
+        s
+    }
+
+    /// Overlapping pairs `(i, j, overlap)`, `i < j`, in a fixed order.
+    pub(crate) fn overlapping_pairs(&self) -> Vec<(u32, u32, f64)> {
+        let mut out = Vec::new();
+        for i in 0..self.pos.len() {
+            for &j in &self.nbr[self.nbr_start[i] as usize..self.nbr_start[i + 1] as usize] {
+                let ju = j as usize;
+                if ju > i {
+                    let ov = self.radii[i] + self.radii[ju] - self.pos[i].distance(self.pos[ju]);
+                    if ov > 0.0 {
+                        out.push((i as u32, j, ov));
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Wall force on a sphere of radius `r` at `p` (harmonic, k = 1).
+fn wall_force(container: &Container, wall_factor: f64, p: DVec3, r: f64) -> DVec3 {
+    let wr = wall_factor * r;
+    let mut f = DVec3::ZERO;
+    match *container {
+        Container::Cuboid { min, max } => {
+            for a in 0..3 {
+                let lo = p[a] - min[a];
+                if lo < wr {
+                    f[a] += wr - lo;
+                }
+                let hi = max[a] - p[a];
+                if hi < wr {
+                    f[a] -= wr - hi;
+                }
+            }
+        }
+        Container::Cylinder {
+            base_center,
+            radius,
+            height,
+        } => {
+            let d = p - base_center;
+            let rho = (d.x * d.x + d.y * d.y).sqrt();
+            let pen = rho + wr - radius;
+            if pen > 0.0 && rho > 0.0 {
+                f.x -= pen * d.x / rho;
+                f.y -= pen * d.y / rho;
+            }
+            if d.z < wr {
+                f.z += wr - d.z;
+            }
+            if height - d.z < wr {
+                f.z -= wr - (height - d.z);
+            }
+        }
+    }
+    f
+}
