@@ -195,22 +195,3 @@ pub fn neighbour_pairs(positions: &[DVec3], radii: &[f64], cutoff_factor: f64) -
     let cl = CellList::build(positions, 2.0 * cutoff_factor * rmax);
     cl.pairs_within(positions, radii, cutoff_factor)
 }
-
-/// Sum of `f(range)` over fixed chunks of `0..n`, combined in chunk order: the result does
-/// not depend on the number of threads.
-pub(crate) fn chunked_sum<const K: usize>(
-    n: usize,
-    f: impl Fn(std::ops::Range<usize>) -> [f64; K] + Sync,
-) -> [f64; K] {
-    let parts: Vec<[f64; K]> = (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| f(c * CHUNK..((c + 1) * CHUNK).min(n)))
-        .collect();
-    let mut acc = [0.0; K];
-    for p in parts {
-        for k in 0..K {
-            acc[k] += p[k];
-        }
-    }
-    acc
-}

@@ -145,7 +145,10 @@ pub fn place_inclusions(
     for _iter in 0..6 {
         if n == 0 {
             let fr = 0.0;
-            if best.as_ref().is_none_or(|b| (b.0 - f).abs() > (fr - f).abs()) {
+            if best
+                .as_ref()
+                .is_none_or(|b| (b.0 - f).abs() > (fr - f).abs())
+            {
                 best = Some((fr, Vec::new()));
             }
             if tried.contains(&1) || f * vc / v_inc < 0.5 {
@@ -179,7 +182,10 @@ pub fn place_inclusions(
         let fr = element_fraction(sample, &centres, r);
         best_limit = best_limit.max(fr);
         let share = fr / n as f64;
-        if best.as_ref().is_none_or(|b| (b.0 - f).abs() > (fr - f).abs()) {
+        if best
+            .as_ref()
+            .is_none_or(|b| (b.0 - f).abs() > (fr - f).abs())
+        {
             best = Some((fr, centres));
         }
         if (fr - f).abs() <= 0.5 * share {
@@ -240,14 +246,16 @@ fn try_place(c: &Container, n: usize, r: f64, params: &InclusionParams) -> Optio
         );
         let (lo, hi) = cu.aabb();
         let pos: Vec<DVec3> = (0..n)
-            .map(|_| loop {
-                let p = DVec3::new(
-                    lo.x + rng.random::<f64>() * (hi.x - lo.x),
-                    lo.y + rng.random::<f64>() * (hi.y - lo.y),
-                    lo.z + rng.random::<f64>() * (hi.z - lo.z),
-                );
-                if cu.wall_distance(p) >= wall_factor * inflate.min(0.5 * cu.min_extent()) {
-                    break p;
+            .map(|_| {
+                loop {
+                    let p = DVec3::new(
+                        lo.x + rng.random::<f64>() * (hi.x - lo.x),
+                        lo.y + rng.random::<f64>() * (hi.y - lo.y),
+                        lo.z + rng.random::<f64>() * (hi.z - lo.z),
+                    );
+                    if cu.wall_distance(p) >= wall_factor * inflate.min(0.5 * cu.min_extent()) {
+                        break p;
+                    }
                 }
             })
             .collect();

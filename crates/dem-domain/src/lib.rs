@@ -1,16 +1,62 @@
-//! dem-domain (under construction).
+//! Geometry and packing of bonded discrete-element samples of brittle materials.
+//!
+//! A [`Sample`] is a set of spherical elements (centres, radii, phase ids), the cohesive
+//! bonds between them and the container it was packed in. This crate builds samples:
+//!
+//! * [`pack`]: dense random packing of polydisperse spheres in a cuboid or a cylinder
+//!   (soft-sphere jamming by FIRE minimisation, see [`packing`]);
+//! * [`bond_to_coordination`]: bonds the closest pairs up to a target mean coordination
+//!   number, guaranteeing ≥ 3 bonds per element (see [`bonding`]);
+//! * [`place_inclusions`]: non-overlapping spherical inclusions up to ≥ 45 % volume
+//!   fraction, assigning elements to the inclusion phase (see [`inclusions`]);
+//! * [`CellList`] / [`neighbour_pairs`]: the neighbour search used by all of the above,
+//!   public so a contact-detection stage can reuse it;
+//! * element sets for boundary conditions ([`Sample::face_set`], [`Sample::named_set`]) and
+//!   descriptors ([`Sample::coordination_number`], [`Sample::fabric_tensor`], ...);
+//! * sample files over `std::io` ([`write_csv`], [`read_csv`], [`write_vtp`]).
+//!
+//! # Architecture invariants
+//!
+//! * **Geometry only.** This crate knows nothing of mechanics: no stiffness, no material
+//!   parameters, no time, no forces between bonded elements. A bond is a pair of indices;
+//!   per-bond physical quantities travel as opaque named columns
+//!   ([`Sample::bond_fields`]) that other crates fill and read.
+//! * **No files, no configuration.** Formats are written to `std::io::Write` and read from
+//!   `std::io::Read`; the crate never opens a path, reads the environment or parses a
+//!   configuration language. Parameter structs are plain Rust with documented defaults.
+//! * **SI units.** Lengths in m everywhere in the public API.
+//! * **Deterministic.** A seed gives a bit-identical sample whatever the number of rayon
+//!   threads: parallel work is split into fixed chunks combined in order.
+//! * **No panics on user input.** Every bad input is a typed [`DomainError`].
+//!
+//! # Example
+//!
+//! ```
+//! use dem_domain::{BondingParams, PackingParams, bond_to_coordination, pack};
+//!
+//! let mut sample = pack(&PackingParams { n_elements: 500, seed: 7, ..Default::default() })?;
+//! let report = bond_to_coordination(&mut sample, &BondingParams { target_cn: 6.0, ..Default::default() })?;
+//! println!("cn = {:.3}", sample.coordination_number());
+//! assert!((sample.coordination_number() - 6.0).abs() < 0.01);
+//! assert_eq!(report.n_low_coordination_final, 0);
+//! # Ok::<(), dem_domain::DomainError>(())
+//! ```
 
 pub mod bonding;
 mod cell;
 mod error;
 pub mod inclusions;
+pub mod io;
 pub mod packing;
 mod relax;
 mod sample;
 
-pub use bonding::{BondingParams, BondingReport, LowCoordination, bond_to_coordination};
+pub use bonding::{
+    BondingParams, BondingReport, LowCoordination, MAX_CN, MIN_CN, bond_to_coordination,
+};
 pub use cell::{CellList, neighbour_pairs};
 pub use error::DomainError;
 pub use inclusions::{InclusionBoundary, InclusionParams, InclusionReport, place_inclusions};
+pub use io::{read_csv, write_csv, write_vtp};
 pub use packing::{ContainerShape, PackingParams, RadiusDistribution, pack};
 pub use sample::{Bond, BondClass, Container, Face, Inclusion, SET_NAMES, Sample};

@@ -326,44 +326,27 @@ pub fn pack(params: &PackingParams) -> Result<Sample, DomainError> {
     let mut relax = Relaxer::new(positions, radii, container, 1.0);
     let tol = params.overlap_tolerance;
     let mut ftol = 1e-4;
-    let dbg = std::env::var_os("DEM_DEBUG").is_some();
-    let t0 = std::time::Instant::now();
     let (steps0, steps, epsfac) = (
         params.quench_steps,
         params.relax_steps,
         params.decompression_factor,
     );
-    let mut r = relax.fire(steps0, ftol);
+    relax.fire(steps0, ftol);
     for _round in 0..60 {
         let st = relax.overlap_stats();
-        if dbg {
-            eprintln!(
-                "round {_round} fire {r:?} rebuilds {} nbr {} stats {st:?} t={:.2}",
-                relax.rebuilds,
-                relax.nbr_len(),
-                t0.elapsed().as_secs_f64()
-            );
-        }
         if st.max_pair < 0.1 * tol && st.max_wall < 0.1 * tol {
             break;
         }
         let eps = (epsfac * st.mean_pair).max(0.02 * tol);
         relax.scale_radii(1.0 - eps);
         ftol = (0.02 * eps).max(1e-8);
-        r = relax.fire(steps, ftol);
-    }
-    if dbg {
-        eprintln!(
-            "final {:?} t={:.2}",
-            relax.overlap_stats(),
-            t0.elapsed().as_secs_f64()
-        );
+        relax.fire(steps, ftol);
     }
     cleanup(&mut relax, 0.2 * tol);
 
     let Relaxer {
         pos: mut positions,
-        radii: mut radii,
+        mut radii,
         ..
     } = relax;
     // Back to SI.

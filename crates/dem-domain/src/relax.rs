@@ -39,7 +39,6 @@ pub(crate) struct Relaxer {
     skin: f64,
     /// Largest step any particle may take in one iteration.
     max_step: f64,
-    pub rebuilds: usize,
 }
 
 impl Relaxer {
@@ -63,14 +62,9 @@ impl Relaxer {
             pos_at_build: Vec::new(),
             skin: 0.3 * rmean,
             max_step: 0.1 * rmean,
-            rebuilds: 0,
         };
         r.rebuild();
         r
-    }
-
-    pub(crate) fn nbr_len(&self) -> usize {
-        self.nbr.len()
     }
 
     /// The container the spheres are confined to.
@@ -270,7 +264,6 @@ impl Relaxer {
                 })
                 .reduce(|| 0.0, f64::max);
             if disp2.sqrt() > 0.5 * self.skin {
-                self.rebuilds += 1;
                 self.rebuild();
             }
             g = self.compute_forces();
