@@ -1,0 +1,164 @@
+//! Sample files: CSV round trip and errors, VTP structure.
+
+use dem_domain::*;
+use glam::DVec3;
+
+fn small() -> Sample {
+    let mut s = pack(&PackingParams {
+        n_elements: 400,
+        seed: 2,
+        ..Default::default()
+    })
+    .unwrap();
+    bond_to_coordination(&mut s, &BondingParams::default()).unwrap();
+    // Values that stress float formatting: tiny, huge, negative, subnormal-ish.
+    s.positions[0] = DVec3::new(-1.234_567_890_123_456_7e-7, 1e300, 0.1 + 0.2);
+    s.radii[1] = 5e-324;
+    s.phases[2] = 1;
+    s.phases[3] = 7;
+    let nb = s.bonds.len();
+    s.bond_fields = vec![
+        (
+            "young_modulus_pa".into(),
+            (0..nb).map(|k| 7.0e10 + k as f64 / 3.0).collect(),
+        ),
+        (
+            "radius_ratio".into(),
+            (0..nb).map(|k| (k as f64).sqrt() / 7.0).collect(),
+        ),
+    ];
+    s
+}
+
+fn write(s: &Sample) -> (String, String) {
+    let (mut e, mut b) = (Vec::new(), Vec::new());
+    write_csv(s, &mut e, &mut b).unwrap();
+    (String::from_utf8(e).unwrap(), String::from_utf8(b).unwrap())
+}
+
+#[test]
+fn csv_round_trip_is_bit_exact() {
+    let s = small();
+    let (e, b) = write(&s);
+    assert!(e.starts_with("id,x_m,y_m,z_m,radius_m,phase\n"));
+    assert!(b.starts_with("i,j,young_modulus_pa,radius_ratio\n"));
+    let t = read_csv(e.as_bytes(), b.as_bytes()).unwrap();
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let pos = |s: &Sample| {
+        s.positions
+            .iter()
+            .flat_map(|p| p.to_array())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&pos(&s)), bits(&pos(&t)));
+    assert_eq!(bits(&s.radii), bits(&t.radii));
+    assert_eq!(s.phases, t.phases);
+    assert_eq!(s.bonds, t.bonds);
+    assert_eq!(s.bond_fields.len(), t.bond_fields.len());
+    for ((na, va), (nb, vb)) in s.bond_fields.iter().zip(&t.bond_fields) {
+        assert_eq!(na, nb);
+        assert_eq!(bits(va), bits(vb));
+    }
+    // Container of a loaded sample: the spheres' bounding box.
+    let (lo, hi) = t.bounding_box();
+    assert_eq!(t.container, Container::Cuboid { min: lo, max: hi });
+    // Writing again gives the same bytes.
+    assert_eq!(write(&t), (e, b));
+}
+
+#[test]
+fn csv_accepts_unsorted_reordered_bonds() {
+    let e = "id,x_m,y_m,z_m,radius_m,phase\n0,0,0,0,1,0\n1,2,0,0,1,0\n2,0,2,0,1,1\n";
+    let b = "stress,j,i\n3.5,0,2\n1.5,1,0\n";
+    let s = read_csv(e.as_bytes(), b.as_bytes()).unwrap();
+    assert_eq!(s.bonds, vec![Bond { i: 0, j: 1 }, Bond { i: 0, j: 2 }]);
+    assert_eq!(s.bond_fields, vec![("stress".to_string(), vec![1.5, 3.5])]);
+    assert_eq!(s.bond_class(1), BondClass::Interface);
+}
+
+fn csv_error(e: &str, b: &str) -> (usize, String) {
+    match read_csv(e.as_bytes(), b.as_bytes()) {
+        Err(DomainError::Csv { line, message }) => (line, message),
+        other => panic!("expected a CSV error, got {other:?}"),
+    }
+}
+
+#[test]
+fn csv_errors_name_line_and_column() {
+    let h = "id,x_m,y_m,z_m,radius_m,phase\n";
+    let ok_b = "i,j\n";
+    let (line, msg) = csv_error(&format!("{h}0,0,0,0,1,0\n1,0,abc,0,1,0\n"), ok_b);
+    assert_eq!(line, 3);
+    assert!(msg.contains("y_m") && msg.contains("abc"), "{msg}");
+    let (line, msg) = csv_error("id,x_m,y_m,z_m,phase\n0,0,0,0,0\n", ok_b);
+    assert_eq!(line, 1);
+    assert!(msg.contains("missing column `radius_m`"), "{msg}");
+    let (line, msg) = csv_error(&format!("{h}0,0,0,0,1\n"), ok_b);
+    assert_eq!(line, 2);
+    assert!(msg.contains("5 fields"), "{msg}");
+    let (line, msg) = csv_error(&format!("{h}0,0,0,0,-1,0\n"), ok_b);
+    assert_eq!(line, 2);
+    assert!(msg.contains("radius_m"), "{msg}");
+    let (line, _) = csv_error(&format!("{h}1,0,0,0,1,0\n"), ok_b);
+    assert_eq!(line, 2);
+    let (line, _) = csv_error("", ok_b);
+    assert_eq!(line, 1);
+    let e = format!("{h}0,0,0,0,1,0\n1,2,0,0,1,0\n");
+    let (line, msg) = csv_error(&e, "i,j\n0,1\n0,5\n");
+    assert_eq!(line, 3);
+    assert!(msg.contains("column `j`"), "{msg}");
+    let (line, msg) = csv_error(&e, "i,j\n0,1\n1,0\n");
+    assert_eq!(line, 3);
+    assert!(msg.contains("duplicate"), "{msg}");
+    let (line, _) = csv_error(&e, "i,j\n1,1\n");
+    assert_eq!(line, 2);
+    let (line, msg) = csv_error(&e, "i,k\n0,1\n");
+    assert_eq!(line, 1);
+    assert!(msg.contains("missing column `j`"), "{msg}");
+    let (line, msg) = csv_error(&e, "i,j,stress\n0,1,x\n");
+    assert_eq!(line, 2);
+    assert!(msg.contains("stress"), "{msg}");
+}
+
+#[test]
+fn vtp_has_points_lines_and_fields() {
+    let s = small();
+    let broken: Vec<f64> = (0..s.bonds.len()).map(|k| (k % 2) as f64).collect();
+    let mut out = Vec::new();
+    write_vtp(&s, &[("broken", &broken)], &mut out).unwrap();
+    let x = String::from_utf8(out).unwrap();
+    assert!(x.contains(&format!(
+        r#"NumberOfPoints="{}" NumberOfVerts="0" NumberOfLines="{}""#,
+        s.len(),
+        s.bonds.len()
+    )));
+    for name in [
+        "radius",
+        "phase",
+        "class",
+        "broken",
+        "connectivity",
+        "offsets",
+    ] {
+        assert!(x.contains(&format!(r#"Name="{name}""#)), "missing {name}");
+    }
+    assert_eq!(
+        x.matches("<DataArray").count(),
+        x.matches("</DataArray>").count()
+    );
+    // Connectivity block lists exactly the bonds.
+    let conn = x
+        .split(r#"Name="connectivity" format="ascii">"#)
+        .nth(1)
+        .unwrap();
+    let conn = conn.split("</DataArray>").next().unwrap();
+    let ids: Vec<u32> = conn
+        .split_whitespace()
+        .map(|t| t.parse().unwrap())
+        .collect();
+    let expect: Vec<u32> = s.bonds.iter().flat_map(|b| [b.i, b.j]).collect();
+    assert_eq!(ids, expect);
+    // Wrong field length is an error, not a panic.
+    let err = write_vtp(&s, &[("broken", &broken[1..])], Vec::new());
+    assert!(matches!(err, Err(DomainError::InvalidCount { .. })));
+}
