@@ -31,7 +31,10 @@ use std::path::PathBuf;
 pub mod bounds;
 pub mod calibration;
 pub mod config;
+pub mod experiment;
+pub mod fraction;
 pub mod law_file;
+pub mod plot;
 pub mod run;
 pub mod samples;
 pub mod store;
@@ -41,7 +44,7 @@ pub mod validation;
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// The experiment kinds an experiment file can name.
-pub const KINDS: [&str; 2] = ["calibration", "validation"];
+pub const KINDS: [&str; 3] = ["calibration", "validation", "volume_fraction"];
 
 /// What can go wrong in an experiment.
 #[derive(Debug, thiserror::Error)]

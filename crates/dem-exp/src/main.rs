@@ -1,2 +1,160 @@
-//! The `dem` command line.
-fn main() {}
+//! The `dem` command line: a thin shell over the dem-exp library.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use dem_exp::ExpError;
+use dem_exp::run::RunOptions;
+use dem_exp::store::Shard;
+
+#[derive(Parser)]
+#[command(name = "dem", version, about = "Quantitative DEM of brittle heterogeneous materials: calibrate, cool, test.")]
+struct Cli {
+    /// No progress bars (for scripts).
+    #[arg(long, global = true)]
+    quiet: bool,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run an experiment file.
+    ///
+    /// Example: dem run configs/calibration.toml --out results/calibration --resume
+    Run {
+        /// The experiment file (TOML).
+        experiment: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "results/run")]
+        out: PathBuf,
+        /// Skip cases already finished in the output folder.
+        #[arg(long)]
+        resume: bool,
+        /// Run only slice I of N of a sweep (1-based), e.g. --shard 2/8 in a job array.
+        #[arg(long, value_parser = Shard::parse)]
+        shard: Option<Shard>,
+        /// Smaller samples, same pipeline.
+        #[arg(long)]
+        quick: bool,
+        /// Calibration law file for validation experiments (overrides the file's `law`).
+        #[arg(long)]
+        law: Option<PathBuf>,
+    },
+    /// Merge the output folders of shards into one, then finish the experiment there.
+    ///
+    /// Example: dem merge configs/calibration.toml --out results/all results/shard1 results/shard2
+    Merge {
+        /// The experiment file the shards ran.
+        experiment: PathBuf,
+        /// Merged output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// The shards' output folders.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+    },
+    /// Hashin–Shtrikman bounds of a two-phase isotropic composite.
+    ///
+    /// Example: dem bounds --matrix 72,0.23 --inclusion 340,0.24 --fraction 0.15,0.30,0.45
+    Bounds {
+        /// Matrix E (GPa) and ν, comma-separated.
+        #[arg(long, value_delimiter = ',', num_args = 2)]
+        matrix: Vec<f64>,
+        /// Inclusion E (GPa) and ν, comma-separated.
+        #[arg(long, value_delimiter = ',', num_args = 2)]
+        inclusion: Vec<f64>,
+        /// Inclusion volume fractions.
+        #[arg(long, value_delimiter = ',', default_value = "0,0.15,0.30,0.45")]
+        fraction: Vec<f64>,
+    },
+    /// Invert a calibration law: E_M, ν_M, cn → r_m, E_m.
+    ///
+    /// Example: dem inverse results/reproduce/calibration_law.toml --young-modulus-gpa 72 --poisson-ratio 0.23 --cn 6
+    Inverse {
+        /// The law file.
+        law: PathBuf,
+        /// Target E_M, GPa.
+        #[arg(long)]
+        young_modulus_gpa: f64,
+        /// Target ν_M.
+        #[arg(long)]
+        poisson_ratio: f64,
+        /// Coordination number.
+        #[arg(long)]
+        cn: f64,
+        /// Allow extrapolation beyond the fitted range (with a warning).
+        #[arg(long)]
+        extrapolate: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    if let Some(n) = cli.threads
+        && let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global()
+    {
+        eprintln!("error: cannot start {n} threads: {e}");
+        return ExitCode::FAILURE;
+    }
+    match execute(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn execute(cli: Cli) -> Result<(), ExpError> {
+    match cli.command {
+        Command::Run { experiment, out, resume, shard, quick, law } => {
+            let options = RunOptions { out, resume, shard: shard.unwrap_or(Shard::ALL), quiet: cli.quiet, quick };
+            let summary = dem_exp::experiment::run_file(&experiment, &options, law.as_deref())?;
+            println!("{summary}");
+            Ok(())
+        }
+        Command::Merge { experiment, out, shards } => {
+            let store = dem_exp::store::CaseStore::new(&out);
+            let mut n = 0;
+            for s in &shards {
+                n += store.absorb(s)?;
+            }
+            eprintln!("merged {n} case files from {} shards into {}", shards.len(), out.display());
+            let options = RunOptions { out, resume: true, shard: Shard::ALL, quiet: cli.quiet, quick: false };
+            let summary = dem_exp::experiment::run_file(&experiment, &options, None)?;
+            println!("{summary}");
+            Ok(())
+        }
+        Command::Bounds { matrix, inclusion, fraction } => {
+            use dem_exp::bounds::{Isotropic, hashin_shtrikman};
+            let m = Isotropic { young_modulus: matrix[0] * 1e9, poisson_ratio: matrix[1] };
+            let i = Isotropic { young_modulus: inclusion[0] * 1e9, poisson_ratio: inclusion[1] };
+            println!("fraction,K_lower_gpa,K_upper_gpa,G_lower_gpa,G_upper_gpa,E_lower_gpa,E_upper_gpa,nu_lower,nu_upper");
+            for f in fraction {
+                if !(0.0..=1.0).contains(&f) {
+                    return Err(ExpError::Invalid { path: PathBuf::from("<command line>"), line: None, key: "fraction".into(), message: format!("volume fraction {f} must lie in [0, 1]") });
+                }
+                let b = hashin_shtrikman(m, i, f);
+                println!(
+                    "{f},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+                    b.bulk[0] / 1e9, b.bulk[1] / 1e9, b.shear[0] / 1e9, b.shear[1] / 1e9, b.lower.young_modulus / 1e9, b.upper.young_modulus / 1e9, b.lower.poisson_ratio, b.upper.poisson_ratio
+                );
+            }
+            Ok(())
+        }
+        Command::Inverse { law, young_modulus_gpa, poisson_ratio, cn, extrapolate } => {
+            let law = dem_exp::law_file::read(&law)?;
+            let p = law.inverse(young_modulus_gpa * 1e9, poisson_ratio, cn, extrapolate)?;
+            for w in &p.warnings {
+                eprintln!("warning: {w}");
+            }
+            println!("r_m = {:.6}\nE_m = {:.4} GPa", p.radius_ratio, p.micro_young_modulus / 1e9);
+            Ok(())
+        }
+    }
+}

@@ -4,13 +4,13 @@ use std::path::Path;
 
 use dem_domain::{BondingParams, ContainerShape, PackingParams, RadiusDistribution, Sample};
 use glam::DVec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::ExpError;
 use crate::config::{SampleConfig, Source};
 
 /// What was made, for summaries.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SampleInfo {
     /// Packing seed.
     pub seed: u64,

@@ -50,11 +50,13 @@
 pub mod cg;
 mod model;
 pub mod par;
+pub mod sequential;
 pub mod sparse;
 mod tensile;
 
 pub use cg::{CgParams, CgReport};
 pub use model::{BondedModel, InterfaceRule, face_sets};
+pub use sequential::{BrokenBond, CoolingParams, CoolingResult, StrengthResult, cool_sequentially, tensile_strength_sequentially, virial_stress};
 pub use tensile::{FaceSets, TensileProtocol, TensileResult, TensileTest};
 
 /// What can go wrong in a solve.

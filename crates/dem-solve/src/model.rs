@@ -98,6 +98,11 @@ impl BondedModel {
     /// Connected components of the bond graph: a component id per element, and the number
     /// of components. Ids are numbered by their smallest element, so they are deterministic.
     pub fn components(&self) -> (Vec<u32>, usize) {
+        self.active_components(None)
+    }
+
+    /// [`BondedModel::components`] counting only the bonds with `active[b]` (unbroken).
+    pub fn active_components(&self, active: Option<&[bool]>) -> (Vec<u32>, usize) {
         let n = self.len();
         let mut parent: Vec<u32> = (0..n as u32).collect();
         fn find(parent: &mut [u32], mut i: u32) -> u32 {
@@ -108,7 +113,10 @@ impl BondedModel {
             }
             i
         }
-        for &[a, b] in &self.ends {
+        for (bond, &[a, b]) in self.ends.iter().enumerate() {
+            if active.is_some_and(|m| !m[bond]) {
+                continue;
+            }
             let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
             if ra != rb {
                 let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
@@ -165,7 +173,8 @@ impl BondedModel {
         let ends: Vec<[u32; 2]> = sample.bonds.iter().map(|b| [b.i, b.j]).collect();
         let material = |e: u32| phases[sample.phases[e as usize] as usize];
         let pair = |b: usize| -> [BeamMaterial; 2] {
-            let [i, j] = ends[b];
+            let bond = sample.bonds[b];
+            let (i, j) = (bond.i, bond.j);
             let (mi, mj) = (material(i), material(j));
             if sample.phases[i as usize] == sample.phases[j as usize] {
                 return [mi, mj];

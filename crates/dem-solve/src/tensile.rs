@@ -105,6 +105,11 @@ pub struct TensileResult {
 impl TensileTest {
     /// Runs the test on `model` with boundary sets `faces`.
     pub fn run(&self, model: &BondedModel, faces: &FaceSets) -> Result<TensileResult, SolveError> {
+        self.run_with_bonds(model, faces, None)
+    }
+
+    /// Runs the test with only the bonds `active[b] == true` (a damaged, frozen sample).
+    pub fn run_with_bonds(&self, model: &BondedModel, faces: &FaceSets, bond_active: Option<&[bool]>) -> Result<TensileResult, SolveError> {
         let start = Instant::now();
         if self.axis > 2 {
             return Err(SolveError::InvalidSetup(format!(
@@ -127,7 +132,7 @@ impl TensileTest {
         }
 
         // Keep the bond-graph components that reach both end faces.
-        let (component, count) = model.components();
+        let (component, count) = model.active_components(bond_active);
         let mut touches = vec![[false; 2]; count];
         for (side, face) in [lo_face, hi_face].into_iter().enumerate() {
             for &e in face {
@@ -172,7 +177,8 @@ impl TensileTest {
             self.pin_rigid_modes(model, lo_face, &component, &kept, &mut fixed);
         }
 
-        let k = BlockMatrix::beam_stiffness(model);
+        let mut k = BlockMatrix::zeros(crate::sparse::BlockPattern::new(n, &model.ends));
+        k.refill(model, bond_active);
         let f = vec![0.0; 6 * n];
         let solve = cg::solve(&k, &fixed, &f, &mut u, &self.cg)?;
 

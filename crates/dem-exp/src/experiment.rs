@@ -1,0 +1,95 @@
+//! Running an experiment file: dispatch on `kind`, validate, run, write the summary.
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::ExpError;
+use crate::calibration::CalibrationExperiment;
+use crate::config::{Source, experiment_kind};
+use crate::run::RunOptions;
+use crate::store::{write_atomic, write_json};
+use crate::validation::ValidationExperiment;
+
+/// Elements per sample in quick mode: the pipeline runs end to end in seconds.
+pub const QUICK_ELEMENTS: usize = 700;
+
+/// Writes `summary.json`: what ran (the fully resolved config), with which code, and what
+/// came out.
+fn write_summary<C: Serialize, R: Serialize>(options: &RunOptions, path: &Path, kind: &str, config: &C, result: &R) -> Result<(), ExpError> {
+    let value = serde_json::json!({
+        "kind": kind,
+        "version": crate::VERSION,
+        "experiment_file": path.display().to_string(),
+        "quick": options.quick,
+        "shard": format!("{}/{}", options.shard.index + 1, options.shard.count),
+        "config": config,
+        "result": result,
+    });
+    write_json(&options.out.join("summary.json"), &value)
+}
+
+/// Runs the experiment in `path` into `options.out`; returns a one-paragraph summary.
+pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result<String, ExpError> {
+    let source = Source::read(path)?;
+    let kind = experiment_kind(&source)?;
+    std::fs::create_dir_all(&options.out).map_err(|e| ExpError::Io { path: options.out.clone(), message: e.to_string() })?;
+    write_atomic(&options.out.join("experiment.toml"), source.text.as_bytes())?;
+    match kind.as_str() {
+        "calibration" => {
+            let mut exp: CalibrationExperiment = source.parse()?;
+            exp.validate(&source)?;
+            if options.quick {
+                exp.sample.elements = exp.sample.elements.min(QUICK_ELEMENTS);
+                exp.sweep.samples = 1;
+                exp.sweep.young_modulus_gpa.truncate(2);
+            }
+            let out = exp.run(&source, options)?;
+            write_summary(options, path, &kind, &exp, &out)?;
+            Ok(match &out.law {
+                Some(_) => {
+                    let c = &out.fits.as_ref().expect("fits with the law").criteria;
+                    format!(
+                        "calibration: {} tensile tests; law written to {}; f1 min R² {:.5}, max residual {:.3} %; f2 min R² {:.5}, max residual {:.3} %; E_M ∝ E_m to {:.2e}",
+                        out.tests,
+                        options.out.join("calibration_law.toml").display(),
+                        c.f1.min_r_squared,
+                        100.0 * c.f1.max_rel_residual,
+                        c.f2.min_r_squared,
+                        100.0 * c.f2.max_rel_residual,
+                        out.linearity_deviation
+                    )
+                }
+                None => format!("calibration shard {}/{}: {} tensile tests stored; merge the shards to fit the law", options.shard.index + 1, options.shard.count, out.tests),
+            })
+        }
+        "validation" => {
+            let mut exp: ValidationExperiment = source.parse()?;
+            exp.validate(&source)?;
+            if options.quick {
+                exp.sample.elements = exp.sample.elements.min(QUICK_ELEMENTS);
+                exp.samples = 1;
+            }
+            let out = exp.run(&source, options, law)?;
+            write_summary(options, path, &kind, &exp, &out)?;
+            Ok(format!("validation: {} rows, largest residual {:.3} %", out.rows.len(), out.max_residual_pct))
+        }
+        "volume_fraction" => {
+            let mut exp: crate::fraction::FractionExperiment = source.parse()?;
+            exp.validate(&source)?;
+            if options.quick {
+                // Same box, an eighth of the elements: the pipeline, not the resolution.
+                exp.sample.elements /= 8;
+                exp.sample.element_radius_mm *= 2.0;
+                exp.samples = exp.samples.min(2);
+                exp.strength.elements = exp.strength.elements.min(800);
+            }
+            let out = exp.run(&source, options, law)?;
+            write_summary(options, path, &kind, &exp, &out)?;
+            let rows: Vec<String> = out.rows.iter().map(|r| format!("f = {:.3}: E {:.1} → {:.1} GPa (HS⁻ {:.1})", r.fraction_actual, r.e_no_cracks_gpa, r.e_cracks_gpa, r.e_hs_lower_gpa)).collect();
+            Ok(format!("volume fraction study: {}", rows.join("; ")))
+        }
+        other => Err(source.invalid("kind", format!("unknown experiment kind \"{other}\": one of {}", crate::KINDS.join(", ")))),
+    }
+}
+

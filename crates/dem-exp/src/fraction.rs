@@ -1,0 +1,503 @@
+//! The volume-fraction study (the paper's Fig. 7): two-phase samples cooled with brittle
+//! bond failure, frozen, tensile-tested, against the Hashin–Shtrikman bounds.
+//!
+//! Per phase, (E_m, r_m) come from the calibration law at the sample's cn, α_m = α_M (eq. 1),
+//! and the bond strength σ_μf from the phase's tensile strength σ_Mf through a tensile test
+//! to failure (σ_Mf is proportional to σ_μf, so one test with unit strength gives the factor).
+//! Each (fraction, sample) case: pack, place inclusions, bond, test undamaged (E "without
+//! cracks"), cool sequentially linearly from the start to the end temperature, test the
+//! frozen damaged sample (E "with cracks").
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use dem_beam::{BeamMaterial, FailureCriterion};
+use dem_domain::InclusionParams;
+use dem_solve::sequential::{free_thermal_response, linear_bond_load};
+use dem_solve::{BondedModel, CoolingParams, InterfaceRule, cool_sequentially, face_sets, tensile_strength_sequentially};
+use serde::{Deserialize, Serialize};
+
+use crate::ExpError;
+use crate::bounds::{Isotropic, hashin_shtrikman};
+use crate::config::{MaterialConfig, SampleConfig, Source, TestConfig, check_cn};
+use crate::plot::{Chart, Mark, Series};
+use crate::run::{RunOptions, StageTime, Stopwatch, run_cases};
+use crate::samples;
+use crate::store::{CaseStore, write_atomic};
+
+/// A volume-fraction experiment file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FractionExperiment {
+    /// "volume_fraction".
+    pub kind: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// The calibration law, relative to this file (`--law` overrides it).
+    pub law: PathBuf,
+    /// Inclusion volume fractions (0 gives the matrix alone).
+    pub fractions: Vec<f64>,
+    /// Random samples per fraction.
+    #[serde(default = "three")]
+    pub samples: usize,
+    /// Coordination number of every sample.
+    pub coordination: f64,
+    /// Interface bonds: "series" (default), "weaker_phase" or "mean".
+    #[serde(default = "series")]
+    pub interface: String,
+    /// Measured E against fraction, CSV `fraction,young_modulus_gpa[,std_gpa]`, relative to
+    /// this file. None: the figure says no experimental data was given.
+    #[serde(default)]
+    pub experimental_csv: Option<PathBuf>,
+    /// The samples.
+    #[serde(default)]
+    pub sample: SampleConfig,
+    /// The inclusions.
+    pub inclusion: InclusionConfig,
+    /// The temperature history.
+    pub cooling: CoolingConfig,
+    /// The strength calibration.
+    #[serde(default)]
+    pub strength: StrengthConfig,
+    /// The tensile test (the law's protocol).
+    #[serde(default)]
+    pub test: TestConfig,
+    /// Exactly two: the matrix (phase 0) then the inclusion (phase 1).
+    pub material: Vec<MaterialConfig>,
+}
+
+fn three() -> usize {
+    3
+}
+fn series() -> String {
+    "series".into()
+}
+
+/// Inclusion settings.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InclusionConfig {
+    /// Inclusion diameter, µm.
+    pub diameter_um: f64,
+}
+
+/// The temperature history: uniform, from the stress-free start to the end.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoolingConfig {
+    /// Stress-free temperature (the glass transition), °C.
+    pub start_temperature_c: f64,
+    /// Final temperature, °C (above the start: heating).
+    pub end_temperature_c: f64,
+    /// Relative failure-load window of one event of the sequentially linear solver.
+    #[serde(default = "default_window")]
+    pub window: f64,
+}
+
+fn default_window() -> f64 {
+    0.002
+}
+
+/// The tensile-strength calibration.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StrengthConfig {
+    /// Elements of the one-phase strength sample.
+    #[serde(default = "strength_elements")]
+    pub elements: usize,
+    /// Relative event window.
+    #[serde(default = "strength_window")]
+    pub window: f64,
+}
+
+fn strength_elements() -> usize {
+    3000
+}
+fn strength_window() -> f64 {
+    0.01
+}
+
+impl Default for StrengthConfig {
+    fn default() -> Self {
+        Self { elements: strength_elements(), window: strength_window() }
+    }
+}
+
+/// Strength calibration of one phase.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PhaseCalibration {
+    /// Phase name.
+    pub name: String,
+    /// Beam E_m, GPa.
+    pub e_m_gpa: f64,
+    /// r_m.
+    pub r_m: f64,
+    /// Macroscopic strength of the phase's sample with unit bond strength (ratio σ_M/σ_μf).
+    pub strength_ratio: f64,
+    /// Calibrated bond strength σ_μf, MPa.
+    pub bond_strength_mpa: f64,
+    /// CTE, 1/K.
+    pub cte_per_k: f64,
+}
+
+/// One (fraction, sample) case.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct FractionCase {
+    /// Target inclusion fraction.
+    pub fraction_target: f64,
+    /// Achieved fraction (element volumes).
+    pub fraction_actual: f64,
+    /// Sample index.
+    pub sample: u32,
+    /// Elements.
+    pub elements: usize,
+    /// Inclusions placed.
+    pub inclusions: usize,
+    /// Bonds by class (matrix, inclusion, interface).
+    pub bonds_by_class: [usize; 3],
+    /// Broken bonds by class.
+    pub broken_by_class: [usize; 3],
+    /// Temperature of the first break, °C (None: no damage).
+    pub onset_temperature_c: Option<f64>,
+    /// (temperature °C, cumulative broken matrix, inclusion, interface) at each event.
+    pub damage_history: Vec<(f64, [usize; 3])>,
+    /// Mean radial and hoop virial stress of matrix elements in the shell a < r < 1.5a
+    /// around the inclusions at the end temperature without failure, MPa.
+    pub shell_stress_mpa: Option<[f64; 2]>,
+    /// E undamaged, GPa.
+    pub e_no_cracks_gpa: f64,
+    /// ν undamaged.
+    pub nu_no_cracks: f64,
+    /// E after cooling, GPa.
+    pub e_cracks_gpa: f64,
+    /// ν after cooling.
+    pub nu_cracks: f64,
+    /// Solves of the cooling.
+    pub cooling_solves: usize,
+    /// Wall time, s.
+    pub wall_s: f64,
+}
+
+/// One row of fig7.csv.
+#[derive(Clone, Debug, Serialize)]
+pub struct Fig7Row {
+    /// Target fraction.
+    pub fraction_target: f64,
+    /// Mean achieved fraction.
+    pub fraction_actual: f64,
+    /// HS lower bound E, GPa.
+    pub e_hs_lower_gpa: f64,
+    /// HS upper bound E, GPa.
+    pub e_hs_upper_gpa: f64,
+    /// Mean E undamaged, GPa.
+    pub e_no_cracks_gpa: f64,
+    /// Its standard deviation.
+    pub e_no_cracks_std_gpa: f64,
+    /// Mean E damaged, GPa.
+    pub e_cracks_gpa: f64,
+    /// Its standard deviation.
+    pub e_cracks_std_gpa: f64,
+    /// Broken bonds over all bonds.
+    pub broken_bond_fraction: f64,
+    /// Wall time of the fraction's cases, s.
+    pub wall_s: f64,
+}
+
+/// What the study produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct FractionOutcome {
+    /// Per-phase calibration.
+    pub phases: Vec<PhaseCalibration>,
+    /// The figure's rows.
+    pub rows: Vec<Fig7Row>,
+    /// Every case.
+    pub cases: Vec<FractionCase>,
+    /// Whether experimental data was given.
+    pub experimental_points: usize,
+    /// Stage times.
+    pub stages: Vec<StageTime>,
+}
+
+impl FractionExperiment {
+    /// Checks the file's values.
+    pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
+        self.sample.validate(source, "sample")?;
+        self.test.resolve(source, "test")?;
+        check_cn(source, "coordination", self.coordination)?;
+        if self.material.len() != 2 {
+            return Err(source.invalid("material", format!("{} materials given: the study needs exactly two, the matrix then the inclusion", self.material.len())));
+        }
+        for (k, m) in self.material.iter().enumerate() {
+            m.validate(source, &format!("material.{k}"))?;
+            if m.thermal_expansion_per_k.is_none() {
+                return Err(source.invalid(&format!("material.{k}"), format!("{}: a temperature schedule needs thermal_expansion_per_k", m.name)));
+            }
+            if m.tensile_strength_mpa.is_none() {
+                return Err(source.invalid(&format!("material.{k}"), format!("{}: brittle failure needs tensile_strength_mpa", m.name)));
+            }
+        }
+        if let Some(f) = self.fractions.iter().find(|f| !(0.0..=0.6).contains(*f)) {
+            return Err(source.invalid("fractions", format!("inclusion fraction {f} cannot be placed: use 0 to 0.6")));
+        }
+        if !(self.inclusion.diameter_um.is_finite() && self.inclusion.diameter_um > 0.0) {
+            return Err(source.invalid("inclusion.diameter_um", "the inclusion diameter must be > 0 µm"));
+        }
+        if self.cooling.start_temperature_c == self.cooling.end_temperature_c {
+            return Err(source.invalid("cooling.end_temperature_c", "end temperature equals the start: nothing to cool"));
+        }
+        if !(self.cooling.window >= 0.0 && self.cooling.window < 0.1) {
+            return Err(source.invalid("cooling.window", "window must lie in [0, 0.1)"));
+        }
+        self.interface_rule(source)?;
+        if self.samples == 0 {
+            return Err(source.invalid("samples", "need at least one sample per fraction"));
+        }
+        Ok(())
+    }
+
+    fn interface_rule(&self, source: &Source) -> Result<InterfaceRule, ExpError> {
+        match self.interface.as_str() {
+            "series" => Ok(InterfaceRule::Series),
+            "weaker_phase" => Ok(InterfaceRule::WeakerPhase),
+            "mean" => Ok(InterfaceRule::Mean),
+            other => Err(source.invalid("interface", format!("unknown interface rule \"{other}\": use \"series\", \"weaker_phase\" or \"mean\""))),
+        }
+    }
+
+    /// Runs the study.
+    pub fn run(&self, source: &Source, options: &RunOptions, law_path: Option<&Path>) -> Result<FractionOutcome, ExpError> {
+        let clock = Stopwatch::start();
+        let base = source.path.parent().unwrap_or(Path::new("."));
+        let law = crate::law_file::read(&law_path.map(Path::to_path_buf).unwrap_or_else(|| base.join(&self.law)))?;
+        let test = self.test.resolve(source, "test")?;
+        let rule = self.interface_rule(source)?;
+        let criterion = FailureCriterion::MaxNormalStress;
+        let cn = self.coordination;
+        let experimental = match &self.experimental_csv {
+            Some(p) => read_experimental(&base.join(p))?,
+            None => vec![],
+        };
+
+        // Phase calibration: (E_m, r_m) from the law, σ_μf from a test to failure.
+        let store = CaseStore::new(&options.out);
+        let mut phases = vec![];
+        for (k, m) in self.material.iter().enumerate() {
+            let id = format!("strength_{}", m.name);
+            if let Some(p) = options.resume.then(|| store.load::<PhaseCalibration>(&id)).flatten() {
+                phases.push(p);
+                continue;
+            }
+            let micro = law.inverse(m.young_modulus_gpa * 1e9, m.poisson_ratio, cn, false).map_err(|e| source.invalid(&format!("material.{k}"), format!("{}: {e}", m.name)))?;
+            let cfg = SampleConfig { elements: self.strength.elements, ..self.sample.clone() };
+            let mut sample = samples::pack(&cfg, 500 + k as u64)?;
+            samples::bond(&mut sample, cn, cfg.seed + 500)?;
+            let unit = BeamMaterial { strength: 1.0, ..BeamMaterial::elastic(micro.micro_young_modulus, micro.radius_ratio) };
+            let model = BondedModel::from_sample(&sample, &[unit], rule)?;
+            let s = tensile_strength_sequentially(&model, &face_sets(&sample), &test, criterion, self.strength.window, 0.7, 5000)?;
+            let strength_ratio = s.peak_stress;
+            let p = PhaseCalibration {
+                name: m.name.clone(),
+                e_m_gpa: micro.micro_young_modulus / 1e9,
+                r_m: micro.radius_ratio,
+                strength_ratio,
+                bond_strength_mpa: m.tensile_strength_mpa.expect("validated") / strength_ratio,
+                cte_per_k: m.thermal_expansion_per_k.expect("validated"),
+            };
+            store.save(&id, &p)?;
+            phases.push(p);
+        }
+        let materials: Vec<BeamMaterial> = phases
+            .iter()
+            .map(|p| BeamMaterial { thermal_expansion: p.cte_per_k, strength: p.bond_strength_mpa * 1e6, ..BeamMaterial::elastic(p.e_m_gpa * 1e9, p.r_m) })
+            .collect();
+        let mut stages = vec![clock.stage("strength calibration")];
+
+        let delta_t = self.cooling.end_temperature_c - self.cooling.start_temperature_c;
+        let cases: Vec<(f64, u32)> = self.fractions.iter().flat_map(|&f| (0..self.samples as u32).map(move |k| (f, k))).collect();
+        let (results, _) = run_cases(
+            options,
+            &cases,
+            |&(f, k)| format!("fraction{:.3}_sample{k}", f),
+            |&(f, k)| -> Result<FractionCase, ExpError> {
+                let start = Instant::now();
+                let mut sample = samples::pack(&self.sample, k as u64)?;
+                let mut inclusions = 0;
+                if f > 0.0 {
+                    let report = dem_domain::place_inclusions(&mut sample, &InclusionParams { diameter_m: self.inclusion.diameter_um * 1e-6, volume_fraction: f, seed: self.sample.seed + 7919 * k as u64, ..Default::default() })?;
+                    inclusions = report.n_inclusions;
+                }
+                samples::bond(&mut sample, cn, self.sample.seed + k as u64)?;
+                let model = BondedModel::from_sample(&sample, &materials, rule)?;
+                let faces = face_sets(&sample);
+                let class: Vec<usize> = (0..sample.bonds.len()).map(|b| sample.bond_class(b).code() as usize).collect();
+                let mut bonds_by_class = [0; 3];
+                class.iter().for_each(|&c| bonds_by_class[c] += 1);
+                let undamaged = test.run(&model, &faces)?;
+                let shell_stress_mpa = if sample.inclusions.is_empty() { None } else { Some(shell_stress(&model, &sample, delta_t, &self.test)?) };
+                let cooling = cool_sequentially(&model, &CoolingParams { delta_t, criterion, window: self.cooling.window, ..Default::default() })?;
+                let mut broken_by_class = [0; 3];
+                let mut damage_history = vec![];
+                for b in &cooling.broken {
+                    broken_by_class[class[b.bond]] += 1;
+                    let t = self.cooling.start_temperature_c + b.delta_t;
+                    match damage_history.last_mut() {
+                        Some((tl, counts)) if *tl == t => *counts = broken_by_class,
+                        _ => damage_history.push((t, broken_by_class)),
+                    }
+                }
+                let damaged = test.run_with_bonds(&model, &faces, Some(&cooling.active))?;
+                Ok(FractionCase {
+                    fraction_target: f,
+                    fraction_actual: sample.phase_volume_fraction(1),
+                    sample: k,
+                    elements: sample.len(),
+                    inclusions,
+                    bonds_by_class,
+                    broken_by_class,
+                    onset_temperature_c: cooling.broken.first().map(|b| self.cooling.start_temperature_c + b.delta_t),
+                    damage_history,
+                    shell_stress_mpa,
+                    e_no_cracks_gpa: undamaged.young_modulus / 1e9,
+                    nu_no_cracks: undamaged.poisson_ratio,
+                    e_cracks_gpa: damaged.young_modulus / 1e9,
+                    nu_cracks: damaged.poisson_ratio,
+                    cooling_solves: cooling.solves,
+                    wall_s: start.elapsed().as_secs_f64(),
+                })
+            },
+            "fig. 7 cases",
+        )?;
+        stages.push(clock.stage("cooling and tests"));
+        let cases: Vec<FractionCase> = results.into_iter().flatten().collect();
+        let [m, i] = [&self.material[0], &self.material[1]];
+        let (mi, ii) = (Isotropic { young_modulus: m.young_modulus_gpa * 1e9, poisson_ratio: m.poisson_ratio }, Isotropic { young_modulus: i.young_modulus_gpa * 1e9, poisson_ratio: i.poisson_ratio });
+        let mut rows = vec![];
+        for &f in &self.fractions {
+            let at: Vec<&FractionCase> = cases.iter().filter(|c| c.fraction_target == f).collect();
+            if at.is_empty() {
+                continue;
+            }
+            let stats = |v: Vec<f64>| {
+                let n = v.len() as f64;
+                let mean = v.iter().sum::<f64>() / n;
+                let var = if v.len() > 1 { v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
+                (mean, var.sqrt())
+            };
+            let (actual, _) = stats(at.iter().map(|c| c.fraction_actual).collect());
+            let hs = hashin_shtrikman(mi, ii, actual);
+            let (e0, s0) = stats(at.iter().map(|c| c.e_no_cracks_gpa).collect());
+            let (e1, s1) = stats(at.iter().map(|c| c.e_cracks_gpa).collect());
+            let broken: usize = at.iter().map(|c| c.broken_by_class.iter().sum::<usize>()).sum();
+            let bonds: usize = at.iter().map(|c| c.bonds_by_class.iter().sum::<usize>()).sum();
+            rows.push(Fig7Row {
+                fraction_target: f,
+                fraction_actual: actual,
+                e_hs_lower_gpa: hs.lower.young_modulus / 1e9,
+                e_hs_upper_gpa: hs.upper.young_modulus / 1e9,
+                e_no_cracks_gpa: e0,
+                e_no_cracks_std_gpa: s0,
+                e_cracks_gpa: e1,
+                e_cracks_std_gpa: s1,
+                broken_bond_fraction: broken as f64 / bonds as f64,
+                wall_s: at.iter().map(|c| c.wall_s).sum(),
+            });
+        }
+        write_outputs(&options.out, &rows, &cases, &experimental, mi, ii)?;
+        stages.push(clock.stage("figure"));
+        Ok(FractionOutcome { phases, rows, cases, experimental_points: experimental.len(), stages })
+    }
+}
+
+/// Mean radial and hoop virial stress (MPa) of matrix elements in the shells a < r < 1.5 a
+/// around the inclusions, after the full temperature change with failure off (linear).
+fn shell_stress(model: &BondedModel, sample: &dem_domain::Sample, delta_t: f64, test: &TestConfig) -> Result<[f64; 2], ExpError> {
+    let pattern = dem_solve::sparse::BlockPattern::new(model.len(), &model.ends);
+    let mut k = dem_solve::sparse::BlockMatrix::zeros(pattern);
+    k.refill(model, None);
+    let mut u = vec![];
+    free_thermal_response(model, &k, None, delta_t, &mut u, &dem_solve::CgParams { tolerance: test.cg_tolerance, ..Default::default() })?;
+    let loads: Vec<Option<dem_beam::BondLoad>> = (0..model.ends.len())
+        .map(|b| {
+            let [i, j] = model.ends[b];
+            let kb = model.beams[b].stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0);
+            Some(linear_bond_load(model, b, &kb, &u, delta_t))
+        })
+        .collect();
+    let stress = dem_solve::virial_stress(model, &loads, sample.packing_fraction());
+    let (mut rr, mut tt, mut n) = (0.0, 0.0, 0usize);
+    for e in 0..model.len() {
+        if sample.phases[e] != 0 {
+            continue;
+        }
+        let p = model.positions[e];
+        let Some(inc) = sample.inclusions.iter().min_by(|a, b| (p.distance(a.center) / a.radius).total_cmp(&(p.distance(b.center) / b.radius))) else { continue };
+        let r = p.distance(inc.center);
+        if r <= inc.radius || r >= 1.5 * inc.radius {
+            continue;
+        }
+        let radial = (p - inc.center) / r;
+        let s = stress[e];
+        let srr: f64 = (0..3).flat_map(|a| (0..3).map(move |c| (a, c))).map(|(a, c)| radial[a] * s[a][c] * radial[c]).sum();
+        let trace = s[0][0] + s[1][1] + s[2][2];
+        rr += srr;
+        tt += 0.5 * (trace - srr);
+        n += 1;
+    }
+    Ok([rr / n.max(1) as f64 / 1e6, tt / n.max(1) as f64 / 1e6])
+}
+
+fn read_experimental(path: &Path) -> Result<Vec<(f64, f64, f64)>, ExpError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ExpError::Io { path: path.to_path_buf(), message: e.to_string() })?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let (_, header) = lines.next().ok_or_else(|| ExpError::Io { path: path.to_path_buf(), message: "empty file: expected a header fraction,young_modulus_gpa[,std_gpa]".into() })?;
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let col = |name: &str| cols.iter().position(|c| *c == name);
+    let (Some(fc), Some(ec)) = (col("fraction"), col("young_modulus_gpa")) else {
+        return Err(ExpError::Io { path: path.to_path_buf(), message: format!("line 1: missing column: need fraction and young_modulus_gpa (found {})", cols.join(",")) });
+    };
+    let sc = col("std_gpa");
+    let mut out = vec![];
+    for (n, line) in lines {
+        let v: Vec<&str> = line.split(',').map(str::trim).collect();
+        let num = |k: usize| -> Result<f64, ExpError> { v.get(k).and_then(|s| s.parse().ok()).ok_or_else(|| ExpError::Io { path: path.to_path_buf(), message: format!("line {}: column {} is not a number", n + 1, k + 1) }) };
+        out.push((num(fc)?, num(ec)?, sc.map(num).transpose()?.unwrap_or(0.0)));
+    }
+    Ok(out)
+}
+
+/// The Fig. 7 column names the reproduction promises.
+pub const FIG7_HEADER: &str = "fraction_target,fraction_actual,E_hs_lower_gpa,E_hs_upper_gpa,E_no_cracks_gpa,E_no_cracks_std_gpa,E_cracks_gpa,E_cracks_std_gpa,broken_bond_fraction,wall_s";
+
+fn write_outputs(out: &Path, rows: &[Fig7Row], cases: &[FractionCase], experimental: &[(f64, f64, f64)], m: Isotropic, i: Isotropic) -> Result<(), ExpError> {
+    let mut csv = format!("{FIG7_HEADER}\n");
+    for r in rows {
+        csv.push_str(&format!(
+            "{},{:.4},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.5},{:.2}\n",
+            r.fraction_target, r.fraction_actual, r.e_hs_lower_gpa, r.e_hs_upper_gpa, r.e_no_cracks_gpa, r.e_no_cracks_std_gpa, r.e_cracks_gpa, r.e_cracks_std_gpa, r.broken_bond_fraction, r.wall_s
+        ));
+    }
+    write_atomic(&out.join("fig7.csv"), csv.as_bytes())?;
+    let mut damage = String::from("fraction_target,sample,temperature_c,broken_matrix,broken_inclusion,broken_interface\n");
+    for c in cases {
+        for (t, [a, b, d]) in &c.damage_history {
+            damage.push_str(&format!("{},{},{t:.3},{a},{b},{d}\n", c.fraction_target, c.sample));
+        }
+    }
+    write_atomic(&out.join("damage_history.csv"), damage.as_bytes())?;
+
+    let hs = |lower: bool| (0..=60).map(|k| k as f64 / 100.0).map(move |f| { let b = hashin_shtrikman(m, i, f); (f, if lower { b.lower.young_modulus } else { b.upper.young_modulus } / 1e9) });
+    let mut series = vec![
+        Series::new("HS lower bound (Hv⁻)", Mark::Dashed, hs(true)),
+        Series::new("HS upper bound (Hv⁺)", Mark::Dashed, hs(false)),
+        Series { name: "DEM without cracks".into(), points: rows.iter().map(|r| (r.fraction_actual, r.e_no_cracks_gpa, r.e_no_cracks_std_gpa)).collect(), mark: Mark::ErrorBars, group: None },
+        Series { name: "DEM with cracks".into(), points: rows.iter().map(|r| (r.fraction_actual, r.e_cracks_gpa, r.e_cracks_std_gpa)).collect(), mark: Mark::ErrorBars, group: None },
+    ];
+    let note = if experimental.is_empty() {
+        Some("no experimental data given".to_string())
+    } else {
+        series.push(Series { name: "experimental".into(), points: experimental.to_vec(), mark: Mark::ErrorBars, group: None });
+        None
+    };
+    Chart { title: "Fig. 7 — Young's modulus against inclusion fraction".into(), x_label: "inclusion volume fraction".into(), y_label: "Young's modulus E (GPa)".into(), series, note }.save(&out.join("fig7"))
+}

@@ -1,0 +1,341 @@
+//! Sequentially linear damage: brittle bond failure without time integration.
+//!
+//! For a fixed set of unbroken bonds the frozen model is linear, so its response to a load
+//! that grows with one parameter λ (a uniform temperature change ΔT = s·λ, s = ±1 K) is λ
+//! times the response u₁ to the unit load. Every failure stress used here (dem-beam's
+//! `N/S + r|M|/I`, or its principal-stress variant) is positively homogeneous of degree one
+//! in the section resultants, so bond b reaches its strength at exactly λ_b = 1/ρ_b, with ρ_b
+//! its failure ratio under the unit load. The next failure is the smallest λ_b: break that
+//! bond (and any within a relative `window` of it: one solve per group), re-solve the unit
+//! problem warm-started on the damaged model, and go on until λ reaches the end of the
+//! schedule. A bond already over strength at the current λ breaks at once (a cascade at fixed
+//! load, as in a quasi-static explicit run).
+//!
+//! What this leaves out, by construction: inertia (it is the quasi-static limit), and
+//! contact between crack faces. Under cooling of glass around alumina the cracks open in
+//! the hoop direction, so contact matters little; the explicit solver has contacts and
+//! serves as the comparison.
+
+use std::time::Instant;
+
+use dem_beam::{BondLoad, FailureCriterion};
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::SolveError;
+use crate::cg::{self, CgParams, CgReport};
+use crate::model::BondedModel;
+use crate::sparse::{BlockMatrix, BlockPattern};
+
+/// The section resultants of bond `b` in the linear response `u` (6 DOFs per element:
+/// displacement then rotation) about the reference state, after a uniform ΔT.
+///
+/// From the bond's tangent stiffness at the reference: g = g₀(ΔT) − K_b u_b, then N = −F₂·x,
+/// twist = T₁·x and the bending end moments m_k = −(T_k)⊥ (dem-beam's force law at small
+/// rotations). Exactly linear in (u, ΔT).
+pub fn linear_bond_load(model: &BondedModel, b: usize, stiffness: &[[f64; 12]; 12], u: &[f64], delta_t: f64) -> BondLoad {
+    let [i, j] = model.ends[b];
+    let reference = [model.reference_pose(i), model.reference_pose(j)];
+    let beam = &model.beams[b];
+    let base = beam.load(reference, delta_t);
+    let mut ub = [0.0; 12];
+    ub[..6].copy_from_slice(&u[6 * i as usize..6 * i as usize + 6]);
+    ub[6..].copy_from_slice(&u[6 * j as usize..6 * j as usize + 6]);
+    let mut g = [0.0; 12];
+    for r in 0..12 {
+        g[r] = -(0..12).map(|c| stiffness[r][c] * ub[c]).sum::<f64>();
+    }
+    let v = |k: usize| DVec3::new(g[k], g[k + 1], g[k + 2]);
+    let force = [base.force[0] + v(0), base.force[1] + v(6)];
+    let torque = [base.torque[0] + v(3), base.torque[1] + v(9)];
+    let x = (reference[1].position - reference[0].position).normalize();
+    let perp = |t: DVec3| t - x * x.dot(t);
+    BondLoad {
+        force,
+        torque,
+        axial_force: -force[1].dot(x),
+        end_moments: [-perp(torque[0]), -perp(torque[1])],
+        twist_moment: torque[0].dot(x),
+        length: beam.reference_length(),
+    }
+}
+
+/// The generalised forces (6 per element) of the active bonds at the reference positions
+/// after a uniform temperature change `delta_t`: the thermal load vector.
+pub fn thermal_load(model: &BondedModel, active: Option<&[bool]>, delta_t: f64) -> Vec<f64> {
+    let n = model.len();
+    let loads: Vec<Option<BondLoad>> = (0..model.ends.len())
+        .into_par_iter()
+        .map(|b| {
+            if active.is_some_and(|a| !a[b]) {
+                return None;
+            }
+            let [i, j] = model.ends[b];
+            Some(model.beams[b].load([model.reference_pose(i), model.reference_pose(j)], delta_t))
+        })
+        .collect();
+    let mut f = vec![0.0; 6 * n];
+    for (b, load) in loads.iter().enumerate() {
+        if let Some(l) = load {
+            for (k, e) in model.ends[b].iter().enumerate() {
+                let d = 6 * *e as usize;
+                for c in 0..3 {
+                    f[d + c] += l.force[k][c];
+                    f[d + 3 + c] += l.torque[k][c];
+                }
+            }
+        }
+    }
+    f
+}
+
+/// The free (zero macro-stress) response to a uniform ΔT: each bond-graph component is held
+/// by clamping its first element, which removes its rigid modes and loads nothing, since the
+/// thermal load of a component is self-equilibrated.
+pub fn free_thermal_response(model: &BondedModel, matrix: &BlockMatrix, active: Option<&[bool]>, delta_t: f64, u: &mut Vec<f64>, cg: &CgParams) -> Result<CgReport, SolveError> {
+    let n = model.len();
+    let (component, count) = model.active_components(active);
+    let mut fixed = vec![false; 6 * n];
+    let mut held = vec![false; count];
+    for e in 0..n {
+        let c = component[e] as usize;
+        if !held[c] {
+            held[c] = true;
+            fixed[6 * e..6 * e + 6].fill(true);
+        }
+    }
+    let f = thermal_load(model, active, delta_t);
+    u.resize(6 * n, 0.0);
+    for (x, &fx) in u.iter_mut().zip(&fixed) {
+        if fx {
+            *x = 0.0;
+        }
+    }
+    cg::solve(matrix, &fixed, &f, u, cg)
+}
+
+/// Settings of a sequentially linear cooling (or heating).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoolingParams {
+    /// Total uniform temperature change from the stress-free state, K (negative for
+    /// cooling: 20 − 450 = −430 K in the study).
+    pub delta_t: f64,
+    /// Failure stress used against the bond strengths.
+    pub criterion: FailureCriterion,
+    /// Bonds whose failure load lies within this relative distance of the next one break
+    /// in the same event (one solve). 0 breaks strictly one bond per solve; the default
+    /// 0.002 (0.2 % of ΔT) changes the broken-bond count by well under 1 % while cutting
+    /// the solves several-fold on large samples.
+    pub window: f64,
+    /// Cap on events (solves); reaching it is an error.
+    pub max_events: usize,
+    /// Linear solver settings.
+    pub cg: CgParams,
+}
+
+impl Default for CoolingParams {
+    fn default() -> Self {
+        Self { delta_t: -430.0, criterion: FailureCriterion::MaxNormalStress, window: 0.002, max_events: 100_000, cg: CgParams { tolerance: 1e-8, ..Default::default() } }
+    }
+}
+
+/// One broken bond.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BrokenBond {
+    /// Bond index.
+    pub bond: usize,
+    /// Temperature change at which it broke, K.
+    pub delta_t: f64,
+    /// The event (solve) that broke it.
+    pub event: usize,
+}
+
+/// What a sequentially linear cooling did.
+#[derive(Clone, Debug)]
+pub struct CoolingResult {
+    /// Which bonds survive.
+    pub active: Vec<bool>,
+    /// Broken bonds in the order they broke.
+    pub broken: Vec<BrokenBond>,
+    /// Solves done.
+    pub solves: usize,
+    /// CG iterations over all solves.
+    pub iterations: usize,
+    /// Largest failure ratio of the survivors at the final ΔT (≤ 1 up to round-off).
+    pub final_max_ratio: f64,
+    /// Wall time, s.
+    pub wall_seconds: f64,
+}
+
+/// Cools (or heats) `model` from its stress-free state by `params.delta_t`, breaking bonds.
+pub fn cool_sequentially(model: &BondedModel, params: &CoolingParams) -> Result<CoolingResult, SolveError> {
+    let start = Instant::now();
+    if !(params.delta_t.is_finite() && params.delta_t != 0.0) {
+        return Err(SolveError::InvalidSetup(format!("temperature change {} K must be finite and non-zero", params.delta_t)));
+    }
+    let sign = params.delta_t.signum();
+    let target = params.delta_t.abs();
+    let nb = model.ends.len();
+    let mut active = vec![true; nb];
+    let pattern = BlockPattern::new(model.len(), &model.ends);
+    let stiffness: Vec<[[f64; 12]; 12]> = (0..nb)
+        .into_par_iter()
+        .map(|b| {
+            let [i, j] = model.ends[b];
+            model.beams[b].stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0)
+        })
+        .collect();
+    let mut matrix = BlockMatrix::zeros(pattern);
+    for (b, k) in stiffness.iter().enumerate() {
+        matrix.add_pair(b, k);
+    }
+    let mut u = vec![];
+    let mut broken = vec![];
+    let mut lambda: f64 = 0.0;
+    let (mut solves, mut iterations) = (0, 0);
+    loop {
+        let report = free_thermal_response(model, &matrix, Some(&active), sign, &mut u, &params.cg)?;
+        solves += 1;
+        iterations += report.iterations;
+        // Failure load of each surviving bond, in |ΔT|.
+        let failure_at: Vec<f64> = (0..nb)
+            .into_par_iter()
+            .map(|b| {
+                if !active[b] {
+                    return f64::INFINITY;
+                }
+                let load = linear_bond_load(model, b, &stiffness[b], &u, sign);
+                let ratio = model.beams[b].failure_ratio(&load, params.criterion);
+                if ratio > 0.0 { 1.0 / ratio } else { f64::INFINITY }
+            })
+            .collect();
+        let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
+        if next > target {
+            let final_max_ratio = lambda.max(target) / next;
+            return Ok(CoolingResult { active, broken, solves, iterations, final_max_ratio, wall_seconds: start.elapsed().as_secs_f64() });
+        }
+        if solves >= params.max_events {
+            return Err(SolveError::InvalidSetup(format!("sequentially linear cooling stopped after {solves} events at ΔT = {} K with bonds still failing: raise max_events or the window", sign * lambda)));
+        }
+        lambda = lambda.max(next);
+        let limit = lambda * (1.0 + params.window);
+        let event = solves - 1;
+        for (b, &at) in failure_at.iter().enumerate() {
+            if at <= limit {
+                active[b] = false;
+                broken.push(BrokenBond { bond: b, delta_t: sign * lambda.max(at), event });
+                let mut minus = stiffness[b];
+                minus.iter_mut().flatten().for_each(|v| *v = -*v);
+                matrix.add_pair(b, &minus);
+            }
+        }
+    }
+}
+
+/// The peak of a sequentially linear tensile test to failure.
+#[derive(Clone, Debug)]
+pub struct StrengthResult {
+    /// Peak macroscopic stress, Pa.
+    pub peak_stress: f64,
+    /// Strain at the peak.
+    pub peak_strain: f64,
+    /// (strain, stress) at each event, Pa.
+    pub curve: Vec<(f64, f64)>,
+    /// Bonds broken when the test stopped.
+    pub broken: usize,
+    /// Solves done.
+    pub solves: usize,
+}
+
+/// Pulls a sample to failure, sequentially linearly: at each event the unit-strain response
+/// of the damaged sample scales to the strain at which the next bond fails; the stress there
+/// is a point of the envelope. Stops once the stress has fallen below `drop` × the peak (or
+/// the sample is broken through). Because every threshold scales with the bond strengths,
+/// the macroscopic strength is exactly proportional to them: run it with unit strengths and
+/// scale (the tensile-strength calibration the seed paper leaves for future work).
+pub fn tensile_strength_sequentially(model: &BondedModel, faces: &crate::FaceSets, test: &crate::TensileTest, criterion: FailureCriterion, window: f64, drop: f64, max_events: usize) -> Result<StrengthResult, SolveError> {
+    let nb = model.ends.len();
+    let stiffness: Vec<[[f64; 12]; 12]> = (0..nb)
+        .into_par_iter()
+        .map(|b| {
+            let [i, j] = model.ends[b];
+            model.beams[b].stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0)
+        })
+        .collect();
+    let mut active = vec![true; nb];
+    let mut curve = vec![];
+    let (mut peak_stress, mut peak_strain) = (0.0f64, 0.0);
+    let mut lambda: f64 = 0.0;
+    let mut solves = 0;
+    loop {
+        let r = match test.run_with_bonds(model, faces, Some(&active)) {
+            Ok(r) => r,
+            Err(SolveError::NoLoadPath) => break,
+            Err(e) => return Err(e),
+        };
+        solves += 1;
+        let mut u = vec![0.0; 6 * model.len()];
+        for e in 0..model.len() {
+            u[6 * e..6 * e + 3].copy_from_slice(&r.displacement[e].to_array());
+            u[6 * e + 3..6 * e + 6].copy_from_slice(&r.rotation[e].to_array());
+        }
+        let failure_at: Vec<f64> = (0..nb)
+            .into_par_iter()
+            .map(|b| {
+                if !active[b] {
+                    return f64::INFINITY;
+                }
+                let ratio = model.beams[b].failure_ratio(&linear_bond_load(model, b, &stiffness[b], &u, 0.0), criterion);
+                if ratio > 0.0 { 1.0 / ratio } else { f64::INFINITY }
+            })
+            .collect();
+        let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
+        if !next.is_finite() {
+            break;
+        }
+        lambda = lambda.max(next);
+        let strain = lambda * r.strain;
+        let stress = lambda * r.stress;
+        curve.push((strain, stress));
+        if stress > peak_stress {
+            (peak_stress, peak_strain) = (stress, strain);
+        }
+        if stress < drop * peak_stress || solves >= max_events {
+            break;
+        }
+        for (b, &at) in failure_at.iter().enumerate() {
+            if at <= lambda * (1.0 + window) {
+                active[b] = false;
+            }
+        }
+    }
+    let broken = active.iter().filter(|a| !**a).count();
+    Ok(StrengthResult { peak_stress, peak_strain, curve, broken, solves })
+}
+
+/// The Love–Weber (virial) stress tensor of each element from bond loads, Pa:
+/// σ_i = (1/V_i) Σ_bonds ½ (l ⊗ f + f ⊗ l), l from the centre of i to the bond's contact
+/// point (R_i along the bond), f the bond's force on i, and V_i the sphere volume divided by
+/// `packing_fraction` (the element's share of the sample volume).
+pub fn virial_stress(model: &BondedModel, loads: &[Option<BondLoad>], packing_fraction: f64) -> Vec<[[f64; 3]; 3]> {
+    let mut s = vec![[[0.0; 3]; 3]; model.len()];
+    for (b, load) in loads.iter().enumerate() {
+        let Some(l) = load else { continue };
+        let [i, j] = model.ends[b];
+        let x = (model.positions[j as usize] - model.positions[i as usize]).normalize();
+        for (k, e) in [i, j].into_iter().enumerate() {
+            let lever = if k == 0 { x } else { -x } * model.radii[e as usize];
+            let f = l.force[k];
+            for a in 0..3 {
+                for c in 0..3 {
+                    s[e as usize][a][c] += 0.5 * (lever[a] * f[c] + f[a] * lever[c]);
+                }
+            }
+        }
+    }
+    for (e, t) in s.iter_mut().enumerate() {
+        let v = 4.0 / 3.0 * std::f64::consts::PI * model.radii[e].powi(3) / packing_fraction;
+        t.iter_mut().flatten().for_each(|x| *x /= v);
+    }
+    s
+}
