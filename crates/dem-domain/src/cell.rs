@@ -14,7 +14,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 /// Particles per parallel work unit; fixed so results never depend on the thread count.
-pub(crate) const CHUNK: usize = 4096;
+pub(crate) const CHUNK: usize = 1024;
 
 /// A uniform grid over the bounding box of a point set, with the points binned by cell.
 #[derive(Debug, Clone)]

@@ -30,15 +30,23 @@
 //!
 //! # The wall layer
 //!
-//! Walls are flat and frictionless, so the spheres along them form a layer whose centres
-//! sit at one radius from the wall: the packing fraction is lower there. Measured on a
-//! 100k-element cube (default distribution; `examples/measure.rs`), the local packing
-//! fraction in slabs parallel to a face is about 0.47 in the first half-diameter, ~0.70
-//! (overshoot of the ordered layer) in the second, and within ±0.02 of the bulk value
-//! (≈ 0.655) beyond 1.5–2 mean diameters. So the disturbed layer spans about **two mean
-//! diameters**, which is why [`Sample::face_set`] takes elements within one diameter of a
-//! face and why strains should be measured from face sets or displacements of the
-//! interior rather than from the container walls.
+//! Walls are flat and frictionless, so the spheres along them form an ordered layer whose
+//! centres sit one radius from the wall, and the packing is looser there. Measured on
+//! 100k-element samples (default distribution, `examples/measure.rs ... profile`: local
+//! packing fraction by Monte-Carlo points, binned by distance to the nearest wall, in mean
+//! diameters `d`), cube and cylinder alike:
+//!
+//! | distance to wall | 0–¼ d | ¼–½ d | ½–¾ d | ¾–1¼ d | 1¼–1½ d | 1½–2¼ d | > 2¼ d |
+//! |------------------|-------|-------|-------|--------|---------|---------|--------|
+//! | local φ          | 0.29  | 0.67  | 0.72  | 0.58   | 0.67    | 0.61–0.65 | 0.643 ± 0.01 |
+//!
+//! The first mean diameter averages φ ≈ 0.565 against a bulk of 0.643, and the density
+//! oscillates (layering) out to about **2–2.5 mean diameters**, beyond which it is bulk.
+//! Hence the container packing fraction grows with size: 0.614 at 5k elements (≈ 17
+//! diameters across), 0.619 at 10k, 0.631 at 100k. [`Sample::face_set`] takes the
+//! elements within one diameter of a face: that is the first layer, the one a platen
+//! would touch; strains should be measured from displacements of these sets (or of
+//! interior points) rather than assumed from the container, since the layer is softer.
 
 use glam::DVec3;
 use rand::{RngExt, SeedableRng};

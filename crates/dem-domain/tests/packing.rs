@@ -113,7 +113,8 @@ fn given_container_is_kept() {
 }
 
 fn build(seed: u64) -> Sample {
-    let mut s = pack(&params(3000, ContainerShape::cube(), seed)).unwrap();
+    // 5000 elements: several fixed chunks of work, so the 2-thread run really splits.
+    let mut s = pack(&params(5000, ContainerShape::cube(), seed)).unwrap();
     bond_to_coordination(&mut s, &BondingParams::default()).unwrap();
     place_inclusions(
         &mut s,
