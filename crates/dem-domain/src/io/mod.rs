@@ -3,8 +3,8 @@
 //! * CSV ([`write_csv`], [`read_csv`]): two files, elements and bonds, bit-exact round trip.
 //! * ParaView PolyData ([`write_vtp`]): elements as points, bonds as lines.
 
-mod csv;
-mod vtp;
+pub mod csv;
+pub mod vtp;
 
 pub use csv::{read_csv, write_csv};
 pub use vtp::write_vtp;
