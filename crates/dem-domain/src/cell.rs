@@ -150,6 +150,25 @@ impl CellList {
         }
     }
 
+    /// Calls `f(j, distance²)` for every point `j` with `|x_j − p| ≤ reach`, in a fixed order.
+    /// `positions` must be the ones the list was built from, and `reach ≤ cell_size`
+    /// (a larger reach is clamped to the cell size).
+    pub fn for_each_within(
+        &self,
+        positions: &[DVec3],
+        p: DVec3,
+        reach: f64,
+        mut f: impl FnMut(u32, f64),
+    ) {
+        let r2 = reach.min(self.cell_size) * reach.min(self.cell_size);
+        self.for_each_candidate(p, |j| {
+            let d2 = p.distance_squared(positions[j as usize]);
+            if d2 <= r2 {
+                f(j, d2);
+            }
+        });
+    }
+
     /// Pairs `(i, j)`, `i < j`, with `|x_i − x_j| ≤ cutoff_factor · (r_i + r_j)`, sorted.
     ///
     /// The list must have been built from these `positions` with a cell size of at least

@@ -47,6 +47,16 @@ proptest! {
                 prop_assert_eq!(seen[j], 1, "point {} within the cell size missed", j);
             }
         }
+        let reach = 0.7 * h;
+        let mut within = Vec::new();
+        cl.for_each_within(&p, q, reach, |j, d2| {
+            assert!((d2 - p[j as usize].distance_squared(q)).abs() < 1e-12);
+            within.push(j);
+        });
+        within.sort_unstable();
+        let expect: Vec<u32> =
+            (0..p.len() as u32).filter(|&j| p[j as usize].distance(q) <= reach).collect();
+        prop_assert_eq!(within, expect);
         // Every point is binned exactly once.
         let mut order = cl.order().to_vec();
         order.sort_unstable();
