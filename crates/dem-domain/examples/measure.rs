@@ -1,6 +1,6 @@
 //! Measures a packing: time, packing fraction, wall-layer profile, bonding, fabric.
 //!
-//! `cargo run --release -p dem-domain --example measure -- N [cube|cyl] [profile]`
+//! `cargo run --release -p dem-domain --example measure -- N [cube|cyl|cyl2] [profile]`
 
 use std::time::Instant;
 
@@ -12,7 +12,12 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let n: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(10_000);
-    let cyl = args.iter().any(|a| a == "cyl");
+    let cyl = args.iter().any(|a| a == "cyl" || a == "cyl2");
+    let hd = if args.iter().any(|a| a == "cyl2") {
+        2.0
+    } else {
+        1.0
+    };
     let profile = args.iter().any(|a| a == "profile");
     let mut p = PackingParams {
         n_elements: n,
@@ -20,7 +25,7 @@ fn main() {
     };
     if cyl {
         p.container = ContainerShape::Cylinder {
-            height_over_diameter: 1.0,
+            height_over_diameter: hd,
         };
     }
     let t = Instant::now();
@@ -33,7 +38,11 @@ fn main() {
     let side = s.container.min_extent() / d;
     println!(
         "n={n} {} ({side:.1} diameters across): pack {tp:.2}s bond {tb:.2}s total {:.2}s",
-        if cyl { "cylinder h/D=1" } else { "cube" },
+        if cyl {
+            format!("cylinder h/D={hd}")
+        } else {
+            "cube".to_string()
+        },
         tp + tb
     );
     println!(

@@ -33,6 +33,8 @@ pub(crate) struct Relaxer {
     wall_factor: f64,
     vel: Vec<DVec3>,
     force: Vec<DVec3>,
+    /// `[x, y, z, r]` per element, refreshed before every force evaluation.
+    packed: Vec<[f64; 4]>,
     nbr_start: Vec<u32>,
     nbr: Vec<u32>,
     pos_at_build: Vec<DVec3>,
@@ -57,6 +59,7 @@ impl Relaxer {
             wall_factor,
             vel: vec![DVec3::ZERO; n],
             force: vec![DVec3::ZERO; n],
+            packed: vec![[0.0; 4]; n],
             nbr_start: Vec::new(),
             nbr: Vec::new(),
             pos_at_build: Vec::new(),
@@ -80,52 +83,88 @@ impl Relaxer {
         self.rebuild();
     }
 
-    /// Called after radii were changed by hand.
+    /// Rebuilds the Verlet list (call after radii were changed by hand).
+    ///
+    /// Pairs are found once each with a half stencil (own cell with `j > i`, plus the 13
+    /// "forward" neighbour cells), then scattered into a full per-element list in pair
+    /// order, so the list is deterministic.
     pub(crate) fn rebuild(&mut self) {
         let n = self.pos.len();
         let rmax = self.radii.iter().copied().fold(0.0, f64::max);
         let cl = CellList::build(&self.pos, 2.0 * rmax + self.skin);
         let (pos, radii, skin) = (&self.pos, &self.radii, self.skin);
-        let parts: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
+        let dims = cl.dims();
+        let parts: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
-                let mut counts = Vec::with_capacity(CHUNK);
                 let mut list = Vec::new();
                 for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                    let before = list.len();
                     let (pi, ri) = (pos[i], radii[i]);
-                    cl.for_each_candidate(pi, |j| {
-                        let ju = j as usize;
-                        if ju != i {
+                    let [cx, cy, cz] = cl.cell_coords(pi);
+                    let mut visit = |cell: [usize; 3], own: bool| {
+                        for &j in cl.cell_members(cell) {
+                            let ju = j as usize;
+                            if own && ju <= i {
+                                continue;
+                            }
                             let reach = ri + radii[ju] + skin;
                             if pi.distance_squared(pos[ju]) < reach * reach {
-                                list.push(j);
+                                list.push((i as u32, j));
                             }
                         }
-                    });
-                    counts.push((list.len() - before) as u32);
+                    };
+                    visit([cx, cy, cz], true);
+                    for &(dx, dy, dz) in &FORWARD {
+                        let (x, y, z) = (cx as isize + dx, cy as isize + dy, cz as isize + dz);
+                        if x < 0
+                            || y < 0
+                            || z < 0
+                            || x as usize >= dims[0]
+                            || y as usize >= dims[1]
+                            || z as usize >= dims[2]
+                        {
+                            continue;
+                        }
+                        visit([x as usize, y as usize, z as usize], false);
+                    }
                 }
-                (counts, list)
+                list
             })
             .collect();
-        self.nbr_start.clear();
-        self.nbr_start.reserve(n + 1);
-        self.nbr_start.push(0);
-        self.nbr.clear();
-        let mut acc = 0u32;
-        for (counts, list) in parts {
-            for c in counts {
-                acc += c;
-                self.nbr_start.push(acc);
+        let mut deg = vec![0u32; n + 1];
+        for part in &parts {
+            for &(i, j) in part {
+                deg[i as usize + 1] += 1;
+                deg[j as usize + 1] += 1;
             }
-            self.nbr.extend_from_slice(&list);
         }
+        for k in 0..n {
+            deg[k + 1] += deg[k];
+        }
+        self.nbr.clear();
+        self.nbr.resize(deg[n] as usize, 0);
+        let mut cursor = deg.clone();
+        for part in &parts {
+            for &(i, j) in part {
+                self.nbr[cursor[i as usize] as usize] = j;
+                cursor[i as usize] += 1;
+                self.nbr[cursor[j as usize] as usize] = i;
+                cursor[j as usize] += 1;
+            }
+        }
+        self.nbr_start = deg;
         self.pos_at_build.clone_from(&self.pos);
     }
 
     /// Computes forces; returns `[Σ F·v, Σ |F|², max |F_i|]`.
     fn compute_forces(&mut self) -> [f64; 3] {
-        let (pos, radii, vel) = (&self.pos, &self.radii, &self.vel);
+        // Centre and radius side by side: one cache line per neighbour.
+        let (pos, radii) = (&self.pos, &self.radii);
+        self.packed
+            .par_iter_mut()
+            .zip(pos.par_iter().zip(radii.par_iter()))
+            .for_each(|(q, (p, r))| *q = [p.x, p.y, p.z, *r]);
+        let (packed, vel) = (&self.packed, &self.vel);
         let (start, nbr) = (&self.nbr_start, &self.nbr);
         let (container, wall_factor) = (self.container, self.wall_factor);
         let parts: Vec<[f64; 3]> = self
@@ -136,22 +175,24 @@ impl Relaxer {
                 let mut acc = [0.0, 0.0, 0.0f64];
                 for (k, f) in fch.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    let (pi, ri) = (pos[i], radii[i]);
+                    let [xi, yi, zi, ri] = packed[i];
+                    let pi = DVec3::new(xi, yi, zi);
                     let mut fi = wall_force(&container, wall_factor, pi, ri);
                     for &j in &nbr[start[i] as usize..start[i + 1] as usize] {
                         let ju = j as usize;
-                        let d = pi - pos[ju];
-                        let sum = ri + radii[ju];
-                        let d2 = d.length_squared();
-                        if d2 < sum * sum {
-                            let len = d2.sqrt();
-                            if len > 0.0 {
-                                fi += d * ((sum - len) / len);
-                            } else {
-                                // Coincident centres: push apart along x, by index.
-                                let s = if i < ju { 1.0 } else { -1.0 };
-                                fi += DVec3::new(s * sum, 0.0, 0.0);
-                            }
+                        let [xj, yj, zj, rj] = packed[ju];
+                        let d = pi - DVec3::new(xj, yj, zj);
+                        let sum = ri + rj;
+                        let len = d.length();
+                        // Branch-free on contact/no contact (half the neighbours of a
+                        // dense packing touch, so a branch would mispredict a lot).
+                        let ov = (sum - len).max(0.0);
+                        if len > 0.0 {
+                            fi += d * (ov / len);
+                        } else {
+                            // Coincident centres: push apart along x, by index.
+                            let s = if i < ju { 1.0 } else { -1.0 };
+                            fi += DVec3::new(s * sum, 0.0, 0.0);
                         }
                     }
                     *f = fi;
@@ -332,6 +373,23 @@ impl Relaxer {
         out
     }
 }
+
+/// The 13 neighbour cells "after" a cell in (z, y, x) lexicographic order.
+const FORWARD: [(isize, isize, isize); 13] = [
+    (1, 0, 0),
+    (-1, 1, 0),
+    (0, 1, 0),
+    (1, 1, 0),
+    (-1, -1, 1),
+    (0, -1, 1),
+    (1, -1, 1),
+    (-1, 0, 1),
+    (0, 0, 1),
+    (1, 0, 1),
+    (-1, 1, 1),
+    (0, 1, 1),
+    (1, 1, 1),
+];
 
 /// Wall force on a sphere of radius `r` at `p` (harmonic, k = 1).
 fn wall_force(container: &Container, wall_factor: f64, p: DVec3, r: f64) -> DVec3 {
