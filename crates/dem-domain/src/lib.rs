@@ -57,6 +57,6 @@ pub use bonding::{
 pub use cell::{CellList, neighbour_pairs};
 pub use error::DomainError;
 pub use inclusions::{InclusionBoundary, InclusionParams, InclusionReport, place_inclusions};
-pub use io::{read_csv, write_csv, write_vtp};
+pub use io::{VtpFormat, read_csv, write_csv, write_vtp, write_vtp_with};
 pub use packing::{ContainerShape, PackingParams, RadiusDistribution, pack};
 pub use sample::{Bond, BondClass, Container, Face, Inclusion, SET_NAMES, Sample};

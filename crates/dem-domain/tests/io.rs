@@ -162,3 +162,57 @@ fn vtp_has_points_lines_and_fields() {
     let err = write_vtp(&s, &[("broken", &broken[1..])], Vec::new());
     assert!(matches!(err, Err(DomainError::InvalidCount { .. })));
 }
+
+#[test]
+fn vtp_raw_appended_decodes_back() {
+    let s = small();
+    let stress: Vec<f64> = (0..s.bonds.len()).map(|k| k as f64 * 1.5e6).collect();
+    let mut out = Vec::new();
+    write_vtp_with(&s, &[("stress", &stress)], VtpFormat::RawAppended, &mut out).unwrap();
+    let marker = b"<AppendedData encoding=\"raw\">";
+    let at = out.windows(marker.len()).position(|w| w == marker).unwrap();
+    let header = std::str::from_utf8(&out[..at]).unwrap();
+    let data_start = at
+        + marker.len()
+        + out[at + marker.len()..]
+            .iter()
+            .position(|&b| b == b'_')
+            .unwrap()
+        + 1;
+    // Offset of a named array, from the XML header.
+    let offset = |name: &str| -> usize {
+        let tag = header.split(&format!(r#"Name="{name}""#)).nth(1).unwrap();
+        let o = tag.split(r#"offset=""#).nth(1).unwrap();
+        o[..o.find('"').unwrap()].parse().unwrap()
+    };
+    let block = |name: &str| -> &[u8] {
+        let o = data_start + offset(name);
+        let len = u64::from_le_bytes(out[o..o + 8].try_into().unwrap()) as usize;
+        &out[o + 8..o + 8 + len]
+    };
+    let f64s = |b: &[u8]| -> Vec<u64> {
+        b.chunks(8)
+            .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
+            .collect()
+    };
+    assert_eq!(
+        f64s(block("radius")),
+        s.radii.iter().map(|r| r.to_bits()).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        f64s(block("stress")),
+        stress.iter().map(|r| r.to_bits()).collect::<Vec<_>>()
+    );
+    let conn: Vec<u64> = f64s(block("connectivity"));
+    let expect: Vec<u64> = s
+        .bonds
+        .iter()
+        .flat_map(|b| [b.i as u64, b.j as u64])
+        .collect();
+    assert_eq!(conn, expect);
+    assert_eq!(block("phase"), &s.phases[..]);
+    let pts = f64s(block("Points"));
+    assert_eq!(pts.len(), 3 * s.len());
+    assert_eq!(pts[3], s.positions[1].x.to_bits());
+    assert!(out.ends_with(b"</VTKFile>\n"));
+}
