@@ -95,3 +95,46 @@ fn cut_boundary_keeps_centres_inside() {
         assert!(s.container.wall_distance(c.center) >= 0.0);
     }
 }
+
+#[test]
+fn inclusions_in_a_cylinder() {
+    let mut s = pack(&PackingParams {
+        n_elements: 6000,
+        mean_radius_m: R,
+        container: ContainerShape::Cylinder {
+            height_over_diameter: 1.5,
+        },
+        seed: 12,
+        ..Default::default()
+    })
+    .unwrap();
+    let rep = place_inclusions(
+        &mut s,
+        &InclusionParams {
+            diameter_m: 10.0 * R,
+            volume_fraction: 0.30,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        (s.phase_volume_fraction(1) - 0.30).abs() <= 0.015,
+        "{rep:?}"
+    );
+    let Container::Cylinder {
+        base_center,
+        radius,
+        height,
+    } = s.container
+    else {
+        panic!("cylinder expected")
+    };
+    for (a, ia) in s.inclusions.iter().enumerate() {
+        let d = ia.center - base_center;
+        assert!(d.truncate().length() + ia.radius <= radius);
+        assert!(d.z >= ia.radius && d.z + ia.radius <= height);
+        for ib in &s.inclusions[a + 1..] {
+            assert!(ia.center.distance(ib.center) >= 2.0 * ia.radius);
+        }
+    }
+}
