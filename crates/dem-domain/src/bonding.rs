@@ -267,11 +267,10 @@ pub fn bond_to_coordination(
             histogram: histogram(&deg),
         });
     }
-    Err(DomainError::CoordinationUnreachable {
-        target: cn,
-        cutoff_factor: params.max_cutoff_factor,
-        candidates: 0,
-        max_cn: 0.0,
+    Err(DomainError::InvalidCount {
+        name: "elements",
+        value: sample.len(),
+        reason: "removing elements with fewer than 3 bonds did not converge in 20 rounds",
     })
 }
 
