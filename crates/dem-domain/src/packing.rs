@@ -14,16 +14,25 @@
 //!    (Bitzek et al. 2006) over a Verlet list. From random points this is an infinitely fast
 //!    quench, which for frictionless spheres lands on the random-close-packing branch
 //!    (φ_J ≈ 0.64 in the bulk for monodisperse spheres, a little more when polydisperse).
-//! 3. Decompression: all radii are shrunk by the mean relative overlap of the contacts and
-//!    the energy is minimised again, until the largest overlap is below a tenth of the
-//!    tolerance. This converges onto the jamming point of the basin from above, so the
-//!    final state is jammed, with contacts just touching.
+//! 3. Decompression: all radii are shrunk by
+//!    [`decompression_factor`](PackingParams::decompression_factor) (1.5) × the mean
+//!    relative overlap of the contacts and the energy is minimised again
+//!    ([`relax_steps`](PackingParams::relax_steps) FIRE iterations), until the largest
+//!    overlap is below a tenth of the tolerance (typically 5–8 rounds). This converges onto
+//!    the jamming point of the basin from above, so the final state is jammed with contacts
+//!    just touching (rattlers, elements caged without load-bearing contacts, stay free;
+//!    bonding gives them bonds anyway).
 //! 4. Clean-up: any pair still overlapping by more than `overlap_tolerance / 5` of the
 //!    smaller radius has both radii reduced to touching, and any sphere crossing a wall is
 //!    shrunk to fit. These corrections touch very few elements by ≤ 1e-3 R.
 //! 5. Units: with a size computed from `n` (cuboid or cylinder aspect), the packing is
 //!    scaled so the mean radius is exactly `mean_radius_m`; with a container given in m the
 //!    radii are those of jamming and `mean_radius_m` only sets the starting scale.
+//!
+//! Measured (default distribution, cube): container packing fraction 0.614 at 5k
+//! elements, 0.619 at 10k, 0.631 at 100k, 0.635 at 1M; bulk (beyond 4 diameters from the
+//! walls) 0.643. Cylinder (h/D = 1): 0.615 at 5k, 0.632 at 100k. Cost: about 2,000 FIRE
+//! iterations whatever N, ~15 s CPU for 100k elements.
 //!
 //! Everything runs in fixed-size chunks with ordered combination, so a seed gives a
 //! bit-identical sample on any number of rayon threads.
