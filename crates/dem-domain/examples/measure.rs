@@ -23,6 +23,17 @@ fn main() {
         n_elements: n,
         ..Default::default()
     };
+    // Optional overrides to explore the protocol's cost/density trade-off.
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+    if let Some(v) = env("DEM_QUENCH") {
+        p.quench_steps = v as usize;
+    }
+    if let Some(v) = env("DEM_RELAX") {
+        p.relax_steps = v as usize;
+    }
+    if let Some(v) = env("DEM_DECOMP") {
+        p.decompression_factor = v;
+    }
     if cyl {
         p.container = ContainerShape::Cylinder {
             height_over_diameter: hd,
