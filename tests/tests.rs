@@ -1,1 +1,8 @@
-//! The workspace integration tests: one binary, modules per capability.
+//! The workspace integration tests: one binary, a module per capability (ripgrep's layout).
+//! They run the `dem` binary and the library end to end in temporary folders.
+
+#[macro_use]
+mod util;
+
+mod cli;
+mod reproduce;

@@ -1,2 +1,67 @@
-//! Project automation.
-fn main() {}
+//! Project automation: `cargo xtask reproduce` runs the seed paper's study end to end.
+//!
+//! A thin shell over `dem_exp::reproduce`, which a test also runs in quick mode.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "xtask", about = "dem project automation")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Calibration → Tables 3–4 → Fig. 7 on the shipped configs, into results/reproduce/.
+    Reproduce {
+        /// Small samples, same pipeline (into results/reproduce-quick/).
+        #[arg(long)]
+        quick: bool,
+        /// Recompute everything instead of resuming.
+        #[arg(long)]
+        fresh: bool,
+        /// Output folder (default results/reproduce or results/reproduce-quick).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Progress bars.
+        #[arg(long)]
+        progress: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let Command::Reproduce {
+        quick,
+        fresh,
+        out,
+        progress,
+    } = Cli::parse().command;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask lives in the workspace")
+        .to_path_buf();
+    let out = out.unwrap_or_else(|| {
+        root.join(if quick {
+            "results/reproduce-quick"
+        } else {
+            "results/reproduce"
+        })
+    });
+    match dem_exp::reproduce::reproduce(&root.join("configs"), &out, quick, fresh, progress) {
+        Ok(stages) => {
+            for (s, t) in stages {
+                println!("{s}: {t:.1} s");
+            }
+            println!("wrote {}", out.join("REPORT.md").display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -58,17 +58,28 @@ pub struct HsBounds {
 
 /// Hashin–Shtrikman bounds of `matrix` with `inclusion` at volume fraction `fraction`.
 pub fn hashin_shtrikman(matrix: Isotropic, inclusion: Isotropic, fraction: f64) -> HsBounds {
-    let (k1, g1, k2, g2) = (matrix.bulk(), matrix.shear(), inclusion.bulk(), inclusion.shear());
+    let (k1, g1, k2, g2) = (
+        matrix.bulk(),
+        matrix.shear(),
+        inclusion.bulk(),
+        inclusion.shear(),
+    );
     let (f1, f2) = (1.0 - fraction, fraction);
     // Each bound is the "reference phase" formula; at f = 0 or 1 or equal phases they meet.
     let k_from = |ka: f64, ga: f64, kb: f64, fa: f64, fb: f64| {
-        if ka == kb { ka } else { ka + fb / (1.0 / (kb - ka) + 3.0 * fa / (3.0 * ka + 4.0 * ga)) }
+        if ka == kb {
+            ka
+        } else {
+            ka + fb / (1.0 / (kb - ka) + 3.0 * fa / (3.0 * ka + 4.0 * ga))
+        }
     };
     let g_from = |ka: f64, ga: f64, gb: f64, fa: f64, fb: f64| {
         if ga == gb {
             ga
         } else {
-            ga + fb / (1.0 / (gb - ga) + 6.0 * fa * (ka + 2.0 * ga) / (5.0 * ga * (3.0 * ka + 4.0 * ga)))
+            ga + fb
+                / (1.0 / (gb - ga)
+                    + 6.0 * fa * (ka + 2.0 * ga) / (5.0 * ga * (3.0 * ka + 4.0 * ga)))
         }
     };
     let k_a = k_from(k1, g1, k2, f1, f2);
@@ -93,21 +104,53 @@ mod tests {
     #[test]
     fn model_notes_table_for_glass_and_alumina() {
         // Independent reference: the table of shared/docs/model-notes.md §6 (GPa, 2 decimals).
-        let glass = Isotropic { young_modulus: 72e9, poisson_ratio: 0.23 };
-        let alumina = Isotropic { young_modulus: 340e9, poisson_ratio: 0.24 };
-        let table = [(0.15, 87.56, 97.85, 53.85, 60.23), (0.30, 106.89, 127.18, 65.65, 78.37), (0.45, 131.56, 160.74, 80.87, 99.43)];
+        let glass = Isotropic {
+            young_modulus: 72e9,
+            poisson_ratio: 0.23,
+        };
+        let alumina = Isotropic {
+            young_modulus: 340e9,
+            poisson_ratio: 0.24,
+        };
+        let table = [
+            (0.15, 87.56, 97.85, 53.85, 60.23),
+            (0.30, 106.89, 127.18, 65.65, 78.37),
+            (0.45, 131.56, 160.74, 80.87, 99.43),
+        ];
         for (f, e_lo, e_hi, k_lo, k_hi) in table {
             let b = hashin_shtrikman(glass, alumina, f);
-            assert!((b.lower.young_modulus / 1e9 - e_lo).abs() < 0.006, "{f}: {}", b.lower.young_modulus);
+            assert!(
+                (b.lower.young_modulus / 1e9 - e_lo).abs() < 0.006,
+                "{f}: {}",
+                b.lower.young_modulus
+            );
             assert!((b.upper.young_modulus / 1e9 - e_hi).abs() < 0.006);
             assert!((b.bulk[0] / 1e9 - k_lo).abs() < 0.006);
             assert!((b.bulk[1] / 1e9 - k_hi).abs() < 0.006);
         }
         // The same formulas evaluated independently (Python, double precision), to 1e-9.
         let exact = [
-            (0.15, 87560373957.4211, 97854879172.83003, 0.22900221792140077, 0.2292060033836475),
-            (0.30, 106893594421.41151, 127183348208.92998, 0.22861101633282432, 0.2295092114597992),
-            (0.45, 131562744132.04599, 160737584816.33118, 0.2288707871021353, 0.230569606304409),
+            (
+                0.15,
+                87560373957.4211,
+                97854879172.83003,
+                0.22900221792140077,
+                0.2292060033836475,
+            ),
+            (
+                0.30,
+                106893594421.41151,
+                127183348208.92998,
+                0.22861101633282432,
+                0.2295092114597992,
+            ),
+            (
+                0.45,
+                131562744132.04599,
+                160737584816.33118,
+                0.2288707871021353,
+                0.230569606304409,
+            ),
         ];
         for (f, e_lo, e_hi, nu_lo, nu_hi) in exact {
             let b = hashin_shtrikman(glass, alumina, f);
@@ -117,7 +160,10 @@ mod tests {
             assert!((b.upper.poisson_ratio / nu_hi - 1.0).abs() < 1e-9);
         }
         let b = hashin_shtrikman(glass, alumina, 0.0);
-        assert!((b.lower.young_modulus - 72e9).abs() < 1e-3 && (b.upper.young_modulus - 72e9).abs() < 1e-3);
+        assert!(
+            (b.lower.young_modulus - 72e9).abs() < 1e-3
+                && (b.upper.young_modulus - 72e9).abs() < 1e-3
+        );
         let b = hashin_shtrikman(glass, alumina, 1.0);
         assert!((b.lower.young_modulus - 340e9).abs() < 1e-2);
     }

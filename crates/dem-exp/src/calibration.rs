@@ -106,14 +106,27 @@ impl CalibrationExperiment {
         self.sample.validate(source, "sample")?;
         self.test.resolve(source, "test")?;
         let s = &self.sweep;
-        if s.young_modulus_gpa.is_empty() || s.young_modulus_gpa.iter().any(|&e| !(e.is_finite() && e > 0.0)) {
-            return Err(source.invalid("sweep.young_modulus_gpa", "give one or more beam moduli > 0 GPa"));
+        if s.young_modulus_gpa.is_empty()
+            || s.young_modulus_gpa
+                .iter()
+                .any(|&e| !(e.is_finite() && e > 0.0))
+        {
+            return Err(source.invalid(
+                "sweep.young_modulus_gpa",
+                "give one or more beam moduli > 0 GPa",
+            ));
         }
         if s.radius_ratio.len() < 4 || s.radius_ratio.iter().any(|&r| !(r.is_finite() && r > 0.0)) {
-            return Err(source.invalid("sweep.radius_ratio", "give four or more radius ratios > 0 (f1 and f2 are cubics)"));
+            return Err(source.invalid(
+                "sweep.radius_ratio",
+                "give four or more radius ratios > 0 (f1 and f2 are cubics)",
+            ));
         }
         if s.coordination.len() < 5 {
-            return Err(source.invalid("sweep.coordination", "give five or more coordination numbers (g1 has four parameters)"));
+            return Err(source.invalid(
+                "sweep.coordination",
+                "give five or more coordination numbers (g1 has four parameters)",
+            ));
         }
         for &cn in &s.coordination {
             check_cn(source, "sweep.coordination", cn)?;
@@ -125,7 +138,11 @@ impl CalibrationExperiment {
     }
 
     /// Runs the sweep and fits the laws.
-    pub fn run(&self, source: &Source, options: &RunOptions) -> Result<CalibrationOutcome, ExpError> {
+    pub fn run(
+        &self,
+        source: &Source,
+        options: &RunOptions,
+    ) -> Result<CalibrationOutcome, ExpError> {
         let clock = Stopwatch::start();
         let test = self.test.resolve(source, "test")?;
         let cases: Vec<(u32, f64)> = (0..self.sweep.samples as u32)
@@ -137,7 +154,10 @@ impl CalibrationExperiment {
                 return Ok(s.clone());
             }
             let s = samples::pack(&self.sample, k as u64)?;
-            packings.lock().expect("no poisoned lock").insert(k, s.clone());
+            packings
+                .lock()
+                .expect("no poisoned lock")
+                .insert(k, s.clone());
             Ok(s)
         };
         let (results, complete) = run_cases(
@@ -153,7 +173,8 @@ impl CalibrationExperiment {
                 for &r in &self.sweep.radius_ratio {
                     for &em in &self.sweep.young_modulus_gpa {
                         let material = BeamMaterial::elastic(em * 1e9, r);
-                        let model = BondedModel::from_sample(&sample, &[material], InterfaceRule::Series)?;
+                        let model =
+                            BondedModel::from_sample(&sample, &[material], InterfaceRule::Series)?;
                         let result = test.run(&model, &faces)?;
                         tests.push(TestRecord {
                             micro_young_modulus_gpa: em,
@@ -166,7 +187,12 @@ impl CalibrationExperiment {
                         });
                     }
                 }
-                Ok(CaseResult { sample: k, info, tests, wall_s: start.elapsed().as_secs_f64() })
+                Ok(CaseResult {
+                    sample: k,
+                    info,
+                    tests,
+                    wall_s: start.elapsed().as_secs_f64(),
+                })
             },
             "calibration",
         )?;
@@ -188,7 +214,13 @@ impl CalibrationExperiment {
             .collect();
         let tests = points.len();
         if !complete {
-            return Ok(CalibrationOutcome { law: None, fits: None, tests, linearity_deviation: f64::NAN, stages });
+            return Ok(CalibrationOutcome {
+                law: None,
+                fits: None,
+                tests,
+                linearity_deviation: f64::NAN,
+                stages,
+            });
         }
         let provenance = Provenance {
             protocol: self.test.describe(),
@@ -199,26 +231,52 @@ impl CalibrationExperiment {
             ),
             elements_per_sample: self.sample.elements,
             samples_per_point: self.sweep.samples,
-            seeds: (0..self.sweep.samples as u64).map(|k| self.sample.seed + k).collect(),
+            seeds: (0..self.sweep.samples as u64)
+                .map(|k| self.sample.seed + k)
+                .collect(),
             code_version: crate::VERSION.into(),
         };
         let (law, fits) = calibrate(&points, provenance)?;
-        let linearity_deviation = fits.per_cn.iter().map(|f| f.linearity_deviation).fold(0.0, f64::max);
+        let linearity_deviation = fits
+            .per_cn
+            .iter()
+            .map(|f| f.linearity_deviation)
+            .fold(0.0, f64::max);
         crate::law_file::write(&options.out.join("calibration_law.toml"), &law)?;
         write_json(&options.out.join("fits.json"), &fits)?;
         figures(&options.out, &results, &law, &fits)?;
         stages.push(clock.stage("fits"));
-        Ok(CalibrationOutcome { law: Some(law), fits: Some(fits), tests, linearity_deviation, stages })
+        Ok(CalibrationOutcome {
+            law: Some(law),
+            fits: Some(fits),
+            tests,
+            linearity_deviation,
+            stages,
+        })
     }
 }
 
 fn write_sweep_csv(options: &RunOptions, results: &[CaseResult]) -> Result<(), ExpError> {
-    let mut csv = String::from("sample,seed,cn_target,cn,elements,bonds,E_m_gpa,r_m,E_M_gpa,nu_M,iterations,residual,wall_s\n");
+    let mut csv = String::from(
+        "sample,seed,cn_target,cn,elements,bonds,E_m_gpa,r_m,E_M_gpa,nu_M,iterations,residual,wall_s\n",
+    );
     for c in results {
         for t in &c.tests {
             csv.push_str(&format!(
                 "{},{},{},{},{},{},{},{},{},{},{},{:e},{:.4}\n",
-                c.sample, c.info.seed, c.info.target_cn, c.info.cn, c.info.elements, c.info.bonds, t.micro_young_modulus_gpa, t.radius_ratio, t.young_modulus_gpa, t.poisson_ratio, t.iterations, t.residual, t.wall_s
+                c.sample,
+                c.info.seed,
+                c.info.target_cn,
+                c.info.cn,
+                c.info.elements,
+                c.info.bonds,
+                t.micro_young_modulus_gpa,
+                t.radius_ratio,
+                t.young_modulus_gpa,
+                t.poisson_ratio,
+                t.iterations,
+                t.residual,
+                t.wall_s
             ));
         }
     }
@@ -226,14 +284,30 @@ fn write_sweep_csv(options: &RunOptions, results: &[CaseResult]) -> Result<(), E
 }
 
 /// The paper's Figs. 3–6 from the sweep and the fitted law.
-pub fn figures(out: &std::path::Path, results: &[CaseResult], law: &CalibrationLaw, fits: &CalibrationFits) -> Result<(), ExpError> {
+pub fn figures(
+    out: &std::path::Path,
+    results: &[CaseResult],
+    law: &CalibrationLaw,
+    fits: &CalibrationFits,
+) -> Result<(), ExpError> {
     use crate::plot::{Chart, Mark, Series};
     use dem_calib::fit::{cubic, tanh_law};
-    let curve = |f: &dyn Fn(f64) -> f64, lo: f64, hi: f64| -> Vec<(f64, f64)> { (0..=60).map(|k| lo + (hi - lo) * k as f64 / 60.0).map(|x| (x, f(x))).collect() };
+    let curve = |f: &dyn Fn(f64) -> f64, lo: f64, hi: f64| -> Vec<(f64, f64)> {
+        (0..=60)
+            .map(|k| lo + (hi - lo) * k as f64 / 60.0)
+            .map(|x| (x, f(x)))
+            .collect()
+    };
     let [r_lo, r_hi] = law.radius_ratio_range;
     let shown: Vec<f64> = {
         let cns: Vec<f64> = fits.per_cn.iter().map(|f| f.cn).collect();
-        let pick = [0, cns.len() / 4, cns.len() / 2, 3 * cns.len() / 4, cns.len() - 1];
+        let pick = [
+            0,
+            cns.len() / 4,
+            cns.len() / 2,
+            3 * cns.len() / 4,
+            cns.len() - 1,
+        ];
         let mut v: Vec<f64> = pick.iter().map(|&i| cns[i]).collect();
         v.dedup();
         v
@@ -241,28 +315,93 @@ pub fn figures(out: &std::path::Path, results: &[CaseResult], law: &CalibrationL
     // Fig. 3: ν_M against r_m, data and f1, for a few cn.
     let mut series = vec![];
     for (g, &cn) in shown.iter().enumerate() {
-        let f = fits.per_cn.iter().find(|f| f.cn == cn).expect("shown cn is fitted");
-        let c = [f.f1.params[0], f.f1.params[1], f.f1.params[2], f.f1.params[3]];
-        series.push(Series::new(format!("f1, cn = {cn}"), Mark::Line, curve(&|r| cubic(&c, r), r_lo, r_hi)).in_group(g));
-        let pts = results.iter().filter(|c| c.info.target_cn == cn).flat_map(|c| c.tests.iter().map(|t| (t.radius_ratio, t.poisson_ratio)));
+        let f = fits
+            .per_cn
+            .iter()
+            .find(|f| f.cn == cn)
+            .expect("shown cn is fitted");
+        let c = [
+            f.f1.params[0],
+            f.f1.params[1],
+            f.f1.params[2],
+            f.f1.params[3],
+        ];
+        series.push(
+            Series::new(
+                format!("f1, cn = {cn}"),
+                Mark::Line,
+                curve(&|r| cubic(&c, r), r_lo, r_hi),
+            )
+            .in_group(g),
+        );
+        let pts = results
+            .iter()
+            .filter(|c| c.info.target_cn == cn)
+            .flat_map(|c| c.tests.iter().map(|t| (t.radius_ratio, t.poisson_ratio)));
         series.push(Series::new(format!("data, cn = {cn}"), Mark::Points, pts).in_group(g));
     }
-    Chart { title: "Fig. 3 — ν_M = f1(r_m)".into(), x_label: "radius ratio r_m".into(), y_label: "macroscopic Poisson's ratio ν_M".into(), series, note: None }.save(&out.join("fig3_f1"))?;
+    Chart {
+        title: "Fig. 3 — ν_M = f1(r_m)".into(),
+        x_label: "radius ratio r_m".into(),
+        y_label: "macroscopic Poisson's ratio ν_M".into(),
+        series,
+        note: None,
+    }
+    .save(&out.join("fig3_f1"))?;
 
     // Fig. 4: E_M against r_m at one cn (the paper's cn = 6), every E_m.
-    let cn4 = fits.per_cn.iter().map(|f| f.cn).min_by(|a, b| (a - 6.0).abs().total_cmp(&(b - 6.0).abs())).expect("fits exist");
-    let f = fits.per_cn.iter().find(|f| f.cn == cn4).expect("cn4 fitted");
-    let c = [f.f2.params[0], f.f2.params[1], f.f2.params[2], f.f2.params[3]];
-    let mut moduli: Vec<f64> = results.iter().flat_map(|c| c.tests.iter().map(|t| t.micro_young_modulus_gpa)).collect();
+    let cn4 = fits
+        .per_cn
+        .iter()
+        .map(|f| f.cn)
+        .min_by(|a, b| (a - 6.0).abs().total_cmp(&(b - 6.0).abs()))
+        .expect("fits exist");
+    let f = fits
+        .per_cn
+        .iter()
+        .find(|f| f.cn == cn4)
+        .expect("cn4 fitted");
+    let c = [
+        f.f2.params[0],
+        f.f2.params[1],
+        f.f2.params[2],
+        f.f2.params[3],
+    ];
+    let mut moduli: Vec<f64> = results
+        .iter()
+        .flat_map(|c| c.tests.iter().map(|t| t.micro_young_modulus_gpa))
+        .collect();
     moduli.sort_by(f64::total_cmp);
     moduli.dedup();
     let mut series = vec![];
     for (g, &em) in moduli.iter().enumerate() {
-        series.push(Series::new(format!("f2, E_m = {em} GPa"), Mark::Line, curve(&|r| em * cubic(&c, r), r_lo, r_hi)).in_group(g));
-        let pts = results.iter().filter(|c| c.info.target_cn == cn4).flat_map(|c| c.tests.iter().filter(|t| t.micro_young_modulus_gpa == em).map(|t| (t.radius_ratio, t.young_modulus_gpa)));
+        series.push(
+            Series::new(
+                format!("f2, E_m = {em} GPa"),
+                Mark::Line,
+                curve(&|r| em * cubic(&c, r), r_lo, r_hi),
+            )
+            .in_group(g),
+        );
+        let pts = results
+            .iter()
+            .filter(|c| c.info.target_cn == cn4)
+            .flat_map(|c| {
+                c.tests
+                    .iter()
+                    .filter(|t| t.micro_young_modulus_gpa == em)
+                    .map(|t| (t.radius_ratio, t.young_modulus_gpa))
+            });
         series.push(Series::new(format!("data, E_m = {em} GPa"), Mark::Points, pts).in_group(g));
     }
-    Chart { title: format!("Fig. 4 — E_M = f2(E_m, r_m) at cn = {cn4}"), x_label: "radius ratio r_m".into(), y_label: "macroscopic Young's modulus E_M (GPa)".into(), series, note: None }.save(&out.join("fig4_f2"))?;
+    Chart {
+        title: format!("Fig. 4 — E_M = f2(E_m, r_m) at cn = {cn4}"),
+        x_label: "radius ratio r_m".into(),
+        y_label: "macroscopic Young's modulus E_M (GPa)".into(),
+        series,
+        note: None,
+    }
+    .save(&out.join("fig4_f2"))?;
 
     // Figs. 5 and 6: coefficients against cn, data and g laws.
     let (cn_lo, cn_hi) = (law.cn_range[0], law.cn_range[1]);
@@ -270,13 +409,47 @@ pub fn figures(out: &std::path::Path, results: &[CaseResult], law: &CalibrationL
         let mut series = vec![];
         for (k, coef) in ["a", "b", "c", "d"].iter().enumerate() {
             let p = law_rows[k];
-            let g = move |cn: f64| if which == 1 { tanh_law(&p, cn) } else { cubic(&p, cn) };
-            series.push(Series::new(format!("g{which} for {coef}{which}"), Mark::Line, curve(&g, cn_lo, cn_hi)).in_group(k));
-            let pts = fits.per_cn.iter().map(|f| (f.cn, if which == 1 { f.f1.params[k] } else { f.f2.params[k] }));
-            series.push(Series::new(format!("{coef}{which} per cn"), Mark::Points, pts).in_group(k));
+            let g = move |cn: f64| {
+                if which == 1 {
+                    tanh_law(&p, cn)
+                } else {
+                    cubic(&p, cn)
+                }
+            };
+            series.push(
+                Series::new(
+                    format!("g{which} for {coef}{which}"),
+                    Mark::Line,
+                    curve(&g, cn_lo, cn_hi),
+                )
+                .in_group(k),
+            );
+            let pts = fits.per_cn.iter().map(|f| {
+                (
+                    f.cn,
+                    if which == 1 {
+                        f.f1.params[k]
+                    } else {
+                        f.f2.params[k]
+                    },
+                )
+            });
+            series
+                .push(Series::new(format!("{coef}{which} per cn"), Mark::Points, pts).in_group(k));
         }
-        let kind = if which == 1 { "A + B tanh(C (cn − 7) + D)" } else { "A + B cn + C cn² + D cn³" };
-        Chart { title: format!("Fig. {fig} — coefficients of {name} against cn: {kind}"), x_label: "coordination number cn".into(), y_label: "coefficient".into(), series, note: None }.save(&out.join(format!("fig{fig}_g{which}")))?;
+        let kind = if which == 1 {
+            "A + B tanh(C (cn − 7) + D)"
+        } else {
+            "A + B cn + C cn² + D cn³"
+        };
+        Chart {
+            title: format!("Fig. {fig} — coefficients of {name} against cn: {kind}"),
+            x_label: "coordination number cn".into(),
+            y_label: "coefficient".into(),
+            series,
+            note: None,
+        }
+        .save(&out.join(format!("fig{fig}_g{which}")))?;
     }
     Ok(())
 }

@@ -29,7 +29,10 @@ impl Source {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
-        Ok(Self { path: path.to_path_buf(), text })
+        Ok(Self {
+            path: path.to_path_buf(),
+            text,
+        })
     }
 
     /// Deserialises the whole document as `T`.
@@ -60,7 +63,9 @@ impl Source {
         let parts: Vec<&str> = key.split('.').collect();
         let mut k = 0;
         while k < parts.len() {
-            let (name, value) = table.iter().find(|(n, _)| n.get_ref().as_ref() == parts[k])?;
+            let (name, value) = table
+                .iter()
+                .find(|(n, _)| n.get_ref().as_ref() == parts[k])?;
             span = Some(name.span());
             k += 1;
             match value.get_ref() {
@@ -88,7 +93,12 @@ pub fn experiment_kind(source: &Source) -> Result<String, ExpError> {
         kind: Option<String>,
     }
     let k: Kind = source.parse()?;
-    k.kind.ok_or_else(|| source.invalid("kind", format!("missing `kind`: one of {}", crate::KINDS.join(", "))))
+    k.kind.ok_or_else(|| {
+        source.invalid(
+            "kind",
+            format!("missing `kind`: one of {}", crate::KINDS.join(", ")),
+        )
+    })
 }
 
 /// How a sample is made.
@@ -148,22 +158,43 @@ impl SampleConfig {
     pub fn validate(&self, source: &Source, prefix: &str) -> Result<(), ExpError> {
         let key = |k: &str| format!("{prefix}.{k}");
         if self.elements < 8 && self.elements_csv.is_none() {
-            return Err(source.invalid(&key("elements"), format!("{} elements: a sample needs at least 8", self.elements)));
+            return Err(source.invalid(
+                &key("elements"),
+                format!("{} elements: a sample needs at least 8", self.elements),
+            ));
         }
         if !matches!(self.shape.as_str(), "cube" | "cylinder") {
-            return Err(source.invalid(&key("shape"), format!("unknown shape \"{}\": use \"cube\" or \"cylinder\"", self.shape)));
+            return Err(source.invalid(
+                &key("shape"),
+                format!(
+                    "unknown shape \"{}\": use \"cube\" or \"cylinder\"",
+                    self.shape
+                ),
+            ));
         }
         if !(self.element_radius_mm.is_finite() && self.element_radius_mm > 0.0) {
-            return Err(source.invalid(&key("element_radius_mm"), format!("element radius {} mm must be > 0", self.element_radius_mm)));
+            return Err(source.invalid(
+                &key("element_radius_mm"),
+                format!("element radius {} mm must be > 0", self.element_radius_mm),
+            ));
         }
         if !(self.radius_max_over_min >= 1.0 && self.radius_max_over_min <= 10.0) {
-            return Err(source.invalid(&key("radius_max_over_min"), format!("radius ratio {} must lie in [1, 10]", self.radius_max_over_min)));
+            return Err(source.invalid(
+                &key("radius_max_over_min"),
+                format!(
+                    "radius ratio {} must lie in [1, 10]",
+                    self.radius_max_over_min
+                ),
+            ));
         }
         if let Some(cn) = self.coordination {
             check_cn(source, &key("coordination"), cn)?;
         }
         if self.elements_csv.is_some() != self.bonds_csv.is_some() {
-            return Err(source.invalid(&key("elements_csv"), "give both elements_csv and bonds_csv, or neither"));
+            return Err(source.invalid(
+                &key("elements_csv"),
+                "give both elements_csv and bonds_csv, or neither",
+            ));
         }
         Ok(())
     }
@@ -172,7 +203,14 @@ impl SampleConfig {
 /// Checks a coordination number lies where bonding can reach it.
 pub fn check_cn(source: &Source, key: &str, cn: f64) -> Result<(), ExpError> {
     if !(dem_domain::MIN_CN..=dem_domain::MAX_CN).contains(&cn) {
-        return Err(source.invalid(key, format!("coordination number {cn} is unreachable: bonding reaches {} to {}", dem_domain::MIN_CN, dem_domain::MAX_CN)));
+        return Err(source.invalid(
+            key,
+            format!(
+                "coordination number {cn} is unreachable: bonding reaches {} to {}",
+                dem_domain::MIN_CN,
+                dem_domain::MAX_CN
+            ),
+        ));
     }
     Ok(())
 }
@@ -210,18 +248,36 @@ impl Default for TestConfig {
 
 impl TestConfig {
     /// Checks ranges and builds the solver's test.
-    pub fn resolve(&self, source: &Source, prefix: &str) -> Result<dem_solve::TensileTest, ExpError> {
+    pub fn resolve(
+        &self,
+        source: &Source,
+        prefix: &str,
+    ) -> Result<dem_solve::TensileTest, ExpError> {
         let key = |k: &str| format!("{prefix}.{k}");
         let protocol = match self.protocol.as_str() {
             "axial_ends" => dem_solve::TensileProtocol::AxialEnds,
             "clamped_ends" => dem_solve::TensileProtocol::ClampedEnds,
-            other => return Err(source.invalid(&key("protocol"), format!("unknown protocol \"{other}\": use \"axial_ends\" or \"clamped_ends\""))),
+            other => {
+                return Err(source.invalid(
+                    &key("protocol"),
+                    format!("unknown protocol \"{other}\": use \"axial_ends\" or \"clamped_ends\""),
+                ));
+            }
         };
         if !(self.strain.is_finite() && self.strain != 0.0 && self.strain.abs() < 0.01) {
-            return Err(source.invalid(&key("strain"), format!("strain {} must be non-zero and below 1 % (a linear test)", self.strain)));
+            return Err(source.invalid(
+                &key("strain"),
+                format!(
+                    "strain {} must be non-zero and below 1 % (a linear test)",
+                    self.strain
+                ),
+            ));
         }
         if !(self.cg_tolerance > 0.0 && self.cg_tolerance < 1e-2) {
-            return Err(source.invalid(&key("cg_tolerance"), format!("tolerance {} must lie in (0, 1e-2)", self.cg_tolerance)));
+            return Err(source.invalid(
+                &key("cg_tolerance"),
+                format!("tolerance {} must lie in (0, 1e-2)", self.cg_tolerance),
+            ));
         }
         Ok(dem_solve::TensileTest {
             strain: self.strain,
@@ -230,7 +286,10 @@ impl TestConfig {
                 dem_solve::TensileProtocol::AxialEnds => (0.0, 1.0),
                 dem_solve::TensileProtocol::ClampedEnds => (0.25, 0.75),
             },
-            cg: dem_solve::CgParams { tolerance: self.cg_tolerance, ..Default::default() },
+            cg: dem_solve::CgParams {
+                tolerance: self.cg_tolerance,
+                ..Default::default()
+            },
             ..Default::default()
         })
     }
@@ -270,20 +329,35 @@ impl MaterialConfig {
     pub fn validate(&self, source: &Source, key: &str) -> Result<(), ExpError> {
         let k = |f: &str| format!("{key}.{f}");
         if !(self.young_modulus_gpa.is_finite() && self.young_modulus_gpa > 0.0) {
-            return Err(source.invalid(&k("young_modulus_gpa"), format!("Young's modulus {} GPa must be > 0", self.young_modulus_gpa)));
+            return Err(source.invalid(
+                &k("young_modulus_gpa"),
+                format!("Young's modulus {} GPa must be > 0", self.young_modulus_gpa),
+            ));
         }
         if !(self.poisson_ratio > -1.0 && self.poisson_ratio < 0.5) {
-            return Err(source.invalid(&k("poisson_ratio"), format!("Poisson's ratio {} must lie in (-1, 0.5)", self.poisson_ratio)));
+            return Err(source.invalid(
+                &k("poisson_ratio"),
+                format!(
+                    "Poisson's ratio {} must lie in (-1, 0.5)",
+                    self.poisson_ratio
+                ),
+            ));
         }
         if let Some(s) = self.tensile_strength_mpa
             && !(s.is_finite() && s > 0.0)
         {
-            return Err(source.invalid(&k("tensile_strength_mpa"), format!("tensile strength {s} MPa must be > 0")));
+            return Err(source.invalid(
+                &k("tensile_strength_mpa"),
+                format!("tensile strength {s} MPa must be > 0"),
+            ));
         }
         if let Some(a) = self.thermal_expansion_per_k
             && !(a.is_finite() && a.abs() < 1e-3)
         {
-            return Err(source.invalid(&k("thermal_expansion_per_k"), format!("thermal expansion {a} /K is not a solid's (|α| < 1e-3 /K)")));
+            return Err(source.invalid(
+                &k("thermal_expansion_per_k"),
+                format!("thermal expansion {a} /K is not a solid's (|α| < 1e-3 /K)"),
+            ));
         }
         Ok(())
     }

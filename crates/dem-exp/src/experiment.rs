@@ -16,7 +16,13 @@ pub const QUICK_ELEMENTS: usize = 700;
 
 /// Writes `summary.json`: what ran (the fully resolved config), with which code, and what
 /// came out.
-fn write_summary<C: Serialize, R: Serialize>(options: &RunOptions, path: &Path, kind: &str, config: &C, result: &R) -> Result<(), ExpError> {
+fn write_summary<C: Serialize, R: Serialize>(
+    options: &RunOptions,
+    path: &Path,
+    kind: &str,
+    config: &C,
+    result: &R,
+) -> Result<(), ExpError> {
     let value = serde_json::json!({
         "kind": kind,
         "version": crate::VERSION,
@@ -33,7 +39,28 @@ fn write_summary<C: Serialize, R: Serialize>(options: &RunOptions, path: &Path, 
 pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result<String, ExpError> {
     let source = Source::read(path)?;
     let kind = experiment_kind(&source)?;
-    std::fs::create_dir_all(&options.out).map_err(|e| ExpError::Io { path: options.out.clone(), message: e.to_string() })?;
+    std::fs::create_dir_all(&options.out).map_err(|e| ExpError::Io {
+        path: options.out.clone(),
+        message: e.to_string(),
+    })?;
+    // Resuming is only sound into a folder made by the same experiment, mode and code.
+    let fingerprint = format!(
+        "{}\nquick = {}\nversion = {}\n",
+        source.text,
+        options.quick,
+        crate::VERSION
+    );
+    let stamp = options.out.join("fingerprint.txt");
+    if options.resume
+        && let Ok(old) = std::fs::read_to_string(&stamp)
+        && old != fingerprint
+    {
+        return Err(ExpError::Io {
+            path: options.out.clone(),
+            message: "this folder holds results of a different experiment file, mode (--quick) or code version: resume into a new --out folder, or delete this one".into(),
+        });
+    }
+    write_atomic(&stamp, fingerprint.as_bytes())?;
     write_atomic(&options.out.join("experiment.toml"), source.text.as_bytes())?;
     match kind.as_str() {
         "calibration" => {
@@ -60,7 +87,12 @@ pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result
                         out.linearity_deviation
                     )
                 }
-                None => format!("calibration shard {}/{}: {} tensile tests stored; merge the shards to fit the law", options.shard.index + 1, options.shard.count, out.tests),
+                None => format!(
+                    "calibration shard {}/{}: {} tensile tests stored; merge the shards to fit the law",
+                    options.shard.index + 1,
+                    options.shard.count,
+                    out.tests
+                ),
             })
         }
         "validation" => {
@@ -72,24 +104,42 @@ pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result
             }
             let out = exp.run(&source, options, law)?;
             write_summary(options, path, &kind, &exp, &out)?;
-            Ok(format!("validation: {} rows, largest residual {:.3} %", out.rows.len(), out.max_residual_pct))
+            Ok(format!(
+                "validation: {} rows, largest residual {:.3} %",
+                out.rows.len(),
+                out.max_residual_pct
+            ))
         }
         "volume_fraction" => {
             let mut exp: crate::fraction::FractionExperiment = source.parse()?;
             exp.validate(&source)?;
             if options.quick {
-                // Same box, an eighth of the elements: the pipeline, not the resolution.
-                exp.sample.elements /= 8;
-                exp.sample.element_radius_mm *= 2.0;
-                exp.samples = exp.samples.min(2);
-                exp.strength.elements = exp.strength.elements.min(800);
+                // Same box, a quarter of the elements: the pipeline, not the resolution.
+                exp.sample.elements /= 4;
+                exp.sample.element_radius_mm *= 4f64.cbrt();
+                exp.samples = 1;
+                exp.strength.elements = exp.strength.elements.min(600);
             }
             let out = exp.run(&source, options, law)?;
             write_summary(options, path, &kind, &exp, &out)?;
-            let rows: Vec<String> = out.rows.iter().map(|r| format!("f = {:.3}: E {:.1} → {:.1} GPa (HS⁻ {:.1})", r.fraction_actual, r.e_no_cracks_gpa, r.e_cracks_gpa, r.e_hs_lower_gpa)).collect();
+            let rows: Vec<String> = out
+                .rows
+                .iter()
+                .map(|r| {
+                    format!(
+                        "f = {:.3}: E {:.1} → {:.1} GPa (HS⁻ {:.1})",
+                        r.fraction_actual, r.e_no_cracks_gpa, r.e_cracks_gpa, r.e_hs_lower_gpa
+                    )
+                })
+                .collect();
             Ok(format!("volume fraction study: {}", rows.join("; ")))
         }
-        other => Err(source.invalid("kind", format!("unknown experiment kind \"{other}\": one of {}", crate::KINDS.join(", ")))),
+        other => Err(source.invalid(
+            "kind",
+            format!(
+                "unknown experiment kind \"{other}\": one of {}",
+                crate::KINDS.join(", ")
+            ),
+        )),
     }
 }
-

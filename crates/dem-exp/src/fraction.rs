@@ -14,7 +14,10 @@ use std::time::Instant;
 use dem_beam::{BeamMaterial, FailureCriterion};
 use dem_domain::InclusionParams;
 use dem_solve::sequential::{free_thermal_response, linear_bond_load};
-use dem_solve::{BondedModel, CoolingParams, InterfaceRule, cool_sequentially, face_sets, tensile_strength_sequentially};
+use dem_solve::{
+    BondedModel, CoolingParams, InterfaceRule, cool_sequentially, face_sets,
+    tensile_strength_sequentially,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::ExpError;
@@ -96,7 +99,7 @@ pub struct CoolingConfig {
 }
 
 fn default_window() -> f64 {
-    0.002
+    0.005
 }
 
 /// The tensile-strength calibration.
@@ -120,7 +123,10 @@ fn strength_window() -> f64 {
 
 impl Default for StrengthConfig {
     fn default() -> Self {
-        Self { elements: strength_elements(), window: strength_window() }
+        Self {
+            elements: strength_elements(),
+            window: strength_window(),
+        }
     }
 }
 
@@ -231,20 +237,38 @@ impl FractionExperiment {
         for (k, m) in self.material.iter().enumerate() {
             m.validate(source, &format!("material.{k}"))?;
             if m.thermal_expansion_per_k.is_none() {
-                return Err(source.invalid(&format!("material.{k}"), format!("{}: a temperature schedule needs thermal_expansion_per_k", m.name)));
+                return Err(source.invalid(
+                    &format!("material.{k}"),
+                    format!(
+                        "{}: a temperature schedule needs thermal_expansion_per_k",
+                        m.name
+                    ),
+                ));
             }
             if m.tensile_strength_mpa.is_none() {
-                return Err(source.invalid(&format!("material.{k}"), format!("{}: brittle failure needs tensile_strength_mpa", m.name)));
+                return Err(source.invalid(
+                    &format!("material.{k}"),
+                    format!("{}: brittle failure needs tensile_strength_mpa", m.name),
+                ));
             }
         }
         if let Some(f) = self.fractions.iter().find(|f| !(0.0..=0.6).contains(*f)) {
-            return Err(source.invalid("fractions", format!("inclusion fraction {f} cannot be placed: use 0 to 0.6")));
+            return Err(source.invalid(
+                "fractions",
+                format!("inclusion fraction {f} cannot be placed: use 0 to 0.6"),
+            ));
         }
         if !(self.inclusion.diameter_um.is_finite() && self.inclusion.diameter_um > 0.0) {
-            return Err(source.invalid("inclusion.diameter_um", "the inclusion diameter must be > 0 µm"));
+            return Err(source.invalid(
+                "inclusion.diameter_um",
+                "the inclusion diameter must be > 0 µm",
+            ));
         }
         if self.cooling.start_temperature_c == self.cooling.end_temperature_c {
-            return Err(source.invalid("cooling.end_temperature_c", "end temperature equals the start: nothing to cool"));
+            return Err(source.invalid(
+                "cooling.end_temperature_c",
+                "end temperature equals the start: nothing to cool",
+            ));
         }
         if !(self.cooling.window >= 0.0 && self.cooling.window < 0.1) {
             return Err(source.invalid("cooling.window", "window must lie in [0, 0.1)"));
@@ -266,10 +290,19 @@ impl FractionExperiment {
     }
 
     /// Runs the study.
-    pub fn run(&self, source: &Source, options: &RunOptions, law_path: Option<&Path>) -> Result<FractionOutcome, ExpError> {
+    pub fn run(
+        &self,
+        source: &Source,
+        options: &RunOptions,
+        law_path: Option<&Path>,
+    ) -> Result<FractionOutcome, ExpError> {
         let clock = Stopwatch::start();
         let base = source.path.parent().unwrap_or(Path::new("."));
-        let law = crate::law_file::read(&law_path.map(Path::to_path_buf).unwrap_or_else(|| base.join(&self.law)))?;
+        let law = crate::law_file::read(
+            &law_path
+                .map(Path::to_path_buf)
+                .unwrap_or_else(|| base.join(&self.law)),
+        )?;
         let test = self.test.resolve(source, "test")?;
         let rule = self.interface_rule(source)?;
         let criterion = FailureCriterion::MaxNormalStress;
@@ -284,17 +317,39 @@ impl FractionExperiment {
         let mut phases = vec![];
         for (k, m) in self.material.iter().enumerate() {
             let id = format!("strength_{}", m.name);
-            if let Some(p) = options.resume.then(|| store.load::<PhaseCalibration>(&id)).flatten() {
+            if let Some(p) = options
+                .resume
+                .then(|| store.load::<PhaseCalibration>(&id))
+                .flatten()
+            {
                 phases.push(p);
                 continue;
             }
-            let micro = law.inverse(m.young_modulus_gpa * 1e9, m.poisson_ratio, cn, false).map_err(|e| source.invalid(&format!("material.{k}"), format!("{}: {e}", m.name)))?;
-            let cfg = SampleConfig { elements: self.strength.elements, ..self.sample.clone() };
+            let micro = law
+                .inverse(m.young_modulus_gpa * 1e9, m.poisson_ratio, cn, false)
+                .map_err(|e| {
+                    source.invalid(&format!("material.{k}"), format!("{}: {e}", m.name))
+                })?;
+            let cfg = SampleConfig {
+                elements: self.strength.elements,
+                ..self.sample.clone()
+            };
             let mut sample = samples::pack(&cfg, 500 + k as u64)?;
             samples::bond(&mut sample, cn, cfg.seed + 500)?;
-            let unit = BeamMaterial { strength: 1.0, ..BeamMaterial::elastic(micro.micro_young_modulus, micro.radius_ratio) };
+            let unit = BeamMaterial {
+                strength: 1.0,
+                ..BeamMaterial::elastic(micro.micro_young_modulus, micro.radius_ratio)
+            };
             let model = BondedModel::from_sample(&sample, &[unit], rule)?;
-            let s = tensile_strength_sequentially(&model, &face_sets(&sample), &test, criterion, self.strength.window, 0.7, 5000)?;
+            let s = tensile_strength_sequentially(
+                &model,
+                &face_sets(&sample),
+                &test,
+                criterion,
+                self.strength.window,
+                0.7,
+                5000,
+            )?;
             let strength_ratio = s.peak_stress;
             let p = PhaseCalibration {
                 name: m.name.clone(),
@@ -309,12 +364,20 @@ impl FractionExperiment {
         }
         let materials: Vec<BeamMaterial> = phases
             .iter()
-            .map(|p| BeamMaterial { thermal_expansion: p.cte_per_k, strength: p.bond_strength_mpa * 1e6, ..BeamMaterial::elastic(p.e_m_gpa * 1e9, p.r_m) })
+            .map(|p| BeamMaterial {
+                thermal_expansion: p.cte_per_k,
+                strength: p.bond_strength_mpa * 1e6,
+                ..BeamMaterial::elastic(p.e_m_gpa * 1e9, p.r_m)
+            })
             .collect();
         let mut stages = vec![clock.stage("strength calibration")];
 
         let delta_t = self.cooling.end_temperature_c - self.cooling.start_temperature_c;
-        let cases: Vec<(f64, u32)> = self.fractions.iter().flat_map(|&f| (0..self.samples as u32).map(move |k| (f, k))).collect();
+        let cases: Vec<(f64, u32)> = self
+            .fractions
+            .iter()
+            .flat_map(|&f| (0..self.samples as u32).map(move |k| (f, k)))
+            .collect();
         let (results, _) = run_cases(
             options,
             &cases,
@@ -324,18 +387,40 @@ impl FractionExperiment {
                 let mut sample = samples::pack(&self.sample, k as u64)?;
                 let mut inclusions = 0;
                 if f > 0.0 {
-                    let report = dem_domain::place_inclusions(&mut sample, &InclusionParams { diameter_m: self.inclusion.diameter_um * 1e-6, volume_fraction: f, seed: self.sample.seed + 7919 * k as u64, ..Default::default() })?;
+                    let report = dem_domain::place_inclusions(
+                        &mut sample,
+                        &InclusionParams {
+                            diameter_m: self.inclusion.diameter_um * 1e-6,
+                            volume_fraction: f,
+                            seed: self.sample.seed + 7919 * k as u64,
+                            ..Default::default()
+                        },
+                    )?;
                     inclusions = report.n_inclusions;
                 }
                 samples::bond(&mut sample, cn, self.sample.seed + k as u64)?;
                 let model = BondedModel::from_sample(&sample, &materials, rule)?;
                 let faces = face_sets(&sample);
-                let class: Vec<usize> = (0..sample.bonds.len()).map(|b| sample.bond_class(b).code() as usize).collect();
+                let class: Vec<usize> = (0..sample.bonds.len())
+                    .map(|b| sample.bond_class(b).code() as usize)
+                    .collect();
                 let mut bonds_by_class = [0; 3];
                 class.iter().for_each(|&c| bonds_by_class[c] += 1);
                 let undamaged = test.run(&model, &faces)?;
-                let shell_stress_mpa = if sample.inclusions.is_empty() { None } else { Some(shell_stress(&model, &sample, delta_t, &self.test)?) };
-                let cooling = cool_sequentially(&model, &CoolingParams { delta_t, criterion, window: self.cooling.window, ..Default::default() })?;
+                let shell_stress_mpa = if sample.inclusions.is_empty() {
+                    None
+                } else {
+                    Some(shell_stress(&model, &sample, delta_t, &self.test)?)
+                };
+                let cooling = cool_sequentially(
+                    &model,
+                    &CoolingParams {
+                        delta_t,
+                        criterion,
+                        window: self.cooling.window,
+                        ..Default::default()
+                    },
+                )?;
                 let mut broken_by_class = [0; 3];
                 let mut damage_history = vec![];
                 for b in &cooling.broken {
@@ -355,7 +440,10 @@ impl FractionExperiment {
                     inclusions,
                     bonds_by_class,
                     broken_by_class,
-                    onset_temperature_c: cooling.broken.first().map(|b| self.cooling.start_temperature_c + b.delta_t),
+                    onset_temperature_c: cooling
+                        .broken
+                        .first()
+                        .map(|b| self.cooling.start_temperature_c + b.delta_t),
                     damage_history,
                     shell_stress_mpa,
                     e_no_cracks_gpa: undamaged.young_modulus / 1e9,
@@ -371,7 +459,16 @@ impl FractionExperiment {
         stages.push(clock.stage("cooling and tests"));
         let cases: Vec<FractionCase> = results.into_iter().flatten().collect();
         let [m, i] = [&self.material[0], &self.material[1]];
-        let (mi, ii) = (Isotropic { young_modulus: m.young_modulus_gpa * 1e9, poisson_ratio: m.poisson_ratio }, Isotropic { young_modulus: i.young_modulus_gpa * 1e9, poisson_ratio: i.poisson_ratio });
+        let (mi, ii) = (
+            Isotropic {
+                young_modulus: m.young_modulus_gpa * 1e9,
+                poisson_ratio: m.poisson_ratio,
+            },
+            Isotropic {
+                young_modulus: i.young_modulus_gpa * 1e9,
+                poisson_ratio: i.poisson_ratio,
+            },
+        );
         let mut rows = vec![];
         for &f in &self.fractions {
             let at: Vec<&FractionCase> = cases.iter().filter(|c| c.fraction_target == f).collect();
@@ -381,15 +478,25 @@ impl FractionExperiment {
             let stats = |v: Vec<f64>| {
                 let n = v.len() as f64;
                 let mean = v.iter().sum::<f64>() / n;
-                let var = if v.len() > 1 { v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
+                let var = if v.len() > 1 {
+                    v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
+                } else {
+                    0.0
+                };
                 (mean, var.sqrt())
             };
             let (actual, _) = stats(at.iter().map(|c| c.fraction_actual).collect());
             let hs = hashin_shtrikman(mi, ii, actual);
             let (e0, s0) = stats(at.iter().map(|c| c.e_no_cracks_gpa).collect());
             let (e1, s1) = stats(at.iter().map(|c| c.e_cracks_gpa).collect());
-            let broken: usize = at.iter().map(|c| c.broken_by_class.iter().sum::<usize>()).sum();
-            let bonds: usize = at.iter().map(|c| c.bonds_by_class.iter().sum::<usize>()).sum();
+            let broken: usize = at
+                .iter()
+                .map(|c| c.broken_by_class.iter().sum::<usize>())
+                .sum();
+            let bonds: usize = at
+                .iter()
+                .map(|c| c.bonds_by_class.iter().sum::<usize>())
+                .sum();
             rows.push(Fig7Row {
                 fraction_target: f,
                 fraction_actual: actual,
@@ -405,22 +512,46 @@ impl FractionExperiment {
         }
         write_outputs(&options.out, &rows, &cases, &experimental, mi, ii)?;
         stages.push(clock.stage("figure"));
-        Ok(FractionOutcome { phases, rows, cases, experimental_points: experimental.len(), stages })
+        Ok(FractionOutcome {
+            phases,
+            rows,
+            cases,
+            experimental_points: experimental.len(),
+            stages,
+        })
     }
 }
 
 /// Mean radial and hoop virial stress (MPa) of matrix elements in the shells a < r < 1.5 a
 /// around the inclusions, after the full temperature change with failure off (linear).
-fn shell_stress(model: &BondedModel, sample: &dem_domain::Sample, delta_t: f64, test: &TestConfig) -> Result<[f64; 2], ExpError> {
+fn shell_stress(
+    model: &BondedModel,
+    sample: &dem_domain::Sample,
+    delta_t: f64,
+    test: &TestConfig,
+) -> Result<[f64; 2], ExpError> {
+    let shifted = dem_solve::sequential::mismatch_model(model);
+    let model = &shifted;
     let pattern = dem_solve::sparse::BlockPattern::new(model.len(), &model.ends);
     let mut k = dem_solve::sparse::BlockMatrix::zeros(pattern);
     k.refill(model, None);
     let mut u = vec![];
-    free_thermal_response(model, &k, None, delta_t, &mut u, &dem_solve::CgParams { tolerance: test.cg_tolerance, ..Default::default() })?;
+    free_thermal_response(
+        model,
+        &k,
+        None,
+        delta_t,
+        &mut u,
+        &dem_solve::CgParams {
+            tolerance: test.cg_tolerance,
+            ..Default::default()
+        },
+    )?;
     let loads: Vec<Option<dem_beam::BondLoad>> = (0..model.ends.len())
         .map(|b| {
             let [i, j] = model.ends[b];
-            let kb = model.beams[b].stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0);
+            let kb =
+                model.beams[b].stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0);
             Some(linear_bond_load(model, b, &kb, &u, delta_t))
         })
         .collect();
@@ -431,14 +562,21 @@ fn shell_stress(model: &BondedModel, sample: &dem_domain::Sample, delta_t: f64, 
             continue;
         }
         let p = model.positions[e];
-        let Some(inc) = sample.inclusions.iter().min_by(|a, b| (p.distance(a.center) / a.radius).total_cmp(&(p.distance(b.center) / b.radius))) else { continue };
+        let Some(inc) = sample.inclusions.iter().min_by(|a, b| {
+            (p.distance(a.center) / a.radius).total_cmp(&(p.distance(b.center) / b.radius))
+        }) else {
+            continue;
+        };
         let r = p.distance(inc.center);
         if r <= inc.radius || r >= 1.5 * inc.radius {
             continue;
         }
         let radial = (p - inc.center) / r;
         let s = stress[e];
-        let srr: f64 = (0..3).flat_map(|a| (0..3).map(move |c| (a, c))).map(|(a, c)| radial[a] * s[a][c] * radial[c]).sum();
+        let srr: f64 = (0..3)
+            .flat_map(|a| (0..3).map(move |c| (a, c)))
+            .map(|(a, c)| radial[a] * s[a][c] * radial[c])
+            .sum();
         let trace = s[0][0] + s[1][1] + s[2][2];
         rr += srr;
         tt += 0.5 * (trace - srr);
@@ -448,19 +586,41 @@ fn shell_stress(model: &BondedModel, sample: &dem_domain::Sample, delta_t: f64, 
 }
 
 fn read_experimental(path: &Path) -> Result<Vec<(f64, f64, f64)>, ExpError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ExpError::Io { path: path.to_path_buf(), message: e.to_string() })?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
-    let (_, header) = lines.next().ok_or_else(|| ExpError::Io { path: path.to_path_buf(), message: "empty file: expected a header fraction,young_modulus_gpa[,std_gpa]".into() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| ExpError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
+    let (_, header) = lines.next().ok_or_else(|| ExpError::Io {
+        path: path.to_path_buf(),
+        message: "empty file: expected a header fraction,young_modulus_gpa[,std_gpa]".into(),
+    })?;
     let cols: Vec<&str> = header.split(',').map(str::trim).collect();
     let col = |name: &str| cols.iter().position(|c| *c == name);
     let (Some(fc), Some(ec)) = (col("fraction"), col("young_modulus_gpa")) else {
-        return Err(ExpError::Io { path: path.to_path_buf(), message: format!("line 1: missing column: need fraction and young_modulus_gpa (found {})", cols.join(",")) });
+        return Err(ExpError::Io {
+            path: path.to_path_buf(),
+            message: format!(
+                "line 1: missing column: need fraction and young_modulus_gpa (found {})",
+                cols.join(",")
+            ),
+        });
     };
     let sc = col("std_gpa");
     let mut out = vec![];
     for (n, line) in lines {
         let v: Vec<&str> = line.split(',').map(str::trim).collect();
-        let num = |k: usize| -> Result<f64, ExpError> { v.get(k).and_then(|s| s.parse().ok()).ok_or_else(|| ExpError::Io { path: path.to_path_buf(), message: format!("line {}: column {} is not a number", n + 1, k + 1) }) };
+        let num = |k: usize| -> Result<f64, ExpError> {
+            v.get(k)
+                .and_then(|s| s.parse().ok())
+                .ok_or_else(|| ExpError::Io {
+                    path: path.to_path_buf(),
+                    message: format!("line {}: column {} is not a number", n + 1, k + 1),
+                })
+        };
         out.push((num(fc)?, num(ec)?, sc.map(num).transpose()?.unwrap_or(0.0)));
     }
     Ok(out)
@@ -469,35 +629,96 @@ fn read_experimental(path: &Path) -> Result<Vec<(f64, f64, f64)>, ExpError> {
 /// The Fig. 7 column names the reproduction promises.
 pub const FIG7_HEADER: &str = "fraction_target,fraction_actual,E_hs_lower_gpa,E_hs_upper_gpa,E_no_cracks_gpa,E_no_cracks_std_gpa,E_cracks_gpa,E_cracks_std_gpa,broken_bond_fraction,wall_s";
 
-fn write_outputs(out: &Path, rows: &[Fig7Row], cases: &[FractionCase], experimental: &[(f64, f64, f64)], m: Isotropic, i: Isotropic) -> Result<(), ExpError> {
+fn write_outputs(
+    out: &Path,
+    rows: &[Fig7Row],
+    cases: &[FractionCase],
+    experimental: &[(f64, f64, f64)],
+    m: Isotropic,
+    i: Isotropic,
+) -> Result<(), ExpError> {
     let mut csv = format!("{FIG7_HEADER}\n");
     for r in rows {
         csv.push_str(&format!(
             "{},{:.4},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.5},{:.2}\n",
-            r.fraction_target, r.fraction_actual, r.e_hs_lower_gpa, r.e_hs_upper_gpa, r.e_no_cracks_gpa, r.e_no_cracks_std_gpa, r.e_cracks_gpa, r.e_cracks_std_gpa, r.broken_bond_fraction, r.wall_s
+            r.fraction_target,
+            r.fraction_actual,
+            r.e_hs_lower_gpa,
+            r.e_hs_upper_gpa,
+            r.e_no_cracks_gpa,
+            r.e_no_cracks_std_gpa,
+            r.e_cracks_gpa,
+            r.e_cracks_std_gpa,
+            r.broken_bond_fraction,
+            r.wall_s
         ));
     }
     write_atomic(&out.join("fig7.csv"), csv.as_bytes())?;
-    let mut damage = String::from("fraction_target,sample,temperature_c,broken_matrix,broken_inclusion,broken_interface\n");
+    let mut damage = String::from(
+        "fraction_target,sample,temperature_c,broken_matrix,broken_inclusion,broken_interface\n",
+    );
     for c in cases {
         for (t, [a, b, d]) in &c.damage_history {
-            damage.push_str(&format!("{},{},{t:.3},{a},{b},{d}\n", c.fraction_target, c.sample));
+            damage.push_str(&format!(
+                "{},{},{t:.3},{a},{b},{d}\n",
+                c.fraction_target, c.sample
+            ));
         }
     }
     write_atomic(&out.join("damage_history.csv"), damage.as_bytes())?;
 
-    let hs = |lower: bool| (0..=60).map(|k| k as f64 / 100.0).map(move |f| { let b = hashin_shtrikman(m, i, f); (f, if lower { b.lower.young_modulus } else { b.upper.young_modulus } / 1e9) });
+    let hs = |lower: bool| {
+        (0..=60).map(|k| k as f64 / 100.0).map(move |f| {
+            let b = hashin_shtrikman(m, i, f);
+            (
+                f,
+                if lower {
+                    b.lower.young_modulus
+                } else {
+                    b.upper.young_modulus
+                } / 1e9,
+            )
+        })
+    };
     let mut series = vec![
         Series::new("HS lower bound (Hv⁻)", Mark::Dashed, hs(true)),
         Series::new("HS upper bound (Hv⁺)", Mark::Dashed, hs(false)),
-        Series { name: "DEM without cracks".into(), points: rows.iter().map(|r| (r.fraction_actual, r.e_no_cracks_gpa, r.e_no_cracks_std_gpa)).collect(), mark: Mark::ErrorBars, group: None },
-        Series { name: "DEM with cracks".into(), points: rows.iter().map(|r| (r.fraction_actual, r.e_cracks_gpa, r.e_cracks_std_gpa)).collect(), mark: Mark::ErrorBars, group: None },
+        Series {
+            name: "DEM without cracks".into(),
+            points: rows
+                .iter()
+                .map(|r| (r.fraction_actual, r.e_no_cracks_gpa, r.e_no_cracks_std_gpa))
+                .collect(),
+            mark: Mark::ErrorBars,
+            group: None,
+        },
+        Series {
+            name: "DEM with cracks".into(),
+            points: rows
+                .iter()
+                .map(|r| (r.fraction_actual, r.e_cracks_gpa, r.e_cracks_std_gpa))
+                .collect(),
+            mark: Mark::ErrorBars,
+            group: None,
+        },
     ];
     let note = if experimental.is_empty() {
         Some("no experimental data given".to_string())
     } else {
-        series.push(Series { name: "experimental".into(), points: experimental.to_vec(), mark: Mark::ErrorBars, group: None });
+        series.push(Series {
+            name: "experimental".into(),
+            points: experimental.to_vec(),
+            mark: Mark::ErrorBars,
+            group: None,
+        });
         None
     };
-    Chart { title: "Fig. 7 — Young's modulus against inclusion fraction".into(), x_label: "inclusion volume fraction".into(), y_label: "Young's modulus E (GPa)".into(), series, note }.save(&out.join("fig7"))
+    Chart {
+        title: "Fig. 7 — Young's modulus against inclusion fraction".into(),
+        x_label: "inclusion volume fraction".into(),
+        y_label: "Young's modulus E (GPa)".into(),
+        series,
+        note,
+    }
+    .save(&out.join("fig7"))
 }

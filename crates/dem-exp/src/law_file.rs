@@ -10,7 +10,10 @@ use crate::store::write_atomic;
 
 /// Writes a law, atomically, with a header saying what it is.
 pub fn write(path: &Path, law: &CalibrationLaw) -> Result<(), ExpError> {
-    let body = toml::to_string_pretty(law).map_err(|e| ExpError::Io { path: path.to_path_buf(), message: e.to_string() })?;
+    let body = toml::to_string_pretty(law).map_err(|e| ExpError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
     let text = format!(
         "# dem calibration law: nu_M = f1(r_m), E_M = E_m f2(r_m) (seed paper eqs. 2-5).\n\
          # g1 rows are a1, b1, c1, d1 as [A, B, C, D] of A + B tanh(C (cn - 7) + D);\n\

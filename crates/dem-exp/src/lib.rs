@@ -35,6 +35,7 @@ pub mod experiment;
 pub mod fraction;
 pub mod law_file;
 pub mod plot;
+pub mod reproduce;
 pub mod run;
 pub mod samples;
 pub mod store;

@@ -9,7 +9,11 @@ use dem_exp::run::RunOptions;
 use dem_exp::store::Shard;
 
 #[derive(Parser)]
-#[command(name = "dem", version, about = "Quantitative DEM of brittle heterogeneous materials: calibrate, cool, test.")]
+#[command(
+    name = "dem",
+    version,
+    about = "Quantitative DEM of brittle heterogeneous materials: calibrate, cool, test."
+)]
 struct Cli {
     /// No progress bars (for scripts).
     #[arg(long, global = true)]
@@ -96,7 +100,9 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     if let Some(n) = cli.threads
-        && let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global()
+        && let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
     {
         eprintln!("error: cannot start {n} threads: {e}");
         return ExitCode::FAILURE;
@@ -112,48 +118,109 @@ fn main() -> ExitCode {
 
 fn execute(cli: Cli) -> Result<(), ExpError> {
     match cli.command {
-        Command::Run { experiment, out, resume, shard, quick, law } => {
-            let options = RunOptions { out, resume, shard: shard.unwrap_or(Shard::ALL), quiet: cli.quiet, quick };
+        Command::Run {
+            experiment,
+            out,
+            resume,
+            shard,
+            quick,
+            law,
+        } => {
+            let options = RunOptions {
+                out,
+                resume,
+                shard: shard.unwrap_or(Shard::ALL),
+                quiet: cli.quiet,
+                quick,
+            };
             let summary = dem_exp::experiment::run_file(&experiment, &options, law.as_deref())?;
             println!("{summary}");
             Ok(())
         }
-        Command::Merge { experiment, out, shards } => {
+        Command::Merge {
+            experiment,
+            out,
+            shards,
+        } => {
             let store = dem_exp::store::CaseStore::new(&out);
             let mut n = 0;
             for s in &shards {
                 n += store.absorb(s)?;
             }
-            eprintln!("merged {n} case files from {} shards into {}", shards.len(), out.display());
-            let options = RunOptions { out, resume: true, shard: Shard::ALL, quiet: cli.quiet, quick: false };
+            eprintln!(
+                "merged {n} case files from {} shards into {}",
+                shards.len(),
+                out.display()
+            );
+            let options = RunOptions {
+                out,
+                resume: true,
+                shard: Shard::ALL,
+                quiet: cli.quiet,
+                quick: false,
+            };
             let summary = dem_exp::experiment::run_file(&experiment, &options, None)?;
             println!("{summary}");
             Ok(())
         }
-        Command::Bounds { matrix, inclusion, fraction } => {
+        Command::Bounds {
+            matrix,
+            inclusion,
+            fraction,
+        } => {
             use dem_exp::bounds::{Isotropic, hashin_shtrikman};
-            let m = Isotropic { young_modulus: matrix[0] * 1e9, poisson_ratio: matrix[1] };
-            let i = Isotropic { young_modulus: inclusion[0] * 1e9, poisson_ratio: inclusion[1] };
-            println!("fraction,K_lower_gpa,K_upper_gpa,G_lower_gpa,G_upper_gpa,E_lower_gpa,E_upper_gpa,nu_lower,nu_upper");
+            let m = Isotropic {
+                young_modulus: matrix[0] * 1e9,
+                poisson_ratio: matrix[1],
+            };
+            let i = Isotropic {
+                young_modulus: inclusion[0] * 1e9,
+                poisson_ratio: inclusion[1],
+            };
+            println!(
+                "fraction,K_lower_gpa,K_upper_gpa,G_lower_gpa,G_upper_gpa,E_lower_gpa,E_upper_gpa,nu_lower,nu_upper"
+            );
             for f in fraction {
                 if !(0.0..=1.0).contains(&f) {
-                    return Err(ExpError::Invalid { path: PathBuf::from("<command line>"), line: None, key: "fraction".into(), message: format!("volume fraction {f} must lie in [0, 1]") });
+                    return Err(ExpError::Invalid {
+                        path: PathBuf::from("<command line>"),
+                        line: None,
+                        key: "fraction".into(),
+                        message: format!("volume fraction {f} must lie in [0, 1]"),
+                    });
                 }
                 let b = hashin_shtrikman(m, i, f);
                 println!(
-                    "{f},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
-                    b.bulk[0] / 1e9, b.bulk[1] / 1e9, b.shear[0] / 1e9, b.shear[1] / 1e9, b.lower.young_modulus / 1e9, b.upper.young_modulus / 1e9, b.lower.poisson_ratio, b.upper.poisson_ratio
+                    "{f},{},{},{},{},{},{},{},{}",
+                    b.bulk[0] / 1e9,
+                    b.bulk[1] / 1e9,
+                    b.shear[0] / 1e9,
+                    b.shear[1] / 1e9,
+                    b.lower.young_modulus / 1e9,
+                    b.upper.young_modulus / 1e9,
+                    b.lower.poisson_ratio,
+                    b.upper.poisson_ratio
                 );
             }
             Ok(())
         }
-        Command::Inverse { law, young_modulus_gpa, poisson_ratio, cn, extrapolate } => {
+        Command::Inverse {
+            law,
+            young_modulus_gpa,
+            poisson_ratio,
+            cn,
+            extrapolate,
+        } => {
             let law = dem_exp::law_file::read(&law)?;
             let p = law.inverse(young_modulus_gpa * 1e9, poisson_ratio, cn, extrapolate)?;
             for w in &p.warnings {
                 eprintln!("warning: {w}");
             }
-            println!("r_m = {:.6}\nE_m = {:.4} GPa", p.radius_ratio, p.micro_young_modulus / 1e9);
+            println!(
+                "r_m = {:.6}\nE_m = {:.4} GPa",
+                p.radius_ratio,
+                p.micro_young_modulus / 1e9
+            );
             Ok(())
         }
     }

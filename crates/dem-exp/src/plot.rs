@@ -49,13 +49,25 @@ pub struct Series {
 
 impl Series {
     /// A series from (x, y) pairs.
-    pub fn new(name: impl Into<String>, mark: Mark, xy: impl IntoIterator<Item = (f64, f64)>) -> Self {
-        Self { name: name.into(), points: xy.into_iter().map(|(x, y)| (x, y, 0.0)).collect(), mark, group: None }
+    pub fn new(
+        name: impl Into<String>,
+        mark: Mark,
+        xy: impl IntoIterator<Item = (f64, f64)>,
+    ) -> Self {
+        Self {
+            name: name.into(),
+            points: xy.into_iter().map(|(x, y)| (x, y, 0.0)).collect(),
+            mark,
+            group: None,
+        }
     }
 
     /// The same series in colour group `g`.
     pub fn in_group(self, g: usize) -> Self {
-        Self { group: Some(g), ..self }
+        Self {
+            group: Some(g),
+            ..self
+        }
     }
 }
 
@@ -90,11 +102,17 @@ impl Chart {
     pub fn save(&self, stem: &Path) -> Result<(), ExpError> {
         register_font();
         if let Some(dir) = stem.parent() {
-            std::fs::create_dir_all(dir).map_err(|e| ExpError::Io { path: dir.to_path_buf(), message: e.to_string() })?;
+            std::fs::create_dir_all(dir).map_err(|e| ExpError::Io {
+                path: dir.to_path_buf(),
+                message: e.to_string(),
+            })?;
         }
         let png = stem.with_extension("png");
         let svg = stem.with_extension("svg");
-        let fail = |p: &Path, e: String| ExpError::Io { path: p.to_path_buf(), message: format!("drawing failed: {e}") };
+        let fail = |p: &Path, e: String| ExpError::Io {
+            path: p.to_path_buf(),
+            message: format!("drawing failed: {e}"),
+        };
         {
             let root = BitMapBackend::new(&png, (900, 640)).into_drawing_area();
             self.draw(&root).map_err(|e| fail(&png, e))?;
@@ -116,7 +134,11 @@ impl Chart {
                 if !(x.is_finite() && y.is_finite()) {
                     continue;
                 }
-                let e = if s.mark == Mark::ErrorBars { e.abs() } else { 0.0 };
+                let e = if s.mark == Mark::ErrorBars {
+                    e.abs()
+                } else {
+                    0.0
+                };
                 xr = (xr.0.min(x), xr.1.max(x));
                 yr = (yr.0.min(y - e), yr.1.max(y + e));
             }
@@ -125,13 +147,20 @@ impl Chart {
             return ((0.0, 1.0), (0.0, 1.0));
         }
         let pad = |(a, b): (f64, f64)| {
-            let d = if b > a { 0.06 * (b - a) } else { 0.5 * a.abs().max(1e-12) };
+            let d = if b > a {
+                0.06 * (b - a)
+            } else {
+                0.5 * a.abs().max(1e-12)
+            };
             (a - d, b + d)
         };
         (pad(xr), pad(yr))
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, plotters::coord::Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<(), String> {
         let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         root.fill(&WHITE).map_err(err)?;
         let ((x0, x1), (y0, y1)) = self.bounds();
@@ -156,19 +185,41 @@ impl Chart {
             .map_err(err)?;
         for (k, s) in self.series.iter().enumerate() {
             let color = PALETTE[s.group.unwrap_or(k) % PALETTE.len()];
-            let pts: Vec<(f64, f64)> = s.points.iter().map(|p| (p.0, p.1)).filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+            let pts: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .map(|p| (p.0, p.1))
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                .collect();
             let anno = match s.mark {
-                Mark::Line => chart.draw_series(LineSeries::new(pts, color.stroke_width(2))).map_err(err)?,
-                Mark::Dashed => chart.draw_series(DashedLineSeries::new(pts, 8, 5, color.stroke_width(2))).map_err(err)?,
-                Mark::Points => chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled()))).map_err(err)?,
+                Mark::Line => chart
+                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                    .map_err(err)?,
+                Mark::Dashed => chart
+                    .draw_series(DashedLineSeries::new(pts, 8, 5, color.stroke_width(2)))
+                    .map_err(err)?,
+                Mark::Points => chart
+                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))
+                    .map_err(err)?,
                 Mark::ErrorBars => {
                     chart
-                        .draw_series(s.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()).map(|&(x, y, e)| ErrorBar::new_vertical(x, y - e, y, y + e, color.filled(), 8)))
+                        .draw_series(
+                            s.points
+                                .iter()
+                                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                                .map(|&(x, y, e)| {
+                                    ErrorBar::new_vertical(x, y - e, y, y + e, color.filled(), 8)
+                                }),
+                        )
                         .map_err(err)?;
-                    chart.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled()))).map_err(err)?
+                    chart
+                        .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))
+                        .map_err(err)?
                 }
             };
-            anno.label(s.name.as_str()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(3)));
+            anno.label(s.name.as_str()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(3))
+            });
         }
         chart
             .configure_series_labels()

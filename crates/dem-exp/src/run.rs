@@ -29,7 +29,13 @@ pub struct RunOptions {
 impl RunOptions {
     /// Defaults for a run into `out`.
     pub fn new(out: impl Into<PathBuf>) -> Self {
-        Self { out: out.into(), resume: false, shard: Shard::ALL, quiet: true, quick: false }
+        Self {
+            out: out.into(),
+            resume: false,
+            shard: Shard::ALL,
+            quiet: true,
+            quick: false,
+        }
     }
 
     /// A progress bar with an ETA, hidden in quiet mode.
@@ -38,7 +44,13 @@ impl RunOptions {
             return ProgressBar::hidden();
         }
         let bar = ProgressBar::new(len as u64);
-        bar.set_style(ProgressStyle::with_template("{msg:>14} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}").expect("valid template").progress_chars("=> "));
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{msg:>14} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
+        );
         bar.set_message(what.to_string());
         bar
     }
@@ -95,6 +107,9 @@ impl Stopwatch {
     }
     /// A stage time since start.
     pub fn stage(&self, stage: &str) -> StageTime {
-        StageTime { stage: stage.to_string(), wall_s: self.0.elapsed().as_secs_f64() }
+        StageTime {
+            stage: stage.to_string(),
+            wall_s: self.0.elapsed().as_secs_f64(),
+        }
     }
 }

@@ -35,13 +35,17 @@ pub fn pack(cfg: &SampleConfig, k: u64) -> Result<Sample, ExpError> {
     let params = PackingParams {
         n_elements: cfg.elements,
         container: match cfg.shape.as_str() {
-            "cylinder" => ContainerShape::Cylinder { height_over_diameter: 2.0 },
+            "cylinder" => ContainerShape::Cylinder {
+                height_over_diameter: 2.0,
+            },
             _ => ContainerShape::Cuboid { aspect: DVec3::ONE },
         },
         radius_distribution: if cfg.radius_max_over_min == 1.0 {
             RadiusDistribution::Monodisperse
         } else {
-            RadiusDistribution::Uniform { max_over_min: cfg.radius_max_over_min }
+            RadiusDistribution::Uniform {
+                max_over_min: cfg.radius_max_over_min,
+            }
         },
         mean_radius_m: cfg.element_radius_mm * 1e-3,
         seed: cfg.seed + k,
@@ -52,7 +56,13 @@ pub fn pack(cfg: &SampleConfig, k: u64) -> Result<Sample, ExpError> {
 
 /// Bonds a packed sample to `cn`.
 pub fn bond(sample: &mut Sample, cn: f64, seed: u64) -> Result<SampleInfo, ExpError> {
-    let report = dem_domain::bond_to_coordination(sample, &BondingParams { target_cn: cn, ..Default::default() })?;
+    let report = dem_domain::bond_to_coordination(
+        sample,
+        &BondingParams {
+            target_cn: cn,
+            ..Default::default()
+        },
+    )?;
     Ok(SampleInfo {
         seed,
         elements: sample.len(),
@@ -70,8 +80,16 @@ pub fn load_csv(source: &Source, elements: &Path, bonds: &Path) -> Result<Sample
     let base = source.path.parent().unwrap_or(Path::new("."));
     let open = |p: &Path| {
         let full = base.join(p);
-        std::fs::File::open(&full).map(std::io::BufReader::new).map_err(|e| ExpError::Io { path: full.clone(), message: e.to_string() })
+        std::fs::File::open(&full)
+            .map(std::io::BufReader::new)
+            .map_err(|e| ExpError::Io {
+                path: full.clone(),
+                message: e.to_string(),
+            })
     };
     let (e, b) = (open(elements)?, open(bonds)?);
-    dem_domain::read_csv(e, b).map_err(|err| ExpError::Sample { path: Some(base.join(elements)), source: err })
+    dem_domain::read_csv(e, b).map_err(|err| ExpError::Sample {
+        path: Some(base.join(elements)),
+        source: err,
+    })
 }

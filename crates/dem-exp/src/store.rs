@@ -15,7 +15,10 @@ use crate::ExpError;
 
 /// Writes `bytes` to `path` atomically (temporary file + rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExpError> {
-    let io = |e: std::io::Error| ExpError::Io { path: path.to_path_buf(), message: e.to_string() };
+    let io = |e: std::io::Error| ExpError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(io)?;
     }
@@ -26,7 +29,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExpError> {
 
 /// Serialises `value` as pretty JSON, atomically.
 pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ExpError> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| ExpError::Io { path: path.to_path_buf(), message: e.to_string() })?;
+    let text = serde_json::to_string_pretty(value).map_err(|e| ExpError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
     write_atomic(path, text.as_bytes())
 }
 
@@ -46,12 +52,24 @@ impl Shard {
     /// Parses "I/N" (1-based I, as a cluster job array numbers its tasks, or 0-based: both
     /// "0/2" and "2/2" are refused ambiguity-free by requiring 1 ≤ I ≤ N).
     pub fn parse(text: &str) -> Result<Self, String> {
-        let (i, n) = text.split_once('/').ok_or_else(|| format!("shard \"{text}\" is not I/N"))?;
-        let (i, n): (usize, usize) = (i.trim().parse().map_err(|_| format!("shard index \"{i}\" is not a number"))?, n.trim().parse().map_err(|_| format!("shard count \"{n}\" is not a number"))?);
+        let (i, n) = text
+            .split_once('/')
+            .ok_or_else(|| format!("shard \"{text}\" is not I/N"))?;
+        let (i, n): (usize, usize) = (
+            i.trim()
+                .parse()
+                .map_err(|_| format!("shard index \"{i}\" is not a number"))?,
+            n.trim()
+                .parse()
+                .map_err(|_| format!("shard count \"{n}\" is not a number"))?,
+        );
         if n == 0 || i == 0 || i > n {
             return Err(format!("shard {i}/{n}: need 1 ≤ I ≤ N"));
         }
-        Ok(Self { index: i - 1, count: n })
+        Ok(Self {
+            index: i - 1,
+            count: n,
+        })
     }
 
     /// Whether case `k` belongs to this shard.
@@ -69,7 +87,9 @@ pub struct CaseStore {
 impl CaseStore {
     /// The store under `out/cases`.
     pub fn new(out: &Path) -> Self {
-        Self { dir: out.join("cases") }
+        Self {
+            dir: out.join("cases"),
+        }
     }
 
     fn path(&self, id: &str) -> PathBuf {
@@ -89,11 +109,17 @@ impl CaseStore {
 
     /// Copies every case file of `other` into this store (the merge of shards).
     pub fn absorb(&self, other: &Path) -> Result<usize, ExpError> {
-        let io = |p: &Path, e: std::io::Error| ExpError::Io { path: p.to_path_buf(), message: e.to_string() };
+        let io = |p: &Path, e: std::io::Error| ExpError::Io {
+            path: p.to_path_buf(),
+            message: e.to_string(),
+        };
         let from = other.join("cases");
         let mut n = 0;
         let entries = std::fs::read_dir(&from).map_err(|e| io(&from, e))?;
-        let mut names: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "json")).collect();
+        let mut names: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "json"))
+            .collect();
         names.sort();
         for p in names {
             let bytes = std::fs::read(&p).map_err(|e| io(&p, e))?;
@@ -110,7 +136,9 @@ mod tests {
 
     #[test]
     fn shards_partition_the_cases() {
-        let shards: Vec<Shard> = (1..=3).map(|i| Shard::parse(&format!("{i}/3")).unwrap()).collect();
+        let shards: Vec<Shard> = (1..=3)
+            .map(|i| Shard::parse(&format!("{i}/3")).unwrap())
+            .collect();
         for k in 0..100 {
             assert_eq!(shards.iter().filter(|s| s.owns(k)).count(), 1);
         }

@@ -106,11 +106,20 @@ impl ValidationExperiment {
     }
 
     /// Runs the validation with the law at `law_path` (or the file's `law`).
-    pub fn run(&self, source: &Source, options: &RunOptions, law_path: Option<&std::path::Path>) -> Result<ValidationOutcome, ExpError> {
+    pub fn run(
+        &self,
+        source: &Source,
+        options: &RunOptions,
+        law_path: Option<&std::path::Path>,
+    ) -> Result<ValidationOutcome, ExpError> {
         let clock = Stopwatch::start();
         let path = match law_path {
             Some(p) => p.to_path_buf(),
-            None => source.path.parent().unwrap_or(std::path::Path::new(".")).join(&self.law),
+            None => source
+                .path
+                .parent()
+                .unwrap_or(std::path::Path::new("."))
+                .join(&self.law),
         };
         let law = crate::law_file::read(&path)?;
         let protocol_warnings = law.protocol_differences(&self.test.describe(), CN_DEFINITION);
@@ -119,33 +128,63 @@ impl ValidationExperiment {
         let mut micro = vec![];
         for (m, mat) in self.material.iter().enumerate() {
             for &cn in &self.coordination {
-                let p = law.inverse(mat.young_modulus_gpa * 1e9, mat.poisson_ratio, cn, self.extrapolate).map_err(|e| source.invalid(&format!("material.{m}"), format!("{}: {e}", mat.name)))?;
+                let p = law
+                    .inverse(
+                        mat.young_modulus_gpa * 1e9,
+                        mat.poisson_ratio,
+                        cn,
+                        self.extrapolate,
+                    )
+                    .map_err(|e| {
+                        source.invalid(&format!("material.{m}"), format!("{}: {e}", mat.name))
+                    })?;
                 micro.push(p);
             }
         }
         let cases: Vec<(usize, usize, u32)> = (0..self.material.len())
-            .flat_map(|m| (0..self.coordination.len()).flat_map(move |c| (0..self.samples as u32).map(move |k| (m, c, k))))
+            .flat_map(|m| {
+                (0..self.coordination.len())
+                    .flat_map(move |c| (0..self.samples as u32).map(move |k| (m, c, k)))
+            })
             .collect();
         let (results, _) = run_cases(
             options,
             &cases,
-            |&(m, c, k)| format!("{}_cn{:05.2}_sample{k}", self.material[m].name, self.coordination[c]),
+            |&(m, c, k)| {
+                format!(
+                    "{}_cn{:05.2}_sample{k}",
+                    self.material[m].name, self.coordination[c]
+                )
+            },
             |&(m, c, k)| -> Result<(f64, f64, f64), ExpError> {
                 let start = Instant::now();
                 let p = &micro[m * self.coordination.len() + c];
                 let mut sample = samples::pack(&self.sample, k as u64)?;
-                samples::bond(&mut sample, self.coordination[c], self.sample.seed + k as u64)?;
+                samples::bond(
+                    &mut sample,
+                    self.coordination[c],
+                    self.sample.seed + k as u64,
+                )?;
                 let material = BeamMaterial::elastic(p.micro_young_modulus, p.radius_ratio);
                 let model = BondedModel::from_sample(&sample, &[material], InterfaceRule::Series)?;
                 let r = test.run(&model, &face_sets(&sample))?;
-                Ok((r.young_modulus, r.poisson_ratio, start.elapsed().as_secs_f64()))
+                Ok((
+                    r.young_modulus,
+                    r.poisson_ratio,
+                    start.elapsed().as_secs_f64(),
+                ))
             },
             "validation",
         )?;
         let mut rows = vec![];
         for (m, mat) in self.material.iter().enumerate() {
             for (c, &cn) in self.coordination.iter().enumerate() {
-                let got: Vec<(f64, f64, f64)> = cases.iter().zip(&results).filter(|((mm, cc, _), _)| *mm == m && *cc == c).filter_map(|(_, r)| *r).collect();
+                let got: Vec<(f64, f64, f64)> = cases
+                    .iter()
+                    .zip(&results)
+                    .filter(|((mm, cc, _), _)| *mm == m && *cc == c)
+                    .filter_map(|(_, r)| *r)
+                    .collect();
                 if got.is_empty() {
                     continue;
                 }
@@ -161,7 +200,8 @@ impl ValidationExperiment {
                     nu_obtained: nu,
                     nu_residual_pct: 100.0 * (nu - mat.poisson_ratio).abs() / mat.poisson_ratio,
                     e_obtained_gpa: e / 1e9,
-                    e_residual_pct: 100.0 * (e / 1e9 - mat.young_modulus_gpa).abs() / mat.young_modulus_gpa,
+                    e_residual_pct: 100.0 * (e / 1e9 - mat.young_modulus_gpa).abs()
+                        / mat.young_modulus_gpa,
                     wall_s: got.iter().map(|g| g.2).sum(),
                     warnings: p.warnings.clone(),
                 });
@@ -170,18 +210,44 @@ impl ValidationExperiment {
         for mat in &self.material {
             write_table(options, mat, &rows)?;
         }
-        let max_residual_pct = rows.iter().map(|r| r.nu_residual_pct.max(r.e_residual_pct)).fold(0.0, f64::max);
-        Ok(ValidationOutcome { rows, max_residual_pct, protocol_warnings, stages: vec![clock.stage("validation")] })
+        let max_residual_pct = rows
+            .iter()
+            .map(|r| r.nu_residual_pct.max(r.e_residual_pct))
+            .fold(0.0, f64::max);
+        Ok(ValidationOutcome {
+            rows,
+            max_residual_pct,
+            protocol_warnings,
+            stages: vec![clock.stage("validation")],
+        })
     }
 }
 
 /// The table columns the reproduction promises.
-pub const TABLE_HEADER: &str = "cn,r_m,E_m_gpa,nu_obtained,nu_residual_pct,E_obtained_gpa,E_residual_pct,wall_s";
+pub const TABLE_HEADER: &str =
+    "cn,r_m,E_m_gpa,nu_obtained,nu_residual_pct,E_obtained_gpa,E_residual_pct,wall_s";
 
-fn write_table(options: &RunOptions, mat: &MaterialConfig, rows: &[ValidationRow]) -> Result<(), ExpError> {
+fn write_table(
+    options: &RunOptions,
+    mat: &MaterialConfig,
+    rows: &[ValidationRow],
+) -> Result<(), ExpError> {
     let mut csv = format!("{TABLE_HEADER}\n");
     for r in rows.iter().filter(|r| r.material == mat.name) {
-        csv.push_str(&format!("{},{:.4},{:.2},{:.4},{:.3},{:.2},{:.3},{:.3}\n", r.cn, r.r_m, r.e_m_gpa, r.nu_obtained, r.nu_residual_pct, r.e_obtained_gpa, r.e_residual_pct, r.wall_s));
+        csv.push_str(&format!(
+            "{},{:.4},{:.2},{:.4},{:.3},{:.2},{:.3},{:.3}\n",
+            r.cn,
+            r.r_m,
+            r.e_m_gpa,
+            r.nu_obtained,
+            r.nu_residual_pct,
+            r.e_obtained_gpa,
+            r.e_residual_pct,
+            r.wall_s
+        ));
     }
-    write_atomic(&options.out.join(format!("table_{}.csv", mat.name)), csv.as_bytes())
+    write_atomic(
+        &options.out.join(format!("table_{}.csv", mat.name)),
+        csv.as_bytes(),
+    )
 }

@@ -7,7 +7,9 @@
 //! between translational (N/m) and rotational (N·m/rad) stiffness.
 //!
 //! Convergence is measured as ‖r_f‖ / ‖f_f − K_fp u_p‖, the free-DOF residual relative to the
-//! effective load, so a warm start does not change what "converged" means.
+//! effective load, so a warm start does not change what "converged" means; and, because
+//! that norm mixes forces with much smaller torques, also in the preconditioned (energy)
+//! norm √(rᵀM⁻¹r) against its value for the same load: both must meet the tolerance.
 
 use rayon::prelude::*;
 
@@ -117,6 +119,13 @@ pub fn solve(
         .collect();
     residual(&prescribed, &mut r);
     let reference = par::dot(&r, &r).sqrt();
+    let mut z = vec![0.0; n];
+    precond.apply(&r, &mut z);
+    mask(&mut z);
+    // The plain norm is dominated by forces (N) over torques (N·m, smaller by a length
+    // scale), so it alone would stop with rotations unconverged; the preconditioned norm
+    // √(rᵀM⁻¹r) weighs both like energy. Both must fall below the tolerance.
+    let reference_energy = par::dot(&r, &z).max(0.0).sqrt();
     residual(u, &mut r);
     if reference == 0.0 {
         return Ok(CgReport {
@@ -125,7 +134,6 @@ pub fn solve(
         });
     }
 
-    let mut z = vec![0.0; n];
     precond.apply(&r, &mut z);
     mask(&mut z);
     let mut p = z.clone();
@@ -133,7 +141,8 @@ pub fn solve(
     let mut rz = par::dot(&r, &z);
     let mut rel = par::dot(&r, &r).sqrt() / reference;
     let mut iterations = 0;
-    while rel > params.tolerance {
+    let energy_rel = |rz: f64| rz.max(0.0).sqrt() / reference_energy;
+    while rel > params.tolerance || energy_rel(rz) > params.tolerance {
         if iterations >= params.max_iterations {
             return Err(SolveError::NotConverged {
                 iterations,

@@ -56,7 +56,10 @@ mod tensile;
 
 pub use cg::{CgParams, CgReport};
 pub use model::{BondedModel, InterfaceRule, face_sets};
-pub use sequential::{BrokenBond, CoolingParams, CoolingResult, StrengthResult, cool_sequentially, tensile_strength_sequentially, virial_stress};
+pub use sequential::{
+    BrokenBond, CoolingParams, CoolingResult, StrengthResult, cool_sequentially,
+    tensile_strength_sequentially, virial_stress,
+};
 pub use tensile::{FaceSets, TensileProtocol, TensileResult, TensileTest};
 
 /// What can go wrong in a solve.

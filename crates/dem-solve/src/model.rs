@@ -186,7 +186,11 @@ impl BondedModel {
             match rule {
                 InterfaceRule::Series => [mi, mj],
                 InterfaceRule::WeakerPhase => {
-                    let weak = if mi.young_modulus <= mj.young_modulus { mi } else { mj };
+                    let weak = if mi.young_modulus <= mj.young_modulus {
+                        mi
+                    } else {
+                        mj
+                    };
                     [with_own_cte(weak, &mi), with_own_cte(weak, &mj)]
                 }
                 InterfaceRule::Mean => {
@@ -208,5 +212,13 @@ impl BondedModel {
 /// The six face sets of a box-shaped sample, in [`crate::FaceSets`] order.
 pub fn face_sets(sample: &dem_domain::Sample) -> crate::FaceSets {
     use dem_domain::Face;
-    [Face::XMin, Face::XMax, Face::YMin, Face::YMax, Face::ZMin, Face::ZMax].map(|f| sample.face_set(f))
+    [
+        Face::XMin,
+        Face::XMax,
+        Face::YMin,
+        Face::YMax,
+        Face::ZMin,
+        Face::ZMax,
+    ]
+    .map(|f| sample.face_set(f))
 }

@@ -33,7 +33,13 @@ use crate::sparse::{BlockMatrix, BlockPattern};
 /// From the bond's tangent stiffness at the reference: g = g₀(ΔT) − K_b u_b, then N = −F₂·x,
 /// twist = T₁·x and the bending end moments m_k = −(T_k)⊥ (dem-beam's force law at small
 /// rotations). Exactly linear in (u, ΔT).
-pub fn linear_bond_load(model: &BondedModel, b: usize, stiffness: &[[f64; 12]; 12], u: &[f64], delta_t: f64) -> BondLoad {
+pub fn linear_bond_load(
+    model: &BondedModel,
+    b: usize,
+    stiffness: &[[f64; 12]; 12],
+    u: &[f64],
+    delta_t: f64,
+) -> BondLoad {
     let [i, j] = model.ends[b];
     let reference = [model.reference_pose(i), model.reference_pose(j)];
     let beam = &model.beams[b];
@@ -92,7 +98,14 @@ pub fn thermal_load(model: &BondedModel, active: Option<&[bool]>, delta_t: f64) 
 /// The free (zero macro-stress) response to a uniform ΔT: each bond-graph component is held
 /// by clamping its first element, which removes its rigid modes and loads nothing, since the
 /// thermal load of a component is self-equilibrated.
-pub fn free_thermal_response(model: &BondedModel, matrix: &BlockMatrix, active: Option<&[bool]>, delta_t: f64, u: &mut Vec<f64>, cg: &CgParams) -> Result<CgReport, SolveError> {
+pub fn free_thermal_response(
+    model: &BondedModel,
+    matrix: &BlockMatrix,
+    active: Option<&[bool]>,
+    delta_t: f64,
+    u: &mut Vec<f64>,
+    cg: &CgParams,
+) -> Result<CgReport, SolveError> {
     let n = model.len();
     let (component, count) = model.active_components(active);
     let mut fixed = vec![false; 6 * n];
@@ -114,6 +127,35 @@ pub fn free_thermal_response(model: &BondedModel, matrix: &BlockMatrix, active: 
     cg::solve(matrix, &fixed, &f, u, cg)
 }
 
+/// The same model with every segment CTE shifted by the most common one, α_ref.
+///
+/// A uniform dilation α_ref·ΔT is stress-free, so the stresses of the shifted model under
+/// ΔT are exactly those of the original; but its thermal load comes only from the mismatch
+/// (bonds touching another phase), not from every bond. Solved iteratively, the original
+/// problem recovers small stresses as the difference of large bond forces and unrelaxed
+/// thermal loads, and a relative residual of 1e-6 already breaks bonds of a stress-free
+/// one-phase sample; the shifted one has no such cancellation.
+pub fn mismatch_model(model: &BondedModel) -> BondedModel {
+    let mut counts: Vec<(u64, usize)> = vec![];
+    for beam in &model.beams {
+        for a in beam.thermal_expansion {
+            match counts.iter_mut().find(|(bits, _)| *bits == a.to_bits()) {
+                Some((_, n)) => *n += 1,
+                None => counts.push((a.to_bits(), 1)),
+            }
+        }
+    }
+    let reference = counts
+        .iter()
+        .max_by_key(|(bits, n)| (*n, std::cmp::Reverse(*bits)))
+        .map_or(0.0, |(bits, _)| f64::from_bits(*bits));
+    let mut shifted = model.clone();
+    for beam in &mut shifted.beams {
+        beam.thermal_expansion = beam.thermal_expansion.map(|a| a - reference);
+    }
+    shifted
+}
+
 /// Settings of a sequentially linear cooling (or heating).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CoolingParams {
@@ -124,8 +166,8 @@ pub struct CoolingParams {
     pub criterion: FailureCriterion,
     /// Bonds whose failure load lies within this relative distance of the next one break
     /// in the same event (one solve). 0 breaks strictly one bond per solve; the default
-    /// 0.002 (0.2 % of ΔT) changes the broken-bond count by well under 1 % while cutting
-    /// the solves several-fold on large samples.
+    /// 0.005 (0.5 % of ΔT) groups near-simultaneous failures; its effect on the damage is
+    /// measured by the volume-fraction study (window halved).
     pub window: f64,
     /// Cap on events (solves); reaching it is an error.
     pub max_events: usize,
@@ -135,7 +177,17 @@ pub struct CoolingParams {
 
 impl Default for CoolingParams {
     fn default() -> Self {
-        Self { delta_t: -430.0, criterion: FailureCriterion::MaxNormalStress, window: 0.002, max_events: 100_000, cg: CgParams { tolerance: 1e-8, ..Default::default() } }
+        // CG to 1e-6: failure loads are then exact to ~1e-5, far inside the window.
+        Self {
+            delta_t: -430.0,
+            criterion: FailureCriterion::MaxNormalStress,
+            window: 0.005,
+            max_events: 100_000,
+            cg: CgParams {
+                tolerance: 1e-6,
+                ..Default::default()
+            },
+        }
     }
 }
 
@@ -168,13 +220,21 @@ pub struct CoolingResult {
 }
 
 /// Cools (or heats) `model` from its stress-free state by `params.delta_t`, breaking bonds.
-pub fn cool_sequentially(model: &BondedModel, params: &CoolingParams) -> Result<CoolingResult, SolveError> {
+pub fn cool_sequentially(
+    model: &BondedModel,
+    params: &CoolingParams,
+) -> Result<CoolingResult, SolveError> {
     let start = Instant::now();
     if !(params.delta_t.is_finite() && params.delta_t != 0.0) {
-        return Err(SolveError::InvalidSetup(format!("temperature change {} K must be finite and non-zero", params.delta_t)));
+        return Err(SolveError::InvalidSetup(format!(
+            "temperature change {} K must be finite and non-zero",
+            params.delta_t
+        )));
     }
     let sign = params.delta_t.signum();
     let target = params.delta_t.abs();
+    let shifted = mismatch_model(model);
+    let model = &shifted;
     let nb = model.ends.len();
     let mut active = vec![true; nb];
     let pattern = BlockPattern::new(model.len(), &model.ends);
@@ -194,7 +254,8 @@ pub fn cool_sequentially(model: &BondedModel, params: &CoolingParams) -> Result<
     let mut lambda: f64 = 0.0;
     let (mut solves, mut iterations) = (0, 0);
     loop {
-        let report = free_thermal_response(model, &matrix, Some(&active), sign, &mut u, &params.cg)?;
+        let report =
+            free_thermal_response(model, &matrix, Some(&active), sign, &mut u, &params.cg)?;
         solves += 1;
         iterations += report.iterations;
         // Failure load of each surviving bond, in |ΔT|.
@@ -206,16 +267,30 @@ pub fn cool_sequentially(model: &BondedModel, params: &CoolingParams) -> Result<
                 }
                 let load = linear_bond_load(model, b, &stiffness[b], &u, sign);
                 let ratio = model.beams[b].failure_ratio(&load, params.criterion);
-                if ratio > 0.0 { 1.0 / ratio } else { f64::INFINITY }
+                if ratio > 0.0 {
+                    1.0 / ratio
+                } else {
+                    f64::INFINITY
+                }
             })
             .collect();
         let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
         if next > target {
             let final_max_ratio = lambda.max(target) / next;
-            return Ok(CoolingResult { active, broken, solves, iterations, final_max_ratio, wall_seconds: start.elapsed().as_secs_f64() });
+            return Ok(CoolingResult {
+                active,
+                broken,
+                solves,
+                iterations,
+                final_max_ratio,
+                wall_seconds: start.elapsed().as_secs_f64(),
+            });
         }
         if solves >= params.max_events {
-            return Err(SolveError::InvalidSetup(format!("sequentially linear cooling stopped after {solves} events at ΔT = {} K with bonds still failing: raise max_events or the window", sign * lambda)));
+            return Err(SolveError::InvalidSetup(format!(
+                "sequentially linear cooling stopped after {solves} events at ΔT = {} K with bonds still failing: raise max_events or the window",
+                sign * lambda
+            )));
         }
         lambda = lambda.max(next);
         let limit = lambda * (1.0 + params.window);
@@ -223,7 +298,11 @@ pub fn cool_sequentially(model: &BondedModel, params: &CoolingParams) -> Result<
         for (b, &at) in failure_at.iter().enumerate() {
             if at <= limit {
                 active[b] = false;
-                broken.push(BrokenBond { bond: b, delta_t: sign * lambda.max(at), event });
+                broken.push(BrokenBond {
+                    bond: b,
+                    delta_t: sign * lambda.max(at),
+                    event,
+                });
                 let mut minus = stiffness[b];
                 minus.iter_mut().flatten().for_each(|v| *v = -*v);
                 matrix.add_pair(b, &minus);
@@ -253,7 +332,15 @@ pub struct StrengthResult {
 /// the sample is broken through). Because every threshold scales with the bond strengths,
 /// the macroscopic strength is exactly proportional to them: run it with unit strengths and
 /// scale (the tensile-strength calibration the seed paper leaves for future work).
-pub fn tensile_strength_sequentially(model: &BondedModel, faces: &crate::FaceSets, test: &crate::TensileTest, criterion: FailureCriterion, window: f64, drop: f64, max_events: usize) -> Result<StrengthResult, SolveError> {
+pub fn tensile_strength_sequentially(
+    model: &BondedModel,
+    faces: &crate::FaceSets,
+    test: &crate::TensileTest,
+    criterion: FailureCriterion,
+    window: f64,
+    drop: f64,
+    max_events: usize,
+) -> Result<StrengthResult, SolveError> {
     let nb = model.ends.len();
     let stiffness: Vec<[[f64; 12]; 12]> = (0..nb)
         .into_par_iter()
@@ -285,8 +372,15 @@ pub fn tensile_strength_sequentially(model: &BondedModel, faces: &crate::FaceSet
                 if !active[b] {
                     return f64::INFINITY;
                 }
-                let ratio = model.beams[b].failure_ratio(&linear_bond_load(model, b, &stiffness[b], &u, 0.0), criterion);
-                if ratio > 0.0 { 1.0 / ratio } else { f64::INFINITY }
+                let ratio = model.beams[b].failure_ratio(
+                    &linear_bond_load(model, b, &stiffness[b], &u, 0.0),
+                    criterion,
+                );
+                if ratio > 0.0 {
+                    1.0 / ratio
+                } else {
+                    f64::INFINITY
+                }
             })
             .collect();
         let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
@@ -310,14 +404,24 @@ pub fn tensile_strength_sequentially(model: &BondedModel, faces: &crate::FaceSet
         }
     }
     let broken = active.iter().filter(|a| !**a).count();
-    Ok(StrengthResult { peak_stress, peak_strain, curve, broken, solves })
+    Ok(StrengthResult {
+        peak_stress,
+        peak_strain,
+        curve,
+        broken,
+        solves,
+    })
 }
 
 /// The Love–Weber (virial) stress tensor of each element from bond loads, Pa:
 /// σ_i = (1/V_i) Σ_bonds ½ (l ⊗ f + f ⊗ l), l from the centre of i to the bond's contact
 /// point (R_i along the bond), f the bond's force on i, and V_i the sphere volume divided by
 /// `packing_fraction` (the element's share of the sample volume).
-pub fn virial_stress(model: &BondedModel, loads: &[Option<BondLoad>], packing_fraction: f64) -> Vec<[[f64; 3]; 3]> {
+pub fn virial_stress(
+    model: &BondedModel,
+    loads: &[Option<BondLoad>],
+    packing_fraction: f64,
+) -> Vec<[[f64; 3]; 3]> {
     let mut s = vec![[[0.0; 3]; 3]; model.len()];
     for (b, load) in loads.iter().enumerate() {
         let Some(l) = load else { continue };

@@ -109,7 +109,12 @@ impl TensileTest {
     }
 
     /// Runs the test with only the bonds `active[b] == true` (a damaged, frozen sample).
-    pub fn run_with_bonds(&self, model: &BondedModel, faces: &FaceSets, bond_active: Option<&[bool]>) -> Result<TensileResult, SolveError> {
+    pub fn run_with_bonds(
+        &self,
+        model: &BondedModel,
+        faces: &FaceSets,
+        bond_active: Option<&[bool]>,
+    ) -> Result<TensileResult, SolveError> {
         let start = Instant::now();
         if self.axis > 2 {
             return Err(SolveError::InvalidSetup(format!(

@@ -1,0 +1,381 @@
+//! The reproduction of the seed study: the shipped configs in order (calibration sweep →
+//! validation, Tables 3–4 → volume-fraction study, Fig. 7), each resuming what an earlier run
+//! finished, then one folder with the promised files and REPORT.md.
+//!
+//! The paper's numbers below are a comparison only: nothing computed reads them.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use std::time::Instant;
+
+use crate::ExpError;
+use crate::run::RunOptions;
+use serde_json::Value;
+
+/// The seed paper's Table 3 (glass) and Table 4 (alumina): cn, r_m, E_m (GPa), ν_M, E_M (GPa).
+const PAPER_GLASS: [(f64, f64, f64, f64, f64); 16] = [
+    (5.5, 0.524, 617.76, 0.231, 71.90),
+    (6.0, 0.506, 593.49, 0.231, 72.26),
+    (6.5, 0.485, 586.61, 0.230, 71.76),
+    (7.0, 0.461, 591.98, 0.230, 72.00),
+    (7.5, 0.438, 603.58, 0.230, 71.97),
+    (8.0, 0.417, 615.98, 0.230, 71.56),
+    (8.5, 0.398, 626.40, 0.230, 71.83),
+    (9.0, 0.380, 635.17, 0.230, 72.43),
+    (9.5, 0.364, 644.15, 0.230, 71.93),
+    (10.0, 0.348, 654.66, 0.230, 71.74),
+    (10.5, 0.333, 666.57, 0.230, 71.63),
+    (11.0, 0.320, 678.49, 0.230, 71.33),
+    (11.5, 0.308, 688.53, 0.230, 71.15),
+    (12.0, 0.298, 695.11, 0.230, 70.86),
+    (12.5, 0.290, 697.40, 0.230, 70.98),
+    (13.0, 0.283, 695.47, 0.230, 70.87),
+];
+const PAPER_ALUMINA: [(f64, f64, f64, f64, f64); 16] = [
+    (5.5, 0.497, 3381.77, 0.241, 339.78),
+    (6.0, 0.478, 3268.05, 0.241, 341.36),
+    (6.5, 0.456, 3255.69, 0.240, 338.88),
+    (7.0, 0.432, 3320.71, 0.240, 339.90),
+    (7.5, 0.407, 3435.92, 0.240, 339.74),
+    (8.0, 0.383, 3578.274, 0.240, 337.62),
+    (8.5, 0.360, 3739.90, 0.240, 338.88),
+    (9.0, 0.338, 3931.21, 0.240, 341.69),
+    (9.5, 0.316, 4173.29, 0.241, 338.88),
+    (10.0, 0.294, 4487.15, 0.241, 337.57),
+    (10.5, 0.272, 4887.17, 0.241, 336.82),
+    (11.0, 0.251, 5378.78, 0.241, 335.47),
+    (11.5, 0.232, 5957.74, 0.240, 335.42),
+    (12.0, 0.214, 6609.49, 0.240, 336.18),
+    (12.5, 0.199, 7308.56, 0.239, 340.39),
+    (13.0, 0.187, 8020.02, 0.239, 345.09),
+];
+
+fn io(path: &Path, e: impl ToString) -> ExpError {
+    ExpError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+fn copy(from: &Path, to: &Path) -> Result<(), ExpError> {
+    let bytes = std::fs::read(from).map_err(|e| io(from, e))?;
+    crate::store::write_atomic(to, &bytes)
+}
+
+fn summary(path: &Path) -> Result<Value, ExpError> {
+    let text = std::fs::read_to_string(path).map_err(|e| io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| io(path, e))
+}
+
+/// Runs the whole reproduction from the experiment files in `configs` into `out`.
+///
+/// `quick` shrinks the samples (same pipeline); `fresh` deletes `out` first instead of
+/// resuming; `progress` shows progress bars. Returns the stage times.
+pub fn reproduce(
+    configs: &Path,
+    out: &Path,
+    quick: bool,
+    fresh: bool,
+    progress: bool,
+) -> Result<Vec<(String, f64)>, ExpError> {
+    if fresh && out.exists() {
+        std::fs::remove_dir_all(out).map_err(|e| io(out, e))?;
+    }
+    let options = |stage: &str| RunOptions {
+        resume: true,
+        quiet: !progress,
+        quick,
+        ..RunOptions::new(out.join(stage))
+    };
+    let mut stages = vec![];
+    let law = out.join("calibration").join("calibration_law.toml");
+    for (stage, file, label, with_law) in [
+        (
+            "calibration",
+            "calibration.toml",
+            "calibration sweep and fits",
+            false,
+        ),
+        (
+            "validation",
+            "validation.toml",
+            "validation (Tables 3-4)",
+            true,
+        ),
+        ("fig7", "fig7.toml", "volume-fraction study (Fig. 7)", true),
+    ] {
+        let t = Instant::now();
+        let line = crate::experiment::run_file(
+            &configs.join(file),
+            &options(stage),
+            with_law.then_some(law.as_path()),
+        )?;
+        if progress {
+            eprintln!("{line}");
+        }
+        stages.push((label.to_string(), t.elapsed().as_secs_f64()));
+    }
+    let borrowed: Vec<(&str, f64)> = stages.iter().map(|(s, t)| (s.as_str(), *t)).collect();
+    gather(out, quick, &borrowed)?;
+    Ok(stages)
+}
+
+/// Copies the promised files to `out` and writes `summary.json` and `REPORT.md`.
+fn gather(out: &Path, quick: bool, stages: &[(&str, f64)]) -> Result<(), ExpError> {
+    let (cal, val, fig) = (
+        out.join("calibration"),
+        out.join("validation"),
+        out.join("fig7"),
+    );
+    copy(
+        &cal.join("calibration_law.toml"),
+        &out.join("calibration_law.toml"),
+    )?;
+    copy(&val.join("table_glass.csv"), &out.join("table3_glass.csv"))?;
+    copy(
+        &val.join("table_alumina.csv"),
+        &out.join("table4_alumina.csv"),
+    )?;
+    copy(&fig.join("fig7.csv"), &out.join("fig7.csv"))?;
+    for name in ["fig3_f1", "fig4_f2", "fig5_g1", "fig6_g2"] {
+        for ext in ["png", "svg"] {
+            copy(
+                &cal.join(format!("{name}.{ext}")),
+                &out.join(format!("{name}.{ext}")),
+            )?;
+        }
+    }
+    for ext in ["png", "svg"] {
+        copy(
+            &fig.join(format!("fig7.{ext}")),
+            &out.join(format!("fig7.{ext}")),
+        )?;
+    }
+    let (sc, sv, sf) = (
+        summary(&cal.join("summary.json"))?,
+        summary(&val.join("summary.json"))?,
+        summary(&fig.join("summary.json"))?,
+    );
+    let stage_json: Vec<Value> = stages
+        .iter()
+        .map(|(s, t)| serde_json::json!({"stage": s, "wall_s": t}))
+        .collect();
+    let all = serde_json::json!({
+        "quick": quick,
+        "version": crate::VERSION,
+        "stages": stage_json,
+        "calibration": sc,
+        "validation": sv,
+        "volume_fraction": sf,
+    });
+    crate::store::write_json(&out.join("summary.json"), &all)?;
+
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# Reproduction of the seed study{}\n",
+        if quick {
+            " (quick mode: small samples, not the study's resolution)"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(
+        md,
+        "Made by `cargo xtask reproduce{}` with dem {}. Every number below was computed by this code; the paper's values are shown for comparison only.\n",
+        if quick { " --quick" } else { "" },
+        crate::VERSION
+    );
+    let _ = writeln!(
+        md,
+        "## Wall time per stage\n\n| stage | wall time (s) |\n|---|---|"
+    );
+    for (s, t) in stages {
+        let _ = writeln!(md, "| {s} | {t:.1} |");
+    }
+    let total: f64 = stages.iter().map(|s| s.1).sum();
+    let _ = writeln!(
+        md,
+        "| **total** | **{total:.1}** |\n\n(Stages resumed from an earlier run take only the time to reload them.)\n"
+    );
+
+    // Calibration.
+    let r = &sc["result"];
+    let c = &r["fits"]["criteria"];
+    let prov = &r["law"]["provenance"];
+    let _ = writeln!(md, "## Calibration (the paper's section IV, Tab. 2 grid)\n");
+    let _ = writeln!(
+        md,
+        "{} tensile tests; protocol: {}; cn: {}; packing: {}; samples per point: {}.\n",
+        r["tests"],
+        prov["protocol"].as_str().unwrap_or("?"),
+        prov["cn_definition"].as_str().unwrap_or("?"),
+        prov["packing"].as_str().unwrap_or("?"),
+        prov["samples_per_point"]
+    );
+    let _ = writeln!(
+        md,
+        "| criterion (paper) | f1: ν_M(r_m) | f2: E_M(E_m, r_m) |\n|---|---|---|"
+    );
+    let crit = |k: &str, f: &dyn Fn(&Value) -> String| {
+        format!("| {k} | {} | {} |", f(&c["f1"]), f(&c["f2"]))
+    };
+    let _ = writeln!(
+        md,
+        "{}",
+        crit("1) min R² over cn (≥ 0.98)", &|v| format!(
+            "{:.6}",
+            v["min_r_squared"].as_f64().unwrap_or(f64::NAN)
+        ))
+    );
+    let _ = writeln!(
+        md,
+        "{}",
+        crit("2) max residual (< 1 %)", &|v| format!(
+            "{:.3} %",
+            100.0 * v["max_rel_residual"].as_f64().unwrap_or(f64::NAN)
+        ))
+    );
+    let _ = writeln!(
+        md,
+        "{}",
+        crit("3) holds at every cn", &|v| v["holds_for_all_cn"]
+            .to_string())
+    );
+    let _ = writeln!(
+        md,
+        "{}",
+        crit("4) a quadratic would also do", &|v| v["quadratic_suffices"]
+            .to_string())
+    );
+    let _ = writeln!(
+        md,
+        "{}",
+        crit("5) coefficients smooth in cn (g fits R² ≥ 0.98)", &|v| v
+            ["smooth_in_cn"]
+            .to_string())
+    );
+    let _ = writeln!(
+        md,
+        "\nSmallest R² of the eight g laws: {:.5}. Largest deviation from E_M ∝ E_m on one sample: {:.2e}. Law: `calibration_law.toml`; figures: `fig3_f1.png`, `fig4_f2.png`, `fig5_g1.png`, `fig6_g2.png` (and SVG).\n",
+        c["g_min_r_squared"].as_f64().unwrap_or(f64::NAN),
+        r["linearity_deviation"].as_f64().unwrap_or(f64::NAN)
+    );
+    let _ = writeln!(
+        md,
+        "![Fig. 3](fig3_f1.png)\n![Fig. 4](fig4_f2.png)\n![Fig. 5](fig5_g1.png)\n![Fig. 6](fig6_g2.png)\n"
+    );
+
+    // Tables 3 and 4.
+    let rows = sv["result"]["rows"].as_array().cloned().unwrap_or_default();
+    for (title, name, paper, target) in [
+        (
+            "Table 3 — glass (E = 72 GPa, ν = 0.23)",
+            "glass",
+            &PAPER_GLASS,
+            (72.0, 0.23),
+        ),
+        (
+            "Table 4 — alumina (E = 340 GPa, ν = 0.24)",
+            "alumina",
+            &PAPER_ALUMINA,
+            (340.0, 0.24),
+        ),
+    ] {
+        let _ = writeln!(
+            md,
+            "## {title}\n\nFresh samples (seeds not used by the calibration). Residual = |obtained − target| / target.\n"
+        );
+        let _ = writeln!(
+            md,
+            "| cn | r_m | E_m (GPa) | ν_M | ν residual (%) | E_M (GPa) | E residual (%) | wall (s) | paper r_m | paper E_m (GPa) | Δr_m vs paper (%) |\n|---|---|---|---|---|---|---|---|---|---|---|"
+        );
+        let mut worst: f64 = 0.0;
+        for row in rows.iter().filter(|r| r["material"] == name) {
+            let g = |k: &str| row[k].as_f64().unwrap_or(f64::NAN);
+            let cn = g("cn");
+            let p = paper.iter().find(|p| p.0 == cn);
+            worst = worst.max(g("nu_residual_pct")).max(g("e_residual_pct"));
+            let _ = writeln!(
+                md,
+                "| {cn} | {:.3} | {:.1} | {:.4} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} |",
+                g("r_m"),
+                g("e_m_gpa"),
+                g("nu_obtained"),
+                g("nu_residual_pct"),
+                g("e_obtained_gpa"),
+                g("e_residual_pct"),
+                g("wall_s"),
+                p.map_or("–".into(), |p| format!("{:.3}", p.1)),
+                p.map_or("–".into(), |p| format!("{:.1}", p.2)),
+                p.map_or("–".into(), |p| format!(
+                    "{:+.1}",
+                    100.0 * (g("r_m") / p.1 - 1.0)
+                )),
+            );
+        }
+        let _ = writeln!(
+            md,
+            "\nLargest residual: **{worst:.2} %** (paper: 1.57 %, acceptance: < 2 %). Targets: E = {} GPa, ν = {}.\n",
+            target.0, target.1
+        );
+    }
+    if let Some(w) = sv["result"]["protocol_warnings"]
+        .as_array()
+        .filter(|w| !w.is_empty())
+    {
+        let _ = writeln!(md, "Protocol warnings: {w:?}\n");
+    }
+
+    // Fig. 7.
+    let f = &sf["result"];
+    let _ = writeln!(md, "## Fig. 7 — Young's modulus against alumina fraction\n");
+    if let Some(phases) = f["phases"].as_array() {
+        let _ = writeln!(
+            md,
+            "| phase | E_m (GPa) | r_m | σ_M/σ_μf (unit-strength test) | σ_μf (MPa) | α (1/K) |\n|---|---|---|---|---|---|"
+        );
+        for p in phases {
+            let _ = writeln!(
+                md,
+                "| {} | {:.1} | {:.4} | {:.4} | {:.0} | {:.2e} |",
+                p["name"].as_str().unwrap_or("?"),
+                p["e_m_gpa"].as_f64().unwrap_or(f64::NAN),
+                p["r_m"].as_f64().unwrap_or(f64::NAN),
+                p["strength_ratio"].as_f64().unwrap_or(f64::NAN),
+                p["bond_strength_mpa"].as_f64().unwrap_or(f64::NAN),
+                p["cte_per_k"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+    }
+    let _ = writeln!(
+        md,
+        "\n| fraction (target / actual) | HS⁻ (GPa) | HS⁺ (GPa) | DEM without cracks (GPa) | vs HS⁻ (%) | DEM with cracks (GPa) | loss (%) | broken bonds | wall (s) |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    for r in f["rows"].as_array().cloned().unwrap_or_default() {
+        let g = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+        let _ = writeln!(
+            md,
+            "| {:.2} / {:.3} | {:.2} | {:.2} | {:.2} ± {:.2} | {:+.1} | {:.2} ± {:.2} | {:.1} | {:.2} % | {:.1} |",
+            g("fraction_target"),
+            g("fraction_actual"),
+            g("e_hs_lower_gpa"),
+            g("e_hs_upper_gpa"),
+            g("e_no_cracks_gpa"),
+            g("e_no_cracks_std_gpa"),
+            100.0 * (g("e_no_cracks_gpa") / g("e_hs_lower_gpa") - 1.0),
+            g("e_cracks_gpa"),
+            g("e_cracks_std_gpa"),
+            100.0 * (1.0 - g("e_cracks_gpa") / g("e_no_cracks_gpa")),
+            100.0 * g("broken_bond_fraction"),
+            g("wall_s")
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nDamage by class, onset temperature and the pre-failure shell stresses of every sample are in `fig7/summary.json`; the damage history in `fig7/damage_history.csv`. Experimental points: {} (none are shipped; give a CSV in the config to show them).\n\n![Fig. 7](fig7.png)\n",
+        f["experimental_points"]
+    );
+    crate::store::write_atomic(&out.join("REPORT.md"), md.as_bytes())
+}

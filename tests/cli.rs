@@ -1,0 +1,242 @@
+//! The `dem` command line: errors on bad input, sweeps that resume and shard, bounds.
+
+use crate::util::{Dir, csv_without, path};
+
+/// A small calibration sweep: 25 tests on 300-element samples.
+const SMALL_SWEEP: &str = r#"
+kind = "calibration"
+[sample]
+elements = 300
+seed = 3
+[sweep]
+young_modulus_gpa = [500.0]
+radius_ratio = [0.2, 0.4, 0.6, 0.8, 1.0]
+coordination = [5.5, 6.5, 7.5, 8.5, 9.5]
+samples = 1
+"#;
+
+#[test]
+fn a_typo_in_a_key_names_the_file_line_and_key() {
+    let d = Dir::new();
+    let f = d.file(
+        "bad.toml",
+        "kind = \"calibration\"\n\n[sample]\nelemnts = 300\n",
+    );
+    let err = dem_err!("run", path(&f), "--out", path(&d.join("out")));
+    assert!(err.contains("bad.toml"), "{err}");
+    assert!(err.contains("line 4"), "{err}");
+    assert!(err.contains("elemnts"), "{err}");
+}
+
+#[test]
+fn a_wrong_type_is_rejected_with_its_line() {
+    let d = Dir::new();
+    let f = d.file(
+        "bad.toml",
+        "kind = \"calibration\"\n[sample]\nelements = \"many\"\n",
+    );
+    let err = dem_err!("run", path(&f), "--out", path(&d.join("out")));
+    assert!(err.contains("line 3") && err.contains("elements"), "{err}");
+}
+
+#[test]
+fn physical_nonsense_says_what_is_allowed() {
+    let d = Dir::new();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/validation.toml"
+    ))
+    .unwrap();
+    let bad = text.replacen("young_modulus_gpa = 72.0", "young_modulus_gpa = -72.0", 1);
+    let line = bad.lines().position(|l| l.contains("-72.0")).unwrap() + 1;
+    let f = d.file("v.toml", &bad);
+    let err = dem_err!("run", path(&f), "--out", path(&d.join("out")));
+    assert!(err.contains(&format!("v.toml:{line}")), "{err}");
+    assert!(
+        err.contains("material.0.young_modulus_gpa") && err.contains("must be > 0"),
+        "{err}"
+    );
+
+    let bad = text.replacen("poisson_ratio = 0.23", "poisson_ratio = 0.5", 1);
+    let f = d.file("v2.toml", &bad);
+    let err = dem_err!("run", path(&f), "--out", path(&d.join("out")));
+    assert!(err.contains("(-1, 0.5)"), "{err}");
+
+    let f = d.file("cn.toml", &SMALL_SWEEP.replace("5.5, 6.5", "2.0, 6.5"));
+    let err = dem_err!("run", path(&f), "--out", path(&d.join("out")));
+    assert!(
+        err.contains("unreachable") && err.contains("sweep.coordination"),
+        "{err}"
+    );
+
+    let fig7 = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/fig7.toml"
+    ))
+    .unwrap();
+    let f = d.file(
+        "f.toml",
+        &fig7.replacen("thermal_expansion_per_k = 11.6e-6\n", "", 1),
+    );
+    let err = dem_err!("run", path(&f), "--out", path(&d.join("out")));
+    assert!(err.contains("needs thermal_expansion_per_k"), "{err}");
+    let f = d.file(
+        "f2.toml",
+        &fig7.replace(
+            "fractions = [0.0, 0.15, 0.30, 0.45]",
+            "fractions = [0.0, 0.75]",
+        ),
+    );
+    let err = dem_err!("run", path(&f), "--out", path(&d.join("out")));
+    assert!(err.contains("cannot be placed"), "{err}");
+    let f = d.file(
+        "f3.toml",
+        &fig7.replace(
+            "../results/calibration/calibration_law.toml",
+            "missing_law.toml",
+        ),
+    );
+    let err = dem_err!("run", path(&f), "--out", path(&d.join("out")));
+    assert!(err.contains("no calibration law here"), "{err}");
+}
+
+#[test]
+fn a_killed_sweep_resumes_to_the_uninterrupted_result() {
+    let d = Dir::new();
+    let f = d.file("sweep.toml", SMALL_SWEEP);
+    let whole = d.join("whole");
+    dem_ok!("run", path(&f), "--out", path(&whole));
+
+    // Kill -9 mid-sweep, once some cases are on disk, then resume.
+    let killed = d.join("killed");
+    let mut child = crate::util::dem()
+        .args(["run", path(&f), "--out", path(&killed), "--threads", "1"])
+        .spawn()
+        .unwrap();
+    let cases = killed.join("cases");
+    let mut finished = 0;
+    for _ in 0..2000 {
+        finished = std::fs::read_dir(&cases)
+            .map(|r| {
+                r.filter(|e| {
+                    e.as_ref()
+                        .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "json"))
+                })
+                .count()
+            })
+            .unwrap_or(0);
+        if finished >= 2 || child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(
+        finished >= 1,
+        "the sweep wrote no case before it was killed"
+    );
+    dem_ok!("run", path(&f), "--out", path(&killed), "--resume");
+    let drop = ["wall_s"];
+    assert_eq!(
+        csv_without(&whole.join("sweep.csv"), &drop),
+        csv_without(&killed.join("sweep.csv"), &drop)
+    );
+    assert_eq!(
+        std::fs::read_to_string(whole.join("calibration_law.toml")).unwrap(),
+        std::fs::read_to_string(killed.join("calibration_law.toml")).unwrap()
+    );
+
+    // Resuming into a folder made by another experiment is refused.
+    let other = d.file("other.toml", &SMALL_SWEEP.replace("seed = 3", "seed = 4"));
+    let err = dem_err!("run", path(&other), "--out", path(&killed), "--resume");
+    assert!(err.contains("different experiment"), "{err}");
+}
+
+#[test]
+fn two_shards_merged_equal_one_run() {
+    let d = Dir::new();
+    let f = d.file("sweep.toml", SMALL_SWEEP);
+    let whole = d.join("whole");
+    dem_ok!("run", path(&f), "--out", path(&whole), "--threads", "2");
+    let (a, b) = (d.join("shard1"), d.join("shard2"));
+    let out = dem_ok!(
+        "run",
+        path(&f),
+        "--out",
+        path(&a),
+        "--shard",
+        "1/2",
+        "--threads",
+        "1"
+    );
+    assert!(out.contains("merge the shards"), "{out}");
+    dem_ok!("run", path(&f), "--out", path(&b), "--shard", "2/2");
+    let merged = d.join("merged");
+    dem_ok!(
+        "merge",
+        path(&f),
+        "--out",
+        path(&merged),
+        path(&a),
+        path(&b)
+    );
+    let drop = ["wall_s"];
+    assert_eq!(
+        csv_without(&whole.join("sweep.csv"), &drop),
+        csv_without(&merged.join("sweep.csv"), &drop)
+    );
+    assert_eq!(
+        std::fs::read_to_string(whole.join("calibration_law.toml")).unwrap(),
+        std::fs::read_to_string(merged.join("calibration_law.toml")).unwrap()
+    );
+}
+
+#[test]
+fn bounds_match_the_hashin_shtrikman_formulas() {
+    let out = dem_ok!(
+        "bounds",
+        "--matrix",
+        "72,0.23",
+        "--inclusion",
+        "340,0.24",
+        "--fraction",
+        "0.15,0.30,0.45"
+    );
+    // The formulas of model-notes §6 evaluated independently (Python, double precision), GPa.
+    let exact = [
+        (87.560_373_957_421_1, 97.854_879_172_830_03),
+        (106.893_594_421_411_5, 127.183_348_208_93),
+        (131.562_744_132_046, 160.737_584_816_331_2),
+    ];
+    let rows: Vec<Vec<f64>> = out
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 3);
+    for (row, (lo, hi)) in rows.iter().zip(exact) {
+        assert!(
+            (row[5] / lo - 1.0).abs() < 1e-9 && (row[6] / hi - 1.0).abs() < 1e-9,
+            "{row:?}"
+        );
+    }
+    let err = dem_err!(
+        "bounds",
+        "--matrix",
+        "72,0.23",
+        "--inclusion",
+        "340,0.24",
+        "--fraction",
+        "1.5"
+    );
+    assert!(err.contains("[0, 1]"), "{err}");
+}
+
+#[test]
+fn every_command_has_help_with_an_example() {
+    for cmd in ["run", "merge", "bounds", "inverse"] {
+        let out = dem_ok!(cmd, "--help");
+        assert!(out.contains("Example: dem"), "{cmd}: {out}");
+    }
+}

@@ -1,0 +1,74 @@
+//! `cargo xtask reproduce --quick`: the whole pipeline at small sizes, end to end.
+
+use crate::util::Dir;
+
+#[test]
+fn quick_reproduction_writes_every_promised_file() {
+    let d = Dir::new();
+    let out = d.join("reproduce");
+    let configs = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs"));
+    let stages = dem_exp::reproduce::reproduce(configs, &out, true, false, false)
+        .expect("quick reproduction runs");
+    assert_eq!(stages.len(), 3);
+    for f in [
+        "REPORT.md",
+        "summary.json",
+        "calibration_law.toml",
+        "table3_glass.csv",
+        "table4_alumina.csv",
+        "fig7.csv",
+        "fig7.png",
+        "fig7.svg",
+        "fig3_f1.png",
+        "fig6_g2.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let table = std::fs::read_to_string(out.join("table3_glass.csv")).unwrap();
+    assert_eq!(
+        table.lines().next().unwrap(),
+        "cn,r_m,E_m_gpa,nu_obtained,nu_residual_pct,E_obtained_gpa,E_residual_pct,wall_s"
+    );
+    assert_eq!(table.lines().count(), 17, "16 cn rows");
+    let fig7 = std::fs::read_to_string(out.join("fig7.csv")).unwrap();
+    assert_eq!(
+        fig7.lines().next().unwrap(),
+        "fraction_target,fraction_actual,E_hs_lower_gpa,E_hs_upper_gpa,E_no_cracks_gpa,E_no_cracks_std_gpa,E_cracks_gpa,E_cracks_std_gpa,broken_bond_fraction,wall_s"
+    );
+    // Physics holds even at quick size: damage softens, and more so with more inclusions.
+    let rows: Vec<Vec<f64>> = fig7
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 4);
+    assert_eq!(rows[0][8], 0.0, "no damage without inclusions (one CTE)");
+    for r in &rows[1..] {
+        assert!(
+            r[6] < r[4],
+            "damaged E below undamaged at fraction {}",
+            r[0]
+        );
+    }
+    let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    assert!(
+        report.contains("Table 3") && report.contains("Fig. 7") && report.contains("quick mode")
+    );
+    // A second run resumes: nothing is recomputed, the same files come out.
+    let before = std::fs::read_to_string(out.join("calibration").join("sweep.csv")).unwrap();
+    dem_exp::reproduce::reproduce(configs, &out, true, false, false).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(out.join("calibration").join("sweep.csv")).unwrap(),
+        before,
+        "resumed, not recomputed"
+    );
+    let drop_wall = |t: &str| {
+        t.lines()
+            .map(|l| l.rsplit_once(',').map_or(l, |x| x.0).to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        drop_wall(&std::fs::read_to_string(out.join("fig7.csv")).unwrap()),
+        drop_wall(&fig7)
+    );
+}
