@@ -105,8 +105,9 @@ pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result
             let out = exp.run(&source, options, law)?;
             write_summary(options, path, &kind, &exp, &out)?;
             Ok(format!(
-                "validation: {} rows, largest residual {:.3} %",
+                "validation: {} rows ({} unreachable by the law), largest residual {:.3} %",
                 out.rows.len(),
+                out.unreachable_rows,
                 out.max_residual_pct
             ))
         }

@@ -67,10 +67,10 @@ enum Command {
     /// Example: dem bounds --matrix 72,0.23 --inclusion 340,0.24 --fraction 0.15,0.30,0.45
     Bounds {
         /// Matrix E (GPa) and ν, comma-separated.
-        #[arg(long, value_delimiter = ',', num_args = 2)]
+        #[arg(long, value_delimiter = ',')]
         matrix: Vec<f64>,
         /// Inclusion E (GPa) and ν, comma-separated.
-        #[arg(long, value_delimiter = ',', num_args = 2)]
+        #[arg(long, value_delimiter = ',')]
         inclusion: Vec<f64>,
         /// Inclusion volume fractions.
         #[arg(long, value_delimiter = ',', default_value = "0,0.15,0.30,0.45")]
@@ -169,6 +169,20 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
             fraction,
         } => {
             use dem_exp::bounds::{Isotropic, hashin_shtrikman};
+            let cli_error = |key: &str, message: String| ExpError::Invalid {
+                path: PathBuf::from("<command line>"),
+                line: None,
+                key: key.into(),
+                message,
+            };
+            for (key, v) in [("matrix", &matrix), ("inclusion", &inclusion)] {
+                if v.len() != 2 || !(v[0] > 0.0) || !(v[1] > -1.0 && v[1] < 0.5) {
+                    return Err(cli_error(
+                        key,
+                        format!("give E in GPa (> 0) and ν in (-1, 0.5) as E,nu; got {v:?}"),
+                    ));
+                }
+            }
             let m = Isotropic {
                 young_modulus: matrix[0] * 1e9,
                 poisson_ratio: matrix[1],

@@ -295,6 +295,11 @@ fn gather(out: &Path, quick: bool, stages: &[(&str, f64)]) -> Result<(), ExpErro
         for row in rows.iter().filter(|r| r["material"] == name) {
             let g = |k: &str| row[k].as_f64().unwrap_or(f64::NAN);
             let cn = g("cn");
+            if row["r_m"].is_null() {
+                let why = row["warnings"][0].as_str().unwrap_or("unreachable");
+                let _ = writeln!(md, "| {cn} | – | – | – | – | – | – | – | | | {why} |");
+                continue;
+            }
             let p = paper.iter().find(|p| p.0 == cn);
             worst = worst.max(g("nu_residual_pct")).max(g("e_residual_pct"));
             let _ = writeln!(

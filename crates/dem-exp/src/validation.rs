@@ -77,8 +77,10 @@ pub struct ValidationRow {
 pub struct ValidationOutcome {
     /// The rows, material by material.
     pub rows: Vec<ValidationRow>,
-    /// Largest residual over all rows, %.
+    /// Largest residual over all tested rows, %.
     pub max_residual_pct: f64,
+    /// Rows the law cannot reach (reported with the reason, not tested).
+    pub unreachable_rows: usize,
     /// Protocol mismatches between the law and this test (empty when they match).
     pub protocol_warnings: Vec<String>,
     /// Stage times.
@@ -124,28 +126,26 @@ impl ValidationExperiment {
         let law = crate::law_file::read(&path)?;
         let protocol_warnings = law.protocol_differences(&self.test.describe(), CN_DEFINITION);
         let test = self.test.resolve(source, "test")?;
-        // Invert first: an unreachable target fails before any sample is built.
+        // Invert first. A row the law cannot reach is reported as such (its error names the
+        // reachable range), not tested; the other rows go on.
         let mut micro = vec![];
-        for (m, mat) in self.material.iter().enumerate() {
+        for mat in &self.material {
             for &cn in &self.coordination {
-                let p = law
-                    .inverse(
-                        mat.young_modulus_gpa * 1e9,
-                        mat.poisson_ratio,
-                        cn,
-                        self.extrapolate,
-                    )
-                    .map_err(|e| {
-                        source.invalid(&format!("material.{m}"), format!("{}: {e}", mat.name))
-                    })?;
-                micro.push(p);
+                micro.push(law.inverse(
+                    mat.young_modulus_gpa * 1e9,
+                    mat.poisson_ratio,
+                    cn,
+                    self.extrapolate,
+                ));
             }
         }
+        let rows_per_material = self.coordination.len();
         let cases: Vec<(usize, usize, u32)> = (0..self.material.len())
             .flat_map(|m| {
-                (0..self.coordination.len())
+                (0..rows_per_material)
                     .flat_map(move |c| (0..self.samples as u32).map(move |k| (m, c, k)))
             })
+            .filter(|&(m, c, _)| micro[m * rows_per_material + c].is_ok())
             .collect();
         let (results, _) = run_cases(
             options,
@@ -158,7 +158,9 @@ impl ValidationExperiment {
             },
             |&(m, c, k)| -> Result<(f64, f64, f64), ExpError> {
                 let start = Instant::now();
-                let p = &micro[m * self.coordination.len() + c];
+                let Ok(p) = &micro[m * rows_per_material + c] else {
+                    unreachable!("unreachable rows are not cases")
+                };
                 let mut sample = samples::pack(&self.sample, k as u64)?;
                 samples::bond(
                     &mut sample,
@@ -179,6 +181,25 @@ impl ValidationExperiment {
         let mut rows = vec![];
         for (m, mat) in self.material.iter().enumerate() {
             for (c, &cn) in self.coordination.iter().enumerate() {
+                let p = match &micro[m * rows_per_material + c] {
+                    Ok(p) => p,
+                    Err(e) => {
+                        let nan = f64::NAN;
+                        rows.push(ValidationRow {
+                            material: mat.name.clone(),
+                            cn,
+                            r_m: nan,
+                            e_m_gpa: nan,
+                            nu_obtained: nan,
+                            nu_residual_pct: nan,
+                            e_obtained_gpa: nan,
+                            e_residual_pct: nan,
+                            wall_s: 0.0,
+                            warnings: vec![e.to_string()],
+                        });
+                        continue;
+                    }
+                };
                 let got: Vec<(f64, f64, f64)> = cases
                     .iter()
                     .zip(&results)
@@ -191,7 +212,6 @@ impl ValidationExperiment {
                 let n = got.len() as f64;
                 let e = got.iter().map(|g| g.0).sum::<f64>() / n;
                 let nu = got.iter().map(|g| g.1).sum::<f64>() / n;
-                let p = &micro[m * self.coordination.len() + c];
                 rows.push(ValidationRow {
                     material: mat.name.clone(),
                     cn,
@@ -213,10 +233,13 @@ impl ValidationExperiment {
         let max_residual_pct = rows
             .iter()
             .map(|r| r.nu_residual_pct.max(r.e_residual_pct))
+            .filter(|v| v.is_finite())
             .fold(0.0, f64::max);
+        let unreachable_rows = rows.iter().filter(|r| r.r_m.is_nan()).count();
         Ok(ValidationOutcome {
             rows,
             max_residual_pct,
+            unreachable_rows,
             protocol_warnings,
             stages: vec![clock.stage("validation")],
         })
