@@ -48,12 +48,18 @@
 //! ```
 
 pub mod cg;
+pub mod explicit;
 mod model;
 pub mod par;
 pub mod sparse;
 mod tensile;
 
 pub use cg::{CgParams, CgReport};
+pub use explicit::{
+    Boundary, BrokenBond, ContactParams, CoolingSchedule, Damping, Energies, Equilibrium,
+    ExplicitParams, ExplicitSim, ExplicitTensileResult, ExplicitTensileTest, Failure, Motion,
+    RunReport, TimeStep,
+};
 pub use model::BondedModel;
 pub use tensile::{FaceSets, TensileProtocol, TensileResult, TensileTest};
 
@@ -100,5 +106,29 @@ pub enum SolveError {
     NotPositiveDefinite {
         /// Iteration at which it showed.
         iteration: usize,
+    },
+    /// The explicit integration became unstable (non-finite values or energy growth).
+    #[error("explicit run unstable at step {step} (element {element:?}, bond {bond:?}): {cause}")]
+    Unstable {
+        /// Step at which it was detected.
+        step: u64,
+        /// The element where it showed, if known.
+        element: Option<usize>,
+        /// The bond involved (the offending one, or the stiffest at that element), if known.
+        bond: Option<usize>,
+        /// What was seen and the likely cause.
+        cause: String,
+    },
+    /// An explicit run did not reach equilibrium within its step budget.
+    #[error(
+        "no equilibrium after {steps} steps: kinetic energy ratio {kinetic_ratio:e}, unbalanced force ratio {force_ratio:e}"
+    )]
+    NoEquilibrium {
+        /// Steps done.
+        steps: u64,
+        /// Kinetic energy ratio at the last check.
+        kinetic_ratio: f64,
+        /// Unbalanced force ratio at the last check.
+        force_ratio: f64,
     },
 }

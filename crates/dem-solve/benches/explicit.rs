@@ -1,0 +1,148 @@
+//! The explicit step on a ~10k-element bonded packing (jittered simple cubic lattice, bonds to
+//! all neighbours within 1.3 (R_i + R_j)): bond-updates per second, elastic-only against
+//! failure test + post-failure contacts. Before criterion runs, the same two scenes are timed
+//! on 1 and 2 rayon threads and printed.
+//!
+//! `cargo bench -p dem-solve --bench explicit`
+
+use std::time::Instant;
+
+use criterion::{Criterion, Throughput, criterion_group};
+use dem_beam::BeamMaterial;
+use dem_solve::{BondedModel, Damping, ExplicitParams, ExplicitSim, Failure};
+use glam::DVec3;
+
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+}
+
+fn packing(n: usize) -> BondedModel {
+    let r = 1e-3;
+    let mut rng = Rng(5);
+    let id = |i: usize, j: usize, k: usize| (i * n + j) * n + k;
+    let mut positions = vec![DVec3::ZERO; n * n * n];
+    let mut radii = vec![r; n * n * n];
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                let d = DVec3::new(rng.next(), rng.next(), rng.next()) * 0.24 * r;
+                positions[id(i, j, k)] = DVec3::new(i as f64, j as f64, k as f64) * 2.0 * r + d;
+                radii[id(i, j, k)] = r * (1.0 + 0.2 * rng.next());
+            }
+        }
+    }
+    let mut ends = vec![];
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                let a = id(i, j, k);
+                for (di, dj, dk) in (0..=1usize).flat_map(|di| {
+                    (-1i64..=1).flat_map(move |dj| (-1i64..=1).map(move |dk| (di, dj, dk)))
+                }) {
+                    let (ii, jj, kk) = (i + di, j as i64 + dj, k as i64 + dk);
+                    if ii >= n || jj < 0 || kk < 0 || jj >= n as i64 || kk >= n as i64 {
+                        continue;
+                    }
+                    let b = id(ii, jj as usize, kk as usize);
+                    if b > a && positions[a].distance(positions[b]) < 1.3 * (radii[a] + radii[b]) {
+                        ends.push([a as u32, b as u32]);
+                    }
+                }
+            }
+        }
+    }
+    ends.sort();
+    let m = BeamMaterial {
+        strength: 1e12,
+        ..BeamMaterial::elastic(6e11, 0.5)
+    };
+    BondedModel::build(positions, radii, ends, |_| [m, m]).unwrap()
+}
+
+/// A shaken sample; with `failure`, 2 % of the bonds are broken first so that contacts are on.
+fn scene(model: &BondedModel, failure: bool) -> ExplicitSim {
+    let params = ExplicitParams {
+        damping: Damping::Local { alpha: 0.7 },
+        failure: if failure {
+            Failure::default()
+        } else {
+            Failure::Frozen
+        },
+        ..Default::default()
+    };
+    let mut sim = ExplicitSim::new(model, &vec![2500.0; model.len()], params).unwrap();
+    let mut rng = Rng(9);
+    for e in 0..model.len() {
+        let v = DVec3::new(rng.next(), rng.next(), rng.next()) * 1e-3;
+        sim.set_velocity(e, v, v * 1e3);
+    }
+    if failure {
+        let cut: Vec<u32> = (0..model.ends.len() as u32).step_by(50).collect();
+        sim.break_bonds(&cut);
+    }
+    sim.run_steps(20).unwrap();
+    sim
+}
+
+fn thread_report(model: &BondedModel) {
+    println!(
+        "explicit step, {} elements, {} bonds:",
+        model.len(),
+        model.ends.len()
+    );
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        for failure in [false, true] {
+            let rate = pool.install(|| {
+                let mut sim = scene(model, failure);
+                let steps = 300;
+                let start = Instant::now();
+                let report = sim.run_steps(steps).unwrap();
+                let wall = start.elapsed().as_secs_f64();
+                let _ = report;
+                sim.live_bonds() as f64 * steps as f64 / wall
+            });
+            println!(
+                "  {threads} thread(s), {}: {:.2} M bond-updates/s ({:.2} M/s per thread)",
+                if failure {
+                    "failure + contacts"
+                } else {
+                    "elastic only      "
+                },
+                rate / 1e6,
+                rate / 1e6 / threads as f64
+            );
+        }
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let model = packing(22);
+    let mut group = c.benchmark_group("explicit_step");
+    for (name, failure) in [("elastic", false), ("failure_contacts", true)] {
+        let mut sim = scene(&model, failure);
+        group.throughput(Throughput::Elements(sim.live_bonds() as u64));
+        group.bench_function(name, |b| b.iter(|| sim.advance().unwrap()));
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+
+fn main() {
+    thread_report(&packing(22));
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

@@ -1,0 +1,86 @@
+//! The explicit thermo-mechanical solver: dynamics of a bonded sample under prescribed
+//! motions and a uniform temperature history, with brittle bond failure and post-failure
+//! contacts.
+//!
+//! # Scheme
+//!
+//! - Translation: velocity Verlet (half kick, drift, forces, half kick).
+//! - Rotation: world-frame spins ω, orientation by the exponential map on unit quaternions,
+//!   `q ← normalise(exp(ω dt) q)`; spheres have the isotropic inertia I = 2/5 m R², so there is
+//!   no gyroscopic term and the half kicks are the same as for translation.
+//! - Mass m = s·ρ·4/3 π R³ from per-element densities ρ (kg/m³) and a mass-scaling factor s
+//!   (quasi-static runs: s only changes the time scale, not the equilibrium).
+//! - Velocity-dependent damping is evaluated with the mid-step velocity v_{n+1/2}.
+//!
+//! # Time step
+//!
+//! [`critical_time_step`] bounds the largest eigenvalue of M^{-1/2} K M^{-1/2} (K the tangent
+//! stiffness of all bonds in the reference state, translations *and* rotations) by Gershgorin
+//! row sums of each bond's 12×12 stiffness, |k_rc|/√(M_r M_c), accumulated per element DOF:
+//! ω_max ≤ √(max row sum), and dt = safety · 2/ω_max. Velocity Verlet is stable for
+//! ω_max dt < 2. Velocity Verlet with the exact isotropic free rotation is a symplectic
+//! splitting: the energy error does not drift but oscillates, with an amplitude ∝ (ω dt)².
+//! Measured on a jittered 5³ cluster (r_m 0.5, smooth breathing + bending initial velocity,
+//! 5e4 steps): worst relative energy error 5.8e-3, 2.0e-3, 8.7e-4, 2.2e-4 at safety 0.5, 0.3,
+//! 0.2, 0.1; on the coarser 4³ cluster of the `energy_is_conserved_without_damping` test
+//! (1e5 steps) 1.7e-3 at 0.15 and 7.6e-4 at 0.1. The default
+//! [`DEFAULT_TIME_STEP_SAFETY`] = 0.1 (GranOO's customary ratio) is the largest of these
+//! that keeps a free vibration within 1e-3, and leaves room for the stiffening by contacts
+//! and pre-stress. Quasi-static runs, where only the equilibrium matters, can use 0.5
+//! (stable with margin: the Gershgorin bound over-estimates ω_max), 5× fewer steps.
+//!
+//! # Stages a step runs
+//!
+//! Only what the scene uses: kick/drift, temperature (only with a schedule), the bond pass
+//! (forces, plus failure ratios only when failure is on, plus thermal work only while the
+//! temperature changes), breakage (only when failure is on), contacts (only once a bond has
+//! broken), gather and kick. Each parallel pass works on fixed chunks and writes per-chunk
+//! partial sums that are added in chunk order, so results do not depend on the number of
+//! threads. Nothing is allocated per step (contact-list refreshes reuse their buffers).
+//!
+//! # Post-failure contact
+//!
+//! Once a bond has broken, elements within `R_i + R_j + margin` that are not joined by a
+//! live bond (crack faces, and any other unbonded neighbours found by a small cell search)
+//! interact through a frictionless, normal-only penalty contact
+//! f = k_c · max(0, d₀ − d) along the centre line, with d₀ = min(R_i + R_j, d_ref) (d_ref the
+//! reference distance, so pairs that overlapped in the packing are not pushed apart). k_c is
+//! the axial stiffness k_n of the broken bond for a broken pair, and otherwise the mean of
+//! the two elements' mean bond k_n (the stiffness of a bond in those elements' materials),
+//! times [`ContactParams::stiffness_scale`].
+//!
+//! # Energies
+//!
+//! Kinetic (translational + rotational), elastic (bonds + contacts), dissipated by damping
+//! (−Σ F_d·v_{n+1} dt, exact for the velocity-Verlet impulse), released by breakage (the
+//! bond's energy when removed), external work of the prescribed DOFs (trapezoidal
+//! ∫R·du, with R the force the constraint supplies) and thermal work (the change of bond
+//! energy caused by the free-length change, trapezoidal −∫Σ N dL_f). Balance:
+//! `E_k + U + D + B = E_0 + W_ext + W_th`.
+
+mod contact;
+mod sim;
+mod tensile;
+mod timestep;
+
+#[cfg(test)]
+mod tests;
+
+pub use sim::{
+    Boundary, BrokenBond, ContactParams, CoolingSchedule, Damping, Energies, Equilibrium,
+    ExplicitParams, ExplicitSim, Failure, Motion, RunReport, TimeStep,
+};
+pub use tensile::{ExplicitTensileResult, ExplicitTensileTest};
+pub use timestep::{CriticalStep, critical_time_step};
+
+/// Default Cundall local damping coefficient α.
+pub const DEFAULT_LOCAL_DAMPING: f64 = 0.7;
+
+/// Default safety factor on the automatic time step (fraction of the Verlet stability limit
+/// 2/ω_max); see the module documentation for its justification.
+pub const DEFAULT_TIME_STEP_SAFETY: f64 = 0.1;
+
+/// Default packing fraction dividing the sphere volume in the Love–Weber stress: the volume
+/// an element represents is V_i = 4/3 π R_i³ / φ. 0.63 is the compacity of the random
+/// compact packings of André et al. (2012); use 0.5236 (π/6) for a simple cubic lattice.
+pub const DEFAULT_PACKING_FRACTION: f64 = 0.63;

@@ -1,0 +1,1807 @@
+//! The explicit simulation: state, parameters, the step and its stages.
+
+use std::time::Instant;
+
+use dem_beam::{BeamBond, ElementPose, FailureCriterion};
+use glam::{DMat3, DQuat, DVec3};
+use rayon::prelude::*;
+
+use super::contact::CellGrid;
+use super::timestep::{self, CriticalStep};
+use super::{DEFAULT_LOCAL_DAMPING, DEFAULT_PACKING_FRACTION, DEFAULT_TIME_STEP_SAFETY};
+use crate::SolveError;
+use crate::model::BondedModel;
+
+/// Elements per parallel work unit (fixed: the partial sums do not depend on threads).
+const ELEMENT_CHUNK: usize = 512;
+/// Bonds (or contacts) per parallel work unit.
+const BOND_CHUNK: usize = 1024;
+
+/// How the time step is chosen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TimeStep {
+    /// `safety · 2/ω_max` with ω_max from [`super::critical_time_step`].
+    Auto {
+        /// Fraction of the stability limit, in (0, 1).
+        safety: f64,
+    },
+    /// A user time step, s (not checked against the stability limit).
+    Fixed(f64),
+}
+
+impl Default for TimeStep {
+    fn default() -> Self {
+        TimeStep::Auto {
+            safety: DEFAULT_TIME_STEP_SAFETY,
+        }
+    }
+}
+
+/// Damping for quasi-static runs (applied to free DOFs only, translations and rotations).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Damping {
+    /// No damping: the energy is conserved.
+    None,
+    /// Cundall's local non-viscous damping, F_d,k = −α |F_k| sign(v_k) per component.
+    Local {
+        /// α in [0, 1).
+        alpha: f64,
+    },
+    /// Mass-proportional viscous damping, F_d = −c m v and T_d = −c I ω.
+    Viscous {
+        /// c, 1/s.
+        coefficient: f64,
+    },
+}
+
+impl Default for Damping {
+    fn default() -> Self {
+        Damping::Local {
+            alpha: DEFAULT_LOCAL_DAMPING,
+        }
+    }
+}
+
+/// Whether bonds can break.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Failure {
+    /// No failure test ("numerically frozen" sample).
+    Frozen,
+    /// Brittle failure: a bond whose [`BeamBond::failure_ratio`] exceeds 1 is removed.
+    Brittle {
+        /// Which stress is compared with the strength.
+        criterion: FailureCriterion,
+        /// At most this many bonds per step (those with the largest ratios); `None`: all.
+        max_per_step: Option<usize>,
+    },
+}
+
+impl Default for Failure {
+    fn default() -> Self {
+        Failure::Brittle {
+            criterion: FailureCriterion::MaxNormalStress,
+            max_per_step: None,
+        }
+    }
+}
+
+/// Post-failure contact settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactParams {
+    /// Multiplies the default contact stiffness (see the module documentation).
+    pub stiffness_scale: f64,
+    /// Search margin as a fraction of the smallest radius: pairs closer than
+    /// R_i + R_j + margin are listed, and the list is rebuilt once an element has moved
+    /// half the margin.
+    pub margin: f64,
+}
+
+impl Default for ContactParams {
+    fn default() -> Self {
+        Self {
+            stiffness_scale: 1.0,
+            margin: 0.2,
+        }
+    }
+}
+
+/// Solver settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExplicitParams {
+    /// Time step choice.
+    pub time_step: TimeStep,
+    /// Mass (and inertia) scaling factor s ≥ 1 for quasi-static runs; 1 for dynamics.
+    pub mass_scaling: f64,
+    /// Damping.
+    pub damping: Damping,
+    /// Failure.
+    pub failure: Failure,
+    /// Contacts after failure.
+    pub contact: ContactParams,
+    /// Packing fraction φ in the Love–Weber element volume V_i = 4/3 π R³ / φ.
+    pub packing_fraction: f64,
+    /// Steps between equilibrium and energy-growth checks.
+    pub check_interval: u64,
+    /// The run stops with [`SolveError::Unstable`] when the mechanical energy exceeds this
+    /// many times the energy supplied (initial + |external work| + |thermal work|).
+    pub energy_growth_limit: f64,
+}
+
+impl Default for ExplicitParams {
+    fn default() -> Self {
+        Self {
+            time_step: TimeStep::default(),
+            mass_scaling: 1.0,
+            damping: Damping::default(),
+            failure: Failure::default(),
+            contact: ContactParams::default(),
+            packing_fraction: DEFAULT_PACKING_FRACTION,
+            check_interval: 50,
+            energy_growth_limit: 2.0,
+        }
+    }
+}
+
+/// A uniform temperature history: linear from `start` to `end` at `rate` (K/s, magnitude),
+/// then held. Temperatures in K or °C alike; the bonds see ΔT = T − `reference` (the
+/// stress-free temperature).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoolingSchedule {
+    /// Temperature at the time the schedule is attached.
+    pub start: f64,
+    /// Final temperature.
+    pub end: f64,
+    /// Rate of change, K/s (> 0; the sign comes from start → end).
+    pub rate: f64,
+    /// Stress-free reference temperature.
+    pub reference: f64,
+}
+
+impl CoolingSchedule {
+    /// Temperature `elapsed` seconds after the start.
+    pub fn temperature(&self, elapsed: f64) -> f64 {
+        let span = self.end - self.start;
+        let reached = self.rate * elapsed.max(0.0);
+        if reached >= span.abs() {
+            self.end
+        } else {
+            self.start + span.signum() * reached
+        }
+    }
+
+    /// Time from start to end, s.
+    pub fn duration(&self) -> f64 {
+        (self.end - self.start).abs() / self.rate
+    }
+
+    /// ΔT relative to the reference, `elapsed` seconds after the start.
+    pub fn delta_t(&self, elapsed: f64) -> f64 {
+        self.temperature(elapsed) - self.reference
+    }
+}
+
+/// A prescribed motion of the selected DOFs of a boundary set, relative to the poses at the
+/// time it is attached. DOFs 0..3: translations (m), 3..6: rotations about the element centre
+/// (world-frame rotation vector components, rad).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Motion {
+    /// Constant velocity (m/s, rad/s).
+    Velocity([f64; 6]),
+    /// Displacement reaching `target` along a smooth ramp u = target·(1 − cos πτ/T)/2 over
+    /// `ramp_time` T (s), then held; T = 0 applies it at once.
+    Displacement {
+        /// Final displacement (m, rad).
+        target: [f64; 6],
+        /// Ramp duration, s.
+        ramp_time: f64,
+    },
+}
+
+impl Motion {
+    /// (u, u̇, ü) at `tau` seconds after attachment.
+    fn eval(&self, tau: f64) -> [[f64; 6]; 3] {
+        match *self {
+            Motion::Velocity(v) => [v.map(|x| x * tau), v, [0.0; 6]],
+            Motion::Displacement { target, ramp_time } => {
+                if tau >= ramp_time || ramp_time <= 0.0 {
+                    [target, [0.0; 6], [0.0; 6]]
+                } else {
+                    let w = std::f64::consts::PI / ramp_time;
+                    let (s, c) = (w * tau).sin_cos();
+                    [
+                        target.map(|x| x * 0.5 * (1.0 - c)),
+                        target.map(|x| x * 0.5 * w * s),
+                        target.map(|x| x * 0.5 * w * w * c),
+                    ]
+                }
+            }
+        }
+    }
+}
+
+/// A boundary set whose selected DOFs follow a prescribed motion; the other DOFs are free.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Boundary {
+    /// Element indices.
+    pub elements: Vec<u32>,
+    /// Which DOFs are prescribed (translations x, y, z, rotations x, y, z).
+    pub dofs: [bool; 6],
+    /// Their motion.
+    pub motion: Motion,
+}
+
+impl Boundary {
+    /// All six DOFs held fixed.
+    pub fn fixed(elements: Vec<u32>) -> Self {
+        Self {
+            elements,
+            dofs: [true; 6],
+            motion: Motion::Velocity([0.0; 6]),
+        }
+    }
+}
+
+/// When a run has reached equilibrium.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Equilibrium {
+    /// Kinetic energy over the largest elastic energy seen in the run.
+    pub kinetic_ratio: f64,
+    /// Unbalanced force over internal force (see [`RunReport::force_ratio`]).
+    pub force_ratio: f64,
+    /// Steps after which the run gives up with [`SolveError::NoEquilibrium`].
+    pub max_steps: u64,
+}
+
+impl Default for Equilibrium {
+    fn default() -> Self {
+        Self {
+            kinetic_ratio: 1e-10,
+            force_ratio: 1e-6,
+            max_steps: 1_000_000,
+        }
+    }
+}
+
+/// What a run did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunReport {
+    /// Steps done in this run.
+    pub steps: u64,
+    /// Simulated time at the end, s.
+    pub time: f64,
+    /// Kinetic energy over the largest elastic energy seen (last check).
+    pub kinetic_ratio: f64,
+    /// √Σ_free(|F_i|² + |T_i|²/R_i²) of the unbalanced loads over the same norm of the
+    /// internal loads (incident bond and contact forces), the latter at its largest over the
+    /// run (last check).
+    pub force_ratio: f64,
+    /// Bonds broken during the run.
+    pub broken: usize,
+    /// Wall time, s.
+    pub wall_seconds: f64,
+    /// Live bond loads computed per wall second.
+    pub bond_updates_per_second: f64,
+}
+
+/// Energy account, J.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Energies {
+    /// Translational kinetic energy.
+    pub kinetic_translational: f64,
+    /// Rotational kinetic energy.
+    pub kinetic_rotational: f64,
+    /// Elastic energy of the live bonds.
+    pub bonds: f64,
+    /// Elastic energy of the contacts.
+    pub contacts: f64,
+    /// Dissipated by damping.
+    pub dissipated: f64,
+    /// Released by breakage (bond energies when removed).
+    pub released: f64,
+    /// Work of the prescribed DOFs.
+    pub external_work: f64,
+    /// Work of the temperature change on the bonds.
+    pub thermal_work: f64,
+    /// Mechanical energy at the start of the account.
+    pub initial: f64,
+}
+
+impl Energies {
+    /// Kinetic + elastic.
+    pub fn mechanical(&self) -> f64 {
+        self.kinetic_translational + self.kinetic_rotational + self.bonds + self.contacts
+    }
+
+    /// (E_k + U + D + B) − (E_0 + W_ext + W_th), J.
+    pub fn balance_error(&self) -> f64 {
+        self.mechanical() + self.dissipated + self.released
+            - (self.initial + self.external_work + self.thermal_work)
+    }
+
+    /// The balance error over the largest term of the account.
+    pub fn relative_balance_error(&self) -> f64 {
+        let scale = [
+            self.mechanical(),
+            self.dissipated,
+            self.released,
+            self.initial,
+            self.external_work.abs(),
+            self.thermal_work.abs(),
+        ]
+        .into_iter()
+        .fold(0.0, f64::max);
+        if scale > 0.0 {
+            self.balance_error().abs() / scale
+        } else {
+            0.0
+        }
+    }
+}
+
+/// One broken bond.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BrokenBond {
+    /// Bond index.
+    pub bond: u32,
+    /// Step at which it broke.
+    pub step: u64,
+    /// Time, s.
+    pub time: f64,
+    /// Temperature change from the reference, K.
+    pub delta_t: f64,
+    /// Applied strain from the strain gauge, if one is set.
+    pub strain: Option<f64>,
+    /// Failure ratio when it broke (> 1; 1 for bonds removed by hand).
+    pub ratio: f64,
+    /// Its elastic energy, J (counted as released).
+    pub energy: f64,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct BondSlot {
+    f2: DVec3,
+    t1: DVec3,
+    t2: DVec3,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct Partial {
+    dissipated: f64,
+    unbalanced: f64,
+    internal: f64,
+    moved: f64,
+    bad: Option<u32>,
+}
+
+#[derive(Clone, Debug)]
+struct SetState {
+    boundary: Boundary,
+    mask: u8,
+    t0: f64,
+    /// (u, u̇, ü) at the last evaluated time.
+    now: [[f64; 6]; 3],
+    /// u̇ at the mid-step.
+    half_rate: [f64; 6],
+    reaction: [f64; 6],
+    prev_u: [f64; 6],
+    prev_reaction: [f64; 6],
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct ContactPair {
+    ends: [u32; 2],
+    stiffness: f64,
+    rest: f64,
+}
+
+/// Which stages the next force evaluation needs.
+#[derive(Clone, Copy)]
+struct Stages {
+    measure: bool,
+    kick: bool,
+}
+
+/// An explicit simulation of a bonded sample.
+///
+/// Element state is stored struct-of-arrays (poses, velocities, spins, loads, inverse masses
+/// and inertias); bonds keep their [`BeamBond`], a live flag and a load slot; each element
+/// gathers its bonds' slots in a fixed (CSR incidence) order.
+#[derive(Debug)]
+pub struct ExplicitSim {
+    params: ExplicitParams,
+    dt: f64,
+    critical: Option<CriticalStep>,
+    // Elements.
+    radii: Vec<f64>,
+    reference: Vec<DVec3>,
+    mass: Vec<f64>,
+    inertia: Vec<f64>,
+    inv_mass: Vec<f64>,
+    inv_inertia: Vec<f64>,
+    poses: Vec<ElementPose>,
+    velocity: Vec<DVec3>,
+    spin: Vec<DVec3>,
+    force: Vec<DVec3>,
+    torque: Vec<DVec3>,
+    internal_force: Vec<DVec3>,
+    internal_torque: Vec<DVec3>,
+    mask: Vec<u8>,
+    set_of: Vec<u32>,
+    anchor: Vec<DVec3>,
+    partials: Vec<Partial>,
+    // Bonds.
+    ends: Vec<[u32; 2]>,
+    beams: Vec<BeamBond>,
+    alive: Vec<bool>,
+    slots: Vec<BondSlot>,
+    ratios: Vec<f64>,
+    bond_partials: Vec<f64>,
+    kappa: Vec<f64>,
+    inc_start: Vec<u32>,
+    incidence: Vec<u32>,
+    live_bonds: usize,
+    mean_kn: Vec<f64>,
+    // Contacts.
+    contacts_on: bool,
+    contact_refresh: bool,
+    grid: CellGrid,
+    contacts: Vec<ContactPair>,
+    contact_force: Vec<DVec3>,
+    cinc_start: Vec<u32>,
+    cinc: Vec<u32>,
+    refresh_pos: Vec<DVec3>,
+    // Loads.
+    sets: Vec<SetState>,
+    schedule: Option<(CoolingSchedule, f64)>,
+    delta_t: f64,
+    thermal_sum: f64,
+    gauge: Option<(usize, Vec<u32>, Vec<u32>, f64)>,
+    // Time and accounts.
+    step: u64,
+    time: f64,
+    energy: Energies,
+    peak_elastic: f64,
+    peak_internal: f64,
+    energy_floor: f64,
+    stale: bool,
+    broken: Vec<BrokenBond>,
+    break_buf: Vec<(f64, u32)>,
+    last_ratios: (f64, f64),
+}
+
+impl ExplicitSim {
+    /// A simulation of `model` at rest in its reference state at ΔT = 0, with per-element
+    /// densities `density` (kg/m³).
+    pub fn new(
+        model: &BondedModel,
+        density: &[f64],
+        params: ExplicitParams,
+    ) -> Result<Self, SolveError> {
+        let n = model.len();
+        if density.len() != n {
+            return Err(SolveError::InvalidSetup(format!(
+                "{} densities for {n} elements",
+                density.len()
+            )));
+        }
+        if let Some((e, rho)) = density
+            .iter()
+            .enumerate()
+            .find(|(_, r)| !(r.is_finite() && **r > 0.0))
+        {
+            return Err(SolveError::InvalidSetup(format!(
+                "element {e} has density {rho}: expected a finite value > 0 kg/m³"
+            )));
+        }
+        if !(params.mass_scaling.is_finite() && params.mass_scaling > 0.0) {
+            return Err(SolveError::InvalidSetup(format!(
+                "mass scaling {} must be finite and > 0",
+                params.mass_scaling
+            )));
+        }
+        if !(params.packing_fraction > 0.0 && params.packing_fraction <= 1.0) {
+            return Err(SolveError::InvalidSetup(format!(
+                "packing fraction {} must be in (0, 1]",
+                params.packing_fraction
+            )));
+        }
+        let mass: Vec<f64> = (0..n)
+            .map(|i| {
+                params.mass_scaling * density[i] * 4.0 / 3.0
+                    * std::f64::consts::PI
+                    * model.radii[i].powi(3)
+            })
+            .collect();
+        let inertia: Vec<f64> = (0..n)
+            .map(|i| 0.4 * mass[i] * model.radii[i] * model.radii[i])
+            .collect();
+        let poses: Vec<ElementPose> = model
+            .positions
+            .iter()
+            .map(|&p| ElementPose::at(p))
+            .collect();
+        let nb = model.ends.len();
+        // CSR incidence, bond order within each element.
+        let mut inc_start = vec![0u32; n + 1];
+        for &[i, j] in &model.ends {
+            inc_start[i as usize + 1] += 1;
+            inc_start[j as usize + 1] += 1;
+        }
+        for e in 0..n {
+            inc_start[e + 1] += inc_start[e];
+        }
+        let mut fill = inc_start.clone();
+        let mut incidence = vec![0u32; 2 * nb];
+        for (b, &[i, j]) in model.ends.iter().enumerate() {
+            for (side, e) in [i, j].into_iter().enumerate() {
+                incidence[fill[e as usize] as usize] = ((b as u32) << 1) | side as u32;
+                fill[e as usize] += 1;
+            }
+        }
+        let global_kn = if nb > 0 {
+            model.beams.iter().map(|b| b.axial_stiffness).sum::<f64>() / nb as f64
+        } else {
+            0.0
+        };
+        let mean_kn = (0..n)
+            .map(|e| {
+                let row = &incidence[inc_start[e] as usize..inc_start[e + 1] as usize];
+                if row.is_empty() {
+                    global_kn
+                } else {
+                    row.iter()
+                        .map(|&c| model.beams[(c >> 1) as usize].axial_stiffness)
+                        .sum::<f64>()
+                        / row.len() as f64
+                }
+            })
+            .collect();
+        let critical = timestep::critical_time_step(
+            &poses,
+            &mass,
+            &inertia,
+            &model.ends,
+            &model.beams,
+            None,
+            0.0,
+        );
+        let dt = match params.time_step {
+            TimeStep::Fixed(dt) => {
+                if !(dt.is_finite() && dt > 0.0) {
+                    return Err(SolveError::InvalidSetup(format!(
+                        "time step {dt} must be finite and > 0"
+                    )));
+                }
+                dt
+            }
+            TimeStep::Auto { safety } => {
+                if !(safety > 0.0 && safety < 1.0) {
+                    return Err(SolveError::InvalidSetup(format!(
+                        "time step safety {safety} must be in (0, 1)"
+                    )));
+                }
+                match critical {
+                    Some(c) => safety * c.limit,
+                    None => {
+                        return Err(SolveError::InvalidSetup(
+                            "no bond to take an automatic time step from; give TimeStep::Fixed"
+                                .into(),
+                        ));
+                    }
+                }
+            }
+        };
+        let energy_floor = 1e-20
+            * model
+                .beams
+                .iter()
+                .map(|b| 0.5 * b.axial_stiffness * b.reference_length().powi(2))
+                .sum::<f64>()
+                .max(f64::MIN_POSITIVE);
+        let mut sim = Self {
+            params,
+            dt,
+            critical,
+            radii: model.radii.clone(),
+            reference: model.positions.clone(),
+            inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
+            inv_inertia: inertia.iter().map(|m| 1.0 / m).collect(),
+            mass,
+            inertia,
+            poses,
+            velocity: vec![DVec3::ZERO; n],
+            spin: vec![DVec3::ZERO; n],
+            force: vec![DVec3::ZERO; n],
+            torque: vec![DVec3::ZERO; n],
+            internal_force: vec![DVec3::ZERO; n],
+            internal_torque: vec![DVec3::ZERO; n],
+            mask: vec![0; n],
+            set_of: vec![u32::MAX; n],
+            anchor: vec![DVec3::ZERO; n],
+            partials: vec![Partial::default(); n.div_ceil(ELEMENT_CHUNK)],
+            ends: model.ends.clone(),
+            beams: model.beams.clone(),
+            alive: vec![true; nb],
+            slots: vec![BondSlot::default(); nb],
+            ratios: vec![0.0; nb],
+            bond_partials: vec![0.0; nb.div_ceil(BOND_CHUNK)],
+            kappa: model
+                .beams
+                .iter()
+                .map(|b| b.free_length_per_kelvin())
+                .collect(),
+            inc_start,
+            incidence,
+            live_bonds: nb,
+            mean_kn,
+            contacts_on: false,
+            contact_refresh: false,
+            grid: CellGrid::default(),
+            contacts: Vec::new(),
+            contact_force: Vec::new(),
+            cinc_start: vec![0; n + 1],
+            cinc: Vec::new(),
+            refresh_pos: Vec::new(),
+            sets: Vec::new(),
+            schedule: None,
+            delta_t: 0.0,
+            thermal_sum: 0.0,
+            gauge: None,
+            step: 0,
+            time: 0.0,
+            energy: Energies {
+                kinetic_translational: 0.0,
+                kinetic_rotational: 0.0,
+                bonds: 0.0,
+                contacts: 0.0,
+                dissipated: 0.0,
+                released: 0.0,
+                external_work: 0.0,
+                thermal_work: 0.0,
+                initial: 0.0,
+            },
+            peak_elastic: 0.0,
+            peak_internal: 0.0,
+            energy_floor,
+            stale: true,
+            broken: Vec::new(),
+            break_buf: Vec::new(),
+            last_ratios: (f64::INFINITY, f64::INFINITY),
+        };
+        sim.rebase_energy();
+        Ok(sim)
+    }
+
+    // ----------------------------------------------------------------------------------
+    // Accessors.
+
+    /// The time step, s.
+    pub fn time_step(&self) -> f64 {
+        self.dt
+    }
+
+    /// The Gershgorin bound the automatic step came from (`None` without bonds).
+    pub fn critical_step(&self) -> Option<CriticalStep> {
+        self.critical
+    }
+
+    /// Steps done.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Current temperature change from the reference, K.
+    pub fn delta_t(&self) -> f64 {
+        self.delta_t
+    }
+
+    /// Element poses.
+    pub fn poses(&self) -> &[ElementPose] {
+        &self.poses
+    }
+
+    /// Element velocities, m/s.
+    pub fn velocities(&self) -> &[DVec3] {
+        &self.velocity
+    }
+
+    /// Element spins, rad/s.
+    pub fn spins(&self) -> &[DVec3] {
+        &self.spin
+    }
+
+    /// Displacement of each element from the reference, m.
+    pub fn displacements(&self) -> Vec<DVec3> {
+        self.poses
+            .iter()
+            .zip(&self.reference)
+            .map(|(p, r)| p.position - *r)
+            .collect()
+    }
+
+    /// Element masses, kg (mass scaling included).
+    pub fn masses(&self) -> &[f64] {
+        &self.mass
+    }
+
+    /// Whether each bond is still live.
+    pub fn alive(&self) -> &[bool] {
+        &self.alive
+    }
+
+    /// Number of live bonds.
+    pub fn live_bonds(&self) -> usize {
+        self.live_bonds
+    }
+
+    /// Broken bonds in the order they broke.
+    pub fn broken_bonds(&self) -> &[BrokenBond] {
+        &self.broken
+    }
+
+    /// Broken-bond counts by class, from a per-bond class array (0 matrix, 1 inclusion,
+    /// 2 interface; other values are not counted).
+    pub fn broken_by_class(&self, class: &[u8]) -> Result<[usize; 3], SolveError> {
+        if class.len() != self.ends.len() {
+            return Err(SolveError::InvalidSetup(format!(
+                "{} bond classes for {} bonds",
+                class.len(),
+                self.ends.len()
+            )));
+        }
+        let mut counts = [0; 3];
+        for b in &self.broken {
+            if let Some(c) = counts.get_mut(class[b.bond as usize] as usize) {
+                *c += 1;
+            }
+        }
+        Ok(counts)
+    }
+
+    /// The two elements of each bond.
+    pub fn ends(&self) -> &[[u32; 2]] {
+        &self.ends
+    }
+
+    /// The current failure mode.
+    pub fn failure(&self) -> Failure {
+        self.params.failure
+    }
+
+    /// The parameters in use.
+    pub fn params(&self) -> &ExplicitParams {
+        &self.params
+    }
+
+    /// The bounding box of the spheres (centres ± radii) in the current state.
+    pub fn sphere_bounding_box(&self) -> (DVec3, DVec3) {
+        self.poses.iter().zip(&self.radii).fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), (p, r)| (lo.min(p.position - *r), hi.max(p.position + *r)),
+        )
+    }
+
+    /// Connected components of the live-bond graph: an id per element (numbered by smallest
+    /// element) and the number of components.
+    pub fn live_components(&self) -> (Vec<u32>, usize) {
+        let n = self.poses.len();
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        fn find(parent: &mut [u32], mut i: u32) -> u32 {
+            while parent[i as usize] != i {
+                let p = parent[i as usize];
+                parent[i as usize] = parent[p as usize];
+                i = p;
+            }
+            i
+        }
+        for (b, &[a, c]) in self.ends.iter().enumerate() {
+            if !self.alive[b] {
+                continue;
+            }
+            let (ra, rc) = (find(&mut parent, a), find(&mut parent, c));
+            if ra != rc {
+                let (lo, hi) = if ra < rc { (ra, rc) } else { (rc, ra) };
+                parent[hi as usize] = lo;
+            }
+        }
+        let mut id = vec![u32::MAX; n];
+        let mut count = 0;
+        for i in 0..n {
+            let root = find(&mut parent, i as u32) as usize;
+            if id[root] == u32::MAX {
+                id[root] = count;
+                count += 1;
+            }
+            id[i] = id[root];
+        }
+        (id, count as usize)
+    }
+
+    /// Number of contact pairs currently listed.
+    pub fn contact_pairs(&self) -> usize {
+        self.contacts.len()
+    }
+
+    /// The reaction (force the constraint supplies: three force components, N, three torque
+    /// components, N·m) on the prescribed DOFs of boundary set `set`; zero on free DOFs.
+    pub fn reaction(&self, set: usize) -> [f64; 6] {
+        self.sets[set].reaction
+    }
+
+    /// The sum of the internal (bond + contact) forces and torques on `elements`, N and N·m.
+    pub fn internal_load(&mut self, elements: &[u32]) -> (DVec3, DVec3) {
+        self.ensure_forces();
+        elements
+            .iter()
+            .fold((DVec3::ZERO, DVec3::ZERO), |(f, t), &e| {
+                (
+                    f + self.internal_force[e as usize],
+                    t + self.internal_torque[e as usize],
+                )
+            })
+    }
+
+    /// The current energy account (elastic energies recomputed now).
+    pub fn energies(&mut self) -> Energies {
+        self.ensure_forces();
+        self.measure_energy();
+        self.energy
+    }
+
+    /// Mean position of `set` along `axis`, m.
+    pub fn mean_position(&self, set: &[u32], axis: usize) -> f64 {
+        set.iter()
+            .map(|&e| self.poses[e as usize].position[axis])
+            .sum::<f64>()
+            / set.len() as f64
+    }
+
+    // ----------------------------------------------------------------------------------
+    // Set-up.
+
+    /// Sets the velocity and spin of element `e` (the energy account is rebased).
+    pub fn set_velocity(&mut self, e: usize, velocity: DVec3, spin: DVec3) {
+        self.velocity[e] = velocity;
+        self.spin[e] = spin;
+        self.rebase_energy();
+    }
+
+    /// Moves element `e` to `pose` (the energy account is rebased).
+    pub fn set_pose(&mut self, e: usize, pose: ElementPose) {
+        self.poses[e] = pose;
+        self.stale = true;
+        self.rebase_energy();
+    }
+
+    /// Attaches a prescribed motion to a boundary set; returns its index for
+    /// [`ExplicitSim::reaction`]. An element may belong to one set only.
+    pub fn prescribe(&mut self, boundary: Boundary) -> Result<usize, SolveError> {
+        let id = self.sets.len();
+        let mut mask = 0u8;
+        for (d, &on) in boundary.dofs.iter().enumerate() {
+            if on {
+                mask |= 1 << d;
+            }
+        }
+        for &e in &boundary.elements {
+            let e = e as usize;
+            if e >= self.poses.len() {
+                return Err(SolveError::InvalidSetup(format!(
+                    "boundary element {e} of a model with {} elements",
+                    self.poses.len()
+                )));
+            }
+            if self.set_of[e] != u32::MAX && self.mask[e] != 0 {
+                return Err(SolveError::InvalidSetup(format!(
+                    "element {e} is already in boundary set {}",
+                    self.set_of[e]
+                )));
+            }
+        }
+        for &e in &boundary.elements {
+            let e = e as usize;
+            self.set_of[e] = id as u32;
+            self.mask[e] = mask;
+            self.anchor[e] = self.poses[e].position;
+            for d in 0..3 {
+                if mask & (1 << d) != 0 {
+                    self.velocity[e][d] = 0.0;
+                }
+                if mask & (8 << d) != 0 {
+                    self.spin[e][d] = 0.0;
+                }
+            }
+        }
+        let now = boundary.motion.eval(0.0);
+        for &e in &boundary.elements {
+            for d in 0..3 {
+                if mask & (1 << d) != 0 {
+                    self.velocity[e as usize][d] = now[1][d];
+                }
+                if mask & (8 << d) != 0 {
+                    self.spin[e as usize][d] = now[1][3 + d];
+                }
+            }
+        }
+        self.sets.push(SetState {
+            boundary,
+            mask,
+            t0: self.time,
+            now,
+            half_rate: now[1],
+            reaction: [0.0; 6],
+            prev_u: now[0],
+            prev_reaction: [0.0; 6],
+        });
+        self.rebase_energy();
+        self.stale = true;
+        Ok(id)
+    }
+
+    /// Releases all boundary sets (their elements become free).
+    pub fn clear_boundaries(&mut self) {
+        self.sets.clear();
+        self.mask.fill(0);
+        self.set_of.fill(u32::MAX);
+    }
+
+    /// Attaches a temperature schedule starting now; the jump of ΔT to the schedule's start
+    /// (if any) is counted as thermal work.
+    pub fn set_temperature(&mut self, schedule: CoolingSchedule) -> Result<(), SolveError> {
+        let finite = [
+            schedule.start,
+            schedule.end,
+            schedule.reference,
+            schedule.rate,
+        ]
+        .iter()
+        .all(|v| v.is_finite());
+        if !(finite && schedule.rate > 0.0) {
+            return Err(SolveError::InvalidSetup(format!(
+                "temperature schedule {schedule:?}: finite temperatures and a rate > 0 K/s"
+            )));
+        }
+        let before = self.bond_energy();
+        self.delta_t = schedule.delta_t(0.0);
+        let after = self.bond_energy();
+        self.energy.thermal_work += after - before;
+        self.schedule = Some((schedule, self.time));
+        self.stale = true;
+        Ok(())
+    }
+
+    /// Holds the temperature change at its current value (drops the schedule).
+    pub fn hold_temperature(&mut self) {
+        self.schedule = None;
+    }
+
+    /// Whether the temperature schedule has reached its end (true without schedule).
+    pub fn temperature_done(&self) -> bool {
+        self.schedule
+            .is_none_or(|(s, t0)| self.time - t0 >= s.duration())
+    }
+
+    /// Sets the failure mode (e.g. [`Failure::Frozen`] for a tensile test of a damaged
+    /// sample).
+    pub fn set_failure(&mut self, failure: Failure) {
+        self.params.failure = failure;
+    }
+
+    /// Sets the damping.
+    pub fn set_damping(&mut self, damping: Damping) {
+        self.params.damping = damping;
+    }
+
+    /// A strain gauge for the damage records: ε = (⟨x⟩_hi − ⟨x⟩_lo)/L₀ − 1 along `axis`,
+    /// with L₀ the current distance of the mean positions.
+    pub fn set_strain_gauge(&mut self, axis: usize, lo: Vec<u32>, hi: Vec<u32>) {
+        let l0 = self.mean_position(&hi, axis) - self.mean_position(&lo, axis);
+        self.gauge = Some((axis, lo, hi, l0));
+    }
+
+    /// The gauge strain, if a gauge is set.
+    pub fn gauge_strain(&self) -> Option<f64> {
+        self.gauge.as_ref().map(|(a, lo, hi, l0)| {
+            (self.mean_position(hi, *a) - self.mean_position(lo, *a)) / l0 - 1.0
+        })
+    }
+
+    /// Removes bonds by hand (e.g. to start from a damaged sample), recorded with ratio 1.
+    pub fn break_bonds(&mut self, bonds: &[u32]) {
+        self.ensure_forces();
+        for &b in bonds {
+            if self.alive[b as usize] {
+                self.remove_bond(b, 1.0);
+            }
+        }
+        self.stale = true;
+    }
+
+    // ----------------------------------------------------------------------------------
+    // Running.
+
+    /// Runs `steps` steps.
+    pub fn run_steps(&mut self, steps: u64) -> Result<RunReport, SolveError> {
+        let start = Instant::now();
+        let (s0, b0) = (self.step, self.broken.len());
+        let mut updates = 0u64;
+        for _ in 0..steps {
+            updates += self.live_bonds as u64;
+            self.advance()?;
+        }
+        Ok(self.report(start, s0, b0, updates))
+    }
+
+    /// Runs until the temperature schedule ends, then to equilibrium.
+    pub fn run_schedule(&mut self, stop: &Equilibrium) -> Result<RunReport, SolveError> {
+        let start = Instant::now();
+        let (s0, b0) = (self.step, self.broken.len());
+        let mut updates = 0u64;
+        while !self.temperature_done() {
+            if self.step - s0 >= stop.max_steps {
+                return Err(self.no_equilibrium(s0));
+            }
+            updates += self.live_bonds as u64;
+            self.advance()?;
+        }
+        let rest = self.run_to_equilibrium(&Equilibrium {
+            max_steps: stop.max_steps - (self.step - s0),
+            ..*stop
+        })?;
+        updates += (rest.bond_updates_per_second * rest.wall_seconds) as u64;
+        Ok(self.report(start, s0, b0, updates))
+    }
+
+    /// Runs until the kinetic-energy and unbalanced-force ratios are both below `stop`'s
+    /// (checked every `check_interval` steps), or fails with [`SolveError::NoEquilibrium`]
+    /// after `max_steps`.
+    pub fn run_to_equilibrium(&mut self, stop: &Equilibrium) -> Result<RunReport, SolveError> {
+        let start = Instant::now();
+        let (s0, b0) = (self.step, self.broken.len());
+        let mut updates = 0u64;
+        loop {
+            if self.step > s0 && self.step.is_multiple_of(self.params.check_interval) {
+                let (k, f) = self.last_ratios;
+                if k <= stop.kinetic_ratio && f <= stop.force_ratio {
+                    break;
+                }
+            }
+            if self.step - s0 >= stop.max_steps {
+                return Err(self.no_equilibrium(s0));
+            }
+            updates += self.live_bonds as u64;
+            self.advance()?;
+        }
+        Ok(self.report(start, s0, b0, updates))
+    }
+
+    fn no_equilibrium(&self, s0: u64) -> SolveError {
+        SolveError::NoEquilibrium {
+            steps: self.step - s0,
+            kinetic_ratio: self.last_ratios.0,
+            force_ratio: self.last_ratios.1,
+        }
+    }
+
+    fn report(&self, start: Instant, s0: u64, b0: usize, updates: u64) -> RunReport {
+        let wall = start.elapsed().as_secs_f64();
+        RunReport {
+            steps: self.step - s0,
+            time: self.time,
+            kinetic_ratio: self.last_ratios.0,
+            force_ratio: self.last_ratios.1,
+            broken: self.broken.len() - b0,
+            wall_seconds: wall,
+            bond_updates_per_second: if wall > 0.0 {
+                updates as f64 / wall
+            } else {
+                0.0
+            },
+        }
+    }
+
+    /// One velocity-Verlet step.
+    pub fn advance(&mut self) -> Result<(), SolveError> {
+        self.ensure_forces();
+        let dt = self.dt;
+        let (t_half, t_new) = (self.time + 0.5 * dt, self.time + dt);
+        // Prescribed motions: u(t_new), u̇(t_half); remember u(t_old) for the work.
+        for s in &mut self.sets {
+            s.prev_u = s.now[0];
+            s.prev_reaction = s.reaction;
+            s.half_rate = s.boundary.motion.eval(t_half - s.t0)[1];
+            s.now = s.boundary.motion.eval(t_new - s.t0);
+        }
+        self.kick_drift();
+        self.time = t_new;
+        self.step += 1;
+        let measure = self.step.is_multiple_of(self.params.check_interval);
+        let old_delta_t = self.delta_t;
+        if let Some((s, t0)) = self.schedule {
+            self.delta_t = s.delta_t(self.time - t0);
+        }
+        self.compute_forces(
+            Stages {
+                measure,
+                kick: true,
+            },
+            old_delta_t,
+        )?;
+        // External work: trapezoid on each set's DOF displacement.
+        for s in &self.sets {
+            for d in 0..6 {
+                if s.mask & (1 << d) != 0 {
+                    self.energy.external_work +=
+                        0.5 * (s.prev_reaction[d] + s.reaction[d]) * (s.now[0][d] - s.prev_u[d]);
+                }
+            }
+        }
+        if measure {
+            self.check_energy()?;
+        }
+        Ok(())
+    }
+
+    fn ensure_forces(&mut self) {
+        if self.stale {
+            let dt0 = self.delta_t;
+            // Errors surface at the next step's checks; a fresh state has finite forces.
+            let _ = self.compute_forces(
+                Stages {
+                    measure: false,
+                    kick: false,
+                },
+                dt0,
+            );
+            self.stale = false;
+        }
+    }
+
+    fn rebase_energy(&mut self) {
+        self.ensure_forces();
+        self.measure_energy();
+        let e = self.energy;
+        self.energy.initial =
+            e.mechanical() + e.dissipated + e.released - e.external_work - e.thermal_work;
+        self.peak_elastic = self.peak_elastic.max(e.bonds + e.contacts);
+    }
+
+    fn bond_energy(&self) -> f64 {
+        let poses = &self.poses;
+        let dt = self.delta_t;
+        let partial: Vec<f64> = self
+            .beams
+            .par_chunks(BOND_CHUNK)
+            .zip(self.ends.par_chunks(BOND_CHUNK))
+            .zip(self.alive.par_chunks(BOND_CHUNK))
+            .map(|((beams, ends), alive)| {
+                let mut s = 0.0;
+                for k in 0..beams.len() {
+                    if alive[k] {
+                        let [i, j] = ends[k];
+                        s += beams[k].energy([poses[i as usize], poses[j as usize]], dt);
+                    }
+                }
+                s
+            })
+            .collect();
+        partial.iter().sum()
+    }
+
+    fn contact_energy(&self) -> f64 {
+        let poses = &self.poses;
+        let partial: Vec<f64> = self
+            .contacts
+            .par_chunks(BOND_CHUNK)
+            .map(|cs| {
+                cs.iter()
+                    .map(|c| {
+                        let d = poses[c.ends[1] as usize]
+                            .position
+                            .distance(poses[c.ends[0] as usize].position);
+                        let o = (c.rest - d).max(0.0);
+                        0.5 * c.stiffness * o * o
+                    })
+                    .sum::<f64>()
+            })
+            .collect();
+        partial.iter().sum()
+    }
+
+    fn measure_energy(&mut self) {
+        let (mut kt, mut kr) = (0.0, 0.0);
+        let partial: Vec<(f64, f64)> = self
+            .velocity
+            .par_chunks(ELEMENT_CHUNK)
+            .zip(self.spin.par_chunks(ELEMENT_CHUNK))
+            .zip(self.mass.par_chunks(ELEMENT_CHUNK))
+            .zip(self.inertia.par_chunks(ELEMENT_CHUNK))
+            .map(|(((v, w), m), i)| {
+                let mut a = (0.0, 0.0);
+                for k in 0..v.len() {
+                    a.0 += 0.5 * m[k] * v[k].length_squared();
+                    a.1 += 0.5 * i[k] * w[k].length_squared();
+                }
+                a
+            })
+            .collect();
+        for (a, b) in partial {
+            kt += a;
+            kr += b;
+        }
+        self.energy.kinetic_translational = kt;
+        self.energy.kinetic_rotational = kr;
+        self.energy.bonds = self.bond_energy();
+        self.energy.contacts = if self.contacts_on {
+            self.contact_energy()
+        } else {
+            0.0
+        };
+    }
+
+    fn check_energy(&mut self) -> Result<(), SolveError> {
+        self.measure_energy();
+        let e = self.energy;
+        let elastic = e.bonds + e.contacts;
+        self.peak_elastic = self.peak_elastic.max(elastic);
+        let kinetic = e.kinetic_translational + e.kinetic_rotational;
+        let kinetic_ratio = if self.peak_elastic > self.energy_floor {
+            kinetic / self.peak_elastic
+        } else if kinetic > self.energy_floor {
+            f64::INFINITY
+        } else {
+            0.0
+        };
+        self.last_ratios.0 = kinetic_ratio;
+        let supplied = e.initial + e.external_work.abs() + e.thermal_work.abs();
+        let mech = e.mechanical();
+        if !mech.is_finite()
+            || mech > self.params.energy_growth_limit * supplied + self.energy_floor
+        {
+            // The element with the largest kinetic energy shows where it grew.
+            let element = (0..self.poses.len())
+                .max_by(|&a, &b| {
+                    let ka = self.mass[a] * self.velocity[a].length_squared()
+                        + self.inertia[a] * self.spin[a].length_squared();
+                    let kb = self.mass[b] * self.velocity[b].length_squared()
+                        + self.inertia[b] * self.spin[b].length_squared();
+                    ka.total_cmp(&kb).then(b.cmp(&a))
+                })
+                .unwrap_or(0);
+            return Err(self.unstable(
+                Some(element),
+                format!(
+                    "mechanical energy {mech:e} J exceeds {}× the energy supplied ({supplied:e} J)",
+                    self.params.energy_growth_limit
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn unstable(&self, element: Option<usize>, what: String) -> SolveError {
+        let bond = element.and_then(|e| {
+            timestep::stiffest_bond(e, &self.incidence, &self.inc_start, &self.beams)
+        });
+        let cause = match self.critical {
+            Some(c) if self.dt > c.limit => format!(
+                "{what}; the time step {:e} s exceeds the stability limit {:e} s of the stiffest bond",
+                self.dt, c.limit
+            ),
+            Some(c) => format!(
+                "{what}; likely cause: time step {:e} s too large for the stiffest bond (bound {:e} s; contacts or pre-stress stiffen the sample)",
+                self.dt, c.limit
+            ),
+            None => what,
+        };
+        SolveError::Unstable {
+            step: self.step,
+            element,
+            bond,
+            cause,
+        }
+    }
+
+    // ----------------------------------------------------------------------------------
+    // Stages.
+
+    fn kick_drift(&mut self) {
+        let dt = self.dt;
+        let h = 0.5 * dt;
+        let sets = &self.sets;
+        let (inv_m, inv_i, mask, set_of, anchor) = (
+            &self.inv_mass,
+            &self.inv_inertia,
+            &self.mask,
+            &self.set_of,
+            &self.anchor,
+        );
+        let (force, torque) = (&self.force, &self.torque);
+        self.poses
+            .par_chunks_mut(ELEMENT_CHUNK)
+            .zip(self.velocity.par_chunks_mut(ELEMENT_CHUNK))
+            .zip(self.spin.par_chunks_mut(ELEMENT_CHUNK))
+            .enumerate()
+            .for_each(|(c, ((poses, vel), spin))| {
+                let base = c * ELEMENT_CHUNK;
+                for k in 0..poses.len() {
+                    let e = base + k;
+                    let m = mask[e];
+                    let mut v = vel[k] + force[e] * (h * inv_m[e]);
+                    let mut w = spin[k] + torque[e] * (h * inv_i[e]);
+                    let mut x = poses[k].position + v * dt;
+                    if m != 0 {
+                        let s = &sets[set_of[e] as usize];
+                        for d in 0..3 {
+                            if m & (1 << d) != 0 {
+                                let target = anchor[e][d] + s.now[0][d];
+                                v[d] = (target - poses[k].position[d]) / dt;
+                                x[d] = target;
+                            }
+                            if m & (8 << d) != 0 {
+                                w[d] = s.half_rate[3 + d];
+                            }
+                        }
+                    }
+                    poses[k].position = x;
+                    poses[k].orientation =
+                        (DQuat::from_scaled_axis(w * dt) * poses[k].orientation).normalize();
+                    vel[k] = v;
+                    spin[k] = w;
+                }
+            });
+    }
+
+    /// Bond pass, breakage, contacts, gather (+ kick).
+    fn compute_forces(&mut self, stages: Stages, old_delta_t: f64) -> Result<(), SolveError> {
+        let criterion = match self.params.failure {
+            Failure::Brittle { criterion, .. } if stages.kick => Some(criterion),
+            _ => None,
+        };
+        let thermal = self.schedule.is_some();
+        self.bond_pass(criterion, thermal);
+        if thermal {
+            let sum: f64 = self.bond_partials.iter().sum();
+            self.energy.thermal_work -=
+                0.5 * (self.thermal_sum + sum) * (self.delta_t - old_delta_t);
+            self.thermal_sum = sum;
+        }
+        if criterion.is_some() {
+            self.break_over_one();
+        }
+        if self.contacts_on {
+            if self.contact_refresh {
+                self.refresh_contacts();
+            }
+            self.contact_pass();
+        }
+        self.gather(stages)
+    }
+
+    fn bond_pass(&mut self, criterion: Option<FailureCriterion>, thermal: bool) {
+        let poses = &self.poses;
+        let (beams, ends, alive, kappa) = (&self.beams, &self.ends, &self.alive, &self.kappa);
+        let dt = self.delta_t;
+        self.slots
+            .par_chunks_mut(BOND_CHUNK)
+            .zip(self.ratios.par_chunks_mut(BOND_CHUNK))
+            .zip(self.bond_partials.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, ((slots, ratios), partial))| {
+                let base = c * BOND_CHUNK;
+                let mut th = 0.0;
+                for k in 0..slots.len() {
+                    let b = base + k;
+                    if !alive[b] {
+                        continue;
+                    }
+                    let [i, j] = ends[b];
+                    let load = beams[b].load([poses[i as usize], poses[j as usize]], dt);
+                    slots[k] = BondSlot {
+                        f2: load.force[1],
+                        t1: load.torque[0],
+                        t2: load.torque[1],
+                    };
+                    if let Some(crit) = criterion {
+                        ratios[k] = beams[b].failure_ratio(&load, crit);
+                    }
+                    if thermal {
+                        th += load.axial_force * kappa[b];
+                    }
+                }
+                *partial = th;
+            });
+    }
+
+    fn break_over_one(&mut self) {
+        let Failure::Brittle { max_per_step, .. } = self.params.failure else {
+            return;
+        };
+        self.break_buf.clear();
+        for (b, &r) in self.ratios.iter().enumerate() {
+            if r > 1.0 && self.alive[b] {
+                self.break_buf.push((r, b as u32));
+            }
+        }
+        if self.break_buf.is_empty() {
+            return;
+        }
+        self.break_buf
+            .sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        let cap = max_per_step.unwrap_or(usize::MAX).min(self.break_buf.len());
+        for k in 0..cap {
+            let (r, b) = self.break_buf[k];
+            self.remove_bond(b, r);
+        }
+    }
+
+    fn remove_bond(&mut self, b: u32, ratio: f64) {
+        let bu = b as usize;
+        let [i, j] = self.ends[bu];
+        let energy = self.beams[bu].energy(
+            [self.poses[i as usize], self.poses[j as usize]],
+            self.delta_t,
+        );
+        self.alive[bu] = false;
+        self.slots[bu] = BondSlot::default();
+        self.ratios[bu] = 0.0;
+        self.live_bonds -= 1;
+        self.energy.released += energy;
+        self.broken.push(BrokenBond {
+            bond: b,
+            step: self.step,
+            time: self.time,
+            delta_t: self.delta_t,
+            strain: self.gauge_strain(),
+            ratio,
+            energy,
+        });
+        self.contacts_on = true;
+        self.contact_refresh = true;
+    }
+
+    fn refresh_contacts(&mut self) {
+        let margin =
+            self.params.contact.margin * self.radii.iter().copied().fold(f64::INFINITY, f64::min);
+        let positions: Vec<DVec3> = self.poses.iter().map(|p| p.position).collect();
+        let mut pairs = std::mem::take(&mut self.contacts);
+        pairs.clear();
+        {
+            let (alive, inc, start, ends, beams, radii, reference, mean_kn) = (
+                &self.alive,
+                &self.incidence,
+                &self.inc_start,
+                &self.ends,
+                &self.beams,
+                &self.radii,
+                &self.reference,
+                &self.mean_kn,
+            );
+            let scale = self.params.contact.stiffness_scale;
+            self.grid.pairs_within(&positions, radii, margin, |i, j| {
+                let row = &inc[start[i as usize] as usize..start[i as usize + 1] as usize];
+                let mut broken_k = None;
+                for &code in row {
+                    let b = (code >> 1) as usize;
+                    let other = ends[b][1 - (code & 1) as usize];
+                    if other == j {
+                        if alive[b] {
+                            return;
+                        }
+                        broken_k = Some(beams[b].axial_stiffness);
+                    }
+                }
+                let k = broken_k.unwrap_or(0.5 * (mean_kn[i as usize] + mean_kn[j as usize]));
+                let rest = (radii[i as usize] + radii[j as usize])
+                    .min(reference[i as usize].distance(reference[j as usize]));
+                pairs.push(ContactPair {
+                    ends: [i, j],
+                    stiffness: k * scale,
+                    rest,
+                });
+            });
+        }
+        pairs.sort_unstable_by_key(|c| c.ends);
+        self.contacts = pairs;
+        self.contact_force.clear();
+        self.contact_force.resize(self.contacts.len(), DVec3::ZERO);
+        let n = self.poses.len();
+        self.cinc_start.clear();
+        self.cinc_start.resize(n + 1, 0);
+        for c in &self.contacts {
+            self.cinc_start[c.ends[0] as usize + 1] += 1;
+            self.cinc_start[c.ends[1] as usize + 1] += 1;
+        }
+        for e in 0..n {
+            self.cinc_start[e + 1] += self.cinc_start[e];
+        }
+        self.cinc.clear();
+        self.cinc.resize(2 * self.contacts.len(), 0);
+        let mut fill = self.cinc_start.clone();
+        for (k, c) in self.contacts.iter().enumerate() {
+            for side in 0..2 {
+                let e = c.ends[side] as usize;
+                self.cinc[fill[e] as usize] = ((k as u32) << 1) | side as u32;
+                fill[e] += 1;
+            }
+        }
+        self.refresh_pos = positions;
+        self.contact_refresh = false;
+    }
+
+    fn contact_pass(&mut self) {
+        let poses = &self.poses;
+        let contacts = &self.contacts;
+        self.contact_force
+            .par_chunks_mut(BOND_CHUNK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                let base = c * BOND_CHUNK;
+                for k in 0..out.len() {
+                    let p = &contacts[base + k];
+                    let d = poses[p.ends[1] as usize].position - poses[p.ends[0] as usize].position;
+                    let dist = d.length();
+                    let overlap = p.rest - dist;
+                    out[k] = if overlap > 0.0 && dist > 0.0 {
+                        d * (p.stiffness * overlap / dist)
+                    } else {
+                        DVec3::ZERO
+                    };
+                }
+            });
+    }
+
+    fn gather(&mut self, stages: Stages) -> Result<(), SolveError> {
+        let h = 0.5 * self.dt;
+        let dt = self.dt;
+        let damping = self.params.damping;
+        let sets = &self.sets;
+        let (slots, inc, inc_start) = (&self.slots, &self.incidence, &self.inc_start);
+        let contacts_on = self.contacts_on;
+        let (cforce, cinc, cinc_start) = (&self.contact_force, &self.cinc, &self.cinc_start);
+        let (inv_m, inv_i, mass, inertia, mask, set_of, radii) = (
+            &self.inv_mass,
+            &self.inv_inertia,
+            &self.mass,
+            &self.inertia,
+            &self.mask,
+            &self.set_of,
+            &self.radii,
+        );
+        let refresh_pos = &self.refresh_pos;
+        let poses = &self.poses;
+        self.force
+            .par_chunks_mut(ELEMENT_CHUNK)
+            .zip(self.torque.par_chunks_mut(ELEMENT_CHUNK))
+            .zip(self.internal_force.par_chunks_mut(ELEMENT_CHUNK))
+            .zip(self.internal_torque.par_chunks_mut(ELEMENT_CHUNK))
+            .zip(self.velocity.par_chunks_mut(ELEMENT_CHUNK))
+            .zip(self.spin.par_chunks_mut(ELEMENT_CHUNK))
+            .zip(self.partials.par_iter_mut())
+            .enumerate()
+            .for_each(
+                |(c, ((((((force, torque), fint), tint), vel), spin), partial))| {
+                    let base = c * ELEMENT_CHUNK;
+                    let mut p = Partial::default();
+                    for k in 0..force.len() {
+                        let e = base + k;
+                        let (mut f, mut t) = (DVec3::ZERO, DVec3::ZERO);
+                        let mut internal = 0.0;
+                        let r2 = 1.0 / (radii[e] * radii[e]);
+                        for &code in &inc[inc_start[e] as usize..inc_start[e + 1] as usize] {
+                            let s = &slots[(code >> 1) as usize];
+                            let (fb, tb) = if code & 1 == 0 {
+                                (-s.f2, s.t1)
+                            } else {
+                                (s.f2, s.t2)
+                            };
+                            f += fb;
+                            t += tb;
+                            if stages.measure {
+                                internal += fb.length_squared() + tb.length_squared() * r2;
+                            }
+                        }
+                        if contacts_on {
+                            for &code in &cinc[cinc_start[e] as usize..cinc_start[e + 1] as usize] {
+                                let fc = cforce[(code >> 1) as usize];
+                                let fc = if code & 1 == 0 { -fc } else { fc };
+                                f += fc;
+                                if stages.measure {
+                                    internal += fc.length_squared();
+                                }
+                            }
+                            let moved = poses[e].position.distance_squared(refresh_pos[e]);
+                            p.moved = p.moved.max(moved);
+                        }
+                        if !(f.is_finite() && t.is_finite()) && p.bad.is_none() {
+                            p.bad = Some(e as u32);
+                        }
+                        fint[k] = f;
+                        tint[k] = t;
+                        let m = mask[e];
+                        // Damping on free components, with the mid-step velocity.
+                        let (fd, td) = match damping {
+                            Damping::None => (DVec3::ZERO, DVec3::ZERO),
+                            Damping::Local { alpha } => (
+                                -alpha * f.abs() * sign(vel[k]),
+                                -alpha * t.abs() * sign(spin[k]),
+                            ),
+                            Damping::Viscous { coefficient } => (
+                                -coefficient * mass[e] * vel[k],
+                                -coefficient * inertia[e] * spin[k],
+                            ),
+                        };
+                        let (mut fd, mut td) = (fd, td);
+                        if m != 0 {
+                            for d in 0..3 {
+                                if m & (1 << d) != 0 {
+                                    fd[d] = 0.0;
+                                }
+                                if m & (8 << d) != 0 {
+                                    td[d] = 0.0;
+                                }
+                            }
+                        }
+                        let ft = f + fd;
+                        let tt = t + td;
+                        force[k] = ft;
+                        torque[k] = tt;
+                        if stages.kick {
+                            let mut v = vel[k] + ft * (h * inv_m[e]);
+                            let mut w = spin[k] + tt * (h * inv_i[e]);
+                            let (mut fu, mut tu) = (f, t);
+                            if m != 0 {
+                                let s = &sets[set_of[e] as usize];
+                                for d in 0..3 {
+                                    if m & (1 << d) != 0 {
+                                        v[d] = s.now[1][d];
+                                        fu[d] = 0.0;
+                                    }
+                                    if m & (8 << d) != 0 {
+                                        w[d] = s.now[1][3 + d];
+                                        tu[d] = 0.0;
+                                    }
+                                }
+                            }
+                            vel[k] = v;
+                            spin[k] = w;
+                            p.dissipated -= dt * (fd.dot(v) + td.dot(w));
+                            if stages.measure {
+                                p.unbalanced += fu.length_squared() + tu.length_squared() * r2;
+                                p.internal += internal;
+                            }
+                        }
+                    }
+                    *partial = p;
+                },
+            );
+        let mut total = Partial::default();
+        for p in &self.partials {
+            total.dissipated += p.dissipated;
+            total.unbalanced += p.unbalanced;
+            total.internal += p.internal;
+            total.moved = total.moved.max(p.moved);
+            if total.bad.is_none() {
+                total.bad = p.bad;
+            }
+        }
+        if let Some(e) = total.bad {
+            let e = e as usize;
+            let bond = self.incidence[self.inc_start[e] as usize..self.inc_start[e + 1] as usize]
+                .iter()
+                .map(|&c| (c >> 1) as usize)
+                .find(|&b| {
+                    let s = &self.slots[b];
+                    !(s.f2.is_finite() && s.t1.is_finite() && s.t2.is_finite())
+                });
+            let mut err = self.unstable(Some(e), format!("non-finite load on element {e}"));
+            if let (Some(b), SolveError::Unstable { bond: slot, .. }) = (bond, &mut err) {
+                *slot = Some(b);
+            }
+            return Err(err);
+        }
+        if stages.kick {
+            self.energy.dissipated += total.dissipated;
+        }
+        if contacts_on {
+            let margin = self.params.contact.margin
+                * self.radii.iter().copied().fold(f64::INFINITY, f64::min);
+            if total.moved > 0.25 * margin * margin {
+                self.contact_refresh = true;
+            }
+        }
+        if stages.measure {
+            self.peak_internal = self.peak_internal.max(total.internal);
+            let force_ratio = if self.peak_internal > 0.0 {
+                (total.unbalanced / self.peak_internal).sqrt()
+            } else if total.unbalanced > 0.0 {
+                f64::INFINITY
+            } else {
+                0.0
+            };
+            self.last_ratios.1 = force_ratio;
+        }
+        // Reactions R = m ü − F_int on the prescribed DOFs.
+        for s in &mut self.sets {
+            let mut r = [0.0; 6];
+            for &e in &s.boundary.elements {
+                let e = e as usize;
+                for d in 0..3 {
+                    if s.mask & (1 << d) != 0 {
+                        r[d] += self.mass[e] * s.now[2][d] - self.internal_force[e][d];
+                    }
+                    if s.mask & (8 << d) != 0 {
+                        r[3 + d] += self.inertia[e] * s.now[2][3 + d] - self.internal_torque[e][d];
+                    }
+                }
+            }
+            s.reaction = r;
+        }
+        Ok(())
+    }
+
+    // ----------------------------------------------------------------------------------
+    // Measurements.
+
+    /// The Love–Weber (virial) stress of each element, Pa:
+    /// σ_i = (1/V_i) Σ_j ½(l_ij ⊗ f_ij + f_ij ⊗ l_ij), with l_ij from the centre of i to the
+    /// bond's segment joint (or the contact point, split in the ratio of the radii), f_ij the
+    /// force on i, and V_i = 4/3 π R_i³ / φ ([`ExplicitParams::packing_fraction`]).
+    /// Tension positive.
+    pub fn element_stress(&mut self) -> Vec<DMat3> {
+        self.ensure_forces();
+        let n = self.poses.len();
+        let mut sigma = vec![DMat3::ZERO; n];
+        let sym = |l: DVec3, f: DVec3| {
+            let a = DMat3::from_cols(l * f.x, l * f.y, l * f.z);
+            (a + a.transpose()) * 0.5
+        };
+        let mut add = |i: usize, j: usize, f_on_j: DVec3| {
+            let d = self.poses[j].position - self.poses[i].position;
+            let (ri, rj) = (self.radii[i], self.radii[j]);
+            let li = d * (ri / (ri + rj));
+            let lj = -d * (rj / (ri + rj));
+            sigma[i] += sym(li, -f_on_j);
+            sigma[j] += sym(lj, f_on_j);
+        };
+        for (b, &[i, j]) in self.ends.iter().enumerate() {
+            if self.alive[b] {
+                add(i as usize, j as usize, self.slots[b].f2);
+            }
+        }
+        if self.contacts_on {
+            for (c, p) in self.contacts.iter().enumerate() {
+                add(
+                    p.ends[0] as usize,
+                    p.ends[1] as usize,
+                    self.contact_force[c],
+                );
+            }
+        }
+        for (i, s) in sigma.iter_mut().enumerate() {
+            let v = 4.0 / 3.0 * std::f64::consts::PI * self.radii[i].powi(3)
+                / self.params.packing_fraction;
+            *s *= 1.0 / v;
+        }
+        sigma
+    }
+}
+
+#[inline(always)]
+fn sign(v: DVec3) -> DVec3 {
+    let s = |x: f64| {
+        if x > 0.0 {
+            1.0
+        } else if x < 0.0 {
+            -1.0
+        } else {
+            0.0
+        }
+    };
+    DVec3::new(s(v.x), s(v.y), s(v.z))
+}

@@ -1,0 +1,512 @@
+//! Acceptance tests of the explicit solver, each against something independent: analytic
+//! lattice moduli, energy conservation, the static solver, the beam strength.
+
+use dem_beam::{BeamMaterial, ElementPose};
+use glam::{DQuat, DVec3};
+
+use super::*;
+use crate::{BondedModel, FaceSets, SolveError, TensileTest};
+
+/// A deterministic uniform generator in [-1, 1) (SplitMix64).
+pub(super) struct Lcg(u64);
+
+impl Lcg {
+    pub(super) fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+}
+
+/// A lattice sample: n³ elements at pitch 2R (jittered by `jitter`·2R, radii R(1 ± spread)),
+/// bonded to all neighbours within `reach`·(R_i + R_j); face sets by lattice layer.
+pub(super) struct Sample {
+    pub(super) positions: Vec<DVec3>,
+    pub(super) radii: Vec<f64>,
+    pub(super) ends: Vec<[u32; 2]>,
+    pub(super) faces: FaceSets,
+    pub(super) n: usize,
+}
+
+pub(super) fn lattice(n: usize, r: f64, jitter: f64, spread: f64, reach: f64, seed: u64) -> Sample {
+    let mut rng = Lcg(seed);
+    let id = |i: usize, j: usize, k: usize| (i * n + j) * n + k;
+    let mut positions = vec![DVec3::ZERO; n * n * n];
+    let mut radii = vec![r; n * n * n];
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                let p = DVec3::new(i as f64, j as f64, k as f64) * 2.0 * r;
+                let d = DVec3::new(rng.next(), rng.next(), rng.next()) * jitter * 2.0 * r;
+                positions[id(i, j, k)] = p + d;
+                radii[id(i, j, k)] = r * (1.0 + spread * rng.next());
+            }
+        }
+    }
+    let mut ends = vec![];
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                let a = id(i, j, k);
+                for di in 0..=1usize {
+                    for dj in -1i64..=1 {
+                        for dk in -1i64..=1 {
+                            let (ii, jj, kk) = (i + di, j as i64 + dj, k as i64 + dk);
+                            if ii >= n || jj < 0 || kk < 0 || jj >= n as i64 || kk >= n as i64 {
+                                continue;
+                            }
+                            let b = id(ii, jj as usize, kk as usize);
+                            if b <= a {
+                                continue;
+                            }
+                            let reach_ab = reach * (radii[a] + radii[b]);
+                            if positions[a].distance(positions[b]) < reach_ab {
+                                ends.push([a as u32, b as u32]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    ends.sort();
+    let layer = |axis: usize, value: usize| -> Vec<u32> {
+        (0..n * n * n)
+            .filter(|&e| [e / (n * n), (e / n) % n, e % n][axis] == value)
+            .map(|e| e as u32)
+            .collect()
+    };
+    let faces = [
+        layer(0, 0),
+        layer(0, n - 1),
+        layer(1, 0),
+        layer(1, n - 1),
+        layer(2, 0),
+        layer(2, n - 1),
+    ];
+    Sample {
+        positions,
+        radii,
+        ends,
+        faces,
+        n,
+    }
+}
+
+pub(super) fn build(
+    s: &Sample,
+    material: impl Fn(usize) -> [BeamMaterial; 2] + Sync,
+) -> BondedModel {
+    BondedModel::build(
+        s.positions.clone(),
+        s.radii.clone(),
+        s.ends.clone(),
+        material,
+    )
+    .unwrap()
+}
+
+/// Quasi-static runs only need the equilibrium: a larger fraction of the stability limit.
+fn quasi_static() -> ExplicitParams {
+    ExplicitParams {
+        time_step: TimeStep::Auto { safety: 0.5 },
+        ..Default::default()
+    }
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a / b - 1.0).abs()
+}
+
+#[test]
+fn energy_is_conserved_without_damping() {
+    // 4×4×4 jittered cluster, bonds to all neighbours within 1.3 (R_i+R_j), r_m = 0.5.
+    let s = lattice(4, 1e-3, 0.08, 0.15, 1.3, 7);
+    let m = BeamMaterial::elastic(1e11, 0.5);
+    let model = build(&s, |_| [m, m]);
+    let params = ExplicitParams {
+        damping: Damping::None,
+        failure: Failure::Frozen,
+        check_interval: 1000,
+        ..Default::default()
+    };
+    let mut sim = ExplicitSim::new(&model, &vec![2500.0; model.len()], params).unwrap();
+    // Smooth initial deformation (a bending-like displacement) and velocity (a breathing
+    // field plus a bending wave).
+    let l = 8e-3;
+    let c = DVec3::splat(3e-3);
+    for e in 0..model.len() {
+        let p = model.positions[e];
+        let u = DVec3::new(0.0, 1e-6 * (std::f64::consts::PI * p.x / l).sin(), 0.0);
+        sim.set_pose(e, ElementPose::at(p + u));
+        let v =
+            DVec3::new(0.0, 0.0, 0.05 * (std::f64::consts::PI * p.x / l).cos()) + (p - c) * 10.0;
+        sim.set_velocity(e, v, DVec3::ZERO);
+    }
+    let e0 = sim.energies();
+    assert!(e0.bonds > 0.0 && e0.kinetic_translational > 0.0);
+    let total0 = e0.mechanical();
+    let mut worst: f64 = 0.0;
+    for _ in 0..100 {
+        sim.run_steps(1000).unwrap();
+        let e = sim.energies();
+        worst = worst.max((e.mechanical() - total0).abs() / total0);
+    }
+    println!(
+        "energy: 1e5 steps at dt = {:e} s (limit {:e} s): worst relative drift {worst:e}",
+        sim.time_step(),
+        sim.critical_step().unwrap().limit
+    );
+    assert!(worst < 1e-3, "energy drift {worst}");
+}
+
+#[test]
+fn simple_cubic_lattice_in_tension_is_analytic() {
+    let (young, rm) = (1e11, 0.5);
+    let s = lattice(5, 1e-3, 0.0, 0.0, 1.05, 1);
+    let m = BeamMaterial::elastic(young, rm);
+    let model = build(&s, |_| [m, m]);
+    let test = ExplicitTensileTest {
+        equilibrium: Equilibrium {
+            kinetic_ratio: 1e-12,
+            force_ratio: 1e-8,
+            max_steps: 200_000,
+        },
+        ..Default::default()
+    };
+    let r = test
+        .run(&model, &vec![2500.0; model.len()], quasi_static(), &s.faces)
+        .unwrap();
+    let analytic = young * std::f64::consts::PI * rm * rm / 4.0;
+    println!(
+        "SC lattice: E_M/E_analytic - 1 = {:e}, nu_M = {:e}, {} steps",
+        r.young_modulus / analytic - 1.0,
+        r.poisson_ratio,
+        r.run.steps
+    );
+    assert!(rel(r.young_modulus, analytic) < 1e-4);
+    assert!(r.poisson_ratio.abs() < 1e-6);
+}
+
+#[test]
+fn free_heating_is_stress_free_with_the_bond_cte() {
+    let alpha = 1.2e-5;
+    let s = lattice(6, 1e-3, 0.1, 0.2, 1.3, 3);
+    let m = BeamMaterial {
+        thermal_expansion: alpha,
+        ..BeamMaterial::elastic(1e11, 0.4)
+    };
+    let model = build(&s, |_| [m, m]);
+    let mut sim = ExplicitSim::new(
+        &model,
+        &vec![2500.0; model.len()],
+        ExplicitParams::default(),
+    )
+    .unwrap();
+    let dt = sim.time_step();
+    let schedule = CoolingSchedule {
+        start: 20.0,
+        end: 120.0,
+        rate: 100.0 / (2000.0 * dt),
+        reference: 20.0,
+    };
+    sim.set_temperature(schedule).unwrap();
+    let before: Vec<[f64; 2]> = (0..3)
+        .map(|a| {
+            [
+                sim.mean_position(&s.faces[2 * a], a),
+                sim.mean_position(&s.faces[2 * a + 1], a),
+            ]
+        })
+        .collect();
+    sim.run_schedule(&Equilibrium {
+        max_steps: 200_000,
+        ..Default::default()
+    })
+    .unwrap();
+    let dtemp = 100.0;
+    let mut worst: f64 = 0.0;
+    for a in 0..3 {
+        let l0 = before[a][1] - before[a][0];
+        let l1 = sim.mean_position(&s.faces[2 * a + 1], a) - sim.mean_position(&s.faces[2 * a], a);
+        let cte = (l1 / l0 - 1.0) / dtemp;
+        worst = worst.max(rel(cte, alpha));
+    }
+    let sigma = sim.element_stress();
+    let smax = sigma
+        .iter()
+        .map(|m| m.to_cols_array().iter().fold(0.0f64, |a, b| a.max(b.abs())))
+        .fold(0.0, f64::max);
+    let scale = 1e11 * alpha * dtemp;
+    println!(
+        "free heating: CTE error {worst:e}, max |sigma|/(E alpha dT) = {:e}",
+        smax / scale
+    );
+    assert!(worst < 5e-3, "CTE error {worst}");
+    assert!(smax < 1e-4 * scale, "residual stress {smax}");
+    let e = sim.energies();
+    assert!(e.relative_balance_error() < 1e-2, "{e:?}");
+}
+
+#[test]
+fn explicit_tensile_test_matches_the_static_solver() {
+    let s = lattice(11, 1e-3, 0.12, 0.2, 1.3, 11);
+    let m = BeamMaterial::elastic(2e11, 0.4);
+    let model = build(&s, |_| [m, m]);
+    let stat = TensileTest::default().run(&model, &s.faces).unwrap();
+    let test = ExplicitTensileTest {
+        equilibrium: Equilibrium {
+            kinetic_ratio: 1e-10,
+            force_ratio: 1e-5,
+            max_steps: 200_000,
+        },
+        ..Default::default()
+    };
+    let r = test
+        .run(&model, &vec![2500.0; model.len()], quasi_static(), &s.faces)
+        .unwrap();
+    println!(
+        "vs static ({} elements, {} bonds): E {:e} vs {:e} (rel {:e}), nu {:.5} vs {:.5}, {} steps, {:.2} s, {:.3e} bond-updates/s",
+        model.len(),
+        model.ends.len(),
+        r.young_modulus,
+        stat.young_modulus,
+        rel(r.young_modulus, stat.young_modulus),
+        r.poisson_ratio,
+        stat.poisson_ratio,
+        r.run.steps,
+        r.run.wall_seconds,
+        r.run.bond_updates_per_second
+    );
+    assert!(rel(r.young_modulus, stat.young_modulus) < 5e-3);
+    assert!((r.poisson_ratio - stat.poisson_ratio).abs() < 5e-3);
+}
+
+/// Random initial velocities excite every mode, the highest included.
+fn shake(sim: &mut ExplicitSim, seed: u64, speed: f64) {
+    let mut rng = Lcg(seed);
+    for e in 0..sim.poses().len() {
+        let v = DVec3::new(rng.next(), rng.next(), rng.next()) * speed;
+        let w = DVec3::new(rng.next(), rng.next(), rng.next()) * speed / 1e-3;
+        sim.set_velocity(e, v, w);
+    }
+}
+
+#[test]
+fn stable_at_the_automatic_step_over_the_parameter_range() {
+    // r_m, E_μ, radius ratio of neighbours, phase contrast.
+    let cases: &[(f64, f64, f64, f64)] = &[
+        (0.05, 1e11, 1.0, 1.0),
+        (0.2, 1e11, 1.0, 1.0),
+        (1.0, 1e11, 1.0, 1.0),
+        (1.0, 1e13, 1.0, 1.0),
+        (0.5, 1e11, 4.0, 1.0),
+        (0.5, 1e10, 1.0, 1e3),
+        (1.0, 1e13, 4.0, 1e3),
+    ];
+    for &(rm, young, ratio, contrast) in cases {
+        let mut s = lattice(6, 1e-3, 0.05, 0.0, 1.3, 5);
+        // Checkerboard radii R·2/(1+q) and R·2q/(1+q): neighbours in the ratio 1:q, touching.
+        let n = s.n;
+        for e in 0..n * n * n {
+            let parity = (e / (n * n) + (e / n) % n + e % n) % 2;
+            s.radii[e] = 1e-3
+                * if parity == 0 {
+                    2.0 / (1.0 + ratio)
+                } else {
+                    2.0 * ratio / (1.0 + ratio)
+                };
+        }
+        let soft = BeamMaterial::elastic(young / contrast, rm);
+        let stiff = BeamMaterial::elastic(young, rm);
+        let phase = |e: u32| {
+            if (e as usize) < n * n * n / 2 {
+                soft
+            } else {
+                stiff
+            }
+        };
+        let ends = s.ends.clone();
+        let model = build(&s, |b| [phase(ends[b][0]), phase(ends[b][1])]);
+        let params = ExplicitParams {
+            damping: Damping::None,
+            failure: Failure::Frozen,
+            check_interval: 100,
+            ..Default::default()
+        };
+        let mut sim = ExplicitSim::new(&model, &vec![2500.0; model.len()], params).unwrap();
+        shake(&mut sim, 9, 1e-3);
+        let e0 = sim.energies().mechanical();
+        sim.run_steps(5000).unwrap();
+        let e = sim.energies();
+        let drift = (e.mechanical() - e0).abs() / e0;
+        assert!(sim.poses().iter().all(|p| p.position.is_finite()));
+        println!(
+            "r_m {rm}, E {young:e}, ratio 1:{ratio}, contrast {contrast:e}: dt {:e} s, governing {} DOF, drift over 5000 steps {drift:e}",
+            sim.time_step(),
+            if sim.critical_step().unwrap().rotational {
+                "rotational"
+            } else {
+                "translational"
+            }
+        );
+        assert!(drift < 0.05, "energy not bounded: {drift}");
+    }
+}
+
+#[test]
+fn too_large_a_time_step_is_a_clear_error() {
+    let s = lattice(4, 1e-3, 0.05, 0.1, 1.3, 2);
+    let m = BeamMaterial::elastic(1e11, 1.0);
+    let model = build(&s, |_| [m, m]);
+    let probe = ExplicitSim::new(
+        &model,
+        &vec![2500.0; model.len()],
+        ExplicitParams::default(),
+    )
+    .unwrap();
+    let limit = probe.critical_step().unwrap().limit;
+    let params = ExplicitParams {
+        time_step: TimeStep::Fixed(3.0 * limit),
+        damping: Damping::None,
+        failure: Failure::Frozen,
+        ..Default::default()
+    };
+    let mut sim = ExplicitSim::new(&model, &vec![2500.0; model.len()], params).unwrap();
+    shake(&mut sim, 3, 1e-3);
+    match sim.run_steps(100_000) {
+        Err(SolveError::Unstable { element, cause, .. }) => {
+            assert!(element.is_some());
+            assert!(cause.contains("time step"), "{cause}");
+        }
+        other => panic!("expected an instability error, got {other:?}"),
+    }
+}
+
+/// A two-phase sample cooled with failure on, then pulled: the whole pipeline.
+fn damage_scene() -> (Vec<DVec3>, Vec<DQuat>, usize, Energies) {
+    let s = lattice(10, 1e-3, 0.1, 0.2, 1.3, 21);
+    let n = s.n;
+    let centre = DVec3::splat((n - 1) as f64 * 1e-3);
+    let inclusion = |e: u32| s.positions[e as usize].distance(centre) < 3.5e-3;
+    let matrix = BeamMaterial {
+        thermal_expansion: 11.6e-6,
+        strength: 3e8,
+        ..BeamMaterial::elastic(6e11, 0.5)
+    };
+    let incl = BeamMaterial {
+        thermal_expansion: 7.6e-6,
+        strength: 3e9,
+        ..BeamMaterial::elastic(2.8e12, 0.5)
+    };
+    let phase = |e: u32| if inclusion(e) { incl } else { matrix };
+    let ends = s.ends.clone();
+    let model = build(&s, |b| [phase(ends[b][0]), phase(ends[b][1])]);
+    let mut sim = ExplicitSim::new(
+        &model,
+        &vec![2500.0; model.len()],
+        ExplicitParams::default(),
+    )
+    .unwrap();
+    let dt = sim.time_step();
+    sim.set_temperature(CoolingSchedule {
+        start: 450.0,
+        end: 20.0,
+        rate: 430.0 / (600.0 * dt),
+        reference: 450.0,
+    })
+    .unwrap();
+    sim.set_strain_gauge(0, s.faces[0].clone(), s.faces[1].clone());
+    sim.run_steps(800).unwrap();
+    let broken = sim.broken_bonds().len();
+    let e = sim.energies();
+    (
+        sim.poses().iter().map(|p| p.position).collect(),
+        sim.poses().iter().map(|p| p.orientation).collect(),
+        broken,
+        e,
+    )
+}
+
+#[test]
+fn same_bits_on_one_and_two_threads() {
+    let run = |k| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(k)
+            .build()
+            .unwrap()
+            .install(damage_scene)
+    };
+    let one = run(1);
+    let two = run(2);
+    println!("thread test: {} bonds broke while cooling", one.2);
+    assert!(one.2 > 0, "the scene must exercise failure and contacts");
+    assert_eq!(one.2, two.2);
+    assert!(
+        one.0 == two.0 && one.1 == two.1,
+        "states differ between 1 and 2 threads"
+    );
+    assert_eq!(one.3, two.3);
+}
+
+#[test]
+fn a_single_bond_breaks_at_its_strength_and_the_pair_then_repels() {
+    let (young, strength, r) = (1e10, 1e8, 1e-3);
+    let m = BeamMaterial {
+        strength,
+        ..BeamMaterial::elastic(young, 0.5)
+    };
+    let model = BondedModel::build(
+        vec![DVec3::ZERO, DVec3::new(2.0 * r, 0.0, 0.0)],
+        vec![r, r],
+        vec![[0, 1]],
+        |_| [m, m],
+    )
+    .unwrap();
+    let mut sim = ExplicitSim::new(&model, &[2500.0; 2], ExplicitParams::default()).unwrap();
+    let dt = sim.time_step();
+    sim.prescribe(Boundary::fixed(vec![0])).unwrap();
+    let speed = 0.02 * 2.0 * r / (20_000.0 * dt);
+    sim.prescribe(Boundary {
+        elements: vec![1],
+        dofs: [true; 6],
+        motion: Motion::Velocity([speed, 0.0, 0.0, 0.0, 0.0, 0.0]),
+    })
+    .unwrap();
+    sim.set_strain_gauge(0, vec![0], vec![1]);
+    while sim.broken_bonds().is_empty() {
+        sim.run_steps(10).unwrap();
+        assert!(sim.steps() < 40_000, "bond never broke");
+    }
+    let b = sim.broken_bonds()[0];
+    let expected = strength / young; // N/S = E ε for a uniform bond
+    println!(
+        "single bond: broke at strain {:e}, expected {expected:e}",
+        b.strain.unwrap()
+    );
+    assert!(rel(b.strain.unwrap(), expected) < 0.02);
+    assert!(b.energy > 0.0);
+    // Now throw element 1 back at element 0: it must bounce off, not pass through.
+    sim.clear_boundaries();
+    sim.prescribe(Boundary::fixed(vec![0])).unwrap();
+    let back = 0.5;
+    sim.set_velocity(1, DVec3::new(-back, 0.0, 0.0), DVec3::ZERO);
+    let mut closest = f64::INFINITY;
+    for _ in 0..20_000 {
+        sim.advance().unwrap();
+        closest = closest.min(sim.poses()[1].position.x);
+    }
+    let e = sim.energies();
+    println!(
+        "single bond: closest approach {closest:e} m (2R = {:e}), final v_x {:e}",
+        2.0 * r,
+        sim.velocities()[1].x
+    );
+    assert!(sim.contact_pairs() >= 1 || sim.poses()[1].position.x > 2.2 * r);
+    assert!(closest > 1.5 * r, "passed through: closest {closest}");
+    assert!(sim.velocities()[1].x > 0.0, "did not bounce back");
+    assert!(e.relative_balance_error().is_finite());
+}
