@@ -510,3 +510,54 @@ fn a_single_bond_breaks_at_its_strength_and_the_pair_then_repels() {
     assert!(sim.velocities()[1].x > 0.0, "did not bounce back");
     assert!(e.relative_balance_error().is_finite());
 }
+
+#[test]
+fn energy_account_balances_under_load_with_either_damping() {
+    let s = lattice(5, 1e-3, 0.1, 0.2, 1.3, 17);
+    let m = BeamMaterial::elastic(1e11, 0.5);
+    let model = build(&s, |_| [m, m]);
+    let mut moduli = vec![];
+    for damping in [Damping::Local { alpha: 0.7 }, Damping::Viscous { coefficient: 0.0 }] {
+        let mut sim = ExplicitSim::new(
+            &model,
+            &vec![2500.0; model.len()],
+            ExplicitParams {
+                failure: Failure::Frozen,
+                ..quasi_static()
+            },
+        )
+        .unwrap();
+        // Viscous: c a few percent of ω_max damps the low modes within a few thousand steps.
+        let damping = match damping {
+            Damping::Viscous { .. } => Damping::Viscous {
+                coefficient: 0.01 * sim.critical_step().unwrap().omega_max,
+            },
+            d => d,
+        };
+        sim.set_damping(damping);
+        let r = ExplicitTensileTest {
+            equilibrium: Equilibrium {
+                kinetic_ratio: 1e-12,
+                force_ratio: 1e-7,
+                max_steps: 200_000,
+            },
+            ..Default::default()
+        }
+        .run_on(&mut sim, &s.faces)
+        .unwrap();
+        let e = sim.energies();
+        println!(
+            "{damping:?}: E_M {:e} in {} steps; work {:e} J, elastic {:e} J, dissipated {:e} J, balance error {:e}",
+            r.young_modulus,
+            r.run.steps,
+            e.external_work,
+            e.bonds,
+            e.dissipated,
+            e.relative_balance_error()
+        );
+        assert!(e.dissipated > 0.0 && e.external_work > 0.0);
+        assert!(e.relative_balance_error() < 1e-3, "{e:?}");
+        moduli.push(r.young_modulus);
+    }
+    assert!(rel(moduli[0], moduli[1]) < 1e-4, "{moduli:?}");
+}
