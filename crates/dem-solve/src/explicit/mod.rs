@@ -36,7 +36,8 @@
 //! temperature changes), breakage (only when failure is on), contacts (only once a bond has
 //! broken), gather and kick. Each parallel pass works on fixed chunks and writes per-chunk
 //! partial sums that are added in chunk order, so results do not depend on the number of
-//! threads. Nothing is allocated per step (contact-list refreshes reuse their buffers).
+//! threads. A step allocates nothing; only a contact-list refresh (after an element has
+//! moved half the search margin) and the damage log do.
 //!
 //! # Post-failure contact
 //!

@@ -466,6 +466,8 @@ pub struct ExplicitSim {
     stale: bool,
     broken: Vec<BrokenBond>,
     break_buf: Vec<(f64, u32)>,
+    scratch: Vec<f64>,
+    scratch_pairs: Vec<[f64; 2]>,
     last_ratios: (f64, f64),
 }
 
@@ -666,6 +668,8 @@ impl ExplicitSim {
             stale: true,
             broken: Vec::new(),
             break_buf: Vec::new(),
+            scratch: Vec::new(),
+            scratch_pairs: Vec::new(),
             last_ratios: (f64::INFINITY, f64::INFINITY),
         };
         sim.rebase_energy();
@@ -1171,15 +1175,19 @@ impl ExplicitSim {
         self.peak_elastic = self.peak_elastic.max(e.bonds + e.contacts);
     }
 
-    fn bond_energy(&self) -> f64 {
-        let poses = &self.poses;
+    fn bond_energy(&mut self) -> f64 {
+        let chunks = self.ends.len().div_ceil(BOND_CHUNK);
+        if self.scratch.len() < chunks {
+            self.scratch.resize(chunks, 0.0);
+        }
+        let (poses, beams, ends, alive) = (&self.poses, &self.beams, &self.ends, &self.alive);
         let dt = self.delta_t;
-        let partial: Vec<f64> = self
-            .beams
+        beams
             .par_chunks(BOND_CHUNK)
-            .zip(self.ends.par_chunks(BOND_CHUNK))
-            .zip(self.alive.par_chunks(BOND_CHUNK))
-            .map(|((beams, ends), alive)| {
+            .zip(ends.par_chunks(BOND_CHUNK))
+            .zip(alive.par_chunks(BOND_CHUNK))
+            .zip(self.scratch[..chunks].par_iter_mut())
+            .for_each(|(((beams, ends), alive), out)| {
                 let mut s = 0.0;
                 for k in 0..beams.len() {
                     if alive[k] {
@@ -1187,19 +1195,23 @@ impl ExplicitSim {
                         s += beams[k].energy([poses[i as usize], poses[j as usize]], dt);
                     }
                 }
-                s
-            })
-            .collect();
-        partial.iter().sum()
+                *out = s;
+            });
+        self.scratch[..chunks].iter().sum()
     }
 
-    fn contact_energy(&self) -> f64 {
+    fn contact_energy(&mut self) -> f64 {
+        let chunks = self.contacts.len().div_ceil(BOND_CHUNK);
+        if self.scratch.len() < chunks {
+            self.scratch.resize(chunks, 0.0);
+        }
         let poses = &self.poses;
-        let partial: Vec<f64> = self
-            .contacts
+        self.contacts
             .par_chunks(BOND_CHUNK)
-            .map(|cs| {
-                cs.iter()
+            .zip(self.scratch[..chunks].par_iter_mut())
+            .for_each(|(cs, out)| {
+                *out = cs
+                    .iter()
                     .map(|c| {
                         let d = poses[c.ends[1] as usize]
                             .position
@@ -1207,30 +1219,32 @@ impl ExplicitSim {
                         let o = (c.rest - d).max(0.0);
                         0.5 * c.stiffness * o * o
                     })
-                    .sum::<f64>()
-            })
-            .collect();
-        partial.iter().sum()
+                    .sum::<f64>();
+            });
+        self.scratch[..chunks].iter().sum()
     }
 
     fn measure_energy(&mut self) {
         let (mut kt, mut kr) = (0.0, 0.0);
-        let partial: Vec<(f64, f64)> = self
-            .velocity
+        let chunks = self.poses.len().div_ceil(ELEMENT_CHUNK);
+        if self.scratch_pairs.len() < chunks {
+            self.scratch_pairs.resize(chunks, [0.0; 2]);
+        }
+        self.velocity
             .par_chunks(ELEMENT_CHUNK)
             .zip(self.spin.par_chunks(ELEMENT_CHUNK))
             .zip(self.mass.par_chunks(ELEMENT_CHUNK))
             .zip(self.inertia.par_chunks(ELEMENT_CHUNK))
-            .map(|(((v, w), m), i)| {
-                let mut a = (0.0, 0.0);
+            .zip(self.scratch_pairs[..chunks].par_iter_mut())
+            .for_each(|((((v, w), m), i), out)| {
+                let mut a = [0.0, 0.0];
                 for k in 0..v.len() {
-                    a.0 += 0.5 * m[k] * v[k].length_squared();
-                    a.1 += 0.5 * i[k] * w[k].length_squared();
+                    a[0] += 0.5 * m[k] * v[k].length_squared();
+                    a[1] += 0.5 * i[k] * w[k].length_squared();
                 }
-                a
-            })
-            .collect();
-        for (a, b) in partial {
+                *out = a;
+            });
+        for [a, b] in &self.scratch_pairs[..chunks] {
             kt += a;
             kr += b;
         }

@@ -517,7 +517,10 @@ fn energy_account_balances_under_load_with_either_damping() {
     let m = BeamMaterial::elastic(1e11, 0.5);
     let model = build(&s, |_| [m, m]);
     let mut moduli = vec![];
-    for damping in [Damping::Local { alpha: 0.7 }, Damping::Viscous { coefficient: 0.0 }] {
+    for damping in [
+        Damping::Local { alpha: 0.7 },
+        Damping::Viscous { coefficient: 0.0 },
+    ] {
         let mut sim = ExplicitSim::new(
             &model,
             &vec![2500.0; model.len()],
