@@ -44,8 +44,10 @@
 //! Once a bond has broken, elements within `R_i + R_j + margin` that are not joined by a
 //! live bond (crack faces, and any other unbonded neighbours found by a small cell search)
 //! interact through a frictionless, normal-only penalty contact
-//! f = k_c · max(0, d₀ − d) along the centre line, with d₀ = min(R_i + R_j, d_ref) (d_ref the
-//! reference distance, so pairs that overlapped in the packing are not pushed apart). k_c is
+//! f = k_c · max(0, d₀ − d) along the centre line. A contact is born unloaded:
+//! d₀ = min(R_i + R_j, d at its first listing), kept while the pair stays listed, so pairs
+//! that overlapped in the packing, or were brought closer by thermal shrinkage, are not
+//! pushed apart when a neighbouring bond breaks (an injection of energy otherwise). k_c is
 //! the axial stiffness k_n of the broken bond for a broken pair, and otherwise the mean of
 //! the two elements' mean bond k_n (the stiffness of a bond in those elements' materials),
 //! times [`ContactParams::stiffness_scale`].

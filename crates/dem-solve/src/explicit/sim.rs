@@ -52,6 +52,14 @@ pub enum Damping {
         /// c, 1/s.
         coefficient: f64,
     },
+    /// Both: local damping, plus a weak viscous part that also stops what local damping
+    /// cannot (fragments flying or spinning free, on which no force acts).
+    Combined {
+        /// Local α.
+        alpha: f64,
+        /// Viscous c, 1/s.
+        coefficient: f64,
+    },
 }
 
 impl Default for Damping {
@@ -446,6 +454,7 @@ pub struct ExplicitSim {
     contact_refresh: bool,
     grid: CellGrid,
     contacts: Vec<ContactPair>,
+    contact_spare: Vec<ContactPair>,
     contact_force: Vec<DVec3>,
     cinc_start: Vec<u32>,
     cinc: Vec<u32>,
@@ -640,6 +649,7 @@ impl ExplicitSim {
             contact_refresh: false,
             grid: CellGrid::default(),
             contacts: Vec::new(),
+            contact_spare: Vec::new(),
             contact_force: Vec::new(),
             cinc_start: vec![0; n + 1],
             cinc: Vec::new(),
@@ -1483,17 +1493,17 @@ impl ExplicitSim {
         let margin =
             self.params.contact.margin * self.radii.iter().copied().fold(f64::INFINITY, f64::min);
         let positions: Vec<DVec3> = self.poses.iter().map(|p| p.position).collect();
-        let mut pairs = std::mem::take(&mut self.contacts);
+        let old = std::mem::take(&mut self.contacts);
+        let mut pairs = std::mem::take(&mut self.contact_spare);
         pairs.clear();
         {
-            let (alive, inc, start, ends, beams, radii, reference, mean_kn) = (
+            let (alive, inc, start, ends, beams, radii, mean_kn) = (
                 &self.alive,
                 &self.incidence,
                 &self.inc_start,
                 &self.ends,
                 &self.beams,
                 &self.radii,
-                &self.reference,
                 &self.mean_kn,
             );
             let scale = self.params.contact.stiffness_scale;
@@ -1511,8 +1521,14 @@ impl ExplicitSim {
                     }
                 }
                 let k = broken_k.unwrap_or(0.5 * (mean_kn[i as usize] + mean_kn[j as usize]));
-                let rest = (radii[i as usize] + radii[j as usize])
-                    .min(reference[i as usize].distance(reference[j as usize]));
+                // A contact is born unloaded: its rest distance is R_i + R_j, or the distance
+                // at its first listing if that is smaller (pairs overlapping in the packing,
+                // or brought closer by thermal shrinkage); it keeps it while listed.
+                let rest = match old.binary_search_by_key(&[i, j], |c| c.ends) {
+                    Ok(k) => old[k].rest,
+                    Err(_) => (radii[i as usize] + radii[j as usize])
+                        .min(positions[i as usize].distance(positions[j as usize])),
+                };
                 pairs.push(ContactPair {
                     ends: [i, j],
                     stiffness: k * scale,
@@ -1522,6 +1538,7 @@ impl ExplicitSim {
         }
         pairs.sort_unstable_by_key(|c| c.ends);
         self.contacts = pairs;
+        self.contact_spare = old;
         self.contact_force.clear();
         self.contact_force.resize(self.contacts.len(), DVec3::ZERO);
         let n = self.poses.len();
@@ -1648,6 +1665,11 @@ impl ExplicitSim {
                             Damping::Viscous { coefficient } => (
                                 -coefficient * mass[e] * vel[k],
                                 -coefficient * inertia[e] * spin[k],
+                            ),
+                            Damping::Combined { alpha, coefficient } => (
+                                -alpha * f.abs() * sign(vel[k]) - coefficient * mass[e] * vel[k],
+                                -alpha * t.abs() * sign(spin[k])
+                                    - coefficient * inertia[e] * spin[k],
                             ),
                         };
                         let (mut fd, mut td) = (fd, td);

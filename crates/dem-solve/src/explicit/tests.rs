@@ -564,3 +564,132 @@ fn energy_account_balances_under_load_with_either_damping() {
     }
     assert!(rel(moduli[0], moduli[1]) < 1e-4, "{moduli:?}");
 }
+
+#[test]
+fn virial_stress_of_a_simple_cubic_lattice_is_the_macroscopic_stress() {
+    // With φ = π/6 an element's volume is its lattice cell (2R)³, so the Love–Weber stress of
+    // an interior element is N/(4R²): the face reaction over the face area.
+    let s = lattice(5, 1e-3, 0.0, 0.0, 1.05, 1);
+    let m = BeamMaterial::elastic(1e11, 0.5);
+    let model = build(&s, |_| [m, m]);
+    let mut sim = ExplicitSim::new(
+        &model,
+        &vec![2500.0; model.len()],
+        ExplicitParams {
+            packing_fraction: std::f64::consts::PI / 6.0,
+            ..quasi_static()
+        },
+    )
+    .unwrap();
+    let r = ExplicitTensileTest {
+        equilibrium: Equilibrium {
+            kinetic_ratio: 1e-14,
+            force_ratio: 1e-9,
+            max_steps: 100_000,
+        },
+        ..Default::default()
+    }
+    .run_on(&mut sim, &s.faces)
+    .unwrap();
+    let sigma = sim.element_stress();
+    let centre = (2 * 5 + 2) * 5 + 2;
+    let sxx = sigma[centre].x_axis.x;
+    // The virial uses the current branch vectors, (1 + ε)R: it is the true stress.
+    let expected = r.stress * (1.0 + r.strain);
+    println!("virial: sigma_xx {sxx:e} vs F/A (1+eps) {expected:e}");
+    assert!(rel(sxx, expected) < 1e-6);
+    let off = sigma[centre].y_axis.y.abs() + sigma[centre].x_axis.y.abs();
+    assert!(off < 1e-6 * sxx);
+}
+
+#[test]
+fn a_cooled_damaged_sample_is_softer_in_a_frozen_tensile_test() {
+    let s = lattice(8, 1e-3, 0.1, 0.2, 1.3, 31);
+    let centre = DVec3::splat(7e-3);
+    let inclusion = |e: u32| s.positions[e as usize].distance(centre) < 3.2e-3;
+    let matrix = BeamMaterial {
+        thermal_expansion: 11.6e-6,
+        strength: 5e8,
+        ..BeamMaterial::elastic(6e11, 0.5)
+    };
+    let incl = BeamMaterial {
+        thermal_expansion: 7.6e-6,
+        strength: 1e11,
+        ..BeamMaterial::elastic(2.8e12, 0.5)
+    };
+    let phase = |e: u32| if inclusion(e) { incl } else { matrix };
+    let ends = s.ends.clone();
+    let model = build(&s, |b| [phase(ends[b][0]), phase(ends[b][1])]);
+    let class: Vec<u8> = ends
+        .iter()
+        .map(|&[i, j]| match (inclusion(i), inclusion(j)) {
+            (false, false) => 0,
+            (true, true) => 1,
+            _ => 2,
+        })
+        .collect();
+    let density = vec![2500.0; model.len()];
+    // Cool from the stress-free 450 °C to 20 °C, with failure on or frozen (the control:
+    // same pre-stress and thermal shrinkage, no damage).
+    let cool = |failure: Failure| {
+        let mut sim = ExplicitSim::new(
+            &model,
+            &density,
+            ExplicitParams {
+                failure,
+                ..quasi_static()
+            },
+        )
+        .unwrap();
+        // Fragments that break free are stopped by the weak viscous part.
+        sim.set_damping(Damping::Combined {
+            alpha: 0.7,
+            coefficient: 2e-3 * sim.critical_step().unwrap().omega_max,
+        });
+        let dt = sim.time_step();
+        sim.set_temperature(CoolingSchedule {
+            start: 450.0,
+            end: 20.0,
+            rate: 430.0 / (4000.0 * dt),
+            reference: 450.0,
+        })
+        .unwrap();
+        sim.run_schedule(&Equilibrium {
+            kinetic_ratio: 1e-8,
+            force_ratio: 1e-4,
+            max_steps: 200_000,
+        })
+        .unwrap();
+        sim
+    };
+    let mut control = cool(Failure::Frozen);
+    let intact = ExplicitTensileTest::default()
+        .run_on(&mut control, &s.faces)
+        .unwrap();
+    let mut sim = cool(Failure::default());
+    let broken = sim.broken_bonds().len();
+    let counts = sim.broken_by_class(&class).unwrap();
+    assert_eq!(counts.iter().sum::<usize>(), broken);
+    let e = sim.energies();
+    let damaged = ExplicitTensileTest::default()
+        .run_on(&mut sim, &s.faces)
+        .unwrap();
+    println!(
+        "cooling: {broken} of {} bonds broken (matrix/inclusion/interface {counts:?}), released {:e} J, balance {:e}; E_M cooled intact {:e}, damaged {:e}",
+        ends.len(),
+        e.released,
+        e.relative_balance_error(),
+        intact.young_modulus,
+        damaged.young_modulus
+    );
+    assert!(broken > 0);
+    assert!(e.relative_balance_error() < 1e-2, "{e:?}");
+    assert_eq!(damaged.run.broken, 0, "frozen: no breakage during the test");
+    assert_eq!(sim.broken_bonds().len(), broken);
+    assert!(damaged.young_modulus < intact.young_modulus);
+    assert!(
+        sim.broken_bonds()
+            .iter()
+            .all(|b| b.delta_t < 0.0 && b.ratio > 1.0)
+    );
+}
