@@ -93,12 +93,39 @@ fn scene(model: &BondedModel, failure: bool) -> ExplicitSim {
     sim
 }
 
+/// Steps per timing, and timings per figure (the best is kept: the machine is shared).
+const STEPS: usize = 60;
+const REPEATS: usize = 7;
+
 fn thread_report(model: &BondedModel) {
     println!(
         "explicit step, {} elements, {} bonds:",
         model.len(),
         model.ends.len()
     );
+    // The beam kernel alone over the same bonds and poses, one thread: what the step costs
+    // at least.
+    {
+        let sim = scene(model, false);
+        let poses = sim.poses();
+        let mut best = f64::INFINITY;
+        for _ in 0..REPEATS {
+            let start = Instant::now();
+            let mut acc = DVec3::ZERO;
+            for _ in 0..STEPS {
+                for (b, &[i, j]) in model.ends.iter().enumerate() {
+                    let load = model.beams[b].load([poses[i as usize], poses[j as usize]], 0.0);
+                    acc += load.force[1] + load.torque[0];
+                }
+            }
+            best = best.min(start.elapsed().as_secs_f64());
+            std::hint::black_box(acc);
+        }
+        println!(
+            "  kernel alone (serial loop over the same bonds): {:.2} M loads/s",
+            (STEPS * model.ends.len()) as f64 / best / 1e6
+        );
+    }
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -107,12 +134,13 @@ fn thread_report(model: &BondedModel) {
         for failure in [false, true] {
             let rate = pool.install(|| {
                 let mut sim = scene(model, failure);
-                let steps = 300;
-                let start = Instant::now();
-                let report = sim.run_steps(steps).unwrap();
-                let wall = start.elapsed().as_secs_f64();
-                let _ = report;
-                sim.live_bonds() as f64 * steps as f64 / wall
+                let mut best = f64::INFINITY;
+                for _ in 0..REPEATS {
+                    let start = Instant::now();
+                    sim.run_steps(STEPS as u64).unwrap();
+                    best = best.min(start.elapsed().as_secs_f64());
+                }
+                sim.live_bonds() as f64 * STEPS as f64 / best
             });
             println!(
                 "  {threads} thread(s), {}: {:.2} M bond-updates/s ({:.2} M/s per thread)",

@@ -388,7 +388,7 @@ struct SetState {
     t0: f64,
     /// (u, u̇, ü) at the last evaluated time.
     now: [[f64; 6]; 3],
-    /// u̇ at the mid-step.
+    /// Mean rate over the current step, (u(t_new) − u(t_old))/dt.
     half_rate: [f64; 6],
     reaction: [f64; 6],
     prev_u: [f64; 6],
@@ -1123,13 +1123,15 @@ impl ExplicitSim {
     pub fn advance(&mut self) -> Result<(), SolveError> {
         self.ensure_forces();
         let dt = self.dt;
-        let (t_half, t_new) = (self.time + 0.5 * dt, self.time + dt);
-        // Prescribed motions: u(t_new), u̇(t_half); remember u(t_old) for the work.
+        let t_new = self.time + dt;
+        // Prescribed motions: u(t_new), and the rate over the step; u(t_old) for the work.
         for s in &mut self.sets {
             s.prev_u = s.now[0];
             s.prev_reaction = s.reaction;
-            s.half_rate = s.boundary.motion.eval(t_half - s.t0)[1];
             s.now = s.boundary.motion.eval(t_new - s.t0);
+            // The mid-step rate as the increment over the step: prescribed rotations then
+            // accumulate exactly (about a fixed axis), like the prescribed positions.
+            s.half_rate = std::array::from_fn(|d| (s.now[0][d] - s.prev_u[d]) / dt);
         }
         self.kick_drift();
         self.time = t_new;
@@ -1331,6 +1333,28 @@ impl ExplicitSim {
         }
     }
 
+    /// Wall seconds spent in kick/drift, the bond pass and the gather over `steps` steps.
+    #[cfg(test)]
+    pub(super) fn profile_stages(&mut self, steps: usize) -> [f64; 3] {
+        let mut t = [0.0; 3];
+        for _ in 0..steps {
+            let s = Instant::now();
+            self.kick_drift();
+            t[0] += s.elapsed().as_secs_f64();
+            let s = Instant::now();
+            self.bond_pass(None, false);
+            t[1] += s.elapsed().as_secs_f64();
+            let s = Instant::now();
+            self.gather(Stages {
+                measure: false,
+                kick: true,
+            })
+            .unwrap();
+            t[2] += s.elapsed().as_secs_f64();
+        }
+        t
+    }
+
     // ----------------------------------------------------------------------------------
     // Stages.
 
@@ -1373,8 +1397,7 @@ impl ExplicitSim {
                         }
                     }
                     poses[k].position = x;
-                    poses[k].orientation =
-                        (DQuat::from_scaled_axis(w * dt) * poses[k].orientation).normalize();
+                    poses[k].orientation = (exp_map(w * dt) * poses[k].orientation).normalize();
                     vel[k] = v;
                     spin[k] = w;
                 }
@@ -1825,6 +1848,21 @@ impl ExplicitSim {
             *s *= 1.0 / v;
         }
         sigma
+    }
+}
+
+/// exp(θ) as a unit quaternion, `DQuat::from_scaled_axis(θ)`: for a half angle h = |θ|/2
+/// below 1e-3 (every step of a stable run) by its series, sin(h)/h and cos(h) to h⁶ and h⁸,
+/// exact to round-off (the next terms are < 1e-22) and free of sqrt and trigonometry.
+#[inline(always)]
+pub(super) fn exp_map(theta: DVec3) -> DQuat {
+    let h2 = 0.25 * theta.length_squared();
+    if h2 < 1e-6 {
+        let s = 0.5 * (1.0 - h2 / 6.0 * (1.0 - h2 / 20.0));
+        let c = 1.0 - 0.5 * h2 * (1.0 - h2 / 12.0 * (1.0 - h2 / 30.0));
+        DQuat::from_xyzw(theta.x * s, theta.y * s, theta.z * s, c)
+    } else {
+        DQuat::from_scaled_axis(theta)
     }
 }
 

@@ -693,3 +693,81 @@ fn a_cooled_damaged_sample_is_softer_in_a_frozen_tensile_test() {
             .all(|b| b.delta_t < 0.0 && b.ratio > 1.0)
     );
 }
+
+#[test]
+fn prescribed_rotation_gives_the_torsion_reaction() {
+    let m = BeamMaterial::elastic(1e10, 0.5);
+    let r = 1e-3;
+    let model = BondedModel::build(
+        vec![DVec3::ZERO, DVec3::new(2.0 * r, 0.0, 0.0)],
+        vec![r, r],
+        vec![[0, 1]],
+        |_| [m, m],
+    )
+    .unwrap();
+    let mut sim = ExplicitSim::new(&model, &[2500.0; 2], ExplicitParams::default()).unwrap();
+    let held = sim.prescribe(Boundary::fixed(vec![0])).unwrap();
+    let theta = 1e-3;
+    let twisted = sim
+        .prescribe(Boundary {
+            elements: vec![1],
+            dofs: [true; 6],
+            motion: Motion::Displacement {
+                target: [0.0, 0.0, 0.0, theta, 0.0, 0.0],
+                ramp_time: 100.0 * sim.time_step(),
+            },
+        })
+        .unwrap();
+    sim.run_steps(200).unwrap();
+    let kt = model.beams[0].torsion_stiffness;
+    let [t0, t1] = [sim.reaction(held)[3], sim.reaction(twisted)[3]];
+    println!("torsion: reaction {t1:e} vs k_t θ {:e}", kt * theta);
+    assert!(rel(t1, kt * theta) < 1e-6);
+    assert!(rel(-t0, kt * theta) < 1e-6);
+    // The work of the prescribed rotation is the stored torsion energy.
+    let e = sim.energies();
+    assert!(
+        rel(e.external_work, 0.5 * kt * theta * theta) < 1e-4,
+        "{e:?}"
+    );
+}
+
+#[test]
+fn the_exponential_map_series_matches_glam() {
+    let mut rng = Lcg(4);
+    for scale in [1e-9, 1e-6, 1e-4, 1.9e-3, 2.1e-3, 0.5] {
+        for _ in 0..100 {
+            let t = DVec3::new(rng.next(), rng.next(), rng.next()) * scale;
+            let (a, b) = (super::sim::exp_map(t), DQuat::from_scaled_axis(t));
+            assert!((a - b).length() < 4e-16, "{t:?}: {a:?} vs {b:?}");
+        }
+    }
+}
+
+#[test]
+#[ignore = "timing breakdown, run by hand"]
+fn profile_step_stages() {
+    let s = lattice(22, 1e-3, 0.12, 0.2, 1.3, 5);
+    let m = BeamMaterial::elastic(6e11, 0.5);
+    let model = build(&s, |_| [m, m]);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut sim = ExplicitSim::new(&model, &vec![2500.0; model.len()], quasi_static()).unwrap();
+        shake(&mut sim, 1, 1e-3);
+        for _ in 0..3 {
+            let t = sim.profile_stages(50);
+            let per = |x: f64| x / 50.0 * 1e3;
+            println!(
+                "{} bonds: kick/drift {:.3} ms, bonds {:.3} ms ({:.2} M/s), gather {:.3} ms",
+                model.ends.len(),
+                per(t[0]),
+                per(t[1]),
+                model.ends.len() as f64 * 50.0 / t[1] / 1e6,
+                per(t[2])
+            );
+        }
+    });
+}
