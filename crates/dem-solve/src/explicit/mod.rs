@@ -29,6 +29,10 @@
 //! and pre-stress. Quasi-static runs, where only the equilibrium matters, can use 0.5
 //! (stable with margin: the Gershgorin bound over-estimates ω_max), 5× fewer steps.
 //!
+//! Contacts add stiffness the reference bonds did not have: under [`TimeStep::Auto`] each
+//! contact-list refresh adds the contacts' Gershgorin rows to the bonds' and lowers the step
+//! if needed ([`ExplicitSim::time_step_reductions`] counts it).
+//!
 //! # Stages a step runs
 //!
 //! Only what the scene uses: kick/drift, temperature (only with a schedule), the bond pass

@@ -419,6 +419,8 @@ pub struct ExplicitSim {
     params: ExplicitParams,
     dt: f64,
     critical: Option<CriticalStep>,
+    bond_rows: Vec<[f64; 6]>,
+    time_step_reductions: usize,
     // Elements.
     radii: Vec<f64>,
     reference: Vec<DVec3>,
@@ -567,7 +569,7 @@ impl ExplicitSim {
                 }
             })
             .collect();
-        let critical = timestep::critical_time_step(
+        let bond_rows = timestep::gershgorin_rows(
             &poses,
             &mass,
             &inertia,
@@ -576,6 +578,7 @@ impl ExplicitSim {
             None,
             0.0,
         );
+        let critical = (!model.ends.is_empty()).then(|| timestep::bound_from_rows(&bond_rows));
         let dt = match params.time_step {
             TimeStep::Fixed(dt) => {
                 if !(dt.is_finite() && dt > 0.0) {
@@ -613,6 +616,8 @@ impl ExplicitSim {
             params,
             dt,
             critical,
+            bond_rows,
+            time_step_reductions: 0,
             radii: model.radii.clone(),
             reference: model.positions.clone(),
             inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
@@ -1586,6 +1591,43 @@ impl ExplicitSim {
         }
         self.refresh_pos = positions;
         self.contact_refresh = false;
+        self.contact_time_step();
+    }
+
+    /// With an automatic step, adds the contacts' Gershgorin rows (k n nᵀ: at most
+    /// k·√3·(1/m_i + 1/√(m_i m_j)) per translational row) to the bonds' (kept from the
+    /// reference state, broken bonds included, so the bound stays conservative) and lowers
+    /// the time step if the contacts made the sample stiffer than the step allows.
+    fn contact_time_step(&mut self) {
+        let TimeStep::Auto { safety } = self.params.time_step else {
+            return;
+        };
+        let mut extra = vec![0.0f64; self.poses.len()];
+        for c in &self.contacts {
+            let [i, j] = [c.ends[0] as usize, c.ends[1] as usize];
+            let cross = 1.0 / (self.mass[i] * self.mass[j]).sqrt();
+            let k = c.stiffness * 3f64.sqrt();
+            extra[i] += k * (1.0 / self.mass[i] + cross);
+            extra[j] += k * (1.0 / self.mass[j] + cross);
+        }
+        let worst = self
+            .bond_rows
+            .iter()
+            .zip(&extra)
+            .map(|(r, x)| r[0].max(r[1]).max(r[2]) + x)
+            .fold(0.0, f64::max);
+        if worst > 0.0 {
+            let dt = safety * 2.0 / worst.sqrt();
+            if dt < self.dt {
+                self.dt = dt;
+                self.time_step_reductions += 1;
+            }
+        }
+    }
+
+    /// How many times contacts made the automatic time step smaller.
+    pub fn time_step_reductions(&self) -> usize {
+        self.time_step_reductions
     }
 
     fn contact_pass(&mut self) {

@@ -32,6 +32,24 @@ pub fn critical_time_step(
     alive: Option<&[bool]>,
     delta_t: f64,
 ) -> Option<CriticalStep> {
+    let rows = gershgorin_rows(poses, mass, inertia, ends, beams, alive, delta_t);
+    let any = (0..ends.len()).any(|b| alive.is_none_or(|a| a[b]));
+    if !any {
+        return None;
+    }
+    Some(bound_from_rows(&rows))
+}
+
+/// The per-element Gershgorin row sums (3 translational, 3 rotational DOFs) of the bonds.
+pub(crate) fn gershgorin_rows(
+    poses: &[ElementPose],
+    mass: &[f64],
+    inertia: &[f64],
+    ends: &[[u32; 2]],
+    beams: &[BeamBond],
+    alive: Option<&[bool]>,
+    delta_t: f64,
+) -> Vec<[f64; 6]> {
     let n = poses.len();
     let rows: Vec<[f64; 12]> = ends
         .par_iter()
@@ -52,22 +70,19 @@ pub fn critical_time_step(
         })
         .collect();
     let mut sum = vec![[0.0f64; 6]; n];
-    let mut any = false;
     for (b, &[i, j]) in ends.iter().enumerate() {
-        if alive.is_some_and(|a| !a[b]) {
-            continue;
-        }
-        any = true;
         for d in 0..6 {
             sum[i as usize][d] += rows[b][d];
             sum[j as usize][d] += rows[b][6 + d];
         }
     }
-    if !any {
-        return None;
-    }
+    sum
+}
+
+/// ω_max and the governing DOF from per-element row sums.
+pub(crate) fn bound_from_rows(rows: &[[f64; 6]]) -> CriticalStep {
     let mut best = (0.0, 0usize, false);
-    for (e, s) in sum.iter().enumerate() {
+    for (e, s) in rows.iter().enumerate() {
         for (d, &v) in s.iter().enumerate() {
             if v > best.0 {
                 best = (v, e, d >= 3);
@@ -75,12 +90,12 @@ pub fn critical_time_step(
         }
     }
     let omega_max = best.0.sqrt();
-    Some(CriticalStep {
+    CriticalStep {
         omega_max,
         limit: 2.0 / omega_max,
         element: best.1,
         rotational: best.2,
-    })
+    }
 }
 
 /// The stiffest live bond incident to `element` (largest k_n), for error messages.
