@@ -420,7 +420,23 @@ fn damage_scene() -> (Vec<DVec3>, Vec<DQuat>, usize, Energies) {
     })
     .unwrap();
     sim.set_strain_gauge(0, s.faces[0].clone(), s.faces[1].clone());
+    // Pulled while it cools: prescribed velocity on x_max, x_min held axially.
+    sim.prescribe(Boundary {
+        elements: s.faces[0].clone(),
+        dofs: [true, false, false, false, false, false],
+        motion: Motion::Velocity([0.0; 6]),
+    })
+    .unwrap();
+    let pull = sim
+        .prescribe(Boundary {
+            elements: s.faces[1].clone(),
+            dofs: [true, false, false, false, false, false],
+            motion: Motion::Velocity([1e-3 * 2e-2 / (800.0 * dt), 0.0, 0.0, 0.0, 0.0, 0.0]),
+        })
+        .unwrap();
     sim.run_steps(800).unwrap();
+    assert!(sim.reaction(pull)[0].is_finite());
+    assert!(sim.broken_bonds().iter().all(|b| b.strain.is_some()));
     let broken = sim.broken_bonds().len();
     let e = sim.energies();
     (
