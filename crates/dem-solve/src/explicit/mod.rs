@@ -64,6 +64,41 @@
 //! ∫R·du, with R the force the constraint supplies) and thermal work (the change of bond
 //! energy caused by the free-length change, trapezoidal −∫Σ N dL_f). Balance:
 //! `E_k + U + D + B = E_0 + W_ext + W_th`.
+//!
+//! # Example
+//!
+//! A simple cubic lattice pulled quasi-statically to equilibrium gives the analytic
+//! E_M = E_μ π r_m²/4, like the static [`crate::TensileTest`]:
+//!
+//! ```
+//! use dem_beam::BeamMaterial;
+//! use dem_solve::{BondedModel, ExplicitParams, ExplicitTensileTest, TimeStep};
+//! use glam::DVec3;
+//!
+//! let (n, r) = (3usize, 1e-3);
+//! let id = |i: usize, j: usize, k: usize| ((i * n + j) * n + k) as u32;
+//! let (mut positions, mut ends) = (vec![], vec![]);
+//! for i in 0..n { for j in 0..n { for k in 0..n {
+//!     positions.push(DVec3::new(i as f64, j as f64, k as f64) * 2.0 * r);
+//!     if i + 1 < n { ends.push([id(i, j, k), id(i + 1, j, k)]); }
+//!     if j + 1 < n { ends.push([id(i, j, k), id(i, j + 1, k)]); }
+//!     if k + 1 < n { ends.push([id(i, j, k), id(i, j, k + 1)]); }
+//! }}}
+//! let m = BeamMaterial::elastic(100e9, 0.5);
+//! let model = BondedModel::build(positions, vec![r; n * n * n], ends, |_| [m, m]).unwrap();
+//! let layer = |axis: usize, value: usize| -> Vec<u32> {
+//!     (0..n * n * n).filter(|&e| [e / (n * n), (e / n) % n, e % n][axis] == value).map(|e| e as u32).collect()
+//! };
+//! let faces = [layer(0, 0), layer(0, n - 1), layer(1, 0), layer(1, n - 1), layer(2, 0), layer(2, n - 1)];
+//! // Quasi-static: only the equilibrium matters, so half the stability limit is fine.
+//! let params = ExplicitParams { time_step: TimeStep::Auto { safety: 0.5 }, ..Default::default() };
+//! let result = ExplicitTensileTest::default()
+//!     .run(&model, &vec![2500.0; model.len()], params, &faces)
+//!     .unwrap();
+//! let analytic = 100e9 * std::f64::consts::PI * 0.25 / 4.0;
+//! assert!((result.young_modulus / analytic - 1.0).abs() < 1e-4);
+//! assert!(result.poisson_ratio.abs() < 1e-6);
+//! ```
 
 mod contact;
 mod sim;
