@@ -421,6 +421,7 @@ pub struct ExplicitSim {
     critical: Option<CriticalStep>,
     bond_rows: Vec<[f64; 6]>,
     time_step_reductions: usize,
+    rebase_pending: bool,
     // Elements.
     radii: Vec<f64>,
     reference: Vec<DVec3>,
@@ -618,6 +619,7 @@ impl ExplicitSim {
             critical,
             bond_rows,
             time_step_reductions: 0,
+            rebase_pending: false,
             radii: model.radii.clone(),
             reference: model.positions.clone(),
             inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
@@ -868,6 +870,9 @@ impl ExplicitSim {
     /// The current energy account (elastic energies recomputed now).
     pub fn energies(&mut self) -> Energies {
         self.ensure_forces();
+        if self.rebase_pending {
+            self.rebase_energy();
+        }
         self.measure_energy();
         self.energy
     }
@@ -883,18 +888,18 @@ impl ExplicitSim {
     // ----------------------------------------------------------------------------------
     // Set-up.
 
-    /// Sets the velocity and spin of element `e` (the energy account is rebased).
+    /// Sets the velocity and spin of element `e` (the energy account is rebased before the next step).
     pub fn set_velocity(&mut self, e: usize, velocity: DVec3, spin: DVec3) {
         self.velocity[e] = velocity;
         self.spin[e] = spin;
-        self.rebase_energy();
+        self.rebase_pending = true;
     }
 
-    /// Moves element `e` to `pose` (the energy account is rebased).
+    /// Moves element `e` to `pose` (the energy account is rebased before the next step).
     pub fn set_pose(&mut self, e: usize, pose: ElementPose) {
         self.poses[e] = pose;
         self.stale = true;
-        self.rebase_energy();
+        self.rebase_pending = true;
     }
 
     /// Attaches a prescribed motion to a boundary set; returns its index for
@@ -957,7 +962,7 @@ impl ExplicitSim {
             prev_u: now[0],
             prev_reaction: [0.0; 6],
         });
-        self.rebase_energy();
+        self.rebase_pending = true;
         self.stale = true;
         Ok(id)
     }
@@ -1127,6 +1132,9 @@ impl ExplicitSim {
     /// One velocity-Verlet step.
     pub fn advance(&mut self) -> Result<(), SolveError> {
         self.ensure_forces();
+        if self.rebase_pending {
+            self.rebase_energy();
+        }
         let dt = self.dt;
         let t_new = self.time + dt;
         // Prescribed motions: u(t_new), and the rate over the step; u(t_old) for the work.
@@ -1183,7 +1191,11 @@ impl ExplicitSim {
         }
     }
 
+    /// Makes the account balance for the current state: state edits (velocities, poses,
+    /// new prescribed motions) count as a new initial energy. Deferred to the next step or
+    /// [`ExplicitSim::energies`] call, so that editing many elements costs one evaluation.
     fn rebase_energy(&mut self) {
+        self.rebase_pending = false;
         self.ensure_forces();
         self.measure_energy();
         let e = self.energy;
