@@ -1,0 +1,128 @@
+//! The explicit thermo-mechanical solver: dynamics of a bonded sample under prescribed
+//! motions and a uniform temperature history, with brittle bond failure and post-failure
+//! contacts.
+//!
+//! # Scheme
+//!
+//! - Translation: velocity Verlet (half kick, drift, forces, half kick).
+//! - Rotation: world-frame spins ω, orientation by the exponential map on unit quaternions,
+//!   `q ← normalise(exp(ω dt) q)`; spheres have the isotropic inertia I = 2/5 m R², so there is
+//!   no gyroscopic term and the half kicks are the same as for translation.
+//! - Mass m = s·ρ·4/3 π R³ from per-element densities ρ (kg/m³) and a mass-scaling factor s
+//!   (quasi-static runs: s only changes the time scale, not the equilibrium).
+//! - Velocity-dependent damping is evaluated with the mid-step velocity v_{n+1/2}.
+//!
+//! # Time step
+//!
+//! [`critical_time_step`] bounds the largest eigenvalue of M^{-1/2} K M^{-1/2} (K the tangent
+//! stiffness of all bonds in the reference state, translations *and* rotations) by Gershgorin
+//! row sums of each bond's 12×12 stiffness, |k_rc|/√(M_r M_c), accumulated per element DOF:
+//! ω_max ≤ √(max row sum), and dt = safety · 2/ω_max. Velocity Verlet is stable for
+//! ω_max dt < 2. Velocity Verlet with the exact isotropic free rotation is a symplectic
+//! splitting: the energy error does not drift but oscillates, with an amplitude ∝ (ω dt)².
+//! Measured on a jittered 5³ cluster (r_m 0.5, smooth breathing + bending initial velocity,
+//! 5e4 steps): worst relative energy error 5.8e-3, 2.0e-3, 8.7e-4, 2.2e-4 at safety 0.5, 0.3,
+//! 0.2, 0.1; on the coarser 4³ cluster of the `energy_is_conserved_without_damping` test
+//! (1e5 steps) 1.7e-3 at 0.15 and 7.6e-4 at 0.1. The default
+//! [`DEFAULT_TIME_STEP_SAFETY`] = 0.1 (GranOO's customary ratio) is the largest of these
+//! that keeps a free vibration within 1e-3, and leaves room for the stiffening by contacts
+//! and pre-stress. Quasi-static runs, where only the equilibrium matters, can use 0.5
+//! (stable with margin: the Gershgorin bound over-estimates ω_max), 5× fewer steps.
+//!
+//! Contacts add stiffness the reference bonds did not have: under [`TimeStep::Auto`] each
+//! contact-list refresh adds the contacts' Gershgorin rows to the bonds' and lowers the step
+//! if needed ([`ExplicitSim::time_step_reductions`] counts it).
+//!
+//! # Stages a step runs
+//!
+//! Only what the scene uses: kick/drift, temperature (only with a schedule), the bond pass
+//! (forces, plus failure ratios only when failure is on, plus thermal work only while the
+//! temperature changes), breakage (only when failure is on), contacts (only once a bond has
+//! broken), gather and kick. Each parallel pass works on fixed chunks and writes per-chunk
+//! partial sums that are added in chunk order, so results do not depend on the number of
+//! threads. A step allocates nothing; only a contact-list refresh (after an element has
+//! moved half the search margin) and the damage log do.
+//!
+//! # Post-failure contact
+//!
+//! Once a bond has broken, elements within `R_i + R_j + margin` that are not joined by a
+//! live bond (crack faces, and any other unbonded neighbours found by a small cell search)
+//! interact through a frictionless, normal-only penalty contact
+//! f = k_c · max(0, d₀ − d) along the centre line. A contact is born unloaded:
+//! d₀ = min(R_i + R_j, d at its first listing), kept while the pair stays listed, so pairs
+//! that overlapped in the packing, or were brought closer by thermal shrinkage, are not
+//! pushed apart when a neighbouring bond breaks (an injection of energy otherwise). k_c is
+//! the axial stiffness k_n of the broken bond for a broken pair, and otherwise the mean of
+//! the two elements' mean bond k_n (the stiffness of a bond in those elements' materials),
+//! times [`ContactParams::stiffness_scale`].
+//!
+//! # Energies
+//!
+//! Kinetic (translational + rotational), elastic (bonds + contacts), dissipated by damping
+//! (−Σ F_d·v_{n+1} dt, exact for the velocity-Verlet impulse), released by breakage (the
+//! bond's energy when removed), external work of the prescribed DOFs (trapezoidal
+//! ∫R·du, with R the force the constraint supplies) and thermal work (the change of bond
+//! energy caused by the free-length change, trapezoidal −∫Σ N dL_f). Balance:
+//! `E_k + U + D + B = E_0 + W_ext + W_th`.
+//!
+//! # Example
+//!
+//! A simple cubic lattice pulled quasi-statically to equilibrium gives the analytic
+//! E_M = E_μ π r_m²/4, like the static [`crate::TensileTest`]:
+//!
+//! ```
+//! use dem_beam::BeamMaterial;
+//! use dem_solve::{BondedModel, ExplicitParams, ExplicitTensileTest, TimeStep};
+//! use glam::DVec3;
+//!
+//! let (n, r) = (3usize, 1e-3);
+//! let id = |i: usize, j: usize, k: usize| ((i * n + j) * n + k) as u32;
+//! let (mut positions, mut ends) = (vec![], vec![]);
+//! for i in 0..n { for j in 0..n { for k in 0..n {
+//!     positions.push(DVec3::new(i as f64, j as f64, k as f64) * 2.0 * r);
+//!     if i + 1 < n { ends.push([id(i, j, k), id(i + 1, j, k)]); }
+//!     if j + 1 < n { ends.push([id(i, j, k), id(i, j + 1, k)]); }
+//!     if k + 1 < n { ends.push([id(i, j, k), id(i, j, k + 1)]); }
+//! }}}
+//! let m = BeamMaterial::elastic(100e9, 0.5);
+//! let model = BondedModel::build(positions, vec![r; n * n * n], ends, |_| [m, m]).unwrap();
+//! let layer = |axis: usize, value: usize| -> Vec<u32> {
+//!     (0..n * n * n).filter(|&e| [e / (n * n), (e / n) % n, e % n][axis] == value).map(|e| e as u32).collect()
+//! };
+//! let faces = [layer(0, 0), layer(0, n - 1), layer(1, 0), layer(1, n - 1), layer(2, 0), layer(2, n - 1)];
+//! // Quasi-static: only the equilibrium matters, so half the stability limit is fine.
+//! let params = ExplicitParams { time_step: TimeStep::Auto { safety: 0.5 }, ..Default::default() };
+//! let result = ExplicitTensileTest::default()
+//!     .run(&model, &vec![2500.0; model.len()], params, &faces)
+//!     .unwrap();
+//! let analytic = 100e9 * std::f64::consts::PI * 0.25 / 4.0;
+//! assert!((result.young_modulus / analytic - 1.0).abs() < 1e-4);
+//! assert!(result.poisson_ratio.abs() < 1e-6);
+//! ```
+
+mod contact;
+mod sim;
+mod tensile;
+mod timestep;
+
+#[cfg(test)]
+mod tests;
+
+pub use sim::{
+    Boundary, BrokenBond, ContactParams, CoolingSchedule, Damping, Energies, Equilibrium,
+    ExplicitParams, ExplicitSim, Failure, Motion, RunReport, TimeStep,
+};
+pub use tensile::{ExplicitTensileResult, ExplicitTensileTest};
+pub use timestep::{CriticalStep, critical_time_step};
+
+/// Default Cundall local damping coefficient α.
+pub const DEFAULT_LOCAL_DAMPING: f64 = 0.7;
+
+/// Default safety factor on the automatic time step (fraction of the Verlet stability limit
+/// 2/ω_max); see the module documentation for its justification.
+pub const DEFAULT_TIME_STEP_SAFETY: f64 = 0.1;
+
+/// Default packing fraction dividing the sphere volume in the Love–Weber stress: the volume
+/// an element represents is V_i = 4/3 π R_i³ / φ. 0.63 is the compacity of the random
+/// compact packings of André et al. (2012); use 0.5236 (π/6) for a simple cubic lattice.
+pub const DEFAULT_PACKING_FRACTION: f64 = 0.63;
