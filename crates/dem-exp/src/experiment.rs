@@ -120,6 +120,8 @@ pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result
                 exp.sample.element_radius_mm *= 4f64.cbrt();
                 exp.samples = 1;
                 exp.strength.elements = exp.strength.elements.min(600);
+                // Whole inclusions of a few elements cannot hit a fraction to 1.5 %.
+                exp.inclusion.fraction_tolerance = exp.inclusion.fraction_tolerance.max(0.05);
             }
             let out = exp.run(&source, options, law)?;
             write_summary(options, path, &kind, &exp, &out)?;

@@ -83,6 +83,13 @@ fn series() -> String {
 pub struct InclusionConfig {
     /// Inclusion diameter, µm.
     pub diameter_um: f64,
+    /// Accepted |achieved − target| of the inclusion fraction by element volumes.
+    #[serde(default = "fraction_tolerance")]
+    pub fraction_tolerance: f64,
+}
+
+fn fraction_tolerance() -> f64 {
+    0.015
 }
 
 /// The temperature history: uniform, from the stress-free start to the end.
@@ -392,6 +399,7 @@ impl FractionExperiment {
                         &InclusionParams {
                             diameter_m: self.inclusion.diameter_um * 1e-6,
                             volume_fraction: f,
+                            tolerance: self.inclusion.fraction_tolerance,
                             seed: self.sample.seed + 7919 * k as u64,
                             ..Default::default()
                         },

@@ -63,8 +63,8 @@ pub use explicit::{
 };
 pub use model::{BondedModel, InterfaceRule, face_sets};
 pub use sequential::{
-    CoolingParams, CoolingResult, StrengthResult, cool_sequentially,
-    tensile_strength_sequentially, virial_stress,
+    CoolingParams, CoolingResult, StrengthResult, cool_sequentially, tensile_strength_sequentially,
+    virial_stress,
 };
 pub use tensile::{FaceSets, TensileProtocol, TensileResult, TensileTest};
 
