@@ -39,10 +39,12 @@
 //! assert!((law.poisson_ratio(7.0, micro.radius_ratio) - 0.2).abs() < 1e-10);
 //! ```
 
+pub mod direct;
 pub mod fit;
 mod law;
 mod linalg;
 
+pub use direct::{DirectCalibration, Probe, calibrate_directly};
 pub use fit::{Fit, FitStats};
 pub use law::{
     CalibrationFits, CalibrationLaw, CalibrationPoint, Criteria, FitCriteria, MicroParameters,

@@ -111,6 +111,23 @@ pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result
                 out.max_residual_pct
             ))
         }
+        "tensile" => {
+            let exp: crate::tensile::TensileExperiment = source.parse()?;
+            exp.validate(&source)?;
+            let out = exp.run(&source, options)?;
+            write_summary(options, path, &kind, &exp, &out)?;
+            Ok(format!(
+                "tensile test: E_M = {:.3} GPa, ν_M = {:.4} with E_m = {:.2} GPa, r_m = {:.4} ({} elements, cn {:.3}; residual {:.1e}, {} iterations)",
+                out.young_modulus_gpa,
+                out.poisson_ratio,
+                out.e_m_gpa,
+                out.r_m,
+                out.sample.elements,
+                out.sample.cn,
+                out.residual,
+                out.iterations
+            ))
+        }
         "volume_fraction" => {
             let mut exp: crate::fraction::FractionExperiment = source.parse()?;
             exp.validate(&source)?;

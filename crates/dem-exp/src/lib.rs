@@ -39,13 +39,14 @@ pub mod reproduce;
 pub mod run;
 pub mod samples;
 pub mod store;
+pub mod tensile;
 pub mod validation;
 
 /// The code version recorded in every result.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// The experiment kinds an experiment file can name.
-pub const KINDS: [&str; 3] = ["calibration", "validation", "volume_fraction"];
+pub const KINDS: [&str; 4] = ["calibration", "validation", "volume_fraction", "tensile"];
 
 /// What can go wrong in an experiment.
 #[derive(Debug, thiserror::Error)]

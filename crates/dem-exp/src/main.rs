@@ -62,6 +62,16 @@ enum Command {
         #[arg(required = true)]
         shards: Vec<PathBuf>,
     },
+    /// Build (or convert, from CSV) the sample of an experiment file; write CSV and VTP.
+    ///
+    /// Example: dem sample configs/tensile.toml --out results/sample
+    Sample {
+        /// Any experiment file: its [sample] section is used.
+        experiment: PathBuf,
+        /// Output folder.
+        #[arg(long, default_value = "results/sample")]
+        out: PathBuf,
+    },
     /// Hashin–Shtrikman bounds of a two-phase isotropic composite.
     ///
     /// Example: dem bounds --matrix 72,0.23 --inclusion 340,0.24 --fraction 0.15,0.30,0.45
@@ -161,6 +171,10 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
             };
             let summary = dem_exp::experiment::run_file(&experiment, &options, None)?;
             println!("{summary}");
+            Ok(())
+        }
+        Command::Sample { experiment, out } => {
+            println!("{}", dem_exp::tensile::sample_command(&experiment, &out)?);
             Ok(())
         }
         Command::Bounds {

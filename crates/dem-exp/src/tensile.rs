@@ -1,0 +1,318 @@
+//! A single tensile test, and making or converting one sample (`dem sample`).
+//!
+//! The beam parameters come from one of three places: given directly (`[beam]`), from a
+//! calibration law's inverse (`[target]` with `method = "law"`), or calibrated directly on
+//! this very sample (`method = "direct"`: a secant on r_m and a rescale of E_m).
+
+use std::path::{Path, PathBuf};
+
+use dem_beam::BeamMaterial;
+use dem_domain::Sample;
+use dem_solve::{BondedModel, InterfaceRule, TensileResult, face_sets};
+use serde::{Deserialize, Serialize};
+
+use crate::ExpError;
+use crate::config::{SampleConfig, Source, TestConfig};
+use crate::run::{RunOptions, StageTime, Stopwatch};
+use crate::samples::{self, SampleInfo};
+use crate::store::{write_atomic, write_json};
+
+/// A tensile-test experiment file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TensileExperiment {
+    /// "tensile".
+    pub kind: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// The sample (its `coordination` is required unless it comes from CSV files).
+    #[serde(default)]
+    pub sample: SampleConfig,
+    /// The test.
+    #[serde(default)]
+    pub test: TestConfig,
+    /// Beam parameters given directly.
+    #[serde(default)]
+    pub beam: Option<BeamConfig>,
+    /// Or a macroscopic target to calibrate for.
+    #[serde(default)]
+    pub target: Option<TargetConfig>,
+    /// Write the sample as ParaView `.vtp` with the bond forces of the test.
+    #[serde(default)]
+    pub vtp: bool,
+}
+
+/// Beam parameters.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeamConfig {
+    /// E_m, GPa.
+    pub young_modulus_gpa: f64,
+    /// r_m.
+    pub radius_ratio: f64,
+}
+
+/// A macroscopic target.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetConfig {
+    /// E_M, GPa.
+    pub young_modulus_gpa: f64,
+    /// ν_M.
+    pub poisson_ratio: f64,
+    /// "law" (invert a calibration law) or "direct" (calibrate on this sample).
+    #[serde(default = "direct")]
+    pub method: String,
+    /// The law file for `method = "law"` (relative to this file), or the start of `direct`.
+    #[serde(default)]
+    pub law: Option<PathBuf>,
+    /// Relative tolerance on ν_M of the direct calibration.
+    #[serde(default = "direct_tolerance")]
+    pub tolerance: f64,
+}
+
+fn direct() -> String {
+    "direct".into()
+}
+fn direct_tolerance() -> f64 {
+    1e-3
+}
+
+/// What the test measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct TensileOutcome {
+    /// The sample.
+    pub sample: SampleInfo,
+    /// E_m used, GPa.
+    pub e_m_gpa: f64,
+    /// r_m used.
+    pub r_m: f64,
+    /// The direct calibration's probes, if any.
+    pub direct: Option<dem_calib::DirectCalibration>,
+    /// E_M, GPa.
+    pub young_modulus_gpa: f64,
+    /// ν_M.
+    pub poisson_ratio: f64,
+    /// Relative residual of the solve.
+    pub residual: f64,
+    /// Iterations.
+    pub iterations: usize,
+    /// Reaction balance |F_min + F_max| / |F_max|.
+    pub reaction_balance: f64,
+    /// Elements excluded as not load-bearing.
+    pub excluded_elements: usize,
+    /// Stage times.
+    pub stages: Vec<StageTime>,
+}
+
+/// Builds (or loads) the sample of a `[sample]` section, bonded to its cn.
+pub fn make_sample(cfg: &SampleConfig, source: &Source) -> Result<(Sample, SampleInfo), ExpError> {
+    if let (Some(e), Some(b)) = (&cfg.elements_csv, &cfg.bonds_csv) {
+        let mut s = samples::load_csv(source, e, b)?;
+        let info = match cfg.coordination {
+            Some(cn) => samples::bond(&mut s, cn, 0)?,
+            None => SampleInfo {
+                seed: 0,
+                elements: s.len(),
+                bonds: s.bonds.len(),
+                target_cn: s.coordination_number(),
+                cn: s.coordination_number(),
+                packing_fraction: s.packing_fraction(),
+                low_coordination_fixed: 0,
+                max_bond_length_ratio: f64::NAN,
+            },
+        };
+        return Ok((s, info));
+    }
+    let cn = cfg.coordination.ok_or_else(|| {
+        source.invalid(
+            "sample.coordination",
+            "a packed sample needs a coordination number to bond to",
+        )
+    })?;
+    let mut s = samples::pack(cfg, 0)?;
+    let info = samples::bond(&mut s, cn, cfg.seed)?;
+    Ok((s, info))
+}
+
+/// Writes a sample as `elements.csv`, `bonds.csv` and `sample.vtp` (with extra bond fields).
+pub fn write_sample(
+    out: &Path,
+    sample: &Sample,
+    bond_fields: &[(&str, &[f64])],
+) -> Result<(), ExpError> {
+    let (mut e, mut b, mut v) = (Vec::new(), Vec::new(), Vec::new());
+    dem_domain::write_csv(sample, &mut e, &mut b)?;
+    dem_domain::write_vtp(sample, bond_fields, &mut v)?;
+    write_atomic(&out.join("elements.csv"), &e)?;
+    write_atomic(&out.join("bonds.csv"), &b)?;
+    write_atomic(&out.join("sample.vtp"), &v)
+}
+
+impl TensileExperiment {
+    /// Checks the file's values.
+    pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
+        self.sample.validate(source, "sample")?;
+        self.test.resolve(source, "test")?;
+        match (&self.beam, &self.target) {
+            (Some(b), None) => {
+                if !(b.young_modulus_gpa.is_finite() && b.young_modulus_gpa > 0.0) {
+                    return Err(source
+                        .invalid("beam.young_modulus_gpa", "the beam modulus must be > 0 GPa"));
+                }
+                if !(b.radius_ratio.is_finite() && b.radius_ratio > 0.0) {
+                    return Err(source.invalid("beam.radius_ratio", "the radius ratio must be > 0"));
+                }
+            }
+            (None, Some(t)) => {
+                if !(t.young_modulus_gpa > 0.0) {
+                    return Err(source.invalid(
+                        "target.young_modulus_gpa",
+                        "the target modulus must be > 0 GPa",
+                    ));
+                }
+                if !(t.poisson_ratio > -1.0 && t.poisson_ratio < 0.5) {
+                    return Err(source.invalid(
+                        "target.poisson_ratio",
+                        "the target Poisson's ratio must lie in (-1, 0.5)",
+                    ));
+                }
+                if !matches!(t.method.as_str(), "law" | "direct") {
+                    return Err(source.invalid(
+                        "target.method",
+                        format!("unknown method \"{}\": use \"law\" or \"direct\"", t.method),
+                    ));
+                }
+                if t.method == "law" && t.law.is_none() {
+                    return Err(source.invalid("target.law", "method = \"law\" needs the law file"));
+                }
+            }
+            _ => {
+                return Err(source.invalid(
+                    "beam",
+                    "give either [beam] (E_m, r_m) or [target] (E_M, ν_M), not both or neither",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs the test.
+    pub fn run(&self, source: &Source, options: &RunOptions) -> Result<TensileOutcome, ExpError> {
+        let clock = Stopwatch::start();
+        let test = self.test.resolve(source, "test")?;
+        let (sample, info) = make_sample(&self.sample, source)?;
+        let faces = face_sets(&sample);
+        let mut stages = vec![clock.stage("sample")];
+        let run = |em: f64, r: f64| -> Result<(BondedModel, TensileResult), ExpError> {
+            let model = BondedModel::from_sample(
+                &sample,
+                &[BeamMaterial::elastic(em, r)],
+                InterfaceRule::Series,
+            )?;
+            let result = test.run(&model, &faces)?;
+            Ok((model, result))
+        };
+        let base = source.path.parent().unwrap_or(Path::new("."));
+        let (em, r, direct) = match (&self.beam, &self.target) {
+            (Some(b), _) => (b.young_modulus_gpa * 1e9, b.radius_ratio, None),
+            (None, Some(t)) => {
+                let law = t
+                    .law
+                    .as_ref()
+                    .map(|p| crate::law_file::read(&base.join(p)))
+                    .transpose()?;
+                let from_law = law
+                    .as_ref()
+                    .map(|l| l.inverse(t.young_modulus_gpa * 1e9, t.poisson_ratio, info.cn, false))
+                    .transpose()?;
+                if t.method == "law" {
+                    let p = from_law.expect("validated: law given");
+                    (p.micro_young_modulus, p.radius_ratio, None)
+                } else {
+                    let start = from_law.map_or(0.5, |p| p.radius_ratio);
+                    let unit = 1e12;
+                    let c = dem_calib::calibrate_directly(
+                        t.young_modulus_gpa * 1e9,
+                        t.poisson_ratio,
+                        start,
+                        (0.02, 2.0),
+                        t.tolerance,
+                        12,
+                        |r| -> Result<(f64, f64), ExpError> {
+                            let (_, res) = run(unit, r)?;
+                            Ok((res.young_modulus / unit, res.poisson_ratio))
+                        },
+                    )??;
+                    (c.micro_young_modulus, c.radius_ratio, Some(c))
+                }
+            }
+            (None, None) => unreachable!("validated"),
+        };
+        let (model, result) = run(em, r)?;
+        stages.push(clock.stage("tensile test"));
+        if self.vtp {
+            let mut u = vec![0.0; 6 * model.len()];
+            for e in 0..model.len() {
+                u[6 * e..6 * e + 3].copy_from_slice(&result.displacement[e].to_array());
+                u[6 * e + 3..6 * e + 6].copy_from_slice(&result.rotation[e].to_array());
+            }
+            let axial: Vec<f64> = (0..model.ends.len())
+                .map(|b| {
+                    let [i, j] = model.ends[b];
+                    let k = model.beams[b]
+                        .stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0);
+                    dem_solve::sequential::linear_bond_load(&model, b, &k, &u, 0.0).axial_force
+                })
+                .collect();
+            write_sample(&options.out, &sample, &[("axial_force_n", &axial)])?;
+        }
+        let outcome = TensileOutcome {
+            sample: info,
+            e_m_gpa: em / 1e9,
+            r_m: r,
+            direct,
+            young_modulus_gpa: result.young_modulus / 1e9,
+            poisson_ratio: result.poisson_ratio,
+            residual: result.solve.relative_residual,
+            iterations: result.solve.iterations,
+            reaction_balance: (result.reactions[0] + result.reactions[1]).abs()
+                / result.reactions[1].abs(),
+            excluded_elements: result.excluded_elements,
+            stages,
+        };
+        write_json(&options.out.join("result.json"), &outcome)?;
+        Ok(outcome)
+    }
+}
+
+/// `dem sample`: builds (or converts) the sample of an experiment file's `[sample]` section
+/// and writes it as CSV and VTP.
+pub fn sample_command(path: &Path, out: &Path) -> Result<String, ExpError> {
+    let source = Source::read(path)?;
+    #[derive(Deserialize)]
+    struct OnlySample {
+        #[serde(default)]
+        sample: SampleConfig,
+    }
+    // Other sections are ignored (`dem sample` reads any experiment file); the sample
+    // section itself is still checked key by key, with lines.
+    let only: OnlySample = source.parse()?;
+    only.sample.validate(&source, "sample")?;
+    let (sample, info) = make_sample(&only.sample, &source)?;
+    std::fs::create_dir_all(out).map_err(|e| ExpError::Io {
+        path: out.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    write_sample(out, &sample, &[])?;
+    write_json(&out.join("sample.json"), &info)?;
+    Ok(format!(
+        "sample: {} elements, {} bonds, cn {:.3}, packing fraction {:.4}; wrote elements.csv, bonds.csv, sample.vtp to {}",
+        info.elements,
+        info.bonds,
+        info.cn,
+        info.packing_fraction,
+        out.display()
+    ))
+}
