@@ -190,7 +190,8 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
                 message,
             };
             for (key, v) in [("matrix", &matrix), ("inclusion", &inclusion)] {
-                if v.len() != 2 || !(v[0] > 0.0) || !(v[1] > -1.0 && v[1] < 0.5) {
+                if v.len() != 2 || !(v[0].is_finite() && v[0] > 0.0) || !(v[1] > -1.0 && v[1] < 0.5)
+                {
                     return Err(cli_error(
                         key,
                         format!("give E in GPa (> 0) and ν in (-1, 0.5) as E,nu; got {v:?}"),

@@ -166,7 +166,7 @@ impl TensileExperiment {
                 }
             }
             (None, Some(t)) => {
-                if !(t.young_modulus_gpa > 0.0) {
+                if !(t.young_modulus_gpa.is_finite() && t.young_modulus_gpa > 0.0) {
                     return Err(source.invalid(
                         "target.young_modulus_gpa",
                         "the target modulus must be > 0 GPa",
