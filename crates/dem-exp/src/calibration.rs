@@ -96,6 +96,8 @@ pub struct CalibrationOutcome {
     pub tests: usize,
     /// Largest relative deviation from E_M ∝ E_m over the sweep.
     pub linearity_deviation: f64,
+    /// Σ of the cases' wall times, s: the sweep's compute time even when it was resumed.
+    pub case_seconds: f64,
     /// Stage times.
     pub stages: Vec<StageTime>,
 }
@@ -213,12 +215,14 @@ impl CalibrationExperiment {
             })
             .collect();
         let tests = points.len();
+        let case_seconds = results.iter().map(|c| c.wall_s).sum::<f64>();
         if !complete {
             return Ok(CalibrationOutcome {
                 law: None,
                 fits: None,
                 tests,
                 linearity_deviation: f64::NAN,
+                case_seconds,
                 stages,
             });
         }
@@ -251,6 +255,7 @@ impl CalibrationExperiment {
             fits: Some(fits),
             tests,
             linearity_deviation,
+            case_seconds,
             stages,
         })
     }

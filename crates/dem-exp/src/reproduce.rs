@@ -205,6 +205,12 @@ fn gather(out: &Path, quick: bool, stages: &[(&str, f64)]) -> Result<(), ExpErro
     let c = &r["fits"]["criteria"];
     let prov = &r["law"]["provenance"];
     let _ = writeln!(md, "## Calibration (the paper's section IV, Tab. 2 grid)\n");
+    let case_seconds = r["case_seconds"].as_f64().unwrap_or(f64::NAN);
+    let _ = writeln!(
+        md,
+        "Sweep compute time: {case_seconds:.0} s summed over its cases ({:.3} s per tensile test; two cases at a time on 2 cores).\n",
+        case_seconds / r["tests"].as_f64().unwrap_or(f64::NAN)
+    );
     let _ = writeln!(
         md,
         "{} tensile tests; protocol: {}; cn: {}; packing: {}; samples per point: {}.\n",
