@@ -28,6 +28,7 @@
 
 use std::path::PathBuf;
 
+pub mod bench;
 pub mod bounds;
 pub mod calibration;
 pub mod config;

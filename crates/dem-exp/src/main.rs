@@ -72,6 +72,20 @@ enum Command {
         #[arg(long, default_value = "results/sample")]
         out: PathBuf,
     },
+    /// Time packing, a static tensile test and explicit steps on this machine.
+    ///
+    /// Example: dem bench --elements 10000,100000 --cholesky
+    Bench {
+        /// Sample sizes.
+        #[arg(long, value_delimiter = ',', default_value = "10000")]
+        elements: Vec<usize>,
+        /// Also time the sparse Cholesky solver.
+        #[arg(long)]
+        cholesky: bool,
+        /// Explicit steps to time.
+        #[arg(long, default_value_t = 200)]
+        steps: u64,
+    },
     /// Hashin–Shtrikman bounds of a two-phase isotropic composite.
     ///
     /// Example: dem bounds --matrix 72,0.23 --inclusion 340,0.24 --fraction 0.15,0.30,0.45
@@ -171,6 +185,17 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
             };
             let summary = dem_exp::experiment::run_file(&experiment, &options, None)?;
             println!("{summary}");
+            Ok(())
+        }
+        Command::Bench {
+            elements,
+            cholesky,
+            steps,
+        } => {
+            for n in elements {
+                let r = dem_exp::bench::bench(n, cholesky, steps)?;
+                println!("{}", serde_json::to_string(&r).unwrap_or_default());
+            }
             Ok(())
         }
         Command::Sample { experiment, out } => {

@@ -72,7 +72,21 @@ impl BlockJacobi {
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self { inverse })
     }
+}
 
+/// Something that approximates K⁻¹ on the free DOFs.
+pub trait Preconditioner: Sync {
+    /// z ≈ K⁻¹ r (prescribed entries of `z` are masked by the caller).
+    fn apply(&self, r: &[f64], z: &mut [f64]);
+}
+
+impl Preconditioner for crate::direct::Cholesky {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        crate::direct::Cholesky::apply(self, r, z)
+    }
+}
+
+impl Preconditioner for BlockJacobi {
     fn apply(&self, r: &[f64], z: &mut [f64]) {
         z.par_chunks_mut(6).enumerate().for_each(|(i, zi)| {
             let m = &self.inverse[i];
@@ -84,8 +98,8 @@ impl BlockJacobi {
     }
 }
 
-/// Solves K u = f on the free DOFs; `u` holds the prescribed values on entry (and a warm
-/// start on the free DOFs) and the solution on exit.
+/// Solves K u = f on the free DOFs with the block-Jacobi preconditioner; `u` holds the
+/// prescribed values on entry (and a warm start on the free DOFs) and the solution on exit.
 pub fn solve(
     a: &BlockMatrix,
     fixed: &[bool],
@@ -93,8 +107,20 @@ pub fn solve(
     u: &mut [f64],
     params: &CgParams,
 ) -> Result<CgReport, SolveError> {
-    let n = u.len();
     let precond = BlockJacobi::new(a, fixed)?;
+    solve_with(a, fixed, f, u, params, &precond)
+}
+
+/// [`solve`] with any preconditioner.
+pub fn solve_with(
+    a: &BlockMatrix,
+    fixed: &[bool],
+    f: &[f64],
+    u: &mut [f64],
+    params: &CgParams,
+    precond: &impl Preconditioner,
+) -> Result<CgReport, SolveError> {
+    let n = u.len();
     let mask = |v: &mut [f64]| {
         v.par_iter_mut().zip(fixed.par_iter()).for_each(|(x, &fx)| {
             if fx {
@@ -192,6 +218,29 @@ pub fn solve(
         iterations,
         relative_residual,
     })
+}
+
+/// ‖f_f − (K u)_f‖ / ‖f_f − K_fp u_p‖ for a solution `u` (with its prescribed values).
+pub fn relative_residual(a: &BlockMatrix, fixed: &[bool], f: &[f64], u: &[f64]) -> f64 {
+    let free_norm = |v: &[f64]| -> f64 {
+        v.iter()
+            .zip(fixed)
+            .filter(|(_, fx)| !**fx)
+            .map(|(x, _)| x * x)
+            .sum::<f64>()
+            .sqrt()
+    };
+    let mut ku = vec![0.0; u.len()];
+    a.multiply(u, &mut ku);
+    let r: Vec<f64> = f.iter().zip(&ku).map(|(f, k)| f - k).collect();
+    let prescribed: Vec<f64> = u
+        .iter()
+        .zip(fixed)
+        .map(|(v, &fx)| if fx { *v } else { 0.0 })
+        .collect();
+    a.multiply(&prescribed, &mut ku);
+    let r0: Vec<f64> = f.iter().zip(&ku).map(|(f, k)| f - k).collect();
+    free_norm(&r) / free_norm(&r0)
 }
 
 /// Inverse of a 6×6 matrix by Gauss–Jordan elimination with partial pivoting; `None` when a

@@ -48,6 +48,7 @@
 //! ```
 
 pub mod cg;
+pub mod direct;
 pub mod explicit;
 mod model;
 pub mod par;
@@ -66,7 +67,7 @@ pub use sequential::{
     CoolingParams, CoolingResult, StrengthResult, cool_sequentially, tensile_strength_sequentially,
     virial_stress,
 };
-pub use tensile::{FaceSets, TensileProtocol, TensileResult, TensileTest};
+pub use tensile::{FaceSets, LinearSolver, TensileProtocol, TensileResult, TensileTest};
 
 /// What can go wrong in a solve.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

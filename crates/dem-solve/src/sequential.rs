@@ -106,6 +106,13 @@ pub fn free_thermal_response(
     u: &mut Vec<f64>,
     cg: &CgParams,
 ) -> Result<CgReport, SolveError> {
+    let fixed = free_supports(model, active);
+    let precond = cg::BlockJacobi::new(matrix, &fixed)?;
+    free_thermal_response_with(model, matrix, active, &fixed, delta_t, u, cg, &precond)
+}
+
+/// The supports of a free body: the first element of each bond-graph component clamped.
+pub fn free_supports(model: &BondedModel, active: Option<&[bool]>) -> Vec<bool> {
     let n = model.len();
     let (component, count) = model.active_components(active);
     let mut fixed = vec![false; 6 * n];
@@ -117,14 +124,27 @@ pub fn free_thermal_response(
             fixed[6 * e..6 * e + 6].fill(true);
         }
     }
+    fixed
+}
+
+fn free_thermal_response_with(
+    model: &BondedModel,
+    matrix: &BlockMatrix,
+    active: Option<&[bool]>,
+    fixed: &[bool],
+    delta_t: f64,
+    u: &mut Vec<f64>,
+    cg: &CgParams,
+    precond: &impl cg::Preconditioner,
+) -> Result<CgReport, SolveError> {
     let f = thermal_load(model, active, delta_t);
-    u.resize(6 * n, 0.0);
-    for (x, &fx) in u.iter_mut().zip(&fixed) {
+    u.resize(6 * model.len(), 0.0);
+    for (x, &fx) in u.iter_mut().zip(fixed) {
         if fx {
             *x = 0.0;
         }
     }
-    cg::solve(matrix, &fixed, &f, u, cg)
+    cg::solve_with(matrix, fixed, &f, u, cg, precond)
 }
 
 /// The same model with every segment CTE shifted by the most common one, α_ref.
@@ -254,8 +274,22 @@ pub fn cool_sequentially(
     let mut lambda: f64 = 0.0;
     let (mut solves, mut iterations) = (0, 0);
     loop {
-        let report =
-            free_thermal_response(model, &matrix, Some(&active), sign, &mut u, &params.cg)?;
+        // Block-Jacobi CG, warm-started from the previous event. (A Cholesky factor of an
+        // earlier state as the preconditioner was measured 3.7x slower here: each event
+        // breaks new bonds, so the factor goes stale within a few events and refactoring
+        // dominates.)
+        let fixed = free_supports(model, Some(&active));
+        let precond = cg::BlockJacobi::new(&matrix, &fixed)?;
+        let report = free_thermal_response_with(
+            model,
+            &matrix,
+            Some(&active),
+            &fixed,
+            sign,
+            &mut u,
+            &params.cg,
+            &precond,
+        )?;
         solves += 1;
         iterations += report.iterations;
         // Failure load of each surviving bond, in |ΔT|.

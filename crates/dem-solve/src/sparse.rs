@@ -162,6 +162,16 @@ impl BlockMatrix {
         }
     }
 
+    /// Visits every stored block as (block row, block column, values), row by row.
+    pub fn for_each_block(&self, mut f: impl FnMut(usize, usize, &Block)) {
+        let p = &self.pattern;
+        for i in 0..p.n {
+            for k in p.row_start[i]..p.row_start[i + 1] {
+                f(i, p.cols[k] as usize, &self.values[k]);
+            }
+        }
+    }
+
     /// The diagonal block of element `i`.
     pub fn diagonal_block(&self, i: usize) -> &Block {
         &self.values[self.pattern.diagonal[i]]

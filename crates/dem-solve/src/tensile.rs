@@ -57,8 +57,21 @@ pub struct TensileTest {
     /// The part of the sample length (as fractions 0..1 along the axis) whose lateral face
     /// elements measure ν. The whole length for free ends; the middle half for clamped ends.
     pub lateral_region: (f64, f64),
-    /// Linear solver settings.
+    /// Conjugate-gradient settings (the default solver).
     pub cg: CgParams,
+    /// Which linear solver.
+    pub solver: LinearSolver,
+}
+
+/// The linear solver of a static test.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LinearSolver {
+    /// Block-Jacobi preconditioned conjugate gradients (default: least memory, parallel).
+    #[default]
+    ConjugateGradient,
+    /// faer's sparse Cholesky (AMD ordering): exact to round-off, more memory; pays off
+    /// for many right-hand sides on one matrix.
+    Cholesky,
 }
 
 impl Default for TensileTest {
@@ -69,6 +82,7 @@ impl Default for TensileTest {
             protocol: TensileProtocol::AxialEnds,
             lateral_region: (0.0, 1.0),
             cg: CgParams::default(),
+            solver: LinearSolver::ConjugateGradient,
         }
     }
 }
@@ -185,7 +199,16 @@ impl TensileTest {
         let mut k = BlockMatrix::zeros(crate::sparse::BlockPattern::new(n, &model.ends));
         k.refill(model, bond_active);
         let f = vec![0.0; 6 * n];
-        let solve = cg::solve(&k, &fixed, &f, &mut u, &self.cg)?;
+        let solve = match self.solver {
+            LinearSolver::ConjugateGradient => cg::solve(&k, &fixed, &f, &mut u, &self.cg)?,
+            LinearSolver::Cholesky => {
+                crate::direct::Cholesky::new(&k, &fixed)?.solve(&k, &f, &mut u);
+                CgReport {
+                    iterations: 0,
+                    relative_residual: cg::relative_residual(&k, &fixed, &f, &u),
+                }
+            }
+        };
 
         // Reactions: the internal forces on the prescribed faces.
         let mut ku = vec![0.0; 6 * n];

@@ -83,6 +83,40 @@ fn random_packing_is_in_equilibrium_and_reactions_balance() {
 }
 
 #[test]
+fn cholesky_and_conjugate_gradients_agree() {
+    let s = sample(1200, 7.0, 5);
+    let m = BeamMaterial::elastic(600e9, 0.6);
+    let model = BondedModel::from_sample(&s, &[m], InterfaceRule::Series).unwrap();
+    let cg = TensileTest {
+        cg: CgParams {
+            tolerance: 1e-12,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+    .run(&model, &face_sets(&s))
+    .unwrap();
+    let direct = TensileTest {
+        solver: dem_solve::LinearSolver::Cholesky,
+        ..Default::default()
+    }
+    .run(&model, &face_sets(&s))
+    .unwrap();
+    assert!(
+        direct.solve.relative_residual < 1e-10,
+        "Cholesky residual {}",
+        direct.solve.relative_residual
+    );
+    assert!(
+        (direct.young_modulus / cg.young_modulus - 1.0).abs() < 1e-9,
+        "{} vs {}",
+        direct.young_modulus,
+        cg.young_modulus
+    );
+    assert!((direct.poisson_ratio - cg.poisson_ratio).abs() < 1e-9);
+}
+
+#[test]
 fn detached_clusters_and_isolated_elements_are_excluded_and_reported() {
     let mut s = sample(1200, 6.0, 2);
     // Cut every bond of a few elements (isolated), and every bond crossing a small ball
