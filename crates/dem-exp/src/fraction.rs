@@ -557,10 +557,13 @@ fn shell_stress(
     )?;
     let loads: Vec<Option<dem_beam::BondLoad>> = (0..model.ends.len())
         .map(|b| {
-            let [i, j] = model.ends[b];
-            let kb =
-                model.beams[b].stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0);
-            Some(linear_bond_load(model, b, &kb, &u, delta_t))
+            Some(linear_bond_load(
+                model,
+                b,
+                &model.reference_stiffness(b),
+                &u,
+                delta_t,
+            ))
         })
         .collect();
     let stress = dem_solve::virial_stress(model, &loads, sample.packing_fraction());

@@ -260,10 +260,14 @@ impl TensileExperiment {
             }
             let axial: Vec<f64> = (0..model.ends.len())
                 .map(|b| {
-                    let [i, j] = model.ends[b];
-                    let k = model.beams[b]
-                        .stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0);
-                    dem_solve::sequential::linear_bond_load(&model, b, &k, &u, 0.0).axial_force
+                    dem_solve::sequential::linear_bond_load(
+                        &model,
+                        b,
+                        &model.reference_stiffness(b),
+                        &u,
+                        0.0,
+                    )
+                    .axial_force
                 })
                 .collect();
             write_sample(&options.out, &sample, &[("axial_force_n", &axial)])?;

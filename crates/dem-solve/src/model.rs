@@ -87,6 +87,20 @@ impl BondedModel {
         ElementPose::at(self.positions[i as usize])
     }
 
+    /// The 12×12 tangent stiffness of bond `b` about the reference state (P₁, ω₁, P₂, ω₂).
+    pub fn reference_stiffness(&self, b: usize) -> [[f64; 12]; 12] {
+        let [i, j] = self.ends[b];
+        self.beams[b].stiffness([self.reference_pose(i), self.reference_pose(j)], 0.0)
+    }
+
+    /// [`BondedModel::reference_stiffness`] of every bond, in parallel.
+    pub fn reference_stiffnesses(&self) -> Vec<[[f64; 12]; 12]> {
+        (0..self.ends.len())
+            .into_par_iter()
+            .map(|b| self.reference_stiffness(b))
+            .collect()
+    }
+
     /// The bounding box of the spheres (centres ± radii).
     pub fn bounding_box(&self) -> (DVec3, DVec3) {
         self.positions.iter().zip(&self.radii).fold(
@@ -103,37 +117,7 @@ impl BondedModel {
 
     /// [`BondedModel::components`] counting only the bonds with `active[b]` (unbroken).
     pub fn active_components(&self, active: Option<&[bool]>) -> (Vec<u32>, usize) {
-        let n = self.len();
-        let mut parent: Vec<u32> = (0..n as u32).collect();
-        fn find(parent: &mut [u32], mut i: u32) -> u32 {
-            while parent[i as usize] != i {
-                let p = parent[i as usize];
-                parent[i as usize] = parent[p as usize];
-                i = p;
-            }
-            i
-        }
-        for (bond, &[a, b]) in self.ends.iter().enumerate() {
-            if active.is_some_and(|m| !m[bond]) {
-                continue;
-            }
-            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-            if ra != rb {
-                let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
-                parent[hi as usize] = lo;
-            }
-        }
-        let mut id = vec![u32::MAX; n];
-        let mut count = 0;
-        for i in 0..n {
-            let root = find(&mut parent, i as u32) as usize;
-            if id[root] == u32::MAX {
-                id[root] = count;
-                count += 1;
-            }
-            id[i] = id[root];
-        }
-        (id, count as usize)
+        bond_components(self.len(), &self.ends, active)
     }
 }
 
@@ -221,4 +205,44 @@ pub fn face_sets(sample: &dem_domain::Sample) -> crate::FaceSets {
         Face::ZMax,
     ]
     .map(|f| sample.face_set(f))
+}
+
+/// Connected components of `n` elements joined by the `ends` with `active[b]` (all when
+/// `None`), by union–find: a component id per element, numbered by their smallest element
+/// so they are deterministic, and the number of components.
+pub(crate) fn bond_components(
+    n: usize,
+    ends: &[[u32; 2]],
+    active: Option<&[bool]>,
+) -> (Vec<u32>, usize) {
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn find(parent: &mut [u32], mut i: u32) -> u32 {
+        while parent[i as usize] != i {
+            let p = parent[i as usize];
+            parent[i as usize] = parent[p as usize];
+            i = p;
+        }
+        i
+    }
+    for (bond, &[a, b]) in ends.iter().enumerate() {
+        if active.is_some_and(|m| !m[bond]) {
+            continue;
+        }
+        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+        if ra != rb {
+            let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+            parent[hi as usize] = lo;
+        }
+    }
+    let mut id = vec![u32::MAX; n];
+    let mut count = 0;
+    for i in 0..n {
+        let root = find(&mut parent, i as u32) as usize;
+        if id[root] == u32::MAX {
+            id[root] = count;
+            count += 1;
+        }
+        id[i] = id[root];
+    }
+    (id, count as usize)
 }

@@ -111,6 +111,36 @@ pub fn free_thermal_response(
     free_thermal_response_with(model, matrix, active, &fixed, delta_t, u, cg, &precond)
 }
 
+/// For each surviving bond, the load factor λ at which it fails when the response `u` (to
+/// the unit load, with uniform change `delta_t`) is scaled by λ: 1/ρ_b, ρ_b its failure ratio;
+/// infinite for broken bonds and bonds that are not loaded towards failure.
+fn failure_loads(
+    model: &BondedModel,
+    stiffness: &[[[f64; 12]; 12]],
+    active: &[bool],
+    u: &[f64],
+    delta_t: f64,
+    criterion: FailureCriterion,
+) -> Vec<f64> {
+    (0..model.ends.len())
+        .into_par_iter()
+        .map(|b| {
+            if !active[b] {
+                return f64::INFINITY;
+            }
+            let ratio = model.beams[b].failure_ratio(
+                &linear_bond_load(model, b, &stiffness[b], u, delta_t),
+                criterion,
+            );
+            if ratio > 0.0 {
+                1.0 / ratio
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect()
+}
+
 /// The supports of a free body: the first element of each bond-graph component clamped.
 pub fn free_supports(model: &BondedModel, active: Option<&[bool]>) -> Vec<bool> {
     let n = model.len();
@@ -258,13 +288,7 @@ pub fn cool_sequentially(
     let nb = model.ends.len();
     let mut active = vec![true; nb];
     let pattern = BlockPattern::new(model.len(), &model.ends);
-    let stiffness: Vec<[[f64; 12]; 12]> = (0..nb)
-        .into_par_iter()
-        .map(|b| {
-            let [i, j] = model.ends[b];
-            model.beams[b].stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0)
-        })
-        .collect();
+    let stiffness = model.reference_stiffnesses();
     let mut matrix = BlockMatrix::zeros(pattern);
     for (b, k) in stiffness.iter().enumerate() {
         matrix.add_pair(b, k);
@@ -293,21 +317,7 @@ pub fn cool_sequentially(
         solves += 1;
         iterations += report.iterations;
         // Failure load of each surviving bond, in |ΔT|.
-        let failure_at: Vec<f64> = (0..nb)
-            .into_par_iter()
-            .map(|b| {
-                if !active[b] {
-                    return f64::INFINITY;
-                }
-                let load = linear_bond_load(model, b, &stiffness[b], &u, sign);
-                let ratio = model.beams[b].failure_ratio(&load, params.criterion);
-                if ratio > 0.0 {
-                    1.0 / ratio
-                } else {
-                    f64::INFINITY
-                }
-            })
-            .collect();
+        let failure_at = failure_loads(model, &stiffness, &active, &u, sign, params.criterion);
         let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
         if next > target {
             let final_max_ratio = lambda.max(target) / next;
@@ -376,13 +386,7 @@ pub fn tensile_strength_sequentially(
     max_events: usize,
 ) -> Result<StrengthResult, SolveError> {
     let nb = model.ends.len();
-    let stiffness: Vec<[[f64; 12]; 12]> = (0..nb)
-        .into_par_iter()
-        .map(|b| {
-            let [i, j] = model.ends[b];
-            model.beams[b].stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0)
-        })
-        .collect();
+    let stiffness = model.reference_stiffnesses();
     let mut active = vec![true; nb];
     let mut curve = vec![];
     let (mut peak_stress, mut peak_strain) = (0.0f64, 0.0);
@@ -400,23 +404,7 @@ pub fn tensile_strength_sequentially(
             u[6 * e..6 * e + 3].copy_from_slice(&r.displacement[e].to_array());
             u[6 * e + 3..6 * e + 6].copy_from_slice(&r.rotation[e].to_array());
         }
-        let failure_at: Vec<f64> = (0..nb)
-            .into_par_iter()
-            .map(|b| {
-                if !active[b] {
-                    return f64::INFINITY;
-                }
-                let ratio = model.beams[b].failure_ratio(
-                    &linear_bond_load(model, b, &stiffness[b], &u, 0.0),
-                    criterion,
-                );
-                if ratio > 0.0 {
-                    1.0 / ratio
-                } else {
-                    f64::INFINITY
-                }
-            })
-            .collect();
+        let failure_at = failure_loads(model, &stiffness, &active, &u, 0.0, criterion);
         let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
         if !next.is_finite() {
             break;

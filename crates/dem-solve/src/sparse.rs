@@ -137,11 +137,7 @@ impl BlockMatrix {
         for chunk in bonds.chunks(ASSEMBLY_CHUNK) {
             let local: Vec<[[f64; 12]; 12]> = chunk
                 .par_iter()
-                .map(|&b| {
-                    let [i, j] = model.ends[b];
-                    model.beams[b]
-                        .stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0)
-                })
+                .map(|&b| model.reference_stiffness(b))
                 .collect();
             for (k, &b) in local.iter().zip(chunk) {
                 self.add_pair(b, k);

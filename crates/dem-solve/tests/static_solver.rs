@@ -269,10 +269,13 @@ fn a_misfitting_inclusion_puts_the_matrix_in_hoop_tension_and_cracks_it_there() 
     .unwrap();
     let loads: Vec<_> = (0..model.ends.len())
         .map(|b| {
-            let [i, j] = model.ends[b];
-            let kb =
-                model.beams[b].stiffness([model.reference_pose(i), model.reference_pose(j)], 0.0);
-            Some(linear_bond_load(&model, b, &kb, &u, -430.0))
+            Some(linear_bond_load(
+                &model,
+                b,
+                &model.reference_stiffness(b),
+                &u,
+                -430.0,
+            ))
         })
         .collect();
     let stress = dem_solve::virial_stress(&model, &loads, s.packing_fraction());

@@ -810,37 +810,7 @@ impl ExplicitSim {
     /// Connected components of the live-bond graph: an id per element (numbered by smallest
     /// element) and the number of components.
     pub fn live_components(&self) -> (Vec<u32>, usize) {
-        let n = self.poses.len();
-        let mut parent: Vec<u32> = (0..n as u32).collect();
-        fn find(parent: &mut [u32], mut i: u32) -> u32 {
-            while parent[i as usize] != i {
-                let p = parent[i as usize];
-                parent[i as usize] = parent[p as usize];
-                i = p;
-            }
-            i
-        }
-        for (b, &[a, c]) in self.ends.iter().enumerate() {
-            if !self.alive[b] {
-                continue;
-            }
-            let (ra, rc) = (find(&mut parent, a), find(&mut parent, c));
-            if ra != rc {
-                let (lo, hi) = if ra < rc { (ra, rc) } else { (rc, ra) };
-                parent[hi as usize] = lo;
-            }
-        }
-        let mut id = vec![u32::MAX; n];
-        let mut count = 0;
-        for i in 0..n {
-            let root = find(&mut parent, i as u32) as usize;
-            if id[root] == u32::MAX {
-                id[root] = count;
-                count += 1;
-            }
-            id[i] = id[root];
-        }
-        (id, count as usize)
+        crate::model::bond_components(self.poses.len(), &self.ends, Some(&self.alive))
     }
 
     /// Number of contact pairs currently listed.
