@@ -240,3 +240,28 @@ fn every_command_has_help_with_an_example() {
         assert!(out.contains("Example: dem"), "{cmd}: {out}");
     }
 }
+
+#[test]
+fn the_tensile_config_calibrates_directly_and_writes_its_sample() {
+    let d = Dir::new();
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/tensile.toml");
+    let out = dem_ok!("run", config, "--quick", "--out", path(&d.join("t")));
+    assert!(out.contains("tensile test: E_M = 72.0"), "{out}");
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("t").join("result.json")).unwrap())
+            .unwrap();
+    // Direct calibration: ν to its 1e-3 tolerance, E exact by linearity (checked by the final solve).
+    assert!((result["poisson_ratio"].as_f64().unwrap() / 0.23 - 1.0).abs() <= 1.001e-3);
+    assert!((result["young_modulus_gpa"].as_f64().unwrap() / 72.0 - 1.0).abs() < 1e-6);
+    let vtp = std::fs::read_to_string(d.join("t").join("sample.vtp")).unwrap();
+    assert!(vtp.contains("axial_force_n") && vtp.contains("<VTKFile"));
+
+    let out = dem_ok!("sample", config, "--out", path(&d.join("s")));
+    assert!(out.contains("5000 elements"), "{out}");
+    let header = std::fs::read_to_string(d.join("s").join("elements.csv")).unwrap();
+    assert!(
+        header.starts_with("id,x_m,y_m,z_m,radius_m,phase"),
+        "{}",
+        &header[..40]
+    );
+}

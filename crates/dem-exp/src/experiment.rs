@@ -112,8 +112,11 @@ pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result
             ))
         }
         "tensile" => {
-            let exp: crate::tensile::TensileExperiment = source.parse()?;
+            let mut exp: crate::tensile::TensileExperiment = source.parse()?;
             exp.validate(&source)?;
+            if options.quick {
+                exp.sample.elements = exp.sample.elements.min(QUICK_ELEMENTS);
+            }
             let out = exp.run(&source, options)?;
             write_summary(options, path, &kind, &exp, &out)?;
             Ok(format!(
