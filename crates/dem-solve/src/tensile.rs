@@ -174,12 +174,24 @@ impl TensileTest {
         let length = mean(hi_face, &axial_pos) - mean(lo_face, &axial_pos);
         let delta = self.strain * length;
 
-        // Prescribed DOFs and values.
+        // Prescribed DOFs and values. The free DOFs start from the affine field of a
+        // homogeneous bar (axial strain ε, lateral −ν₀ε about the centroid): most of the
+        // answer, so CG only has to find the fluctuation.
         let mut fixed = vec![false; 6 * n];
         let mut u = vec![0.0; 6 * n];
+        let x0 = mean(lo_face, &axial_pos);
+        let centroid = model.positions.iter().sum::<DVec3>() / n as f64;
+        const NU_GUESS: f64 = 0.2;
         for e in 0..n as u32 {
+            let d = 6 * e as usize;
             if !active(e) {
-                fixed[6 * e as usize..6 * e as usize + 6].fill(true);
+                fixed[d..d + 6].fill(true);
+                continue;
+            }
+            let p = model.positions[e as usize];
+            u[d + a] = self.strain * (p[a] - x0);
+            for &l in &lateral {
+                u[d + l] = -NU_GUESS * self.strain * (p[l] - centroid[l]);
             }
         }
         for (face, value) in [(lo_face, 0.0), (hi_face, delta)] {
@@ -187,7 +199,10 @@ impl TensileTest {
                 let d = 6 * e as usize;
                 match self.protocol {
                     TensileProtocol::AxialEnds => fixed[d + a] = true,
-                    TensileProtocol::ClampedEnds => fixed[d..d + 6].fill(true),
+                    TensileProtocol::ClampedEnds => {
+                        fixed[d..d + 6].fill(true);
+                        u[d..d + 6].fill(0.0);
+                    }
                 }
                 u[d + a] = value;
             }
