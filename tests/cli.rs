@@ -265,3 +265,53 @@ fn the_tensile_config_calibrates_directly_and_writes_its_sample() {
         &header[..40]
     );
 }
+
+#[test]
+fn the_cooling_config_runs_explicitly_in_quick_mode() {
+    let d = Dir::new();
+    let configs = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
+    let cal = d.join("cal");
+    dem_ok!(
+        "run",
+        &format!("{configs}/calibration.toml"),
+        "--quick",
+        "--out",
+        path(&cal)
+    );
+    let law = cal.join("calibration_law.toml");
+    let inverse = dem_ok!(
+        "inverse",
+        path(&law),
+        "--young-modulus-gpa",
+        "72",
+        "--poisson-ratio",
+        "0.23",
+        "--cn",
+        "6"
+    );
+    assert!(
+        inverse.contains("r_m = ") && inverse.contains("E_m = "),
+        "{inverse}"
+    );
+    let out = d.join("cool");
+    let line = dem_ok!(
+        "run",
+        &format!("{configs}/cooling.toml"),
+        "--quick",
+        "--law",
+        path(&law),
+        "--out",
+        path(&out)
+    );
+    assert!(line.contains("f = 0.") && line.contains("GPa"), "{line}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let case = &summary["result"]["cases"][0];
+    let broken = case["broken_by_class"].as_array().unwrap();
+    assert_eq!(broken[1], 0, "no alumina bond breaks");
+    assert!(
+        broken[0].as_u64().unwrap() + broken[2].as_u64().unwrap() > 0,
+        "cooling cracks the glass"
+    );
+    assert!(case["e_cracks_gpa"].as_f64().unwrap() < case["e_no_cracks_gpa"].as_f64().unwrap());
+}

@@ -39,6 +39,7 @@ fn write_summary<C: Serialize, R: Serialize>(
 pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result<String, ExpError> {
     let source = Source::read(path)?;
     let kind = experiment_kind(&source)?;
+    tracing::info!(file = %path.display(), %kind, out = %options.out.display(), quick = options.quick, resume = options.resume, "running experiment");
     std::fs::create_dir_all(&options.out).map_err(|e| ExpError::Io {
         path: options.out.clone(),
         message: e.to_string(),
@@ -131,7 +132,9 @@ pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result
                 out.iterations
             ))
         }
-        "volume_fraction" => {
+        // A cooling study is a volume-fraction study of one fraction: the same pipeline,
+        // usually with the explicit solver, to compare with the sequentially linear one.
+        "volume_fraction" | "cooling" => {
             let mut exp: crate::fraction::FractionExperiment = source.parse()?;
             exp.validate(&source)?;
             if options.quick {

@@ -103,10 +103,98 @@ pub struct CoolingConfig {
     /// Relative failure-load window of one event of the sequentially linear solver.
     #[serde(default = "default_window")]
     pub window: f64,
+    /// "sequential" (event-driven linear, default) or "explicit" (damped dynamics).
+    #[serde(default = "default_solver")]
+    pub solver: String,
+    /// Explicit solver: time steps of the temperature ramp (doubling it halves the rate).
+    #[serde(default = "default_ramp_steps")]
+    pub ramp_steps: u64,
+    /// Explicit solver: element density, kg/m³ (only sets the time scale of a quasi-static run).
+    #[serde(default = "default_density")]
+    pub density_kg_m3: f64,
 }
 
 fn default_window() -> f64 {
     0.005
+}
+fn default_solver() -> String {
+    "sequential".into()
+}
+fn default_ramp_steps() -> u64 {
+    4000
+}
+fn default_density() -> f64 {
+    2500.0
+}
+
+/// Broken bonds (index, ΔT at the break, K) and the surviving-bond mask of one cooling.
+struct Damage {
+    broken: Vec<(usize, f64)>,
+    active: Vec<bool>,
+    solves_or_steps: usize,
+}
+
+impl CoolingConfig {
+    /// Cools `model` from the stress-free start to the end temperature with failure on.
+    fn cool(&self, model: &BondedModel, criterion: FailureCriterion) -> Result<Damage, ExpError> {
+        let delta_t = self.end_temperature_c - self.start_temperature_c;
+        if self.solver == "explicit" {
+            use dem_solve::{Damping, Equilibrium, ExplicitParams, ExplicitSim, Failure, TimeStep};
+            let density = vec![self.density_kg_m3; model.len()];
+            let params = ExplicitParams {
+                time_step: TimeStep::Auto { safety: 0.5 },
+                failure: Failure::Brittle {
+                    criterion,
+                    max_per_step: None,
+                },
+                ..Default::default()
+            };
+            let mut sim = ExplicitSim::new(model, &density, params)?;
+            // Local damping for the quasi-static ramp, and a weak viscous part that also
+            // stops fragments that break free (no force acts on them).
+            let omega = sim.critical_step().map_or(0.0, |c| c.omega_max);
+            sim.set_damping(Damping::Combined {
+                alpha: 0.7,
+                coefficient: 2e-3 * omega,
+            });
+            let dt = sim.time_step();
+            sim.set_temperature(dem_solve::CoolingSchedule {
+                start: self.start_temperature_c,
+                end: self.end_temperature_c,
+                rate: delta_t.abs() / (self.ramp_steps as f64 * dt),
+                reference: self.start_temperature_c,
+            })?;
+            let report = sim.run_schedule(&Equilibrium {
+                kinetic_ratio: 1e-8,
+                force_ratio: 1e-4,
+                max_steps: 50 * self.ramp_steps,
+            })?;
+            let broken = sim
+                .broken_bonds()
+                .iter()
+                .map(|b| (b.bond as usize, b.delta_t))
+                .collect();
+            return Ok(Damage {
+                broken,
+                active: sim.alive().to_vec(),
+                solves_or_steps: report.steps as usize,
+            });
+        }
+        let r = cool_sequentially(
+            model,
+            &CoolingParams {
+                delta_t,
+                criterion,
+                window: self.window,
+                ..Default::default()
+            },
+        )?;
+        Ok(Damage {
+            broken: r.broken.iter().map(|b| (b.bond, b.delta_t)).collect(),
+            active: r.active,
+            solves_or_steps: r.solves,
+        })
+    }
 }
 
 /// The tensile-strength calibration.
@@ -186,7 +274,7 @@ pub struct FractionCase {
     pub e_cracks_gpa: f64,
     /// ν after cooling.
     pub nu_cracks: f64,
-    /// Solves of the cooling.
+    /// Solves (sequential) or time steps (explicit) of the cooling.
     pub cooling_solves: usize,
     /// Wall time, s.
     pub wall_s: f64,
@@ -275,6 +363,23 @@ impl FractionExperiment {
             return Err(source.invalid(
                 "cooling.end_temperature_c",
                 "end temperature equals the start: nothing to cool",
+            ));
+        }
+        if !matches!(self.cooling.solver.as_str(), "sequential" | "explicit") {
+            return Err(source.invalid(
+                "cooling.solver",
+                format!(
+                    "unknown cooling solver \"{}\": use \"sequential\" or \"explicit\"",
+                    self.cooling.solver
+                ),
+            ));
+        }
+        if self.cooling.ramp_steps < 100
+            || !(self.cooling.density_kg_m3 > 0.0 && self.cooling.density_kg_m3.is_finite())
+        {
+            return Err(source.invalid(
+                "cooling.ramp_steps",
+                "the explicit ramp needs ≥ 100 steps and a density > 0",
             ));
         }
         if !(self.cooling.window >= 0.0 && self.cooling.window < 0.1) {
@@ -420,20 +525,12 @@ impl FractionExperiment {
                 } else {
                     Some(shell_stress(&model, &sample, delta_t, &self.test)?)
                 };
-                let cooling = cool_sequentially(
-                    &model,
-                    &CoolingParams {
-                        delta_t,
-                        criterion,
-                        window: self.cooling.window,
-                        ..Default::default()
-                    },
-                )?;
+                let cooling = self.cooling.cool(&model, criterion)?;
                 let mut broken_by_class = [0; 3];
                 let mut damage_history = vec![];
-                for b in &cooling.broken {
-                    broken_by_class[class[b.bond]] += 1;
-                    let t = self.cooling.start_temperature_c + b.delta_t;
+                for &(bond, dt) in &cooling.broken {
+                    broken_by_class[class[bond]] += 1;
+                    let t = self.cooling.start_temperature_c + dt;
                     match damage_history.last_mut() {
                         Some((tl, counts)) if *tl == t => *counts = broken_by_class,
                         _ => damage_history.push((t, broken_by_class)),
@@ -451,14 +548,14 @@ impl FractionExperiment {
                     onset_temperature_c: cooling
                         .broken
                         .first()
-                        .map(|b| self.cooling.start_temperature_c + b.delta_t),
+                        .map(|b| self.cooling.start_temperature_c + b.1),
                     damage_history,
                     shell_stress_mpa,
                     e_no_cracks_gpa: undamaged.young_modulus / 1e9,
                     nu_no_cracks: undamaged.poisson_ratio,
                     e_cracks_gpa: damaged.young_modulus / 1e9,
                     nu_cracks: damaged.poisson_ratio,
-                    cooling_solves: cooling.solves,
+                    cooling_solves: cooling.solves_or_steps,
                     wall_s: start.elapsed().as_secs_f64(),
                 })
             },

@@ -47,7 +47,13 @@ pub mod validation;
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// The experiment kinds an experiment file can name.
-pub const KINDS: [&str; 4] = ["calibration", "validation", "volume_fraction", "tensile"];
+pub const KINDS: [&str; 5] = [
+    "calibration",
+    "validation",
+    "volume_fraction",
+    "cooling",
+    "tensile",
+];
 
 /// What can go wrong in an experiment.
 #[derive(Debug, thiserror::Error)]

@@ -84,6 +84,7 @@ where
         .filter(|&k| options.shard.owns(k))
         .filter(|&k| !(options.resume && store.load::<R>(&id(&cases[k])).is_some()))
         .collect();
+    tracing::info!(what, cases = cases.len(), to_run = todo.len(), shard = %format!("{}/{}", options.shard.index + 1, options.shard.count), "sweep");
     let bar = options.progress(todo.len(), what);
     todo.par_iter().try_for_each(|&k| -> Result<(), ExpError> {
         let result = work(&cases[k])?;
