@@ -235,7 +235,7 @@ fn bounds_match_the_hashin_shtrikman_formulas() {
 
 #[test]
 fn every_command_has_help_with_an_example() {
-    for cmd in ["run", "merge", "bounds", "inverse"] {
+    for cmd in ["run", "merge", "sample", "bounds", "inverse", "bench"] {
         let out = dem_ok!(cmd, "--help");
         assert!(out.contains("Example: dem"), "{cmd}: {out}");
     }
@@ -314,4 +314,47 @@ fn the_cooling_config_runs_explicitly_in_quick_mode() {
         "cooling cracks the glass"
     );
     assert!(case["e_cracks_gpa"].as_f64().unwrap() < case["e_no_cracks_gpa"].as_f64().unwrap());
+}
+
+#[test]
+fn the_sample_config_builds_and_writes_a_sample() {
+    let d = Dir::new();
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/sample.toml");
+    let out = dem_ok!("run", config, "--out", path(&d.join("s")));
+    assert!(out.contains("sample:") && out.contains("cn 6.000"), "{out}");
+    for f in [
+        "elements.csv",
+        "bonds.csv",
+        "sample.vtp",
+        "summary.json",
+        "report.md",
+    ] {
+        assert!(d.join("s").join(f).is_file(), "{f} missing");
+    }
+    // A sample made elsewhere, read back from the CSV files just written.
+    let again = d.file(
+        "again.toml",
+        &format!(
+            "kind = \"sample\"\n[sample]\nelements_csv = \"{}\"\nbonds_csv = \"{}\"\n",
+            path(&d.join("s").join("elements.csv")),
+            path(&d.join("s").join("bonds.csv"))
+        ),
+    );
+    let out2 = dem_ok!("run", path(&again), "--out", path(&d.join("s2")));
+    assert!(out2.contains("cn 6.000"), "{out2}");
+    assert_eq!(
+        std::fs::read_to_string(d.join("s").join("bonds.csv")).unwrap(),
+        std::fs::read_to_string(d.join("s2").join("bonds.csv")).unwrap()
+    );
+    let broken = d.file("broken.csv", "id,x_m,y_m,z_m,phase\n0,0,0,0,0\n");
+    let bad = d.file(
+        "bad.toml",
+        &format!(
+            "kind = \"sample\"\n[sample]\nelements_csv = \"{}\"\nbonds_csv = \"{}\"\n",
+            path(&broken),
+            path(&d.join("s").join("bonds.csv"))
+        ),
+    );
+    let err = dem_err!("run", path(&bad), "--out", path(&d.join("s3")));
+    assert!(err.contains("radius_m"), "a missing column is named: {err}");
 }

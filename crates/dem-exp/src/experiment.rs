@@ -35,8 +35,32 @@ fn write_summary<C: Serialize, R: Serialize>(
     write_json(&options.out.join("summary.json"), &value)
 }
 
-/// Runs the experiment in `path` into `options.out`; returns a one-paragraph summary.
+/// Runs the experiment in `path` into `options.out`; returns a one-paragraph summary, which
+/// also opens the folder's `report.md` (followed by the list of files written).
 pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result<String, ExpError> {
+    let line = run_kind(path, options, law)?;
+    let mut files: Vec<String> = std::fs::read_dir(&options.out)
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n != "report.md" && !n.contains(".tmp."))
+                .collect()
+        })
+        .unwrap_or_default();
+    files.sort();
+    let list: String = files.iter().map(|f| format!("- `{f}`\n")).collect();
+    let report = format!(
+        "# {}\n\n{line}\n\nExperiment file: `{}`{}. Every figure with its unit, the resolved configuration and the wall time of each stage are in `summary.json`.\n\n## Files\n\n{list}",
+        path.file_name()
+            .map_or("experiment".into(), |n| n.to_string_lossy().into_owned()),
+        path.display(),
+        if options.quick { " (quick mode)" } else { "" }
+    );
+    write_atomic(&options.out.join("report.md"), report.as_bytes())?;
+    Ok(line)
+}
+
+fn run_kind(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result<String, ExpError> {
     let source = Source::read(path)?;
     let kind = experiment_kind(&source)?;
     tracing::info!(file = %path.display(), %kind, out = %options.out.display(), quick = options.quick, resume = options.resume, "running experiment");
@@ -111,6 +135,11 @@ pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result
                 out.unreachable_rows,
                 out.max_residual_pct
             ))
+        }
+        "sample" => {
+            let line = crate::tensile::sample_command(path, &options.out)?;
+            write_summary(options, path, &kind, &source.text, &line)?;
+            Ok(line)
         }
         "tensile" => {
             let mut exp: crate::tensile::TensileExperiment = source.parse()?;
