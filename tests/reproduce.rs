@@ -72,3 +72,42 @@ fn quick_reproduction_writes_every_promised_file() {
         drop_wall(&fig7)
     );
 }
+
+#[test]
+fn the_stability_matrix_conserves_energy_and_converges_everywhere() {
+    let d = Dir::new();
+    let cases = dem_exp::stability::stability(&d.join("stability"), 400, 500)
+        .expect("stability matrix runs");
+    assert_eq!(cases.len(), 14);
+    for c in &cases {
+        assert!(
+            c.explicit_error.is_none() && c.static_error.is_none(),
+            "{}: {:?} {:?}",
+            c.name,
+            c.explicit_error,
+            c.static_error
+        );
+        // Undamped Verlet at the automatic step: the energy is conserved (bounded oscillation).
+        assert!(
+            c.energy_drift.unwrap() < 1e-2,
+            "{}: drift {:?}",
+            c.name,
+            c.energy_drift
+        );
+        assert!(c.static_residual.unwrap() < 1e-9, "{}", c.name);
+        assert!(c.thermal_residual.is_none_or(|r| r < 1e-9), "{}", c.name);
+    }
+    // Dimensional consistency: E_M does not depend on the element size, and is linear in E_μ.
+    let e = |name: &str| {
+        cases
+            .iter()
+            .find(|c| c.name.starts_with(name))
+            .and_then(|c| c.young_modulus_gpa)
+            .unwrap()
+    };
+    let reference = e("reference");
+    assert!((e("elements of 1 µm") / reference - 1.0).abs() < 1e-6);
+    assert!((e("elements of 1 m") / reference - 1.0).abs() < 1e-6);
+    assert!((e("stiff beams") / reference - 1e4 / 600.0).abs() < 1e-5 * 1e4 / 600.0);
+    assert!(d.join("stability").join("stability.md").is_file());
+}

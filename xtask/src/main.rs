@@ -31,34 +31,53 @@ enum Command {
         #[arg(long)]
         progress: bool,
     },
+    /// The stability matrix (stiff and extreme cases, both solvers) into results/stability/.
+    Stability {
+        /// Elements per sample.
+        #[arg(long, default_value_t = 1500)]
+        elements: usize,
+        /// Explicit steps per case.
+        #[arg(long, default_value_t = 5000)]
+        steps: u64,
+    },
 }
 
 fn main() -> ExitCode {
-    let Command::Reproduce {
-        quick,
-        fresh,
-        out,
-        progress,
-    } = Cli::parse().command;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .expect("xtask lives in the workspace")
         .to_path_buf();
-    let out = out.unwrap_or_else(|| {
-        root.join(if quick {
-            "results/reproduce-quick"
-        } else {
-            "results/reproduce"
-        })
-    });
-    match dem_exp::reproduce::reproduce(&root.join("configs"), &out, quick, fresh, progress) {
-        Ok(stages) => {
-            for (s, t) in stages {
-                println!("{s}: {t:.1} s");
-            }
-            println!("wrote {}", out.join("REPORT.md").display());
-            ExitCode::SUCCESS
+    let result = match Cli::parse().command {
+        Command::Reproduce {
+            quick,
+            fresh,
+            out,
+            progress,
+        } => {
+            let out = out.unwrap_or_else(|| {
+                root.join(if quick {
+                    "results/reproduce-quick"
+                } else {
+                    "results/reproduce"
+                })
+            });
+            dem_exp::reproduce::reproduce(&root.join("configs"), &out, quick, fresh, progress).map(
+                |stages| {
+                    for (s, t) in stages {
+                        println!("{s}: {t:.1} s");
+                    }
+                    println!("wrote {}", out.join("REPORT.md").display());
+                },
+            )
         }
+        Command::Stability { elements, steps } => {
+            let out = root.join("results/stability");
+            dem_exp::stability::stability(&out, elements, steps)
+                .map(|_| println!("wrote {}", out.join("stability.md").display()))
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

@@ -39,6 +39,7 @@ pub mod plot;
 pub mod reproduce;
 pub mod run;
 pub mod samples;
+pub mod stability;
 pub mod store;
 pub mod tensile;
 pub mod validation;
