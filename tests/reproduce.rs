@@ -111,3 +111,31 @@ fn the_stability_matrix_conserves_energy_and_converges_everywhere() {
     assert!((e("stiff beams") / reference - 1e4 / 600.0).abs() < 1e-5 * 1e4 / 600.0);
     assert!(d.join("stability").join("stability.md").is_file());
 }
+
+#[test]
+fn accuracy_study_converges_to_the_exact_static_solution() {
+    let d = Dir::new();
+    let rows = dem_exp::accuracy::accuracy(&d.join("acc"), 400, &[200, 400], 1)
+        .expect("accuracy study runs");
+    let cg = |tol: &str| {
+        rows.iter()
+            .find(|r| r.family == "static-cg" && r.setting.starts_with(&format!("tolerance {tol}")))
+            .unwrap()
+    };
+    // CG against an independent exact solve (sparse Cholesky): tight tolerances reach it.
+    assert!(cg("1e-10").e_error < 1e-8 && cg("1e-10").nu_error < 1e-8);
+    assert!(cg("1e-12").e_error <= cg("1e-2").e_error);
+    // The explicit solver reaches the static answer up to its geometric nonlinearity at ε = 1e-4.
+    for r in rows.iter().filter(|r| r.family == "explicit") {
+        assert!(
+            r.e_error < 1e-3 && r.nu_error < 1e-2,
+            "{}: {} {}",
+            r.setting,
+            r.e_error,
+            r.nu_error
+        );
+    }
+    assert!(
+        d.join("acc").join("accuracy.md").is_file() && d.join("acc").join("accuracy.png").is_file()
+    );
+}

@@ -31,6 +31,22 @@ enum Command {
         #[arg(long)]
         progress: bool,
     },
+    /// Error against run time (static CG, explicit settings, element count) into results/accuracy/.
+    Accuracy {
+        /// Elements of the solver-settings sample.
+        #[arg(long, default_value_t = 5000)]
+        elements: usize,
+        /// Element counts of the discretisation study.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "1000,2000,5000,10000,20000,50000"
+        )]
+        sizes: Vec<usize>,
+        /// Samples per size.
+        #[arg(long, default_value_t = 3)]
+        samples: u64,
+    },
     /// The stability matrix (stiff and extreme cases, both solvers) into results/stability/.
     Stability {
         /// Elements per sample.
@@ -69,6 +85,15 @@ fn main() -> ExitCode {
                     println!("wrote {}", out.join("REPORT.md").display());
                 },
             )
+        }
+        Command::Accuracy {
+            elements,
+            sizes,
+            samples,
+        } => {
+            let out = root.join("results/accuracy");
+            dem_exp::accuracy::accuracy(&out, elements, &sizes, samples)
+                .map(|_| println!("wrote {}", out.join("accuracy.md").display()))
         }
         Command::Stability { elements, steps } => {
             let out = root.join("results/stability");

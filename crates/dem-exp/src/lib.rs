@@ -28,6 +28,7 @@
 
 use std::path::PathBuf;
 
+pub mod accuracy;
 pub mod bench;
 pub mod bounds;
 pub mod calibration;
