@@ -388,5 +388,25 @@ fn gather(out: &Path, quick: bool, stages: &[(&str, f64)]) -> Result<(), ExpErro
         "\nDamage by class, onset temperature and the pre-failure shell stresses of every sample are in `fig7/summary.json`; the damage history in `fig7/damage_history.csv`. Experimental points: {} (none are shipped; give a CSV in the config to show them).\n\n![Fig. 7](fig7.png)\n",
         f["experimental_points"]
     );
+    // The studies of `cargo xtask accuracy` and `cargo xtask stability`, when they were run.
+    for (study, command) in [
+        ("accuracy", "cargo xtask accuracy"),
+        ("stability", "cargo xtask stability"),
+    ] {
+        let file = out
+            .parent()
+            .map(|p| p.join(study).join(format!("{study}.md")));
+        match file.and_then(|f| std::fs::read_to_string(f).ok()) {
+            Some(text) => {
+                let _ = writeln!(md, "\n{}", text.replacen("# ", "## ", 1));
+            }
+            None => {
+                let _ = writeln!(
+                    md,
+                    "\n## {study}\n\nNot run yet: `{command}` writes it to `results/{study}/` and the next reproduction includes it here.\n"
+                );
+            }
+        }
+    }
     crate::store::write_atomic(&out.join("REPORT.md"), md.as_bytes())
 }
