@@ -21,6 +21,7 @@ use serde::Serialize;
 use crate::ExpError;
 use crate::config::SampleConfig;
 use crate::plot::{Chart, Mark, Series};
+use crate::run::mean_and_std;
 use crate::store::{write_atomic, write_json};
 
 /// One setting and what it achieved.
@@ -182,17 +183,10 @@ pub fn accuracy(
             es.push(r.young_modulus / 600e9);
             nus.push(r.poisson_ratio);
         }
-        let stats = |v: &[f64]| {
-            let mean = v.iter().sum::<f64>() / v.len() as f64;
-            let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>()
-                / (v.len().max(2) - 1) as f64)
-                .sqrt();
-            (mean, sd)
-        };
         by_size.push((
             n,
-            stats(&es),
-            stats(&nus),
+            mean_and_std(&es),
+            mean_and_std(&nus),
             t.elapsed().as_secs_f64() / samples as f64,
         ));
     }

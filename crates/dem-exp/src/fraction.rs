@@ -24,7 +24,7 @@ use crate::ExpError;
 use crate::bounds::{Isotropic, hashin_shtrikman};
 use crate::config::{MaterialConfig, SampleConfig, Source, TestConfig, check_cn};
 use crate::plot::{Chart, Mark, Series};
-use crate::run::{RunOptions, StageTime, Stopwatch, run_cases};
+use crate::run::{RunOptions, StageTime, Stopwatch, mean_and_std, run_cases};
 use crate::samples;
 use crate::store::{CaseStore, write_atomic};
 
@@ -580,16 +580,7 @@ impl FractionExperiment {
             if at.is_empty() {
                 continue;
             }
-            let stats = |v: Vec<f64>| {
-                let n = v.len() as f64;
-                let mean = v.iter().sum::<f64>() / n;
-                let var = if v.len() > 1 {
-                    v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
-                } else {
-                    0.0
-                };
-                (mean, var.sqrt())
-            };
+            let stats = |v: Vec<f64>| mean_and_std(&v);
             let (actual, _) = stats(at.iter().map(|c| c.fraction_actual).collect());
             let hs = hashin_shtrikman(mi, ii, actual);
             let (e0, s0) = stats(at.iter().map(|c| c.e_no_cracks_gpa).collect());

@@ -114,3 +114,15 @@ impl Stopwatch {
         }
     }
 }
+
+/// Mean and sample standard deviation (n − 1; 0 for a single value) of `values`.
+pub fn mean_and_std(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = if values.len() > 1 {
+        values.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (mean, var.sqrt())
+}

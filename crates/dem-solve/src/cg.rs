@@ -80,12 +80,6 @@ pub trait Preconditioner: Sync {
     fn apply(&self, r: &[f64], z: &mut [f64]);
 }
 
-impl Preconditioner for crate::direct::Cholesky {
-    fn apply(&self, r: &[f64], z: &mut [f64]) {
-        crate::direct::Cholesky::apply(self, r, z)
-    }
-}
-
 impl Preconditioner for BlockJacobi {
     fn apply(&self, r: &[f64], z: &mut [f64]) {
         z.par_chunks_mut(6).enumerate().for_each(|(i, zi)| {

@@ -1,12 +1,8 @@
-//! Sparse Cholesky (faer) of the free-DOF stiffness: a direct solver for many right-hand
-//! sides on one matrix, and a preconditioner for slowly changing ones.
+//! Sparse Cholesky (faer, AMD ordering) of the free-DOF stiffness: an exact second solver
+//! beside conjugate gradients, for checking it and for many right-hand sides on one matrix.
 //!
-//! The symbolic analysis (fill-reducing ordering, elimination tree) is done once per
-//! sparsity pattern and prescribed-DOF set; [`Cholesky::refactor`] refills the numeric factor
-//! for new values on the same pattern (a damaged sample whose broken bonds are zeroed keeps
-//! its pattern). Used as the preconditioner of conjugate gradients on a matrix that has lost
-//! a few bonds since the factorisation, it converges in a handful of iterations: that is
-//! what makes the sequentially linear cooling cheap.
+//! (Used as the preconditioner of the sequentially linear cooling it was measured 3.7×
+//! slower than block-Jacobi CG: every event breaks new bonds and the factor goes stale.)
 
 use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
@@ -18,10 +14,7 @@ use crate::sparse::BlockMatrix;
 
 /// A Cholesky factorisation of K_ff (the free-DOF block) of a [`BlockMatrix`].
 pub struct Cholesky {
-    /// Global DOF → row of K_ff, or `usize::MAX` for a prescribed DOF.
-    free_index: Vec<usize>,
     free_dofs: Vec<usize>,
-    symbolic: SymbolicLlt<usize>,
     factor: Llt<usize, f64>,
 }
 
@@ -64,28 +57,9 @@ impl Cholesky {
             })?;
         let symbolic = SymbolicLlt::try_new(matrix.symbolic(), Side::Lower)
             .map_err(|e| SolveError::InvalidSetup(format!("symbolic Cholesky failed: {e:?}")))?;
-        let factor = Llt::try_new_with_symbolic(symbolic.clone(), matrix.as_ref(), Side::Lower)
+        let factor = Llt::try_new_with_symbolic(symbolic, matrix.as_ref(), Side::Lower)
             .map_err(|_| SolveError::NotPositiveDefinite { iteration: 0 })?;
-        Ok(Self {
-            free_index,
-            free_dofs,
-            symbolic,
-            factor,
-        })
-    }
-
-    /// Refactors with the values of `a` (same pattern and prescribed DOFs as at creation).
-    pub fn refactor(&mut self, a: &BlockMatrix) -> Result<(), SolveError> {
-        let n = self.free_dofs.len();
-        let matrix =
-            SparseColMat::try_new_from_triplets(n, n, &lower_triplets(a, &self.free_index))
-                .map_err(|e| {
-                    SolveError::InvalidSetup(format!("cannot build the sparse matrix: {e:?}"))
-                })?;
-        self.factor =
-            Llt::try_new_with_symbolic(self.symbolic.clone(), matrix.as_ref(), Side::Lower)
-                .map_err(|_| SolveError::NotPositiveDefinite { iteration: 0 })?;
-        Ok(())
+        Ok(Self { free_dofs, factor })
     }
 
     /// z_f = K_ff⁻¹ r_f on the free DOFs; prescribed entries of `z` are set to zero.
