@@ -1,19 +1,22 @@
 //! Preconditioned conjugate gradients on a [`BlockMatrix`] with prescribed degrees of freedom.
 //!
 //! Prescribed DOFs are eliminated by masking: the iteration runs on the free DOFs of
-//! K_ff u_f = f_f − K_fp u_p, with the prescribed values held in `u` throughout. The
-//! preconditioner is block-Jacobi: the inverse of each element's 6×6 diagonal block (with its
-//! prescribed rows and columns replaced by the identity), which also removes the scale gap
-//! between translational (N/m) and rotational (N·m/rad) stiffness.
+//! K_ff u_f = f_f − K_fp u_p, with the prescribed values held in `u` throughout. Two
+//! preconditioners ([`Preconditioning`]): block-Jacobi, the inverse of each element's 6×6
+//! diagonal block (with its prescribed rows and columns replaced by the identity), which
+//! also removes the scale gap between translational (N/m) and rotational (N·m/rad)
+//! stiffness; and smoothed-aggregation multigrid ([`crate::amg`]) built on the same blocks.
 //!
 //! Convergence is measured as ‖r_f‖ / ‖f_f − K_fp u_p‖, the free-DOF residual relative to the
 //! effective load, so a warm start does not change what "converged" means; and, because
 //! that norm mixes forces with much smaller torques, also in the preconditioned (energy)
 //! norm √(rᵀM⁻¹r) against its value for the same load: both must meet the tolerance.
 
+use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::SolveError;
+use crate::amg::{Amg, AmgParams};
 use crate::par;
 use crate::sparse::{Block, BlockMatrix};
 
@@ -25,6 +28,51 @@ pub struct CgParams {
     pub tolerance: f64,
     /// Iteration cap; reaching it is an error, not a silent result.
     pub max_iterations: usize,
+    /// The preconditioner.
+    pub preconditioner: Preconditioning,
+}
+
+/// Which preconditioner a conjugate-gradient solve uses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Preconditioning {
+    /// Inverse 6×6 diagonal blocks: no setup, but iterations grow like N^{1/3}.
+    BlockJacobi,
+    /// Smoothed-aggregation multigrid ([`crate::amg`]): a setup of a few matrix products,
+    /// then an iteration count nearly independent of N.
+    Multigrid(AmgParams),
+    /// Multigrid from `min_elements` elements up, block-Jacobi below (where the setup
+    /// costs more than the iterations it saves).
+    Auto {
+        /// Smallest system that gets multigrid.
+        min_elements: usize,
+    },
+}
+
+impl Preconditioning {
+    /// The default: multigrid from 2000 elements up.
+    pub const AUTO: Self = Self::Auto { min_elements: 2000 };
+
+    /// Whether a system of `elements` elements gets multigrid.
+    pub fn uses_multigrid(&self, elements: usize) -> Option<AmgParams> {
+        match *self {
+            Self::BlockJacobi => None,
+            Self::Multigrid(p) => Some(p),
+            Self::Auto { min_elements } => (elements >= min_elements).then(AmgParams::default),
+        }
+    }
+
+    /// Builds the preconditioner for `a` with DOFs `fixed` prescribed.
+    pub fn build(
+        &self,
+        a: &BlockMatrix,
+        fixed: &[bool],
+        positions: &[DVec3],
+    ) -> Result<Box<dyn Preconditioner>, SolveError> {
+        Ok(match self.uses_multigrid(a.pattern().len()) {
+            Some(p) => Box::new(Amg::new(a, fixed, positions, &p)?),
+            None => Box::new(BlockJacobi::new(a, fixed)?),
+        })
+    }
 }
 
 impl Default for CgParams {
@@ -32,6 +80,7 @@ impl Default for CgParams {
         Self {
             tolerance: 1e-10,
             max_iterations: 50_000,
+            preconditioner: Preconditioning::AUTO,
         }
     }
 }
@@ -75,7 +124,7 @@ impl BlockJacobi {
 }
 
 /// Something that approximates K⁻¹ on the free DOFs.
-pub trait Preconditioner: Sync {
+pub trait Preconditioner: Sync + Send {
     /// z ≈ K⁻¹ r (prescribed entries of `z` are masked by the caller).
     fn apply(&self, r: &[f64], z: &mut [f64]);
 }
@@ -92,16 +141,24 @@ impl Preconditioner for BlockJacobi {
     }
 }
 
-/// Solves K u = f on the free DOFs with the block-Jacobi preconditioner; `u` holds the
-/// prescribed values on entry (and a warm start on the free DOFs) and the solution on exit.
+impl<P: Preconditioner + ?Sized> Preconditioner for Box<P> {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        (**self).apply(r, z)
+    }
+}
+
+/// Solves K u = f on the free DOFs with the preconditioner `params` names (`positions`, the
+/// element centres, give multigrid its rigid-body modes); `u` holds the prescribed values on
+/// entry (and a warm start on the free DOFs) and the solution on exit.
 pub fn solve(
     a: &BlockMatrix,
     fixed: &[bool],
+    positions: &[DVec3],
     f: &[f64],
     u: &mut [f64],
     params: &CgParams,
 ) -> Result<CgReport, SolveError> {
-    let precond = BlockJacobi::new(a, fixed)?;
+    let precond = params.preconditioner.build(a, fixed, positions)?;
     solve_with(a, fixed, f, u, params, &precond)
 }
 
@@ -239,7 +296,7 @@ pub fn relative_residual(a: &BlockMatrix, fixed: &[bool], f: &[f64], u: &[f64]) 
 
 /// Inverse of a 6×6 matrix by Gauss–Jordan elimination with partial pivoting; `None` when a
 /// pivot vanishes against the matrix's scale.
-fn invert6(m: &Block) -> Option<Block> {
+pub(crate) fn invert6(m: &Block) -> Option<Block> {
     let scale = m.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
     if scale == 0.0 || !scale.is_finite() {
         return None;

@@ -47,6 +47,7 @@
 //! assert!(result.poisson_ratio.abs() < 1e-9);
 //! ```
 
+pub mod amg;
 pub mod cg;
 pub mod direct;
 pub mod explicit;
@@ -56,7 +57,8 @@ pub mod sequential;
 pub mod sparse;
 mod tensile;
 
-pub use cg::{CgParams, CgReport};
+pub use amg::{Amg, AmgParams};
+pub use cg::{CgParams, CgReport, Preconditioning};
 pub use explicit::{
     Boundary, BrokenBond, ContactParams, CoolingSchedule, Damping, Energies, Equilibrium,
     ExplicitParams, ExplicitSim, ExplicitTensileResult, ExplicitTensileTest, Failure, Motion,

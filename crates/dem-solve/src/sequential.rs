@@ -23,6 +23,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::SolveError;
+use crate::amg::Amg;
 use crate::cg::{self, CgParams, CgReport};
 use crate::model::BondedModel;
 use crate::sparse::{BlockMatrix, BlockPattern};
@@ -107,7 +108,7 @@ pub fn free_thermal_response(
     cg: &CgParams,
 ) -> Result<CgReport, SolveError> {
     let fixed = free_supports(model, active);
-    let precond = cg::BlockJacobi::new(matrix, &fixed)?;
+    let precond = cg.preconditioner.build(matrix, &fixed, &model.positions)?;
     free_thermal_response_with(model, matrix, active, &fixed, delta_t, u, cg, &precond)
 }
 
@@ -223,6 +224,11 @@ pub struct CoolingParams {
     pub max_events: usize,
     /// Linear solver settings.
     pub cg: CgParams,
+    /// With multigrid: a solve that takes more CG iterations than this rebuilds the
+    /// hierarchy for the next event (the damaged matrix has drifted from the one it was
+    /// built for). 60 by default: a fresh hierarchy warm-starts in ~5–20 iterations, and a
+    /// rebuild costs about as much as 20–30 iterations.
+    pub rebuild_iterations: usize,
 }
 
 impl Default for CoolingParams {
@@ -233,6 +239,7 @@ impl Default for CoolingParams {
             criterion: FailureCriterion::MaxNormalStress,
             window: 0.005,
             max_events: 100_000,
+            rebuild_iterations: 60,
             cg: CgParams {
                 tolerance: 1e-6,
                 ..Default::default()
@@ -263,6 +270,8 @@ pub struct CoolingResult {
     pub solves: usize,
     /// CG iterations over all solves.
     pub iterations: usize,
+    /// Multigrid hierarchies built (0 with block-Jacobi).
+    pub multigrid_builds: usize,
     /// Largest failure ratio of the survivors at the final ΔT (≤ 1 up to round-off).
     pub final_max_ratio: f64,
     /// Wall time, s.
@@ -297,23 +306,53 @@ pub fn cool_sequentially(
     let mut broken = vec![];
     let mut lambda: f64 = 0.0;
     let (mut solves, mut iterations) = (0, 0);
+    let multigrid = params.cg.preconditioner.uses_multigrid(model.len());
+    let mut hierarchy: Option<Amg> = None;
+    let mut rebuilds = 0;
     loop {
-        // Block-Jacobi CG, warm-started from the previous event. (A Cholesky factor of an
-        // earlier state as the preconditioner was measured 3.7x slower here: each event
-        // breaks new bonds, so the factor goes stale within a few events and refactoring
-        // dominates.)
+        // CG warm-started from the previous event. With multigrid, the hierarchy of an
+        // earlier state keeps serving as the preconditioner (still symmetric positive
+        // definite on the current free DOFs, only less accurate as bonds break) until a
+        // solve needs more than `rebuild_iterations`; then it is rebuilt. (A Cholesky factor
+        // of an earlier state was measured 3.7x slower than block-Jacobi here: its
+        // refactoring is far dearer than a multigrid setup.)
         let fixed = free_supports(model, Some(&active));
-        let precond = cg::BlockJacobi::new(&matrix, &fixed)?;
-        let report = free_thermal_response_with(
-            model,
-            &matrix,
-            Some(&active),
-            &fixed,
-            sign,
-            &mut u,
-            &params.cg,
-            &precond,
-        )?;
+        let report = match multigrid {
+            Some(amg_params) => {
+                if hierarchy.is_none() {
+                    hierarchy = Some(Amg::new(&matrix, &fixed, &model.positions, &amg_params)?);
+                    rebuilds += 1;
+                }
+                let amg = hierarchy.as_ref().expect("built above");
+                let report = free_thermal_response_with(
+                    model,
+                    &matrix,
+                    Some(&active),
+                    &fixed,
+                    sign,
+                    &mut u,
+                    &params.cg,
+                    amg,
+                )?;
+                if report.iterations > params.rebuild_iterations {
+                    hierarchy = None;
+                }
+                report
+            }
+            None => {
+                let precond = cg::BlockJacobi::new(&matrix, &fixed)?;
+                free_thermal_response_with(
+                    model,
+                    &matrix,
+                    Some(&active),
+                    &fixed,
+                    sign,
+                    &mut u,
+                    &params.cg,
+                    &precond,
+                )?
+            }
+        };
         solves += 1;
         iterations += report.iterations;
         // Failure load of each surviving bond, in |ΔT|.
@@ -326,6 +365,7 @@ pub fn cool_sequentially(
                 broken,
                 solves,
                 iterations,
+                multigrid_builds: rebuilds,
                 final_max_ratio,
                 wall_seconds: start.elapsed().as_secs_f64(),
             });

@@ -215,7 +215,9 @@ impl TensileTest {
         k.refill(model, bond_active);
         let f = vec![0.0; 6 * n];
         let solve = match self.solver {
-            LinearSolver::ConjugateGradient => cg::solve(&k, &fixed, &f, &mut u, &self.cg)?,
+            LinearSolver::ConjugateGradient => {
+                cg::solve(&k, &fixed, &model.positions, &f, &mut u, &self.cg)?
+            }
             LinearSolver::Cholesky => {
                 crate::direct::Cholesky::new(&k, &fixed)?.solve(&k, &f, &mut u);
                 CgReport {

@@ -1,0 +1,1038 @@
+//! Smoothed-aggregation algebraic multigrid (SA-AMG) on 6×6 blocks, as a CG preconditioner.
+//!
+//! Block-Jacobi CG needs O(N^{1/3}) iterations on a 3-D beam lattice (~600 at 10k elements,
+//! ~1300 at 100k): every iteration moves information one bond further. A multigrid cycle
+//! removes the smooth error on coarse grids instead, so the iteration count stays nearly
+//! flat with N. The method is Vaněk, Mandel & Brezina (1996):
+//!
+//! - **Near-null space.** The rigid-body modes of an element set: translation t gives
+//!   (u, ω) = (t, 0); rotation θ about the aggregate centroid c gives
+//!   (u, ω) = (θ × (x − c), θ). Six per aggregate, so every coarse level keeps 6×6 blocks:
+//!   a coarse "node" is an aggregate with its six rigid modes.
+//! - **Aggregation.** The classic three passes on the block graph (strength: the Jacobi-
+//!   scaled block norm ‖D_i^{-1/2} A_ij D_j^{-1/2}‖_F ≥ θ·√(‖·‖_ii‖·‖_jj), θ = 0 by default,
+//!   since every bond carries load): seed aggregates from nodes whose neighbours are all
+//!   free, attach leftovers to a neighbouring aggregate, group the rest. Serial, in node
+//!   order: the hierarchy never depends on the thread count.
+//! - **Tentative prolongator.** Per aggregate, a thin QR (modified Gram–Schmidt) of its
+//!   rigid-mode rows B = Q R: T holds Q, the coarse near-null space is R. Columns that are
+//!   dependent (an aggregate with prescribed DOFs) are dropped to zero, and the zero rows
+//!   they leave in the coarse matrix get a unit diagonal so it stays non-singular.
+//! - **Smoothed prolongator** P = (I − ω/ρ · D⁻¹A) T with D the 6×6 block diagonal,
+//!   ω = 4/3 and ρ ≈ ρ(D⁻¹A) from power iterations; coarse matrix A_c = Pᵀ A P.
+//! - **Cycle.** A V-cycle with the same Chebyshev polynomial in D⁻¹A before and after the
+//!   coarse correction (symmetric, so CG may use it) and a dense Cholesky on the coarsest
+//!   level.
+//!
+//! Prescribed DOFs enter as identity rows and columns: the residual CG hands over is zero
+//! there, and the near-null space is zero there, so the cycle never moves them.
+//!
+//! Units: translations (m) and rotations (rad) have stiffnesses ~10⁸ apart; the block
+//! diagonal inverse and the scaled strength measure are invariant to that scaling, and the
+//! QR only has to span the rigid modes, which it does in any units.
+
+use std::sync::Mutex;
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::SolveError;
+use crate::cg::{Preconditioner, invert6};
+use crate::par;
+use crate::sparse::{Block, BlockMatrix};
+
+const ZERO: Block = [[0.0; 6]; 6];
+
+/// Settings of the multigrid hierarchy.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AmgParams {
+    /// Strength-of-connection threshold θ on the Jacobi-scaled block norms. 0 by default:
+    /// in a bond network every link carries load, and a broken bond is an exact zero block.
+    pub strength_threshold: f64,
+    /// Prolongator smoothing weight ω (times 1/ρ(D⁻¹A)). 4/3 is the classic choice that
+    /// minimises the energy of the smoothed basis for a spectrum in (0, ρ].
+    pub prolongator_weight: f64,
+    /// Degree of the Chebyshev smoother before and after each coarse correction. 2 costs
+    /// two matrix products per side; degree 3 was not faster overall on beam lattices.
+    pub smoother_degree: usize,
+    /// Stop coarsening at or below this many block rows and solve densely there. 150 rows
+    /// (900 DOFs) factor in about 0.1 s.
+    pub max_coarse_rows: usize,
+    /// Deepest hierarchy allowed.
+    pub max_levels: usize,
+}
+
+impl Default for AmgParams {
+    fn default() -> Self {
+        Self {
+            strength_threshold: 0.0,
+            prolongator_weight: 4.0 / 3.0,
+            smoother_degree: 2,
+            max_coarse_rows: 150,
+            max_levels: 12,
+        }
+    }
+}
+
+/// Block compressed sparse rows: `rows` × `cols` blocks of 6×6.
+#[derive(Clone, Debug, Default)]
+struct BlockCsr {
+    rows: usize,
+    cols: usize,
+    row_start: Vec<usize>,
+    col: Vec<u32>,
+    val: Vec<Block>,
+}
+
+fn mul_block(a: &Block, b: &Block) -> Block {
+    let mut c = ZERO;
+    for i in 0..6 {
+        for k in 0..6 {
+            let aik = a[i][k];
+            if aik != 0.0 {
+                for j in 0..6 {
+                    c[i][j] += aik * b[k][j];
+                }
+            }
+        }
+    }
+    c
+}
+
+fn add_block(a: &mut Block, b: &Block) {
+    for i in 0..6 {
+        for j in 0..6 {
+            a[i][j] += b[i][j];
+        }
+    }
+}
+
+fn transpose_block(a: &Block) -> Block {
+    let mut t = ZERO;
+    for i in 0..6 {
+        for j in 0..6 {
+            t[j][i] = a[i][j];
+        }
+    }
+    t
+}
+
+fn mul_block_vec(a: &Block, x: &[f64], acc: &mut [f64; 6]) {
+    for r in 0..6 {
+        let row = &a[r];
+        acc[r] += row[0] * x[0]
+            + row[1] * x[1]
+            + row[2] * x[2]
+            + row[3] * x[3]
+            + row[4] * x[4]
+            + row[5] * x[5];
+    }
+}
+
+impl BlockCsr {
+    fn from_rows(cols: usize, rows: Vec<(Vec<u32>, Vec<Block>)>) -> Self {
+        let mut row_start = Vec::with_capacity(rows.len() + 1);
+        row_start.push(0);
+        let nnz = rows.iter().map(|r| r.0.len()).sum();
+        let mut col = Vec::with_capacity(nnz);
+        let mut val = Vec::with_capacity(nnz);
+        let n = rows.len();
+        for (c, v) in rows {
+            col.extend_from_slice(&c);
+            val.extend_from_slice(&v);
+            row_start.push(col.len());
+        }
+        Self {
+            rows: n,
+            cols,
+            row_start,
+            col,
+            val,
+        }
+    }
+
+    fn row(&self, i: usize) -> (&[u32], &[Block]) {
+        let s = self.row_start[i]..self.row_start[i + 1];
+        (&self.col[s.clone()], &self.val[s])
+    }
+
+    /// y = A x, in parallel over block rows (each row summed in a fixed order).
+    fn multiply(&self, x: &[f64], y: &mut [f64]) {
+        y.par_chunks_mut(6).enumerate().for_each(|(i, yi)| {
+            let (cols, vals) = self.row(i);
+            let mut acc = [0.0; 6];
+            for (&j, a) in cols.iter().zip(vals) {
+                let j = j as usize;
+                mul_block_vec(a, &x[6 * j..6 * j + 6], &mut acc);
+            }
+            yi.copy_from_slice(&acc);
+        });
+    }
+
+    /// y += A x.
+    fn multiply_add(&self, x: &[f64], y: &mut [f64]) {
+        y.par_chunks_mut(6).enumerate().for_each(|(i, yi)| {
+            let (cols, vals) = self.row(i);
+            let mut acc = [0.0; 6];
+            for (&j, a) in cols.iter().zip(vals) {
+                let j = j as usize;
+                mul_block_vec(a, &x[6 * j..6 * j + 6], &mut acc);
+            }
+            for (y, a) in yi.iter_mut().zip(acc) {
+                *y += a;
+            }
+        });
+    }
+
+    fn transpose(&self) -> Self {
+        let mut count = vec![0usize; self.cols];
+        for &j in &self.col {
+            count[j as usize] += 1;
+        }
+        let mut row_start = vec![0usize; self.cols + 1];
+        for j in 0..self.cols {
+            row_start[j + 1] = row_start[j] + count[j];
+        }
+        let mut next = row_start.clone();
+        let mut col = vec![0u32; self.col.len()];
+        let mut val = vec![ZERO; self.col.len()];
+        // Rows in increasing order, so each transposed row comes out sorted.
+        for i in 0..self.rows {
+            let (cols, vals) = self.row(i);
+            for (&j, a) in cols.iter().zip(vals) {
+                let k = next[j as usize];
+                next[j as usize] += 1;
+                col[k] = i as u32;
+                val[k] = transpose_block(a);
+            }
+        }
+        Self {
+            rows: self.cols,
+            cols: self.rows,
+            row_start,
+            col,
+            val,
+        }
+    }
+
+    /// C = A B, rows in parallel. Each output block is summed in the order its products are
+    /// generated (A's row order, then B's), whatever the thread count; a per-worker marker
+    /// array maps columns to slots so no row sorts its products.
+    fn matmul(&self, b: &BlockCsr) -> BlockCsr {
+        debug_assert_eq!(self.cols, b.rows);
+        let rows: Vec<(Vec<u32>, Vec<Block>)> = (0..self.rows)
+            .into_par_iter()
+            .map_init(
+                || vec![u32::MAX; b.cols],
+                |slot, i| {
+                    let (acols, avals) = self.row(i);
+                    let mut cols: Vec<u32> = vec![];
+                    let mut vals: Vec<Block> = vec![];
+                    for (&k, a) in acols.iter().zip(avals) {
+                        let (bcols, bvals) = b.row(k as usize);
+                        for (&j, bb) in bcols.iter().zip(bvals) {
+                            let product = mul_block(a, bb);
+                            match slot[j as usize] {
+                                u32::MAX => {
+                                    slot[j as usize] = cols.len() as u32;
+                                    cols.push(j);
+                                    vals.push(product);
+                                }
+                                s => add_block(&mut vals[s as usize], &product),
+                            }
+                        }
+                    }
+                    for &j in &cols {
+                        slot[j as usize] = u32::MAX;
+                    }
+                    let mut order: Vec<usize> = (0..cols.len()).collect();
+                    order.sort_unstable_by_key(|&k| cols[k]);
+                    (
+                        order.iter().map(|&k| cols[k]).collect(),
+                        order.iter().map(|&k| vals[k]).collect(),
+                    )
+                },
+            )
+            .collect();
+        BlockCsr::from_rows(b.cols, rows)
+    }
+
+    fn diagonal(&self, i: usize) -> Block {
+        let (cols, vals) = self.row(i);
+        cols.binary_search(&(i as u32)).map_or(ZERO, |k| vals[k])
+    }
+}
+
+/// One level of the hierarchy: its matrix, smoother data and the prolongator to it from the
+/// next coarser level.
+struct Level {
+    a: BlockCsr,
+    /// Inverse 6×6 diagonal blocks.
+    diagonal_inverse: Vec<Block>,
+    /// Estimate of ρ(D⁻¹A).
+    spectral_radius: f64,
+    /// Fine × coarse prolongator, and its transpose (the restriction).
+    p: BlockCsr,
+    r: BlockCsr,
+}
+
+/// Work vectors of one level, reused by every cycle.
+#[derive(Default)]
+struct Scratch {
+    x: Vec<f64>,
+    b: Vec<f64>,
+    r: Vec<f64>,
+    d: Vec<f64>,
+    ad: Vec<f64>,
+}
+
+/// A smoothed-aggregation multigrid hierarchy: build once per matrix, apply once per CG
+/// iteration.
+pub struct Amg {
+    levels: Vec<Level>,
+    coarse: DenseCholesky,
+    degree: usize,
+    scratch: Mutex<Vec<Scratch>>,
+}
+
+/// Summary of a hierarchy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AmgReport {
+    /// Block rows per level, finest first (the last is solved densely).
+    pub rows: Vec<usize>,
+    /// Stored blocks per level.
+    pub blocks: Vec<usize>,
+}
+
+impl Amg {
+    /// Builds the hierarchy for `a` with the DOFs `fixed` prescribed; `positions` are the
+    /// element centres (for the rotation modes).
+    pub fn new(
+        a: &BlockMatrix,
+        fixed: &[bool],
+        positions: &[DVec3],
+        params: &AmgParams,
+    ) -> Result<Self, SolveError> {
+        let n = a.pattern().len();
+        assert_eq!(fixed.len(), 6 * n, "one flag per DOF");
+        assert_eq!(positions.len(), n, "one position per element");
+        // The fine matrix with prescribed rows and columns replaced by the identity.
+        let mut rows: Vec<(Vec<u32>, Vec<Block>)> = vec![(vec![], vec![]); n];
+        a.for_each_block(|i, j, block| {
+            let mut b = *block;
+            for r in 0..6 {
+                for c in 0..6 {
+                    if fixed[6 * i + r] || fixed[6 * j + c] {
+                        b[r][c] = if i == j && r == c { 1.0 } else { 0.0 };
+                    }
+                }
+            }
+            rows[i].0.push(j as u32);
+            rows[i].1.push(b);
+        });
+        let mut matrix = BlockCsr::from_rows(n, rows);
+        // Rigid-body modes per element, in the global frame; the aggregation recentres them.
+        let mut modes: Vec<Block> = (0..n)
+            .map(|e| {
+                let mut b = ZERO;
+                for d in 0..6 {
+                    if !fixed[6 * e + d] {
+                        b[d][d] = 1.0;
+                    }
+                }
+                b
+            })
+            .collect();
+        let mut centres: Vec<DVec3> = positions.to_vec();
+        let mut first = true;
+
+        let mut levels = vec![];
+        loop {
+            let dinv = block_diagonal_inverse(&matrix)?;
+            let rho = spectral_radius(&matrix, &dinv);
+            let coarsen =
+                matrix.rows > params.max_coarse_rows && levels.len() + 1 < params.max_levels;
+            let aggregates = if coarsen {
+                let agg = aggregate(&matrix, params.strength_threshold);
+                let count = agg
+                    .iter()
+                    .filter(|a| **a != u32::MAX)
+                    .map(|&a| a as usize + 1)
+                    .max()
+                    .unwrap_or(0);
+                // Coarsening that does not shrink the problem is no use: solve here.
+                (count > 0 && 2 * count <= matrix.rows).then_some((agg, count))
+            } else {
+                None
+            };
+            let Some((aggregate, count)) = aggregates else {
+                let coarse = dense_cholesky(&matrix)?;
+                levels.push(Level {
+                    a: matrix,
+                    diagonal_inverse: dinv,
+                    spectral_radius: rho,
+                    p: BlockCsr::default(),
+                    r: BlockCsr::default(),
+                });
+                let scratch = levels
+                    .iter()
+                    .map(|l| {
+                        let m = 6 * l.a.rows;
+                        Scratch {
+                            x: vec![0.0; m],
+                            b: vec![0.0; m],
+                            r: vec![0.0; m],
+                            d: vec![0.0; m],
+                            ad: vec![0.0; m],
+                        }
+                    })
+                    .collect();
+                return Ok(Self {
+                    levels,
+                    coarse,
+                    degree: params.smoother_degree.max(1),
+                    scratch: Mutex::new(scratch),
+                });
+            };
+            let (tentative, coarse_modes, coarse_centres) =
+                tentative_prolongator(&aggregate, count, &modes, &centres, first);
+            first = false;
+            // P = T − (ω/ρ) D⁻¹ A T.
+            let at = matrix.matmul(&tentative);
+            let weight = params.prolongator_weight / rho;
+            let p_rows: Vec<(Vec<u32>, Vec<Block>)> = (0..matrix.rows)
+                .into_par_iter()
+                .map(|i| {
+                    let (acols, avals) = at.row(i);
+                    let (tcols, tvals) = tentative.row(i);
+                    let mut cols: Vec<u32> = acols.to_vec();
+                    let mut vals: Vec<Block> = avals
+                        .iter()
+                        .map(|v| {
+                            let mut s = mul_block(&dinv[i], v);
+                            s.iter_mut().flatten().for_each(|x| *x *= -weight);
+                            s
+                        })
+                        .collect();
+                    for (&j, t) in tcols.iter().zip(tvals) {
+                        match cols.binary_search(&j) {
+                            Ok(k) => add_block(&mut vals[k], t),
+                            Err(k) => {
+                                cols.insert(k, j);
+                                vals.insert(k, *t);
+                            }
+                        }
+                    }
+                    (cols, vals)
+                })
+                .collect();
+            let p = BlockCsr::from_rows(count, p_rows);
+            let r = p.transpose();
+            let mut coarse = r.matmul(&matrix.matmul(&p));
+            // Dropped modes leave empty rows: give them a unit diagonal (decoupled DOFs).
+            for i in 0..coarse.rows {
+                let k = coarse.row_start[i]
+                    + coarse
+                        .row(i)
+                        .0
+                        .binary_search(&(i as u32))
+                        .expect("aggregates couple to themselves");
+                let block = &mut coarse.val[k];
+                for d in 0..6 {
+                    let empty = (0..6).all(|c| block[d][c] == 0.0 && block[c][d] == 0.0);
+                    if empty {
+                        block[d][d] = 1.0;
+                    }
+                }
+            }
+            levels.push(Level {
+                a: std::mem::replace(&mut matrix, coarse),
+                diagonal_inverse: dinv,
+                spectral_radius: rho,
+                p,
+                r,
+            });
+            modes = coarse_modes;
+            centres = coarse_centres;
+        }
+    }
+
+    /// Sizes of the hierarchy.
+    pub fn report(&self) -> AmgReport {
+        AmgReport {
+            rows: self.levels.iter().map(|l| l.a.rows).collect(),
+            blocks: self.levels.iter().map(|l| l.a.col.len()).collect(),
+        }
+    }
+
+    fn cycle(&self, level: usize, scratch: &mut [Scratch]) {
+        let (this, rest) = scratch.split_first_mut().expect("one scratch per level");
+        let l = &self.levels[level];
+        if level + 1 == self.levels.len() {
+            this.x.copy_from_slice(&this.b);
+            self.coarse.solve_in_place(&mut this.x);
+            return;
+        }
+        this.x.fill(0.0);
+        chebyshev(l, self.degree, this, true);
+        // Restrict the residual.
+        l.a.multiply(&this.x, &mut this.r);
+        this.r
+            .par_iter_mut()
+            .zip(this.b.par_iter())
+            .for_each(|(r, b)| *r = b - *r);
+        let next = &mut rest[0];
+        l.r.multiply(&this.r, &mut next.b);
+        self.cycle(level + 1, rest);
+        l.p.multiply_add(&rest[0].x, &mut this.x);
+        chebyshev(l, self.degree, this, false);
+    }
+}
+
+impl Preconditioner for Amg {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        let mut scratch = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        scratch[0].b.copy_from_slice(r);
+        self.cycle(0, &mut scratch);
+        z.copy_from_slice(&scratch[0].x);
+    }
+}
+
+/// `degree` steps of Chebyshev iteration on A x = b, preconditioned by D⁻¹, for the
+/// eigenvalues of D⁻¹A in [ρ/30, 1.1ρ] (the upper end is over-estimated on purpose: power
+/// iterations approach ρ from below). `from_zero` skips the first residual.
+fn chebyshev(l: &Level, degree: usize, s: &mut Scratch, from_zero: bool) {
+    let upper = 1.1 * l.spectral_radius;
+    let lower = upper / 30.0;
+    let theta = 0.5 * (upper + lower);
+    let delta = 0.5 * (upper - lower);
+    let sigma = theta / delta;
+    let mut rho_old = 1.0 / sigma;
+    if from_zero {
+        s.r.copy_from_slice(&s.b);
+    } else {
+        l.a.multiply(&s.x, &mut s.r);
+        s.r.par_iter_mut()
+            .zip(s.b.par_iter())
+            .for_each(|(r, b)| *r = b - *r);
+    }
+    apply_block_diagonal(&l.diagonal_inverse, &s.r, &mut s.d, 1.0 / theta, 0.0);
+    for k in 0..degree {
+        s.x.par_iter_mut()
+            .zip(s.d.par_iter())
+            .for_each(|(x, d)| *x += d);
+        if k + 1 == degree {
+            break;
+        }
+        l.a.multiply(&s.d, &mut s.ad);
+        s.r.par_iter_mut()
+            .zip(s.ad.par_iter())
+            .for_each(|(r, ad)| *r -= ad);
+        let rho_new = 1.0 / (2.0 * sigma - rho_old);
+        apply_block_diagonal(
+            &l.diagonal_inverse,
+            &s.r,
+            &mut s.d,
+            2.0 * rho_new / delta,
+            rho_new * rho_old,
+        );
+        rho_old = rho_new;
+    }
+}
+
+/// d ← a·D⁻¹r + c·d.
+fn apply_block_diagonal(dinv: &[Block], r: &[f64], d: &mut [f64], a: f64, c: f64) {
+    d.par_chunks_mut(6).enumerate().for_each(|(i, di)| {
+        let mut acc = [0.0; 6];
+        mul_block_vec(&dinv[i], &r[6 * i..6 * i + 6], &mut acc);
+        for (d, v) in di.iter_mut().zip(acc) {
+            *d = a * v + c * *d;
+        }
+    });
+}
+
+fn block_diagonal_inverse(a: &BlockCsr) -> Result<Vec<Block>, SolveError> {
+    (0..a.rows)
+        .into_par_iter()
+        .map(|i| invert6(&a.diagonal(i)).ok_or(SolveError::SingularElement { element: i }))
+        .collect()
+}
+
+/// ρ(D⁻¹A) by power iteration from a fixed vector (deterministic). D⁻¹A is similar to the
+/// symmetric D^{-1/2} A D^{-1/2}, so its eigenvalues are real and positive; 20 steps get
+/// within a few per cent, which the 1.1 margin of the smoother and the 4/3 weight absorb.
+fn spectral_radius(a: &BlockCsr, dinv: &[Block]) -> f64 {
+    let m = 6 * a.rows;
+    let mut x: Vec<f64> = (0..m)
+        .map(|i| 1.0 + 0.5 * ((i as f64) * 0.618_033_988_749_895).fract())
+        .collect();
+    let mut y = vec![0.0; m];
+    let mut z = vec![0.0; m];
+    let mut rho = 1.0;
+    for _ in 0..20 {
+        let norm = par::dot(&x, &x).sqrt();
+        if norm == 0.0 {
+            break;
+        }
+        x.par_iter_mut().for_each(|v| *v /= norm);
+        a.multiply(&x, &mut y);
+        apply_block_diagonal(dinv, &y, &mut z, 1.0, 0.0);
+        // Rayleigh quotient in the A-inner product is ≤ ρ; the norm ratio converges too.
+        rho = par::dot(&z, &z).sqrt();
+        std::mem::swap(&mut x, &mut z);
+    }
+    rho
+}
+
+/// Node → aggregate (u32::MAX for nodes with nothing free: they need no coarse correction).
+fn aggregate(a: &BlockCsr, theta: f64) -> Vec<u32> {
+    let n = a.rows;
+    // Point-diagonal scaling makes the block norms unit-free.
+    let scale: Vec<[f64; 6]> = (0..n)
+        .map(|i| {
+            let d = a.diagonal(i);
+            std::array::from_fn(|k| 1.0 / d[k][k].abs().sqrt().max(f64::MIN_POSITIVE))
+        })
+        .collect();
+    let scaled_norm = |i: usize, j: usize, b: &Block| -> f64 {
+        let mut s = 0.0;
+        for r in 0..6 {
+            for c in 0..6 {
+                let v = b[r][c] * scale[i][r] * scale[j][c];
+                s += v * v;
+            }
+        }
+        s.sqrt()
+    };
+    let self_norm: Vec<f64> = (0..n).map(|i| scaled_norm(i, i, &a.diagonal(i))).collect();
+    // A node whose every DOF is prescribed has an identity diagonal and no couplings.
+    let decoupled: Vec<bool> = (0..n)
+        .map(|i| {
+            let (cols, vals) = a.row(i);
+            let d = a.diagonal(i);
+            let identity =
+                (0..6).all(|r| (0..6).all(|c| d[r][c] == if r == c { 1.0 } else { 0.0 }));
+            identity
+                && cols
+                    .iter()
+                    .zip(vals)
+                    .all(|(&j, v)| j as usize == i || v.iter().flatten().all(|x| *x == 0.0))
+        })
+        .collect();
+    let strong: Vec<Vec<u32>> = (0..n)
+        .map(|i| {
+            let (cols, vals) = a.row(i);
+            cols.iter()
+                .zip(vals)
+                .filter(|&(&j, v)| {
+                    let j = j as usize;
+                    if j == i || decoupled[j] {
+                        return false;
+                    }
+                    let s = scaled_norm(i, j, v);
+                    s > 0.0 && s >= theta * (self_norm[i] * self_norm[j]).sqrt()
+                })
+                .map(|(&j, _)| j)
+                .collect()
+        })
+        .collect();
+    const NONE: u32 = u32::MAX;
+    let mut agg = vec![NONE; n];
+    let mut count = 0u32;
+    // Pass 1: seeds whose strong neighbourhood is entirely unaggregated.
+    for i in 0..n {
+        if decoupled[i] || agg[i] != NONE {
+            continue;
+        }
+        if strong[i].iter().all(|&j| agg[j as usize] == NONE) {
+            agg[i] = count;
+            for &j in &strong[i] {
+                agg[j as usize] = count;
+            }
+            count += 1;
+        }
+    }
+    // Pass 2: join the aggregate of the strongest aggregated neighbour (from pass 1 only).
+    let pass1 = agg.clone();
+    for i in 0..n {
+        if decoupled[i] || pass1[i] != NONE {
+            continue;
+        }
+        let (cols, vals) = a.row(i);
+        let best = cols
+            .iter()
+            .zip(vals)
+            .filter(|&(&j, _)| j as usize != i && pass1[j as usize] != NONE)
+            .map(|(&j, v)| (scaled_norm(i, j as usize, v), j))
+            .filter(|(s, _)| *s > 0.0)
+            .max_by(|x, y| x.0.total_cmp(&y.0).then(y.1.cmp(&x.1)));
+        if let Some((_, j)) = best {
+            agg[i] = pass1[j as usize];
+        }
+    }
+    // Pass 3: whatever is left groups with its unaggregated neighbours.
+    for i in 0..n {
+        if decoupled[i] || agg[i] != NONE {
+            continue;
+        }
+        agg[i] = count;
+        for &j in &strong[i] {
+            if agg[j as usize] == NONE {
+                agg[j as usize] = count;
+            }
+        }
+        count += 1;
+    }
+    agg
+}
+
+/// T and the coarse near-null space from a QR of each aggregate's rigid-mode rows.
+///
+/// On the finest level (`fine`), `modes` holds only the DOF mask (identity on free DOFs) and
+/// the rotation columns are built here about each aggregate's centroid; coarse levels carry
+/// the R factors of the level above.
+fn tentative_prolongator(
+    agg: &[u32],
+    count: usize,
+    modes: &[Block],
+    centres: &[DVec3],
+    fine: bool,
+) -> (BlockCsr, Vec<Block>, Vec<DVec3>) {
+    let mut members: Vec<Vec<usize>> = vec![vec![]; count];
+    for (i, &a) in agg.iter().enumerate() {
+        if a != u32::MAX {
+            members[a as usize].push(i);
+        }
+    }
+    let results: Vec<(Vec<Block>, Block, DVec3)> = members
+        .par_iter()
+        .map(|m| {
+            let c = m.iter().map(|&i| centres[i]).sum::<DVec3>() / m.len() as f64;
+            // B rows of this aggregate: 6 per member.
+            let mut b: Vec<Block> = m
+                .iter()
+                .map(|&i| {
+                    if fine {
+                        let mask = modes[i];
+                        let d = centres[i] - c;
+                        // Columns: tx, ty, tz, θx, θy, θz. u = θ × d ⇒ ∂u/∂θ = −[d]×.
+                        let mut blk = ZERO;
+                        for k in 0..3 {
+                            blk[k][k] = 1.0;
+                            blk[3 + k][3 + k] = 1.0;
+                        }
+                        let skew = [[0.0, d.z, -d.y], [-d.z, 0.0, d.x], [d.y, -d.x, 0.0]];
+                        for r in 0..3 {
+                            for k in 0..3 {
+                                blk[r][3 + k] = skew[r][k];
+                            }
+                        }
+                        for (r, row) in blk.iter_mut().enumerate() {
+                            if mask[r][r] == 0.0 {
+                                *row = [0.0; 6];
+                            }
+                        }
+                        blk
+                    } else {
+                        modes[i]
+                    }
+                })
+                .collect();
+            // Modified Gram–Schmidt over the 6 columns of the stacked rows.
+            let mut r = ZERO;
+            let column_norm = |b: &[Block], k: usize| -> f64 {
+                b.iter()
+                    .map(|blk| (0..6).map(|row| blk[row][k] * blk[row][k]).sum::<f64>())
+                    .sum::<f64>()
+                    .sqrt()
+            };
+            let original: [f64; 6] = std::array::from_fn(|k| column_norm(&b, k));
+            for k in 0..6 {
+                for j in 0..k {
+                    let dot: f64 = b
+                        .iter()
+                        .map(|blk| (0..6).map(|row| blk[row][j] * blk[row][k]).sum::<f64>())
+                        .sum();
+                    r[j][k] = dot;
+                    for blk in b.iter_mut() {
+                        for row in blk.iter_mut() {
+                            row[k] -= dot * row[j];
+                        }
+                    }
+                }
+                let norm = column_norm(&b, k);
+                if norm <= 1e-10 * original[k] || norm == 0.0 {
+                    r[k][k] = 0.0;
+                    for blk in b.iter_mut() {
+                        for row in blk.iter_mut() {
+                            row[k] = 0.0;
+                        }
+                    }
+                } else {
+                    r[k][k] = norm;
+                    for blk in b.iter_mut() {
+                        for row in blk.iter_mut() {
+                            row[k] /= norm;
+                        }
+                    }
+                }
+            }
+            (b, r, c)
+        })
+        .collect();
+    let n = agg.len();
+    let mut rows: Vec<(Vec<u32>, Vec<Block>)> = vec![(vec![], vec![]); n];
+    let mut coarse_modes = Vec::with_capacity(count);
+    let mut coarse_centres = Vec::with_capacity(count);
+    for (a, (q, r, c)) in results.into_iter().enumerate() {
+        for (&i, blk) in members[a].iter().zip(q) {
+            rows[i] = (vec![a as u32], vec![blk]);
+        }
+        coarse_modes.push(r);
+        coarse_centres.push(c);
+    }
+    (
+        BlockCsr::from_rows(count, rows),
+        coarse_modes,
+        coarse_centres,
+    )
+}
+
+/// A dense Cholesky factor L (row-major lower triangle) of the coarsest level, written out
+/// rather than taken from faer: faer's dense kernels split work by the global thread count,
+/// which would make the last bits of the solution depend on it. The coarsest level has at
+/// most a few hundred block rows, so the O(n³/3) factorisation costs milliseconds.
+struct DenseCholesky {
+    n: usize,
+    l: Vec<f64>,
+}
+
+impl DenseCholesky {
+    fn solve_in_place(&self, x: &mut [f64]) {
+        let (n, l) = (self.n, &self.l);
+        for i in 0..n {
+            let row = &l[i * n..i * n + i];
+            let s: f64 = row.iter().zip(&x[..i]).map(|(a, b)| a * b).sum();
+            x[i] = (x[i] - s) / l[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let mut s = x[i];
+            for k in i + 1..n {
+                s -= l[k * n + i] * x[k];
+            }
+            x[i] = s / l[i * n + i];
+        }
+    }
+}
+
+fn dense_cholesky(a: &BlockCsr) -> Result<DenseCholesky, SolveError> {
+    let n = 6 * a.rows;
+    let mut l = vec![0.0; n * n];
+    for i in 0..a.rows {
+        let (cols, vals) = a.row(i);
+        for (&j, v) in cols.iter().zip(vals) {
+            for r in 0..6 {
+                for c in 0..6 {
+                    l[(6 * i + r) * n + 6 * j as usize + c] = v[r][c];
+                }
+            }
+        }
+    }
+    // Row-oriented (Cholesky–Banachiewicz): row i of L from rows 0..i.
+    for i in 0..n {
+        for j in 0..=i {
+            let (ri, rj) = (i * n, j * n);
+            let s: f64 = (0..j).map(|k| l[ri + k] * l[rj + k]).sum();
+            let v = l[ri + j] - s;
+            if i == j {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(SolveError::InvalidSetup(format!(
+                        "the coarsest multigrid level ({n} DOFs) is not positive definite (pivot {i})"
+                    )));
+                }
+                l[ri + i] = v.sqrt();
+            } else {
+                l[ri + j] = v / l[rj + j];
+            }
+        }
+        l[i * n + i + 1..(i + 1) * n].fill(0.0);
+    }
+    Ok(DenseCholesky { n, l })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cg::{self, CgParams, Preconditioning};
+    use crate::direct::Cholesky;
+    use crate::model::{BondedModel, InterfaceRule};
+    use dem_beam::BeamMaterial;
+    use dem_domain::{BondingParams, PackingParams, bond_to_coordination, pack};
+
+    /// A random packing of `n` elements at cn 6.5, bottom face (z min) clamped, pulled
+    /// by a body load; `broken` bonds removed (every k-th one).
+    fn problem(
+        n: usize,
+        break_every: Option<usize>,
+    ) -> (BondedModel, BlockMatrix, Vec<bool>, Vec<f64>) {
+        let mut s = pack(&PackingParams {
+            n_elements: n,
+            seed: 7,
+            mean_radius_m: 5e-5,
+            ..Default::default()
+        })
+        .unwrap();
+        bond_to_coordination(
+            &mut s,
+            &BondingParams {
+                target_cn: 6.5,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let m = BeamMaterial::elastic(600e9, 0.5);
+        let model = BondedModel::from_sample(&s, &[m], InterfaceRule::Series).unwrap();
+        let active: Vec<bool> = (0..model.ends.len())
+            .map(|b| break_every.is_none_or(|k| b % k != 0))
+            .collect();
+        let mut k = BlockMatrix::zeros(crate::sparse::BlockPattern::new(model.len(), &model.ends));
+        k.refill(&model, Some(&active));
+        // Clamp the bottom layer, and every element no longer tied to it.
+        let zmin = model
+            .positions
+            .iter()
+            .map(|p| p.z)
+            .fold(f64::INFINITY, f64::min);
+        let (component, count) = model.active_components(Some(&active));
+        let mut anchored = vec![false; count];
+        let mut fixed = vec![false; 6 * model.len()];
+        for (e, p) in model.positions.iter().enumerate() {
+            if p.z < zmin + 1.5e-4 {
+                fixed[6 * e..6 * e + 6].fill(true);
+                anchored[component[e] as usize] = true;
+            }
+        }
+        for e in 0..model.len() {
+            if !anchored[component[e] as usize] {
+                fixed[6 * e..6 * e + 6].fill(true);
+            }
+        }
+        let f: Vec<f64> = (0..6 * model.len())
+            .map(|d| {
+                if fixed[d] {
+                    0.0
+                } else {
+                    ((d as f64) * 0.731).sin() * if d % 6 < 3 { 1.0 } else { 1e-4 }
+                }
+            })
+            .collect();
+        (model, k, fixed, f)
+    }
+
+    fn dot(a: &[f64], b: &[f64]) -> f64 {
+        a.iter().zip(b).map(|(x, y)| x * y).sum()
+    }
+
+    #[test]
+    fn cycle_is_symmetric_and_positive_on_the_free_dofs() {
+        let (model, k, fixed, _) = problem(3000, None);
+        let amg = Amg::new(&k, &fixed, &model.positions, &AmgParams::default()).unwrap();
+        assert!(
+            amg.report().rows.len() >= 2,
+            "a real hierarchy: {:?}",
+            amg.report()
+        );
+        let vector = |seed: f64| -> Vec<f64> {
+            (0..fixed.len())
+                .map(|d| {
+                    if fixed[d] {
+                        0.0
+                    } else {
+                        ((d as f64) * seed).sin()
+                    }
+                })
+                .collect()
+        };
+        let (x, y) = (vector(0.37), vector(1.91));
+        let (mut mx, mut my) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        amg.apply(&x, &mut mx);
+        amg.apply(&y, &mut my);
+        let (xmy, ymx) = (dot(&x, &my), dot(&y, &mx));
+        let scale = dot(&x, &mx).sqrt() * dot(&y, &my).sqrt();
+        assert!(
+            (xmy - ymx).abs() < 1e-10 * scale,
+            "xᵀMy {xmy} vs yᵀMx {ymx}"
+        );
+        assert!(dot(&x, &mx) > 0.0 && dot(&y, &my) > 0.0);
+        // Prescribed DOFs stay untouched.
+        assert!(mx.iter().zip(&fixed).all(|(v, &f)| !f || *v == 0.0));
+    }
+
+    #[test]
+    fn multigrid_cg_matches_the_direct_solver_and_needs_few_iterations() {
+        for break_every in [None, Some(7)] {
+            let (model, k, fixed, f) = problem(3000, break_every);
+            let exact = {
+                let mut u = vec![0.0; f.len()];
+                Cholesky::new(&k, &fixed).unwrap().solve(&k, &f, &mut u);
+                u
+            };
+            let mut iterations = vec![];
+            for p in [
+                Preconditioning::Multigrid(AmgParams::default()),
+                Preconditioning::BlockJacobi,
+            ] {
+                let mut u = vec![0.0; f.len()];
+                let params = CgParams {
+                    tolerance: 1e-11,
+                    preconditioner: p,
+                    ..Default::default()
+                };
+                let report = cg::solve(&k, &fixed, &model.positions, &f, &mut u, &params).unwrap();
+                let err = u
+                    .iter()
+                    .zip(&exact)
+                    .map(|(a, b)| (a - b).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                let norm = exact.iter().map(|a| a * a).sum::<f64>().sqrt();
+                assert!(
+                    err < 1e-7 * norm,
+                    "{p:?}, broken every {break_every:?}: error {}",
+                    err / norm
+                );
+                iterations.push(report.iterations);
+            }
+            // Multigrid's point: far fewer iterations than block-Jacobi on the same system.
+            assert!(
+                5 * iterations[0] < iterations[1],
+                "multigrid {} vs block-Jacobi {} iterations",
+                iterations[0],
+                iterations[1]
+            );
+        }
+    }
+
+    #[test]
+    fn hierarchy_and_solution_do_not_depend_on_the_thread_count() {
+        let (model, k, fixed, f) = problem(2500, Some(11));
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let mut u = vec![0.0; f.len()];
+                    let params = CgParams {
+                        preconditioner: Preconditioning::Multigrid(AmgParams::default()),
+                        ..Default::default()
+                    };
+                    let r = cg::solve(&k, &fixed, &model.positions, &f, &mut u, &params).unwrap();
+                    (r.iterations, u)
+                })
+        };
+        let one = run(1);
+        assert_eq!(one, run(2));
+        assert_eq!(one, run(3));
+    }
+}
