@@ -2,7 +2,8 @@
 //!
 //! - f1 (per cn): ν_M = a₁ + b₁ r + c₁ r² + d₁ r³ — linear least squares.
 //! - f2 (per cn): E_M = E_m (a₂ + b₂ r + c₂ r² + d₂ r³) — linear least squares on the
-//!   design columns E_m·rᵏ, i.e. the literal form of the paper's eq. 3.
+//!   design columns E_m·rᵏ (the literal form of the paper's eq. 3), weighted by 1/E_M so
+//!   the relative residual is what is minimised.
 //! - g1 (across cn): coe = A + B tanh(C (cn − 7) + D) — nonlinear. For fixed (C, D) the
 //!   model is linear in (A, B), so a grid over (C, D) with (A, B) solved exactly (variable
 //!   projection) gives a start near the global minimum; Levenberg–Marquardt on all four
@@ -120,16 +121,45 @@ pub fn fit_cubic(x: &[f64], y: &[f64]) -> Result<Fit, CalibError> {
     linear_fit(x.len(), 4, &design, y, "cubic")
 }
 
-/// y ≈ s (a + b x + c x² + d x³): the f2 form, with s = E_m.
+/// y ≈ s (a + b x + c x² + d x³): the f2 form, with s = E_m, fitted in *relative* residual.
+///
+/// Each equation is divided by its y, so the fit minimises Σ ((y − ŷ)/y)². E_M/E_m spans
+/// two decades over the r_m grid (~0.01 at r_m = 0.1, ~2 at 1.0): an unweighted fit spends
+/// its freedom on the large values and leaves errors of several per cent at small r_m,
+/// where the paper's criterion (a relative residual) and the stiff-material rows of
+/// Table 4 sit. For exact cubic data both weightings give the same coefficients.
 pub fn fit_scaled_cubic(x: &[f64], s: &[f64], y: &[f64]) -> Result<Fit, CalibError> {
     check_points(x.len(), y.len(), 4, "scaled cubic")?;
     check_points(s.len(), y.len(), 4, "scaled cubic")?;
+    if let Some(v) = y.iter().find(|v| !(v.is_finite() && **v != 0.0)) {
+        return Err(CalibError::Fit(format!(
+            "scaled cubic: a value {v} cannot weigh a relative residual"
+        )));
+    }
     let design: Vec<f64> = x
         .iter()
         .zip(s)
         .flat_map(|(&x, &s)| [s, s * x, s * x * x, s * x * x * x])
         .collect();
-    linear_fit(x.len(), 4, &design, y, "scaled cubic")
+    let weighted: Vec<f64> = design
+        .chunks(4)
+        .zip(y)
+        .flat_map(|(row, y)| row.iter().map(move |v| v / y.abs()).collect::<Vec<_>>())
+        .collect();
+    let ones: Vec<f64> = y.iter().map(|v| v.signum()).collect();
+    // Coefficients and confidence intervals from the weighted problem; R² and residuals
+    // reported on the data as measured.
+    let relative = linear_fit(x.len(), 4, &weighted, &ones, "scaled cubic")?;
+    let fitted: Vec<f64> = design
+        .chunks(4)
+        .map(|row| row.iter().zip(&relative.params).map(|(d, p)| d * p).sum())
+        .collect();
+    let mut stats = stats(y, &fitted, &design, 4);
+    stats.ci95 = relative.stats.ci95;
+    Ok(Fit {
+        params: relative.params,
+        stats,
+    })
 }
 
 fn check_points(n: usize, m: usize, params: usize, what: &str) -> Result<(), CalibError> {
