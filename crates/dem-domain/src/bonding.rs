@@ -18,10 +18,16 @@
 //! If there are too few candidates (high cn, an element without 3 candidates), the cutoff
 //! grows by 25 % up to [`BondingParams::max_cutoff_factor`]; past it the call fails with
 //! [`DomainError::CoordinationUnreachable`].
+//!
+//! In a periodic sample the same rule runs on minimum-image distances: pairs across the
+//! cell faces are candidates like any other, so the bulk cn is the target cn (there is no
+//! surface layer with fewer bonds), and each bond records the [`Bond::shift`] of the image
+//! it reaches. The candidate reach must stay below half the cell
+//! ([`DomainError::PeriodicCellTooSmall`] otherwise).
 
 use rayon::prelude::*;
 
-use crate::cell::neighbour_pairs;
+use crate::cell::{neighbour_pairs, neighbour_pairs_periodic};
 use crate::error::{DomainError, check_positive};
 use crate::sample::{Bond, Sample, histogram};
 
@@ -107,6 +113,17 @@ struct Candidates {
     cutoff: f64,
 }
 
+fn bond_of(sample: &Sample, i: u32, j: u32) -> Bond {
+    match sample.periodic_cell() {
+        Some(cell) => Bond::with_shift(
+            i,
+            j,
+            cell.image_shift(sample.positions[i as usize], sample.positions[j as usize]),
+        ),
+        None => Bond::new(i, j),
+    }
+}
+
 fn candidates(
     sample: &Sample,
     m: usize,
@@ -115,7 +132,10 @@ fn candidates(
     let n = sample.len();
     let mut c = params.cutoff_factor;
     loop {
-        let raw = neighbour_pairs(&sample.positions, &sample.radii, c);
+        let raw = match sample.periodic_cell() {
+            Some(cell) => neighbour_pairs_periodic(&sample.positions, &sample.radii, c, cell)?,
+            None => neighbour_pairs(&sample.positions, &sample.radii, c),
+        };
         let mut deg = vec![0u32; n];
         for &(i, j) in &raw {
             deg[i as usize] += 1;
@@ -123,12 +143,12 @@ fn candidates(
         }
         let enough = raw.len() >= m && deg.iter().all(|&d| d >= 3);
         if enough {
-            let (p, r) = (&sample.positions, &sample.radii);
+            let r = &sample.radii;
             let mut pairs: Vec<(f64, u32, u32)> = raw
                 .par_iter()
                 .map(|&(i, j)| {
                     let (iu, ju) = (i as usize, j as usize);
-                    (p[iu].distance(p[ju]) / (r[iu] + r[ju]), i, j)
+                    (sample.separation(iu, ju).length() / (r[iu] + r[ju]), i, j)
                 })
                 .collect();
             // Keys are unique, so an unstable (parallel) sort is deterministic.
@@ -156,7 +176,9 @@ fn candidates(
 /// [`DomainError::CoordinationOutOfRange`] for a target outside [`MIN_CN`, `MAX_CN`],
 /// [`DomainError::InvalidCount`] for fewer than 4 elements,
 /// [`DomainError::CoordinationUnreachable`] when the candidates within the largest cutoff
-/// do not suffice, [`DomainError::InvalidParameter`] for a bad cutoff.
+/// do not suffice, [`DomainError::InvalidParameter`] for a bad cutoff,
+/// [`DomainError::PeriodicCellTooSmall`] when a periodic cell is narrower than twice the
+/// candidate reach.
 pub fn bond_to_coordination(
     sample: &mut Sample,
     params: &BondingParams,
@@ -245,7 +267,7 @@ pub fn bond_to_coordination(
         let mut max_len: f64 = 0.0;
         for (k, &(g, i, j)) in cand.pairs.iter().enumerate() {
             if selected[k] {
-                bonds.push(Bond { i, j });
+                bonds.push(bond_of(sample, i, j));
                 max_len = max_len.max(g);
             }
         }

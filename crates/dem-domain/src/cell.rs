@@ -1,4 +1,4 @@
-//! Uniform-grid cell list for neighbour search.
+//! Uniform-grid cell list for neighbour search, in open space or in a periodic cell.
 //!
 //! Build once from the positions with a cell edge at least as long as the largest query
 //! distance; then every point within `cell_size` of a query point is found among the
@@ -7,26 +7,40 @@
 //! order: [`CellList::order`] gives that permutation so a caller can reorder its particles
 //! for cache locality.
 //!
+//! In a [`PeriodicCell`] ([`CellList::build_periodic`]) the grid tiles the cell exactly
+//! (`⌊L/cell_size⌋` cells per axis, so each is at least `cell_size` long), points are
+//! binned by their wrapped position, the 3×3×3 block wraps around the cell faces (each
+//! cell visited once even when an axis has fewer than three), and distances are minimum
+//! images. That finds every pair within reach as long as the reach is below half the
+//! shortest cell edge, where the minimum image is the only image within reach.
+//!
 //! Everything here is deterministic: the same positions give the same cells, the same
 //! member order and the same pair list whatever the number of rayon threads.
 
 use glam::DVec3;
 use rayon::prelude::*;
 
+use crate::error::DomainError;
+use crate::periodic::PeriodicCell;
+
 /// Particles per parallel work unit; fixed so results never depend on the thread count.
 pub(crate) const CHUNK: usize = 1024;
 
-/// A uniform grid over the bounding box of a point set, with the points binned by cell.
+/// A uniform grid over the bounding box of a point set (or over a periodic cell), with the
+/// points binned by cell.
 #[derive(Debug, Clone)]
 pub struct CellList {
     origin: DVec3,
+    /// The shortest cell edge.
     cell_size: f64,
-    inv_cell: f64,
+    /// Cells per unit length along each axis.
+    inv_cell: DVec3,
     dims: [usize; 3],
     /// `cell_start[c]..cell_start[c + 1]` indexes `entries` for cell `c`.
     cell_start: Vec<u32>,
     /// Point indices sorted by cell.
     entries: Vec<u32>,
+    periodic: Option<PeriodicCell>,
 }
 
 impl CellList {
@@ -60,15 +74,60 @@ impl CellList {
             }
             cs *= 1.5;
         };
-        let ncell = dims[0] * dims[1] * dims[2];
-        let mut cl = CellList {
-            origin: lo,
-            cell_size: cs,
-            inv_cell: 1.0 / cs,
-            dims,
-            cell_start: vec![0; ncell + 1],
-            entries: vec![0; positions.len()],
+        Self::bin(
+            positions,
+            CellList {
+                origin: lo,
+                cell_size: cs,
+                inv_cell: DVec3::splat(1.0 / cs),
+                dims,
+                cell_start: Vec::new(),
+                entries: Vec::new(),
+                periodic: None,
+            },
+        )
+    }
+
+    /// Bins `positions` (wrapped into `cell`) into a grid that tiles the periodic cell with
+    /// cells at least `cell_size` long (fewer, larger cells if the grid would exceed
+    /// ~`8·N + 64` cells; a non-finite or non-positive size gives one cell per axis).
+    pub fn build_periodic(positions: &[DVec3], cell: &PeriodicCell, cell_size: f64) -> Self {
+        let l = cell.lengths();
+        let mut cs = cell_size;
+        if !(cs.is_finite() && cs > 0.0) {
+            cs = l.max_element();
+        }
+        let max_cells = 8 * positions.len() + 64;
+        let dims = loop {
+            let d = [0, 1, 2].map(|a| ((l[a] / cs) as usize).max(1));
+            if d[0].saturating_mul(d[1]).saturating_mul(d[2]) <= max_cells {
+                break d;
+            }
+            cs *= 1.5;
         };
+        let edges = DVec3::new(
+            l.x / dims[0] as f64,
+            l.y / dims[1] as f64,
+            l.z / dims[2] as f64,
+        );
+        Self::bin(
+            positions,
+            CellList {
+                origin: DVec3::ZERO,
+                cell_size: edges.min_element(),
+                inv_cell: edges.recip(),
+                dims,
+                cell_start: Vec::new(),
+                entries: Vec::new(),
+                periodic: Some(*cell),
+            },
+        )
+    }
+
+    fn bin(positions: &[DVec3], mut cl: CellList) -> Self {
+        let ncell = cl.dims[0] * cl.dims[1] * cl.dims[2];
+        cl.cell_start = vec![0; ncell + 1];
+        cl.entries = vec![0; positions.len()];
         let cells: Vec<u32> = positions
             .par_iter()
             .map(|p| cl.cell_index(*p) as u32)
@@ -88,9 +147,23 @@ impl CellList {
         cl
     }
 
-    /// Cell edge length actually used.
+    /// Cell edge length actually used (the shortest edge in a periodic cell).
     pub fn cell_size(&self) -> f64 {
         self.cell_size
+    }
+
+    /// The periodic cell the grid tiles, if it was built with [`CellList::build_periodic`].
+    pub fn periodic(&self) -> Option<&PeriodicCell> {
+        self.periodic.as_ref()
+    }
+
+    /// Squared distance from `a` to `b` (minimum image in a periodic cell).
+    #[inline]
+    fn distance_squared(&self, a: DVec3, b: DVec3) -> f64 {
+        match &self.periodic {
+            Some(cell) => cell.separation(a, b).length_squared(),
+            None => a.distance_squared(b),
+        }
     }
 
     /// Number of cells along x, y, z.
@@ -100,6 +173,10 @@ impl CellList {
 
     /// Integer cell coordinates of `p` (clamped into the grid).
     pub fn cell_coords(&self, p: DVec3) -> [usize; 3] {
+        let p = match &self.periodic {
+            Some(cell) => cell.wrap(p),
+            None => p,
+        };
         let q = (p - self.origin) * self.inv_cell;
         let c = |v: f64, n: usize| -> usize {
             if v.is_nan() || v <= 0.0 {
@@ -135,6 +212,29 @@ impl CellList {
     /// points within `cell_size` of `p`, visited in a fixed order.
     pub fn for_each_candidate(&self, p: DVec3, mut f: impl FnMut(u32)) {
         let [cx, cy, cz] = self.cell_coords(p);
+        if self.periodic.is_some() {
+            // The neighbouring cells along one axis, wrapped, each once.
+            let around = |c: usize, n: usize| -> ([usize; 3], usize) {
+                match n {
+                    1 => ([0, 0, 0], 1),
+                    2 => ([0, 1, 0], 2),
+                    _ => ([(c + n - 1) % n, c, (c + 1) % n], 3),
+                }
+            };
+            let (xs, nx) = around(cx, self.dims[0]);
+            let (ys, ny) = around(cy, self.dims[1]);
+            let (zs, nz) = around(cz, self.dims[2]);
+            for &z in &zs[..nz] {
+                for &y in &ys[..ny] {
+                    for &x in &xs[..nx] {
+                        for &j in self.cell_members([x, y, z]) {
+                            f(j);
+                        }
+                    }
+                }
+            }
+            return;
+        }
         let r = |c: usize, n: usize| c.saturating_sub(1)..=(c + 1).min(n - 1);
         for z in r(cz, self.dims[2]) {
             for y in r(cy, self.dims[1]) {
@@ -150,9 +250,10 @@ impl CellList {
         }
     }
 
-    /// Calls `f(j, distance²)` for every point `j` with `|x_j − p| ≤ reach`, in a fixed order.
-    /// `positions` must be the ones the list was built from, and `reach ≤ cell_size`
-    /// (a larger reach is clamped to the cell size).
+    /// Calls `f(j, distance²)` for every point `j` with `|x_j − p| ≤ reach` (minimum image
+    /// in a periodic cell), in a fixed order. `positions` must be the ones the list was built
+    /// from, and `reach ≤ cell_size` (a larger reach is clamped to the cell size); in a
+    /// periodic cell also below half the shortest cell edge.
     pub fn for_each_within(
         &self,
         positions: &[DVec3],
@@ -162,14 +263,15 @@ impl CellList {
     ) {
         let r2 = reach.min(self.cell_size) * reach.min(self.cell_size);
         self.for_each_candidate(p, |j| {
-            let d2 = p.distance_squared(positions[j as usize]);
+            let d2 = self.distance_squared(p, positions[j as usize]);
             if d2 <= r2 {
                 f(j, d2);
             }
         });
     }
 
-    /// Pairs `(i, j)`, `i < j`, with `|x_i − x_j| ≤ cutoff_factor · (r_i + r_j)`, sorted.
+    /// Pairs `(i, j)`, `i < j`, with `|x_i − x_j| ≤ cutoff_factor · (r_i + r_j)` (minimum
+    /// image in a periodic cell), sorted.
     ///
     /// The list must have been built from these `positions` with a cell size of at least
     /// `2 · cutoff_factor · max(r)`; otherwise pairs are missed.
@@ -192,7 +294,7 @@ impl CellList {
                         let ju = j as usize;
                         if ju > i {
                             let reach = cutoff_factor * (ri + radii[ju]);
-                            if pi.distance_squared(positions[ju]) <= reach * reach {
+                            if self.distance_squared(pi, positions[ju]) <= reach * reach {
                                 js.push(j);
                             }
                         }
@@ -213,4 +315,23 @@ pub fn neighbour_pairs(positions: &[DVec3], radii: &[f64], cutoff_factor: f64) -
     let rmax = radii.iter().copied().fold(0.0, f64::max);
     let cl = CellList::build(positions, 2.0 * cutoff_factor * rmax);
     cl.pairs_within(positions, radii, cutoff_factor)
+}
+
+/// [`neighbour_pairs`] in a periodic cell: distances are minimum images, so a pair is listed
+/// once, through its nearest image ([`PeriodicCell::image_shift`] gives which).
+///
+/// # Errors
+/// [`DomainError::PeriodicCellTooSmall`] when `2 · cutoff_factor · max(r)` is not below half
+/// the shortest cell edge (a pair could then be within reach through two images).
+pub fn neighbour_pairs_periodic(
+    positions: &[DVec3],
+    radii: &[f64],
+    cutoff_factor: f64,
+    cell: &PeriodicCell,
+) -> Result<Vec<(u32, u32)>, DomainError> {
+    let rmax = radii.iter().copied().fold(0.0, f64::max);
+    let reach = 2.0 * cutoff_factor * rmax;
+    cell.check_reach(reach)?;
+    let cl = CellList::build_periodic(positions, cell, reach);
+    Ok(cl.pairs_within(positions, radii, cutoff_factor))
 }

@@ -97,6 +97,18 @@ pub enum DomainError {
         /// Comma-separated list of valid names.
         valid: String,
     },
+    /// A periodic cell is too small for an interaction reach: a pair could then be
+    /// within reach through two images, and minimum-image geometry would miss one.
+    #[error(
+        "periodic cell too small: an interaction reach of {reach_m} m needs every cell edge \
+         longer than twice it, the shortest edge is {min_length_m} m (use more elements)"
+    )]
+    PeriodicCellTooSmall {
+        /// The interaction reach asked for, m.
+        reach_m: f64,
+        /// The shortest cell edge, m.
+        min_length_m: f64,
+    },
     /// An I/O error from the reader or writer passed in.
     #[error("I/O error: {0}")]
     Io(#[from] std::io::Error),

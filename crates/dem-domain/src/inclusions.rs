@@ -22,6 +22,12 @@
 //! particles in a cast composite. [`InclusionBoundary::CutBoundary`] only keeps their
 //! centres inside, as in a specimen machined out of a larger block: this reaches higher
 //! fractions in small samples where walls exclude a large volume.
+//!
+//! In a periodic cell there are no walls and the boundary setting does not matter:
+//! inclusions wrap across the cell faces (overlaps and membership are decided on minimum
+//! images), so the microstructure is itself periodic. An inclusion must then be narrower
+//! than half the shortest cell edge, so it cannot meet its own image or two images of
+//! another inclusion.
 
 use glam::DVec3;
 use rand::{RngExt, SeedableRng};
@@ -121,8 +127,18 @@ pub fn place_inclusions(
             reason: "the sample is empty",
         });
     }
-    let max = sample.container.min_extent();
-    if params.diameter_m > max {
+    let (max, fits) = match sample.periodic_cell() {
+        Some(cell) => {
+            // The soft spheres of the placement are inflated by 0.1 %.
+            let max = 0.5 * cell.min_length() / INFLATE;
+            (max, params.diameter_m < max)
+        }
+        None => {
+            let max = sample.container.min_extent();
+            (max, params.diameter_m <= max)
+        }
+    };
+    if !fits {
         return Err(DomainError::InclusionTooLarge {
             diameter_m: params.diameter_m,
             max_m: max,
@@ -231,11 +247,14 @@ pub fn place_inclusions(
     })
 }
 
+/// Relative inflation of the inclusions during placement: a safety gap between them.
+const INFLATE: f64 = 1.0 + 1e-3;
+
 /// Tries to place `n` spheres of radius `r`; `None` if every attempt leaves an overlap.
 fn try_place(c: &Container, n: usize, r: f64, params: &InclusionParams) -> Option<Vec<DVec3>> {
     // Work in units of the inclusion radius.
     let cu = c.scaled(1.0 / r);
-    let inflate: f64 = 1.0 + 1e-3;
+    let inflate = INFLATE;
     let wall_factor = match params.boundary {
         InclusionBoundary::Inside => 1.0,
         InclusionBoundary::CutBoundary => 0.0,
@@ -261,7 +280,10 @@ fn try_place(c: &Container, n: usize, r: f64, params: &InclusionParams) -> Optio
             .collect();
         let mut relax = Relaxer::new(pos, vec![inflate; n], cu, wall_factor);
         relax.fire(30_000, 1e-13);
-        let pos: Vec<DVec3> = relax.pos.iter().map(|&p| p * r).collect();
+        let mut pos: Vec<DVec3> = relax.pos.iter().map(|&p| p * r).collect();
+        if let Some(cell) = c.periodic_cell() {
+            pos.iter_mut().for_each(|p| *p = cell.wrap(*p));
+        }
         if valid(c, &pos, r, wall_factor) {
             return Some(pos);
         }
@@ -269,14 +291,15 @@ fn try_place(c: &Container, n: usize, r: f64, params: &InclusionParams) -> Optio
     None
 }
 
-/// Exact check: no two spheres closer than `2r`, and inside the walls.
+/// Exact check: no two spheres closer than `2r` (minimum images in a periodic cell), and
+/// inside the walls.
 fn valid(c: &Container, pos: &[DVec3], r: f64, wall_factor: f64) -> bool {
     for (i, p) in pos.iter().enumerate() {
         if c.wall_distance(*p) < wall_factor * r {
             return false;
         }
         for q in &pos[i + 1..] {
-            if p.distance_squared(*q) < 4.0 * r * r {
+            if separation2(c, *p, *q) < 4.0 * r * r {
                 return false;
             }
         }
@@ -284,19 +307,31 @@ fn valid(c: &Container, pos: &[DVec3], r: f64, wall_factor: f64) -> bool {
     true
 }
 
+/// Squared distance between `a` and `b` in `c` (minimum image in a periodic cell).
+fn separation2(c: &Container, a: DVec3, b: DVec3) -> f64 {
+    match c.periodic_cell() {
+        Some(cell) => cell.separation(a, b).length_squared(),
+        None => a.distance_squared(b),
+    }
+}
+
 /// Calls `f(element, inside)` for every element.
 fn membership(sample: &Sample, centres: &[DVec3], r: f64) -> Vec<bool> {
     if centres.is_empty() {
         return vec![false; sample.len()];
     }
-    let cl = CellList::build(centres, 2.0 * r);
+    let c = &sample.container;
+    let cl = match c.periodic_cell() {
+        Some(cell) => CellList::build_periodic(centres, cell, 2.0 * r),
+        None => CellList::build(centres, 2.0 * r),
+    };
     sample
         .positions
         .iter()
         .map(|&p| {
             let mut inside = false;
             cl.for_each_candidate(p, |k| {
-                inside |= p.distance_squared(centres[k as usize]) < r * r;
+                inside |= separation2(c, p, centres[k as usize]) < r * r;
             });
             inside
         })

@@ -3,8 +3,11 @@
 //! A [`Sample`] is a set of spherical elements (centres, radii, phase ids), the cohesive
 //! bonds between them and the container it was packed in. This crate builds samples:
 //!
-//! * [`pack`]: dense random packing of polydisperse spheres in a cuboid or a cylinder
-//!   (soft-sphere jamming by FIRE minimisation, see [`packing`]);
+//! * [`pack`]: dense random packing of polydisperse spheres in a cuboid, a cylinder or a
+//!   periodic cell (soft-sphere jamming by FIRE minimisation, see [`packing`]);
+//! * [`PeriodicCell`]: periodic cuboid cells and the minimum-image geometry every periodic
+//!   computation goes through (see [`periodic`]); bonds across the cell faces carry an
+//!   image shift ([`Bond::shift`]);
 //! * [`bond_to_coordination`]: bonds the closest pairs up to a target mean coordination
 //!   number, guaranteeing ≥ 3 bonds per element (see [`bonding`]);
 //! * [`place_inclusions`]: non-overlapping spherical inclusions up to ≥ 45 % volume
@@ -48,15 +51,17 @@ mod error;
 pub mod inclusions;
 pub mod io;
 pub mod packing;
+pub mod periodic;
 mod relax;
 mod sample;
 
 pub use bonding::{
     BondingParams, BondingReport, LowCoordination, MAX_CN, MIN_CN, bond_to_coordination,
 };
-pub use cell::{CellList, neighbour_pairs};
+pub use cell::{CellList, neighbour_pairs, neighbour_pairs_periodic};
 pub use error::DomainError;
 pub use inclusions::{InclusionBoundary, InclusionParams, InclusionReport, place_inclusions};
 pub use io::{VtpFormat, read_csv, write_csv, write_vtp, write_vtp_with};
 pub use packing::{ContainerShape, PackingParams, RadiusDistribution, pack};
+pub use periodic::{ImageShift, PeriodicCell};
 pub use sample::{Bond, BondClass, Container, Face, Inclusion, SET_NAMES, Sample};

@@ -1,4 +1,4 @@
-//! Dense random packing of polydisperse spheres in a cuboid or a cylinder.
+//! Dense random packing of polydisperse spheres in a cuboid, a cylinder or a periodic cell.
 //!
 //! # Algorithm
 //!
@@ -63,6 +63,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 use crate::cell::CellList;
 use crate::error::{DomainError, check_positive, invalid};
+use crate::periodic::PeriodicCell;
 use crate::relax::Relaxer;
 use crate::sample::{Container, Sample};
 
@@ -81,6 +82,14 @@ pub enum ContainerShape {
         /// Height / diameter, > 0 (2 for a standard compression specimen).
         height_over_diameter: f64,
     },
+    /// A periodic cell with edge lengths proportional to `aspect`, sized from
+    /// `n_elements` and `mean_radius_m`: a packing without walls (the bulk), whose
+    /// elements touch across the cell faces. Needs enough elements for the cell to be
+    /// wider than four largest diameters (a few dozen at least).
+    Periodic {
+        /// Relative edge lengths (x, y, z), all > 0.
+        aspect: DVec3,
+    },
     /// A container of fixed size in m; the radii are scaled to jam it, so the final mean
     /// radius is an output and `mean_radius_m` only sets the starting scale.
     Given(Container),
@@ -90,6 +99,11 @@ impl ContainerShape {
     /// A cube whose size follows from the number of elements.
     pub fn cube() -> Self {
         ContainerShape::Cuboid { aspect: DVec3::ONE }
+    }
+
+    /// A cubic periodic cell whose size follows from the number of elements.
+    pub fn periodic_cube() -> Self {
+        ContainerShape::Periodic { aspect: DVec3::ONE }
     }
 }
 
@@ -218,7 +232,7 @@ impl PackingParams {
         check_positive("overlap_tolerance", self.overlap_tolerance)?;
         check_positive("decompression_factor", self.decompression_factor)?;
         match self.container {
-            ContainerShape::Cuboid { aspect } => {
+            ContainerShape::Cuboid { aspect } | ContainerShape::Periodic { aspect } => {
                 for v in aspect.to_array() {
                     check_positive("aspect", v)?;
                 }
@@ -236,6 +250,8 @@ impl PackingParams {
                     check_positive("container radius", radius)?;
                     check_positive("container height", height)?;
                 }
+                // A `PeriodicCell` is valid by construction.
+                Container::Periodic(_) => {}
             },
         }
         Ok(())
@@ -249,6 +265,14 @@ fn sphere_volume_sum(radii: &[f64]) -> f64 {
 /// Random point uniformly inside `c`, at least `margin` from its walls when possible.
 fn random_point(c: &Container, margin: f64, rng: &mut Xoshiro256PlusPlus) -> DVec3 {
     match *c {
+        Container::Periodic(cell) => {
+            let l = cell.lengths();
+            DVec3::new(
+                rng.random::<f64>() * l.x,
+                rng.random::<f64>() * l.y,
+                rng.random::<f64>() * l.z,
+            )
+        }
         Container::Cuboid { min, max } => {
             let mut p = DVec3::ZERO;
             for a in 0..3 {
@@ -323,10 +347,26 @@ pub fn pack(params: &PackingParams) -> Result<Sample, DomainError> {
                 height: 2.0 * r * q,
             }
         }
+        ContainerShape::Periodic { aspect } => {
+            let s = (nominal_v / (aspect.x * aspect.y * aspect.z)).cbrt();
+            Container::Periodic(PeriodicCell::new(aspect * s)?)
+        }
         ContainerShape::Given(c) => c.scaled(1.0 / params.mean_radius_m),
     };
     let s0 = (params.initial_fraction * container.volume() / vs).cbrt();
     radii.iter_mut().for_each(|r| *r *= s0);
+    if let Some(cell) = container.periodic_cell() {
+        // Overlaps are resolved through minimum images, so no contact may reach half the
+        // cell (radii only shrink from here on).
+        let rmax = radii.iter().copied().fold(0.0, f64::max);
+        cell.check_reach(2.0 * rmax)
+            .map_err(|_| DomainError::InvalidCount {
+                name: "n_elements",
+                value: n,
+                reason: "too few elements for a periodic cell: it must be wider than four \
+                         largest diameters",
+            })?;
+    }
 
     let mut positions: Vec<DVec3> = radii
         .iter()
@@ -377,6 +417,9 @@ pub fn pack(params: &PackingParams) -> Result<Sample, DomainError> {
         ContainerShape::Given(c) => c,
         _ => container.scaled(scale),
     };
+    if let Some(cell) = container.periodic_cell() {
+        positions.iter_mut().for_each(|p| *p = cell.wrap(*p));
+    }
     Ok(Sample::new(positions, radii, container))
 }
 
@@ -388,7 +431,7 @@ fn cleanup(relax: &mut Relaxer, tol: f64) {
         let mut changed = false;
         for (i, j, _) in pairs {
             let (i, j) = (i as usize, j as usize);
-            let ov = relax.radii[i] + relax.radii[j] - relax.pos[i].distance(relax.pos[j]);
+            let ov = relax.radii[i] + relax.radii[j] - relax.distance(i, j);
             if ov > tol * relax.radii[i].min(relax.radii[j]) {
                 relax.radii[i] -= 0.5 * ov;
                 relax.radii[j] -= 0.5 * ov;

@@ -3,7 +3,10 @@
 //!
 //! Pairs interact through a harmonic overlap energy `½ k δ²`, `δ = r_i + r_j − d_ij`, and
 //! the walls through the same law with `δ = w·r_i − distance to the wall` (`w = 1`: the whole
-//! sphere is kept inside; `w = 0`: only the centre). Units are whatever the caller uses
+//! sphere is kept inside; `w = 0`: only the centre). In a periodic cell there are no walls,
+//! `d_ij` is the minimum-image distance and the centres are wrapped into the cell whenever
+//! the neighbour list is rebuilt; this needs every contact distance `r_i + r_j` below half
+//! the cell, which the callers check. Units are whatever the caller uses
 //! (the packer works in mean radii, k = 1, unit masses). Per-element sums run over a Verlet
 //! list in a fixed order and global sums over fixed chunks, so a run is bit-identical on any
 //! number of threads.
@@ -12,6 +15,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::cell::{CHUNK, CellList};
+use crate::periodic::PeriodicCell;
 use crate::sample::Container;
 
 /// Statistics of the current overlaps.
@@ -30,6 +34,7 @@ pub(crate) struct Relaxer {
     pub pos: Vec<DVec3>,
     pub radii: Vec<f64>,
     container: Container,
+    periodic: Option<PeriodicCell>,
     wall_factor: f64,
     vel: Vec<DVec3>,
     force: Vec<DVec3>,
@@ -56,6 +61,7 @@ impl Relaxer {
             pos,
             radii,
             container,
+            periodic: container.periodic_cell().copied(),
             wall_factor,
             vel: vec![DVec3::ZERO; n],
             force: vec![DVec3::ZERO; n],
@@ -85,16 +91,55 @@ impl Relaxer {
 
     /// Rebuilds the Verlet list (call after radii were changed by hand).
     ///
-    /// Pairs are found once each with a half stencil (own cell with `j > i`, plus the 13
-    /// "forward" neighbour cells), then scattered into a full per-element list in pair
-    /// order, so the list is deterministic.
+    /// Pairs are found once each, in a fixed order, then scattered into a full per-element
+    /// list in pair order, so the list is deterministic.
     pub(crate) fn rebuild(&mut self) {
         let n = self.pos.len();
         let rmax = self.radii.iter().copied().fold(0.0, f64::max);
-        let cl = CellList::build(&self.pos, 2.0 * rmax + self.skin);
+        let reach = 2.0 * rmax + self.skin;
+        let parts = match self.periodic {
+            Some(cell) => {
+                self.pos.iter_mut().for_each(|p| *p = cell.wrap(*p));
+                let cl = CellList::build_periodic(&self.pos, &cell, reach);
+                self.periodic_pairs(&cl, &cell)
+            }
+            None => {
+                let cl = CellList::build(&self.pos, reach);
+                self.open_pairs(&cl)
+            }
+        };
+        let mut deg = vec![0u32; n + 1];
+        for part in &parts {
+            for &(i, j) in part {
+                deg[i as usize + 1] += 1;
+                deg[j as usize + 1] += 1;
+            }
+        }
+        for k in 0..n {
+            deg[k + 1] += deg[k];
+        }
+        self.nbr.clear();
+        self.nbr.resize(deg[n] as usize, 0);
+        let mut cursor = deg.clone();
+        for part in &parts {
+            for &(i, j) in part {
+                self.nbr[cursor[i as usize] as usize] = j;
+                cursor[i as usize] += 1;
+                self.nbr[cursor[j as usize] as usize] = i;
+                cursor[j as usize] += 1;
+            }
+        }
+        self.nbr_start = deg;
+        self.pos_at_build.clone_from(&self.pos);
+    }
+
+    /// Pairs within reach in open space, by a half stencil: own cell with `j > i`, plus the
+    /// 13 "forward" neighbour cells, so each pair is found once.
+    fn open_pairs(&self, cl: &CellList) -> Vec<Vec<(u32, u32)>> {
+        let n = self.pos.len();
         let (pos, radii, skin) = (&self.pos, &self.radii, self.skin);
         let dims = cl.dims();
-        let parts: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
+        (0..n.div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
                 let mut list = Vec::new();
@@ -130,30 +175,53 @@ impl Relaxer {
                 }
                 list
             })
-            .collect();
-        let mut deg = vec![0u32; n + 1];
-        for part in &parts {
-            for &(i, j) in part {
-                deg[i as usize + 1] += 1;
-                deg[j as usize + 1] += 1;
-            }
+            .collect()
+    }
+
+    /// Pairs within reach in a periodic cell: the half stencil would visit a cell twice
+    /// when an axis has fewer than three cells, so each element scans the wrapped 3×3×3
+    /// block and keeps `j > i`.
+    fn periodic_pairs(&self, cl: &CellList, cell: &PeriodicCell) -> Vec<Vec<(u32, u32)>> {
+        let n = self.pos.len();
+        let (pos, radii, skin) = (&self.pos, &self.radii, self.skin);
+        (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut list = Vec::new();
+                let mut js = Vec::new();
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let (pi, ri) = (pos[i], radii[i]);
+                    js.clear();
+                    cl.for_each_candidate(pi, |j| {
+                        let ju = j as usize;
+                        if ju > i {
+                            let reach = ri + radii[ju] + skin;
+                            if cell.separation(pi, pos[ju]).length_squared() < reach * reach {
+                                js.push(j);
+                            }
+                        }
+                    });
+                    js.sort_unstable();
+                    list.extend(js.iter().map(|&j| (i as u32, j)));
+                }
+                list
+            })
+            .collect()
+    }
+
+    /// Vector from `j` to `i` (minimum image in a periodic cell).
+    #[inline]
+    fn sep(&self, i: usize, j: usize) -> DVec3 {
+        let d = self.pos[i] - self.pos[j];
+        match &self.periodic {
+            Some(cell) => cell.minimum_image(d),
+            None => d,
         }
-        for k in 0..n {
-            deg[k + 1] += deg[k];
-        }
-        self.nbr.clear();
-        self.nbr.resize(deg[n] as usize, 0);
-        let mut cursor = deg.clone();
-        for part in &parts {
-            for &(i, j) in part {
-                self.nbr[cursor[i as usize] as usize] = j;
-                cursor[i as usize] += 1;
-                self.nbr[cursor[j as usize] as usize] = i;
-                cursor[j as usize] += 1;
-            }
-        }
-        self.nbr_start = deg;
-        self.pos_at_build.clone_from(&self.pos);
+    }
+
+    /// Centre distance of elements `i` and `j` (minimum image in a periodic cell).
+    pub(crate) fn distance(&self, i: usize, j: usize) -> f64 {
+        self.sep(i, j).length()
     }
 
     /// Computes forces; returns `[Σ F·v, Σ |F|², max |F_i|]`.
@@ -166,7 +234,7 @@ impl Relaxer {
             .for_each(|(q, (p, r))| *q = [p.x, p.y, p.z, *r]);
         let (packed, vel) = (&self.packed, &self.vel);
         let (start, nbr) = (&self.nbr_start, &self.nbr);
-        let (container, wall_factor) = (self.container, self.wall_factor);
+        let (container, wall_factor, periodic) = (self.container, self.wall_factor, self.periodic);
         let parts: Vec<[f64; 3]> = self
             .force
             .par_chunks_mut(CHUNK)
@@ -181,7 +249,10 @@ impl Relaxer {
                     for &j in &nbr[start[i] as usize..start[i + 1] as usize] {
                         let ju = j as usize;
                         let [xj, yj, zj, rj] = packed[ju];
-                        let d = pi - DVec3::new(xj, yj, zj);
+                        let mut d = pi - DVec3::new(xj, yj, zj);
+                        if let Some(cell) = &periodic {
+                            d = cell.minimum_image(d);
+                        }
                         let sum = ri + rj;
                         let len = d.length();
                         // Branch-free on contact/no contact (half the neighbours of a
@@ -328,7 +399,7 @@ impl Relaxer {
                             continue;
                         }
                         let sum = ri + radii[ju];
-                        let ov = sum - pi.distance(pos[ju]);
+                        let ov = sum - self.distance(i, ju);
                         if ov > 0.0 {
                             a[0] = a[0].max(ov / ri.min(radii[ju]));
                             a[1] += ov / sum;
@@ -363,7 +434,7 @@ impl Relaxer {
             for &j in &self.nbr[self.nbr_start[i] as usize..self.nbr_start[i + 1] as usize] {
                 let ju = j as usize;
                 if ju > i {
-                    let ov = self.radii[i] + self.radii[ju] - self.pos[i].distance(self.pos[ju]);
+                    let ov = self.radii[i] + self.radii[ju] - self.distance(i, ju);
                     if ov > 0.0 {
                         out.push((i as u32, j, ov));
                     }
@@ -408,6 +479,7 @@ fn wall_force(container: &Container, wall_factor: f64, p: DVec3, r: f64) -> DVec
                 }
             }
         }
+        Container::Periodic(_) => {}
         Container::Cylinder {
             base_center,
             radius,

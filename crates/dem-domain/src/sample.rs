@@ -3,23 +3,39 @@
 use glam::DVec3;
 
 use crate::error::DomainError;
+use crate::periodic::{ImageShift, PeriodicCell};
 
 /// A cohesive bond between elements `i` and `j`, always with `i < j`.
+///
+/// In a periodic sample the bond joins `x_i` to the image `x_j + shift∘L` of `j`
+/// ([`Sample::bond_vector`]); the shift is zero otherwise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct Bond {
     /// Index of the first element (the smaller one).
     pub i: u32,
     /// Index of the second element (the larger one).
     pub j: u32,
+    /// Cell offset of the far end (`j`'s image); `[0, 0, 0]` outside periodic cells.
+    pub shift: ImageShift,
 }
 
 impl Bond {
-    /// A bond between `a` and `b` in canonical order (`i < j`).
+    /// A bond between `a` and `b` in canonical order (`i < j`), without image shift.
     pub fn new(a: u32, b: u32) -> Self {
+        Self::with_shift(a, b, [0; 3])
+    }
+
+    /// A bond from `a` to the image of `b` shifted by `shift` cells, in canonical order:
+    /// when `a > b` the ends swap and the shift changes sign, so the bond is the same.
+    pub fn with_shift(a: u32, b: u32, shift: ImageShift) -> Self {
         if a < b {
-            Self { i: a, j: b }
+            Self { i: a, j: b, shift }
         } else {
-            Self { i: b, j: a }
+            Self {
+                i: b,
+                j: a,
+                shift: shift.map(|s| s.saturating_neg()),
+            }
         }
     }
 }
@@ -43,6 +59,8 @@ pub enum Container {
         /// Height along +z, m.
         height: f64,
     },
+    /// A periodic cell `[0, L)`: no walls, bonds cross the faces with an image shift.
+    Periodic(PeriodicCell),
 }
 
 impl Container {
@@ -56,6 +74,15 @@ impl Container {
             Container::Cylinder { radius, height, .. } => {
                 std::f64::consts::PI * radius * radius * height
             }
+            Container::Periodic(cell) => cell.volume(),
+        }
+    }
+
+    /// The periodic cell, if the container is one.
+    pub fn periodic_cell(&self) -> Option<&PeriodicCell> {
+        match self {
+            Container::Periodic(cell) => Some(cell),
+            _ => None,
         }
     }
 
@@ -71,10 +98,12 @@ impl Container {
                 base_center - DVec3::new(radius, radius, 0.0),
                 base_center + DVec3::new(radius, radius, height),
             ),
+            Container::Periodic(cell) => (DVec3::ZERO, cell.lengths()),
         }
     }
 
-    /// Distance from `p` to the nearest container wall (positive inside, negative outside).
+    /// Distance from `p` to the nearest container wall (positive inside, negative outside);
+    /// infinite in a periodic cell, which has no walls.
     pub fn wall_distance(&self, p: DVec3) -> f64 {
         match *self {
             Container::Cuboid { min, max } => {
@@ -91,6 +120,7 @@ impl Container {
                 let rho = (d.x * d.x + d.y * d.y).sqrt();
                 (radius - rho).min(d.z).min(height - d.z)
             }
+            Container::Periodic(_) => f64::INFINITY,
         }
     }
 
@@ -110,6 +140,7 @@ impl Container {
                 radius: radius * s,
                 height: height * s,
             },
+            Container::Periodic(cell) => Container::Periodic(cell.scaled(s)),
         }
     }
 
@@ -118,6 +149,7 @@ impl Container {
         match *self {
             Container::Cuboid { min, max } => (max - min).min_element(),
             Container::Cylinder { radius, height, .. } => (2.0 * radius).min(height),
+            Container::Periodic(cell) => cell.min_length(),
         }
     }
 }
@@ -190,7 +222,9 @@ pub const SET_NAMES: [&str; 10] = [
 ///
 /// Invariants kept by every function of this crate: `positions`, `radii` and `phases` have
 /// the same length; `bonds` are `i < j`, sorted and unique; every `bond_fields` column has
-/// one value per bond.
+/// one value per bond. In a periodic sample ([`Container::Periodic`]) the centres lie in
+/// the cell `[0, L)` and a bond's [`shift`](Bond::shift) says which image of `j` it reaches;
+/// elsewhere every shift is zero.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
     /// Element centres, m.
@@ -312,7 +346,8 @@ impl Sample {
     /// Elements whose centre lies within one mean diameter of `face` (distance from the
     /// centre to the face plane, or to the lateral surface, ≤ 2 · mean radius), sorted.
     ///
-    /// See [`Face`] for how the names map onto each container shape.
+    /// See [`Face`] for how the names map onto each container shape. A periodic cell has no
+    /// faces: its "faces" are the cell planes, and the sets the elements next to them.
     pub fn face_set(&self, face: Face) -> Vec<u32> {
         let band = 2.0 * self.mean_radius();
         let (lo, hi) = self.container.aabb();
@@ -322,7 +357,7 @@ impl Sample {
                 radius,
                 ..
             } => Some((base_center, radius)),
-            Container::Cuboid { .. } => None,
+            Container::Cuboid { .. } | Container::Periodic(_) => None,
         };
         let test = |p: DVec3| -> bool {
             match face {
@@ -394,8 +429,8 @@ impl Sample {
     pub fn fabric_tensor(&self) -> [[f64; 3]; 3] {
         let mut f = [[0.0; 3]; 3];
         let mut count = 0usize;
-        for b in &self.bonds {
-            let d = self.positions[b.j as usize] - self.positions[b.i as usize];
+        for b in 0..self.bonds.len() {
+            let d = self.bond_vector(b);
             let len = d.length();
             if len <= 0.0 {
                 continue;
@@ -436,16 +471,48 @@ impl Sample {
     pub fn bond_normalised_length(&self, b: usize) -> f64 {
         let bond = self.bonds[b];
         let (i, j) = (bond.i as usize, bond.j as usize);
-        self.positions[i].distance(self.positions[j]) / (self.radii[i] + self.radii[j])
+        self.bond_vector(b).length() / (self.radii[i] + self.radii[j])
+    }
+
+    /// The periodic cell, if the sample is periodic.
+    pub fn periodic_cell(&self) -> Option<&PeriodicCell> {
+        self.container.periodic_cell()
+    }
+
+    /// Vector from element `i` to element `j` of bond `b`: `x_j + shift∘L − x_i` in a
+    /// periodic cell, `x_j − x_i` otherwise.
+    ///
+    /// # Panics
+    /// If `b` is not a valid bond index.
+    pub fn bond_vector(&self, b: usize) -> DVec3 {
+        let bond = self.bonds[b];
+        let d = self.positions[bond.j as usize] - self.positions[bond.i as usize];
+        match self.periodic_cell() {
+            Some(cell) => d + cell.offset(bond.shift),
+            None => d,
+        }
+    }
+
+    /// Vector from element `i` to element `j`: the minimum image in a periodic cell.
+    ///
+    /// # Panics
+    /// If `i` or `j` is not a valid element index.
+    pub fn separation(&self, i: usize, j: usize) -> DVec3 {
+        let d = self.positions[j] - self.positions[i];
+        match self.periodic_cell() {
+            Some(cell) => cell.minimum_image(d),
+            None => d,
+        }
     }
 
     /// Largest pair overlap relative to the smaller radius, by brute force over all pairs
-    /// (O(N²); meant for tests and small samples). Positive means overlap.
+    /// (O(N²); meant for tests and small samples; minimum images in a periodic cell).
+    /// Positive means overlap.
     pub fn max_overlap_brute_force(&self) -> f64 {
         let mut worst = f64::NEG_INFINITY;
         for i in 0..self.len() {
             for j in i + 1..self.len() {
-                let d = self.positions[i].distance(self.positions[j]);
+                let d = self.separation(i, j).length();
                 let ov = (self.radii[i] + self.radii[j] - d) / self.radii[i].min(self.radii[j]);
                 worst = worst.max(ov);
             }

@@ -71,7 +71,7 @@ fn csv_accepts_unsorted_reordered_bonds() {
     let e = "id,x_m,y_m,z_m,radius_m,phase\n0,0,0,0,1,0\n1,2,0,0,1,0\n2,0,2,0,1,1\n";
     let b = "stress,j,i\n3.5,0,2\n1.5,1,0\n";
     let s = read_csv(e.as_bytes(), b.as_bytes()).unwrap();
-    assert_eq!(s.bonds, vec![Bond { i: 0, j: 1 }, Bond { i: 0, j: 2 }]);
+    assert_eq!(s.bonds, vec![Bond::new(0, 1), Bond::new(0, 2)]);
     assert_eq!(s.bond_fields, vec![("stress".to_string(), vec![1.5, 3.5])]);
     assert_eq!(s.bond_class(1), BondClass::Interface);
 }

@@ -93,6 +93,7 @@ fn dense_cube_and_cylinder_at_5000() {
             Container::Cylinder { radius, height, .. } => {
                 std::f64::consts::PI * radius * radius * height
             }
+            Container::Periodic(_) => unreachable!("not packed in a periodic cell"),
         };
         let phi = v / vc;
         assert!(phi >= 0.60, "{shape:?}: packing fraction {phi}");
