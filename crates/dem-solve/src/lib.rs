@@ -7,6 +7,9 @@
 //! - The static solver for frozen samples: block-sparse assembly with a symbolic/numeric
 //!   split ([`sparse`]), preconditioned conjugate gradients ([`cg`]) and the tensile test
 //!   that turns one solve into E_M and ν_M ([`TensileTest`]).
+//! - Periodic cells ([`periodic`]): [`PeriodicModel`], the bonded network of a periodic
+//!   sample, and [`PeriodicTest`], its homogenised 6×6 stiffness (the bulk response, free
+//!   of the boundary layer of a cube) and the free thermal strain of the cell.
 //!
 //! # Architecture invariant
 //!
@@ -52,6 +55,7 @@ pub mod direct;
 pub mod explicit;
 mod model;
 pub mod par;
+pub mod periodic;
 pub mod sequential;
 pub mod sparse;
 mod tensile;
@@ -63,6 +67,10 @@ pub use explicit::{
     RunReport, TimeStep,
 };
 pub use model::{BondedModel, InterfaceRule, face_sets};
+pub use periodic::{
+    FreeThermalResponse, IsotropicElasticity, PeriodicModel, PeriodicResponse, PeriodicStiffness,
+    PeriodicTest,
+};
 pub use sequential::{
     CoolingParams, CoolingResult, StrengthResult, cool_sequentially, tensile_strength_sequentially,
     virial_stress,

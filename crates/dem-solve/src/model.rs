@@ -143,54 +143,75 @@ pub enum InterfaceRule {
 impl BondedModel {
     /// The mechanical model of a bonded sample: phase `p` of the sample uses `phases[p]`;
     /// bonds between phases follow `rule`.
+    ///
+    /// A periodic sample is refused ([`SolveError::InvalidModel`]): its bonds across the
+    /// cell faces only make sense with their image shifts, see
+    /// [`crate::periodic::PeriodicModel`].
     pub fn from_sample(
         sample: &dem_domain::Sample,
         phases: &[BeamMaterial],
         rule: InterfaceRule,
     ) -> Result<Self, SolveError> {
-        if let Some(p) = sample.phases.iter().find(|&&p| p as usize >= phases.len()) {
-            return Err(SolveError::InvalidModel(format!(
-                "the sample has phase {p} but only {} phase materials were given",
-                phases.len()
-            )));
+        if sample.periodic_cell().is_some() {
+            return Err(SolveError::InvalidModel(
+                "the sample is periodic: build a PeriodicModel, which keeps the bonds' image \
+                 shifts"
+                    .into(),
+            ));
         }
+        let pair = bond_materials(sample, phases, rule)?;
         let ends: Vec<[u32; 2]> = sample.bonds.iter().map(|b| [b.i, b.j]).collect();
-        let material = |e: u32| phases[sample.phases[e as usize] as usize];
-        let pair = |b: usize| -> [BeamMaterial; 2] {
-            let bond = sample.bonds[b];
-            let (i, j) = (bond.i, bond.j);
-            let (mi, mj) = (material(i), material(j));
-            if sample.phases[i as usize] == sample.phases[j as usize] {
-                return [mi, mj];
-            }
-            let with_own_cte = |m: BeamMaterial, own: &BeamMaterial| BeamMaterial {
-                thermal_expansion: own.thermal_expansion,
-                ..m
-            };
-            match rule {
-                InterfaceRule::Series => [mi, mj],
-                InterfaceRule::WeakerPhase => {
-                    let weak = if mi.young_modulus <= mj.young_modulus {
-                        mi
-                    } else {
-                        mj
-                    };
-                    [with_own_cte(weak, &mi), with_own_cte(weak, &mj)]
-                }
-                InterfaceRule::Mean => {
-                    let mean = BeamMaterial {
-                        young_modulus: 0.5 * (mi.young_modulus + mj.young_modulus),
-                        poisson_ratio: 0.5 * (mi.poisson_ratio + mj.poisson_ratio),
-                        radius_ratio: 0.5 * (mi.radius_ratio + mj.radius_ratio),
-                        thermal_expansion: 0.0,
-                        strength: 0.5 * (mi.strength + mj.strength),
-                    };
-                    [with_own_cte(mean, &mi), with_own_cte(mean, &mj)]
-                }
-            }
-        };
         Self::build(sample.positions.clone(), sample.radii.clone(), ends, pair)
     }
+}
+
+/// The two segment materials of each bond of `sample` (element `i`'s side first): phase `p`
+/// uses `phases[p]`, bonds between phases follow `rule`.
+pub(crate) fn bond_materials<'a>(
+    sample: &'a dem_domain::Sample,
+    phases: &'a [BeamMaterial],
+    rule: InterfaceRule,
+) -> Result<impl Fn(usize) -> [BeamMaterial; 2] + Sync + 'a, SolveError> {
+    if let Some(p) = sample.phases.iter().find(|&&p| p as usize >= phases.len()) {
+        return Err(SolveError::InvalidModel(format!(
+            "the sample has phase {p} but only {} phase materials were given",
+            phases.len()
+        )));
+    }
+    let material = |e: u32| phases[sample.phases[e as usize] as usize];
+    Ok(move |b: usize| -> [BeamMaterial; 2] {
+        let bond = sample.bonds[b];
+        let (i, j) = (bond.i, bond.j);
+        let (mi, mj) = (material(i), material(j));
+        if sample.phases[i as usize] == sample.phases[j as usize] {
+            return [mi, mj];
+        }
+        let with_own_cte = |m: BeamMaterial, own: &BeamMaterial| BeamMaterial {
+            thermal_expansion: own.thermal_expansion,
+            ..m
+        };
+        match rule {
+            InterfaceRule::Series => [mi, mj],
+            InterfaceRule::WeakerPhase => {
+                let weak = if mi.young_modulus <= mj.young_modulus {
+                    mi
+                } else {
+                    mj
+                };
+                [with_own_cte(weak, &mi), with_own_cte(weak, &mj)]
+            }
+            InterfaceRule::Mean => {
+                let mean = BeamMaterial {
+                    young_modulus: 0.5 * (mi.young_modulus + mj.young_modulus),
+                    poisson_ratio: 0.5 * (mi.poisson_ratio + mj.poisson_ratio),
+                    radius_ratio: 0.5 * (mi.radius_ratio + mj.radius_ratio),
+                    thermal_expansion: 0.0,
+                    strength: 0.5 * (mi.strength + mj.strength),
+                };
+                [with_own_cte(mean, &mi), with_own_cte(mean, &mj)]
+            }
+        }
+    })
 }
 
 /// The six face sets of a box-shaped sample, in [`crate::FaceSets`] order.
