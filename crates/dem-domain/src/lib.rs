@@ -61,7 +61,7 @@ pub use bonding::{
 pub use cell::{CellList, neighbour_pairs, neighbour_pairs_periodic};
 pub use error::DomainError;
 pub use inclusions::{InclusionBoundary, InclusionParams, InclusionReport, place_inclusions};
-pub use io::{VtpFormat, read_csv, write_csv, write_vtp, write_vtp_with};
+pub use io::{VtpFormat, read_csv, read_csv_periodic, write_csv, write_vtp, write_vtp_with};
 pub use packing::{ContainerShape, PackingParams, RadiusDistribution, pack};
 pub use periodic::{ImageShift, PeriodicCell};
 pub use sample::{Bond, BondClass, Container, Face, Inclusion, SET_NAMES, Sample};

@@ -37,6 +37,15 @@
 //! Everything runs in fixed-size chunks with ordered combination, so a seed gives a
 //! bit-identical sample on any number of rayon threads.
 //!
+//! # Periodic cells
+//!
+//! [`ContainerShape::Periodic`] packs the same way in a [`PeriodicCell`]: no walls, overlaps
+//! measured on minimum images (the neighbour list wraps around the cell faces), centres
+//! wrapped into `[0, L)`. The result is the bulk packing with no wall layer: measured
+//! packing fraction 0.642 at 1k elements and 0.641 at 5k (default distribution, 3 seeds),
+//! the bulk value of the walled cubes, which reach 0.59 at 1k and 0.61 at 5k. The cell must
+//! be wider than four largest diameters (a few dozen elements).
+//!
 //! # The wall layer
 //!
 //! Walls are flat and frictionless, so the spheres along them form an ordered layer whose

@@ -133,7 +133,21 @@ fn periodic_packing_same_on_1_and_2_threads() {
 
 #[test]
 fn bonds_across_faces_are_the_closest_pairs_of_all_images() {
-    let mut s = periodic_sample(400, 2);
+    for aspect in [DVec3::ONE, DVec3::new(1.6, 1.0, 0.8)] {
+        let s = pack(&PackingParams {
+            n_elements: 400,
+            container: ContainerShape::Periodic { aspect },
+            seed: 2,
+            ..Default::default()
+        })
+        .unwrap();
+        let l = s.periodic_cell().unwrap().lengths();
+        assert!((l.x / l.y - aspect.x / aspect.y).abs() < 1e-12);
+        closest_pairs_across_faces(s);
+    }
+}
+
+fn closest_pairs_across_faces(mut s: Sample) {
     let report = bond_to_coordination(
         &mut s,
         &BondingParams {
@@ -271,5 +285,23 @@ fn inclusions_wrap_across_the_faces() {
             }
         ),
         Err(DomainError::InclusionTooLarge { .. })
+    ));
+}
+
+#[test]
+fn periodic_csv_round_trip_keeps_the_shifts() {
+    let mut s = periodic_sample(300, 6);
+    bond_to_coordination(&mut s, &BondingParams::default()).unwrap();
+    let cell = *s.periodic_cell().unwrap();
+    let (mut e, mut b) = (Vec::new(), Vec::new());
+    write_csv(&s, &mut e, &mut b).unwrap();
+    let back = read_csv_periodic(&e[..], &b[..], cell).unwrap();
+    assert_eq!(back.positions, s.positions);
+    assert_eq!(back.bonds, s.bonds);
+    assert_eq!(back.container, s.container);
+    // Without the cell the shifts would join the wrong images: refused.
+    assert!(matches!(
+        read_csv(&e[..], &b[..]),
+        Err(DomainError::Csv { .. })
     ));
 }

@@ -7,15 +7,22 @@
 //! come in any order on reading; unknown element columns are ignored; empty lines are
 //! skipped. A CSV-loaded sample has no inclusions and its container is the bounding box of
 //! the spheres.
+//!
+//! Periodic samples: the bonds file has three more columns `shift_x,shift_y,shift_z`, the
+//! integer image shift of each bond ([`Bond::shift`]). The cell itself is not in the files;
+//! read such a sample back with [`read_csv_periodic`] and its cell. [`read_csv`] refuses
+//! non-zero shifts, since without the cell those bonds would join the wrong images.
 
 use std::io::{BufRead, BufReader, BufWriter, Read, Write};
 
 use glam::DVec3;
 
 use crate::error::DomainError;
+use crate::periodic::PeriodicCell;
 use crate::sample::{Bond, Container, Sample};
 
 const ELEMENT_COLUMNS: [&str; 6] = ["id", "x_m", "y_m", "z_m", "radius_m", "phase"];
+const SHIFT_COLUMNS: [&str; 3] = ["shift_x", "shift_y", "shift_z"];
 
 /// Writes `sample` as an elements CSV and a bonds CSV (with its `bond_fields` columns).
 ///
@@ -48,14 +55,22 @@ pub fn write_csv<W1: Write, W2: Write>(
         writeln!(e, "{k},{:?},{:?},{:?},{:?},{ph}", p.x, p.y, p.z, r)?;
     }
     e.flush()?;
+    let periodic = sample.periodic_cell().is_some();
     let mut b = BufWriter::new(bonds);
     write!(b, "i,j")?;
+    if periodic {
+        write!(b, ",{}", SHIFT_COLUMNS.join(","))?;
+    }
     for (name, _) in &sample.bond_fields {
         write!(b, ",{name}")?;
     }
     writeln!(b)?;
     for (k, bond) in sample.bonds.iter().enumerate() {
         write!(b, "{},{}", bond.i, bond.j)?;
+        if periodic {
+            let [x, y, z] = bond.shift;
+            write!(b, ",{x},{y},{z}")?;
+        }
         for (_, v) in &sample.bond_fields {
             write!(b, ",{:?}", v[k])?;
         }
@@ -134,6 +149,41 @@ fn parse<T: std::str::FromStr>(s: &str, line: usize, col: &str) -> Result<T, Dom
 /// index out of range, a self-bond or a duplicated bond; [`DomainError::Io`] from the
 /// readers.
 pub fn read_csv<R1: Read, R2: Read>(elements: R1, bonds: R2) -> Result<Sample, DomainError> {
+    read_any(elements, bonds, false)
+}
+
+/// Reads a periodic sample written by [`write_csv`], in the cell `cell` (which the files do
+/// not record).
+///
+/// # Errors
+/// As [`read_csv`], and [`DomainError::Csv`] for an element centre outside the cell
+/// `[0, L)`.
+pub fn read_csv_periodic<R1: Read, R2: Read>(
+    elements: R1,
+    bonds: R2,
+    cell: PeriodicCell,
+) -> Result<Sample, DomainError> {
+    let mut s = read_any(elements, bonds, true)?;
+    let l = cell.lengths();
+    if let Some(k) = s
+        .positions
+        .iter()
+        .position(|p| (0..3).any(|a| !(0.0..l[a]).contains(&p[a])))
+    {
+        return Err(csv_err(
+            k + 2,
+            format!("element {k} lies outside the periodic cell [0, {l})"),
+        ));
+    }
+    s.container = Container::Periodic(cell);
+    Ok(s)
+}
+
+fn read_any<R1: Read, R2: Read>(
+    elements: R1,
+    bonds: R2,
+    periodic: bool,
+) -> Result<Sample, DomainError> {
     let t = read_table(elements, "elements")?;
     let idx: Vec<usize> = ELEMENT_COLUMNS
         .iter()
@@ -175,11 +225,22 @@ pub fn read_csv<R1: Read, R2: Read>(elements: R1, bonds: R2) -> Result<Sample, D
     let t = read_table(bonds, "bonds")?;
     let ci = column(&t, "i", 1)?;
     let cj = column(&t, "j", 1)?;
+    let shift_cols: Option<Vec<usize>> = if t.header.iter().any(|c| c == SHIFT_COLUMNS[0]) {
+        Some(
+            SHIFT_COLUMNS
+                .iter()
+                .map(|c| column(&t, c, 1))
+                .collect::<Result<_, _>>()?,
+        )
+    } else {
+        None
+    };
     let extra: Vec<(usize, String)> = t
         .header
         .iter()
         .enumerate()
         .filter(|(k, _)| *k != ci && *k != cj)
+        .filter(|(k, _)| shift_cols.as_ref().is_none_or(|c| !c.contains(k)))
         .map(|(k, s)| (k, s.clone()))
         .collect();
     let mut list: Vec<(Bond, usize, Vec<f64>)> = Vec::with_capacity(t.rows.len());
@@ -204,7 +265,20 @@ pub fn read_csv<R1: Read, R2: Read>(elements: R1, bonds: R2) -> Result<Sample, D
             .iter()
             .map(|(k, name)| parse::<f64>(&f[*k], *line, name))
             .collect::<Result<Vec<_>, _>>()?;
-        list.push((Bond::new(i, j), *line, vals));
+        let mut shift = [0i8; 3];
+        if let Some(cols) = &shift_cols {
+            for (a, &c) in cols.iter().enumerate() {
+                shift[a] = parse(&f[c], *line, SHIFT_COLUMNS[a])?;
+            }
+        }
+        if !periodic && shift != [0; 3] {
+            return Err(csv_err(
+                *line,
+                "bond with a non-zero image shift: a periodic sample, read it with \
+                 read_csv_periodic and its cell",
+            ));
+        }
+        list.push((Bond::with_shift(i, j, shift), *line, vals));
     }
     list.sort_by_key(|a| a.0);
     for w in list.windows(2) {

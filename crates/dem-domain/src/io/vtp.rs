@@ -136,6 +136,21 @@ pub fn write_vtp_with<W: Write>(
         1,
         Data::U8((0..m).map(|b| sample.bond_class(b).code()).collect()),
     )];
+    if sample.periodic_cell().is_some() {
+        // A bond through a cell face is drawn between the two elements inside the cell,
+        // across it: flag those so a viewer can hide them.
+        cell_data.push(arr(
+            "crosses_cell",
+            1,
+            Data::U8(
+                sample
+                    .bonds
+                    .iter()
+                    .map(|b| u8::from(b.shift != [0; 3]))
+                    .collect(),
+            ),
+        ));
+    }
     for (name, v) in extra_bond_fields {
         cell_data.push(arr(&xml_escape(name), 1, Data::F64Ref(v)));
     }
