@@ -4,12 +4,12 @@
 //!
 //! ```text
 //! cargo run --release -p dem-solve --example periodic_convergence -- [N ...] [--seeds S]
-//!     [--cn CN] [--rm RM] [--cg]
+//!     [--cn CN] [--rm RM] [--cholesky]
 //! ```
 //!
-//! `--cg` solves the periodic cells by block-Jacobi conjugate gradients (six solves)
-//! instead of one Cholesky factorisation, whose fill grows fast with N: per 20k-element
-//! cell, 116 s with Cholesky and 83 s with CG on a loaded 2-core machine, the same E to 1e-4.
+//! `--cholesky` solves the periodic cells on one exact Cholesky factorisation instead of six
+//! block-Jacobi CG solves (the default); its fill grows fast with N: per 20k-element cell
+//! 83–116 s against 19 s with CG, the same E to 1e-5.
 //!
 //! Defaults: N = 1000 2000 5000 10000, 3 seeds, cn 6, r_m 0.5. Moduli are printed as
 //! E_M / E_μ (the problem is linear in E_μ).
@@ -73,9 +73,7 @@ fn periodic_row(n: usize, seed: u64, cn: f64, m: BeamMaterial, test: &PeriodicTe
     let t = Instant::now();
     let s = sample(n, seed, cn, true);
     let model = PeriodicModel::from_sample(&s, &[m], InterfaceRule::Series).expect("model");
-    let st = PeriodicTest::default()
-        .stiffness(&model)
-        .expect("homogenisation");
+    let st = test.stiffness(&model).expect("homogenisation");
     let ey = st.directional.young_moduli;
     let emax = ey.iter().copied().fold(f64::MIN, f64::max);
     let emin = ey.iter().copied().fold(f64::MAX, f64::min);
@@ -128,7 +126,7 @@ fn main() {
             "--seeds" => seeds = value().parse().expect("--seeds S"),
             "--cn" => cn = value().parse().expect("--cn CN"),
             "--rm" => rm = value().parse().expect("--rm RM"),
-            "--cg" => test.solver = LinearSolver::ConjugateGradient,
+            "--cholesky" => test.solver = LinearSolver::Cholesky,
             n => sizes.push(n.parse::<usize>().expect("element counts")),
         }
     }

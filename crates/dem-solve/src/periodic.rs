@@ -52,7 +52,8 @@
 //! # The homogenised stiffness
 //!
 //! Six unit macro strains in Voigt order (11, 22, 33, 23, 13, 12, engineering shear
-//! γ = 2ε) on one factorisation give the 6×6 stiffness C column by column (σ_Voigt = C·e).
+//! γ = 2ε), on one assembled matrix (and one factorisation with the Cholesky solver), give
+//! the 6×6 stiffness C column by column (σ_Voigt = C·e).
 //! From it:
 //!
 //! - the isotropic projection (the nearest isotropic tensor in the Frobenius norm of Mandel
@@ -252,8 +253,11 @@ impl PeriodicModel {
 /// uniform temperature change, with the periodic fluctuations solved for.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PeriodicTest {
-    /// The linear solver. Default [`LinearSolver::Cholesky`]: the six unit strains (and a
-    /// thermal case) are solved on one factorisation.
+    /// The linear solver. Default [`LinearSolver::ConjugateGradient`] (six block-Jacobi CG
+    /// solves): faster than one Cholesky factorisation for all six strains from a few
+    /// thousand elements on, as the factor's fill grows fast in a periodic network (measured
+    /// per 5k / 20k-element cell: 4 s / 19 s with CG, 6 s / 83–116 s with Cholesky, the
+    /// same E to 1e-5). [`LinearSolver::Cholesky`] is exact to round-off.
     pub solver: LinearSolver,
     /// Conjugate-gradient settings, when `solver` is [`LinearSolver::ConjugateGradient`].
     pub cg: CgParams,
@@ -262,7 +266,7 @@ pub struct PeriodicTest {
 impl Default for PeriodicTest {
     fn default() -> Self {
         Self {
-            solver: LinearSolver::Cholesky,
+            solver: LinearSolver::ConjugateGradient,
             cg: CgParams::default(),
         }
     }

@@ -42,6 +42,14 @@ fn cubic_lattice(n: [usize; 3], r: f64, m: BeamMaterial) -> PeriodicModel {
     PeriodicModel::build(cell, pos, vec![r; count], ends, shifts, |_| [m, m]).unwrap()
 }
 
+/// The exact (Cholesky) solver: the references below hold to round-off.
+fn exact() -> PeriodicTest {
+    PeriodicTest {
+        solver: LinearSolver::Cholesky,
+        ..Default::default()
+    }
+}
+
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
@@ -70,7 +78,7 @@ fn simple_cubic_lattice_has_the_analytic_stiffness_tensor() {
             expected[a][a] = c11;
             expected[3 + a][3 + a] = c44;
         }
-        let st = PeriodicTest::default().stiffness(&model).unwrap();
+        let st = exact().stiffness(&model).unwrap();
         for a in 0..6 {
             for b in 0..6 {
                 assert!(
@@ -104,9 +112,7 @@ fn one_phase_cell_expands_freely_by_alpha_delta_t() {
     let s = random_sample(600, 6.5, 3);
     let random = PeriodicModel::from_sample(&s, &[m], InterfaceRule::Series).unwrap();
     for model in [lattice, random] {
-        let r = PeriodicTest::default()
-            .free_thermal_response(&model, None, dt)
-            .unwrap();
+        let r = exact().free_thermal_response(&model, None, dt).unwrap();
         let e_iso = r.stiffness.isotropic.young_modulus;
         for a in 0..3 {
             for b in 0..3 {
@@ -194,13 +200,13 @@ fn random_cell_stiffness_is_symmetric_tiling_invariant_and_below_the_affine_boun
     let m = BeamMaterial::elastic(E_MU, 0.6);
     let s = random_sample(500, 7.0, 11);
     let model = PeriodicModel::from_sample(&s, &[m], InterfaceRule::Series).unwrap();
-    let st = PeriodicTest::default().stiffness(&model).unwrap();
+    let st = exact().stiffness(&model).unwrap();
     let scale = max_abs(&st.stiffness);
     assert!(st.major_asymmetry < 1e-9, "{}", st.major_asymmetry);
     assert!(st.stress_asymmetry < 1e-9, "{}", st.stress_asymmetry);
 
     let big = tiled_twice_along_x(&model, m);
-    let st2 = PeriodicTest::default().stiffness(&big).unwrap();
+    let st2 = exact().stiffness(&big).unwrap();
     for a in 0..6 {
         for b in 0..6 {
             assert!(
@@ -249,7 +255,7 @@ fn conjugate_gradients_agree_with_cholesky() {
     let m = BeamMaterial::elastic(E_MU, 0.4);
     let s = random_sample(800, 6.0, 2);
     let model = PeriodicModel::from_sample(&s, &[m], InterfaceRule::Series).unwrap();
-    let direct = PeriodicTest::default().stiffness(&model).unwrap();
+    let direct = exact().stiffness(&model).unwrap();
     let iterative = PeriodicTest {
         solver: LinearSolver::ConjugateGradient,
         cg: CgParams {
@@ -278,7 +284,7 @@ fn small_random_cell_is_nearly_isotropic() {
     let m = BeamMaterial::elastic(E_MU, 0.5);
     let s = random_sample(3000, 6.0, 1);
     let model = PeriodicModel::from_sample(&s, &[m], InterfaceRule::Series).unwrap();
-    let st = PeriodicTest::default().stiffness(&model).unwrap();
+    let st = exact().stiffness(&model).unwrap();
     assert!(st.anisotropy < 0.10, "anisotropy {}", st.anisotropy);
     let iso = st.isotropic;
     for a in 0..3 {
@@ -300,7 +306,7 @@ fn small_random_cell_is_nearly_isotropic() {
 fn detached_elements_are_excluded_and_change_nothing() {
     let m = BeamMaterial::elastic(E_MU, 0.5);
     let model = cubic_lattice([3, 3, 3], 1e-3, m);
-    let reference = PeriodicTest::default().stiffness(&model).unwrap();
+    let reference = exact().stiffness(&model).unwrap();
     // Two extra elements bonded only to each other: a cluster that does not wrap.
     let mut pos = model.positions.clone();
     let n = pos.len() as u32;
@@ -313,7 +319,7 @@ fn detached_elements_are_excluded_and_change_nothing() {
     let mut shifts = model.shifts.clone();
     shifts.push([0; 3]);
     let with = PeriodicModel::build(model.cell, pos, radii, ends, shifts, |_| [m, m]).unwrap();
-    let st = PeriodicTest::default().stiffness(&with).unwrap();
+    let st = exact().stiffness(&with).unwrap();
     assert_eq!((st.excluded_elements, st.excluded_components), (2, 1));
     for a in 0..6 {
         for b in 0..6 {
@@ -331,7 +337,7 @@ fn detached_elements_are_excluded_and_change_nothing() {
     )
     .unwrap();
     assert!(matches!(
-        PeriodicTest::default().stiffness(&lone),
+        exact().stiffness(&lone),
         Err(SolveError::NoLoadPath)
     ));
 }
