@@ -361,7 +361,10 @@ pub struct FreeThermalResponse {
 
 enum Factor {
     Cholesky(Cholesky),
-    Cg(CgParams),
+    /// CG with its preconditioner built once for the six load cases. (Multigrid's rotation
+    /// modes use the wrapped positions, so an aggregate cut by a cell face gets poor ones:
+    /// the preconditioner stays valid, only less sharp there.)
+    Cg(CgParams, Box<dyn cg::Preconditioner>),
 }
 
 /// One assembled and factorised periodic system, shared by all load cases.
@@ -599,7 +602,12 @@ impl<'a> System<'a> {
         }
         let factor = match test.solver {
             LinearSolver::Cholesky => Factor::Cholesky(Cholesky::new(&matrix, &fixed)?),
-            LinearSolver::ConjugateGradient => Factor::Cg(test.cg),
+            LinearSolver::ConjugateGradient => Factor::Cg(
+                test.cg,
+                test.cg
+                    .preconditioner
+                    .build(&matrix, &fixed, &model.positions)?,
+            ),
         };
         Ok(Self {
             model,
@@ -663,7 +671,9 @@ impl<'a> System<'a> {
                     relative_residual: cg::relative_residual(&self.matrix, &self.fixed, &f, &u),
                 }
             }
-            Factor::Cg(params) => cg::solve(&self.matrix, &self.fixed, &f, &mut u, params)?,
+            Factor::Cg(params, precond) => {
+                cg::solve_with(&self.matrix, &self.fixed, &f, &mut u, params, precond)?
+            }
         };
 
         // σ = (1/V) Σ_b F₁,b ⊗ d_b with F_b = g_b(ΔT) − K_b q_b.
