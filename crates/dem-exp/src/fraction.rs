@@ -112,6 +112,11 @@ pub struct CoolingConfig {
     /// Explicit solver: element density, kg/m³ (only sets the time scale of a quasi-static run).
     #[serde(default = "default_density")]
     pub density_kg_m3: f64,
+    /// The quasi-static check: cool every case a second time at half the window
+    /// (sequential) or half the rate (explicit) and report how much the broken-bond count
+    /// moves. Doubles the cooling cost.
+    #[serde(default)]
+    pub halving_check: bool,
 }
 
 fn default_window() -> f64 {
@@ -135,6 +140,16 @@ struct Damage {
 }
 
 impl CoolingConfig {
+    /// The same cooling, twice as slow: half the event window, or twice the ramp steps.
+    fn halved(&self) -> Self {
+        Self {
+            window: 0.5 * self.window,
+            ramp_steps: 2 * self.ramp_steps,
+            halving_check: false,
+            ..self.clone()
+        }
+    }
+
     /// Cools `model` from the stress-free start to the end temperature with failure on.
     fn cool(&self, model: &BondedModel, criterion: FailureCriterion) -> Result<Damage, ExpError> {
         let delta_t = self.end_temperature_c - self.start_temperature_c;
@@ -276,6 +291,12 @@ pub struct FractionCase {
     pub nu_cracks: f64,
     /// Solves (sequential) or time steps (explicit) of the cooling.
     pub cooling_solves: usize,
+    /// Wall time of the cooling, s.
+    #[serde(default)]
+    pub cooling_wall_s: f64,
+    /// Broken bonds of the same cooling at half the window or rate (`halving_check`).
+    #[serde(default)]
+    pub broken_at_half_rate: Option<usize>,
     /// Wall time, s.
     pub wall_s: f64,
 }
@@ -301,6 +322,9 @@ pub struct Fig7Row {
     pub e_cracks_std_gpa: f64,
     /// Broken bonds over all bonds.
     pub broken_bond_fraction: f64,
+    /// Relative change of the broken-bond count at half the window or rate, mean ± std
+    /// over the samples (the quasi-static check; None when it was not run).
+    pub half_rate_change: Option<(f64, f64)>,
     /// Wall time of the fraction's cases, s.
     pub wall_s: f64,
 }
@@ -525,7 +549,14 @@ impl FractionExperiment {
                 } else {
                     Some(shell_stress(&model, &sample, delta_t, &self.test)?)
                 };
+                let cooling_start = Instant::now();
                 let cooling = self.cooling.cool(&model, criterion)?;
+                let cooling_wall_s = cooling_start.elapsed().as_secs_f64();
+                let broken_at_half_rate = if self.cooling.halving_check && f > 0.0 {
+                    Some(self.cooling.halved().cool(&model, criterion)?.broken.len())
+                } else {
+                    None
+                };
                 let mut broken_by_class = [0; 3];
                 let mut damage_history = vec![];
                 for &(bond, dt) in &cooling.broken {
@@ -556,6 +587,8 @@ impl FractionExperiment {
                     e_cracks_gpa: damaged.young_modulus / 1e9,
                     nu_cracks: damaged.poisson_ratio,
                     cooling_solves: cooling.solves_or_steps,
+                    cooling_wall_s,
+                    broken_at_half_rate,
                     wall_s: start.elapsed().as_secs_f64(),
                 })
             },
@@ -593,7 +626,18 @@ impl FractionExperiment {
                 .iter()
                 .map(|c| c.bonds_by_class.iter().sum::<usize>())
                 .sum();
+            let changes: Vec<f64> = at
+                .iter()
+                .filter_map(|c| {
+                    let broken: usize = c.broken_by_class.iter().sum();
+                    c.broken_at_half_rate
+                        .filter(|_| broken > 0)
+                        .map(|h| h as f64 / broken as f64 - 1.0)
+                })
+                .collect();
+            let half_rate_change = (!changes.is_empty()).then(|| stats(changes));
             rows.push(Fig7Row {
+                half_rate_change,
                 fraction_target: f,
                 fraction_actual: actual,
                 e_hs_lower_gpa: hs.lower.young_modulus / 1e9,

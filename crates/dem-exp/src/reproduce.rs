@@ -383,6 +383,28 @@ fn gather(out: &Path, quick: bool, stages: &[(&str, f64)]) -> Result<(), ExpErro
             g("wall_s")
         );
     }
+    let halving: Vec<String> = f["rows"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default()
+        .iter()
+        .filter_map(|r| {
+            let c = r["half_rate_change"].as_array()?;
+            Some(format!(
+                "{:.0} %: {:+.1} ± {:.1} %",
+                100.0 * r["fraction_target"].as_f64()?,
+                100.0 * c.first()?.as_f64()?,
+                100.0 * c.get(1)?.as_f64()?
+            ))
+        })
+        .collect();
+    if !halving.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nQuasi-static check (each cooling repeated at half the event window; target: the broken-bond count moves by under 5 %), mean ± std over the samples: {}.",
+            halving.join("; ")
+        );
+    }
     let _ = writeln!(
         md,
         "\nDamage by class, onset temperature and the pre-failure shell stresses of every sample are in `fig7/summary.json`; the damage history in `fig7/damage_history.csv`. Experimental points: {} (none are shipped; give a CSV in the config to show them).\n\n![Fig. 7](fig7.png)\n",
