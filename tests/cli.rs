@@ -151,6 +151,20 @@ fn a_killed_sweep_resumes_to_the_uninterrupted_result() {
     let other = d.file("other.toml", &SMALL_SWEEP.replace("seed = 3", "seed = 4"));
     let err = dem_err!("run", path(&other), "--out", path(&killed), "--resume");
     assert!(err.contains("different experiment"), "{err}");
+
+    // So is resuming a validation after its calibration law changed: its rows would be stale.
+    let v = d.file(
+        "validation.toml",
+        "kind = \"validation\"\nlaw = \"whole/calibration_law.toml\"\ncoordination = [6.5]\nsamples = 1\nextrapolate = true\n[sample]\nelements = 300\nseed = 11\n[[material]]\nname = \"glass\"\nyoung_modulus_gpa = 72.0\npoisson_ratio = 0.23\n",
+    );
+    let out = d.join("validated");
+    dem_ok!("run", path(&v), "--out", path(&out));
+    dem_ok!("run", path(&v), "--out", path(&out), "--resume");
+    let law = whole.join("calibration_law.toml");
+    let text = std::fs::read_to_string(&law).unwrap();
+    std::fs::write(&law, format!("{text}\n# recalibrated\n")).unwrap();
+    let err = dem_err!("run", path(&v), "--out", path(&out), "--resume");
+    assert!(err.contains("different experiment"), "{err}");
 }
 
 #[test]

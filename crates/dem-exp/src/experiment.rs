@@ -60,6 +60,13 @@ pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result
     Ok(line)
 }
 
+/// FNV-1a, 64 bit: a stable content hash for the resume fingerprint (not for security).
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
 fn run_kind(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result<String, ExpError> {
     let source = Source::read(path)?;
     let kind = experiment_kind(&source)?;
@@ -68,12 +75,22 @@ fn run_kind(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result<Str
         path: options.out.clone(),
         message: e.to_string(),
     })?;
-    // Resuming is only sound into a folder made by the same experiment, mode and code.
+    // Resuming is only sound into a folder made by the same experiment, mode and code, and
+    // from the same calibration law: a recalibration must not leave stale validation rows.
+    let law_file = law.map(Path::to_path_buf).or_else(|| {
+        let table: toml::Table = toml::from_str(&source.text).ok()?;
+        let rel = table.get("law")?.as_str()?.to_owned();
+        Some(path.parent().unwrap_or(Path::new(".")).join(rel))
+    });
+    let law_text = law_file
+        .and_then(|f| std::fs::read_to_string(f).ok())
+        .unwrap_or_default();
     let fingerprint = format!(
-        "{}\nquick = {}\nversion = {}\n",
+        "{}\nquick = {}\nversion = {}\nlaw = {:016x}\n",
         source.text,
         options.quick,
-        crate::VERSION
+        crate::VERSION,
+        fnv1a(law_text.as_bytes())
     );
     let stamp = options.out.join("fingerprint.txt");
     if options.resume
