@@ -372,3 +372,48 @@ fn the_sample_config_builds_and_writes_a_sample() {
     let err = dem_err!("run", path(&bad), "--out", path(&d.join("s3")));
     assert!(err.contains("radius_m"), "a missing column is named: {err}");
 }
+
+#[test]
+fn the_periodic_protocol_calibrates_and_validates_in_quick_mode() {
+    let d = Dir::new();
+    let configs = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
+    let cal = d.join("cal");
+    dem_ok!(
+        "run",
+        &format!("{configs}/calibration_periodic.toml"),
+        "--quick",
+        "--out",
+        path(&cal)
+    );
+    let law = cal.join("calibration_law.toml");
+    let text = std::fs::read_to_string(&law).unwrap();
+    assert!(
+        text.contains("periodic cell"),
+        "the law records its protocol: {text}"
+    );
+    let out = d.join("val");
+    let line = dem_ok!(
+        "run",
+        &format!("{configs}/validation_periodic.toml"),
+        "--quick",
+        "--law",
+        path(&law),
+        "--out",
+        path(&out)
+    );
+    assert!(line.contains("validation"), "{line}");
+
+    // A periodic cell has no faces to pull, and a box is not a periodic cell.
+    let bad = d.file(
+        "bad.toml",
+        &SMALL_SWEEP.replace("elements = 300", "elements = 300\nshape = \"periodic\""),
+    );
+    let err = dem_err!("run", path(&bad), "--out", path(&d.join("bad")));
+    assert!(err.contains("shape") && err.contains("periodic"), "{err}");
+    let bad = d.file(
+        "bad2.toml",
+        &format!("{SMALL_SWEEP}[test]\nprotocol = \"periodic\"\n"),
+    );
+    let err = dem_err!("run", path(&bad), "--out", path(&d.join("bad2")));
+    assert!(err.contains("protocol") && err.contains("line"), "{err}");
+}

@@ -11,7 +11,6 @@ use std::time::Instant;
 use dem_beam::BeamMaterial;
 use dem_calib::{CalibrationFits, CalibrationLaw, CalibrationPoint, Provenance, calibrate};
 use dem_domain::Sample;
-use dem_solve::{BondedModel, InterfaceRule, face_sets};
 use serde::{Deserialize, Serialize};
 
 use crate::ExpError;
@@ -106,7 +105,7 @@ impl CalibrationExperiment {
     /// Checks the file's values.
     pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
         self.sample.validate(source, "sample")?;
-        self.test.resolve(source, "test")?;
+        self.test.resolve_specimen(source, "test", &self.sample)?;
         let s = &self.sweep;
         if s.young_modulus_gpa.is_empty()
             || s.young_modulus_gpa
@@ -146,7 +145,7 @@ impl CalibrationExperiment {
         options: &RunOptions,
     ) -> Result<CalibrationOutcome, ExpError> {
         let clock = Stopwatch::start();
-        let test = self.test.resolve(source, "test")?;
+        let specimen = self.test.resolve_specimen(source, "test", &self.sample)?;
         let cases: Vec<(u32, f64)> = (0..self.sweep.samples as u32)
             .flat_map(|k| self.sweep.coordination.iter().map(move |&cn| (k, cn)))
             .collect();
@@ -170,21 +169,18 @@ impl CalibrationExperiment {
                 let start = Instant::now();
                 let mut sample = packing(k)?;
                 let info = samples::bond(&mut sample, cn, self.sample.seed + k as u64)?;
-                let faces = face_sets(&sample);
                 let mut tests = vec![];
                 for &r in &self.sweep.radius_ratio {
                     for &em in &self.sweep.young_modulus_gpa {
                         let material = BeamMaterial::elastic(em * 1e9, r);
-                        let model =
-                            BondedModel::from_sample(&sample, &[material], InterfaceRule::Series)?;
-                        let result = test.run(&model, &faces)?;
+                        let result = specimen.measure(&sample, &[material])?;
                         tests.push(TestRecord {
                             micro_young_modulus_gpa: em,
                             radius_ratio: r,
                             young_modulus_gpa: result.young_modulus / 1e9,
                             poisson_ratio: result.poisson_ratio,
-                            iterations: result.solve.iterations,
-                            residual: result.solve.relative_residual,
+                            iterations: result.iterations,
+                            residual: result.residual,
                             wall_s: result.wall_seconds,
                         });
                     }

@@ -108,7 +108,8 @@ pub struct SampleConfig {
     /// Number of elements.
     #[serde(default = "default_elements")]
     pub elements: usize,
-    /// "cube" or "cylinder" (height = 2 diameters).
+    /// "cube", "cylinder" (height = 2 diameters) or "periodic" (a periodic cubic cell, for
+    /// the "periodic" test protocol).
     #[serde(default = "default_shape")]
     pub shape: String,
     /// Mean element radius, mm.
@@ -163,11 +164,11 @@ impl SampleConfig {
                 format!("{} elements: a sample needs at least 8", self.elements),
             ));
         }
-        if !matches!(self.shape.as_str(), "cube" | "cylinder") {
+        if !matches!(self.shape.as_str(), "cube" | "cylinder" | "periodic") {
             return Err(source.invalid(
                 &key("shape"),
                 format!(
-                    "unknown shape \"{}\": use \"cube\" or \"cylinder\"",
+                    "unknown shape \"{}\": use \"cube\", \"cylinder\" or \"periodic\" (a periodic cubic cell)",
                     self.shape
                 ),
             ));
@@ -219,7 +220,8 @@ pub fn check_cn(source: &Source, key: &str, cn: f64) -> Result<(), ExpError> {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TestConfig {
-    /// "axial_ends" (lateral motion free, as in André et al. 2012) or "clamped_ends".
+    /// "axial_ends" (lateral motion free, as in André et al. 2012), "clamped_ends", or
+    /// "periodic" (homogenised stiffness of a periodic cell; calibration and validation).
     #[serde(default = "default_protocol")]
     pub protocol: String,
     /// Applied axial strain.
@@ -257,6 +259,12 @@ impl TestConfig {
         let protocol = match self.protocol.as_str() {
             "axial_ends" => dem_solve::TensileProtocol::AxialEnds,
             "clamped_ends" => dem_solve::TensileProtocol::ClampedEnds,
+            "periodic" => {
+                return Err(source.invalid(
+                    &key("protocol"),
+                    "the periodic protocol serves calibration and validation experiments only; this kind tests box-shaped samples (\"axial_ends\" or \"clamped_ends\")",
+                ));
+            }
             other => {
                 return Err(source.invalid(
                     &key("protocol"),
@@ -294,9 +302,53 @@ impl TestConfig {
         })
     }
 
+    /// The specimen of a calibration or validation: a box tensile test, or a periodic cell
+    /// (which needs `[sample] shape = "periodic"`, and only it).
+    pub fn resolve_specimen(
+        &self,
+        source: &Source,
+        prefix: &str,
+        sample: &SampleConfig,
+    ) -> Result<crate::specimen::Specimen, ExpError> {
+        let periodic_shape = sample.shape == "periodic";
+        if self.protocol == "periodic" {
+            if !periodic_shape {
+                return Err(source.invalid(
+                    &format!("{prefix}.protocol"),
+                    format!(
+                        "the periodic protocol needs [sample] shape = \"periodic\", not \"{}\"",
+                        sample.shape
+                    ),
+                ));
+            }
+            // Range checks of strain and tolerance, with a box protocol standing in.
+            let mut as_box = self.clone();
+            as_box.protocol = "axial_ends".into();
+            let t = as_box.resolve(source, prefix)?;
+            return Ok(crate::specimen::Specimen::Periodic(
+                dem_solve::periodic::PeriodicTest {
+                    cg: t.cg,
+                    ..Default::default()
+                },
+            ));
+        }
+        if periodic_shape {
+            return Err(source.invalid(
+                "sample.shape",
+                format!(
+                    "a periodic cell has no faces to pull: use [{prefix}] protocol = \"periodic\" with it"
+                ),
+            ));
+        }
+        Ok(crate::specimen::Specimen::Box(
+            self.resolve(source, prefix)?,
+        ))
+    }
+
     /// The protocol as a calibration law records it.
     pub fn describe(&self) -> String {
         match self.protocol.as_str() {
+            "periodic" => "periodic cell; E and nu from the isotropic projection of the homogenised 6x6 stiffness (six unit macro strains); no faces".into(),
             "clamped_ends" => "clamped-ends; E from end reaction over bounding-box area and mean end-face strain; nu from lateral faces, middle half".into(),
             _ => "axial-ends; E from end reaction over bounding-box area and mean end-face strain; nu from lateral faces, whole length".into(),
         }

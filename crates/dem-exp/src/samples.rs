@@ -35,6 +35,7 @@ pub fn pack(cfg: &SampleConfig, k: u64) -> Result<Sample, ExpError> {
     let params = PackingParams {
         n_elements: cfg.elements,
         container: match cfg.shape.as_str() {
+            "periodic" => ContainerShape::periodic_cube(),
             "cylinder" => ContainerShape::Cylinder {
                 height_over_diameter: 2.0,
             },

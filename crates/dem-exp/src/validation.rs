@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use dem_beam::BeamMaterial;
-use dem_solve::{BondedModel, InterfaceRule, face_sets};
 use serde::{Deserialize, Serialize};
 
 use crate::ExpError;
@@ -91,7 +90,7 @@ impl ValidationExperiment {
     /// Checks the file's values.
     pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
         self.sample.validate(source, "sample")?;
-        self.test.resolve(source, "test")?;
+        self.test.resolve_specimen(source, "test", &self.sample)?;
         for &cn in &self.coordination {
             check_cn(source, "coordination", cn)?;
         }
@@ -125,7 +124,7 @@ impl ValidationExperiment {
         };
         let law = crate::law_file::read(&path)?;
         let protocol_warnings = law.protocol_differences(&self.test.describe(), CN_DEFINITION);
-        let test = self.test.resolve(source, "test")?;
+        let specimen = self.test.resolve_specimen(source, "test", &self.sample)?;
         // Invert first. A row the law cannot reach is reported as such (its error names the
         // reachable range), not tested; the other rows go on.
         let mut micro = vec![];
@@ -168,8 +167,7 @@ impl ValidationExperiment {
                     self.sample.seed + k as u64,
                 )?;
                 let material = BeamMaterial::elastic(p.micro_young_modulus, p.radius_ratio);
-                let model = BondedModel::from_sample(&sample, &[material], InterfaceRule::Series)?;
-                let r = test.run(&model, &face_sets(&sample))?;
+                let r = specimen.measure(&sample, &[material])?;
                 Ok((
                     r.young_modulus,
                     r.poisson_ratio,
