@@ -1,7 +1,8 @@
-//! The explicit step on a ~10k-element bonded packing (jittered simple cubic lattice, bonds to
-//! all neighbours within 1.3 (R_i + R_j)): bond-updates per second, elastic-only against
-//! failure test + post-failure contacts. Before criterion runs, the same two scenes are timed
-//! on 1 and 2 rayon threads and printed.
+//! The explicit step on ~10k- and ~100k-element bonded packings (jittered simple cubic
+//! lattice, bonds to all neighbours within 1.3 (R_i + R_j)): bond-updates per second for the
+//! stages a scene uses: elastic only, the failure test before any bond broke, failure test +
+//! post-failure contacts, and a cooling schedule. Before criterion runs (10k only), the scenes
+//! are timed on 1 and 2 rayon threads and printed.
 //!
 //! `cargo bench -p dem-solve --bench explicit`
 
@@ -9,7 +10,7 @@ use std::time::Instant;
 
 use criterion::{Criterion, Throughput, criterion_group};
 use dem_beam::BeamMaterial;
-use dem_solve::{BondedModel, Damping, ExplicitParams, ExplicitSim, Failure};
+use dem_solve::{BondedModel, CoolingSchedule, Damping, ExplicitParams, ExplicitSim, Failure};
 use glam::DVec3;
 
 struct Rng(u64);
@@ -68,8 +69,40 @@ fn packing(n: usize) -> BondedModel {
     BondedModel::build(positions, radii, ends, |_| [m, m]).unwrap()
 }
 
-/// A shaken sample; with `failure`, 2 % of the bonds are broken first so that contacts are on.
-fn scene(model: &BondedModel, failure: bool) -> ExplicitSim {
+/// Which stages a scene's step runs.
+#[derive(Clone, Copy)]
+enum Scene {
+    /// Bonds and integration only.
+    Elastic,
+    /// Plus the failure test (no bond has broken: no contact search yet).
+    FailureTest,
+    /// Plus 2 % of the bonds broken first, so that contacts are on.
+    FailureContacts,
+    /// Elastic, under a cooling schedule (temperature update and thermal work).
+    Thermal,
+}
+
+impl Scene {
+    const ALL: [Scene; 4] = [
+        Scene::Elastic,
+        Scene::FailureTest,
+        Scene::FailureContacts,
+        Scene::Thermal,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            Scene::Elastic => "elastic",
+            Scene::FailureTest => "failure_test",
+            Scene::FailureContacts => "failure_contacts",
+            Scene::Thermal => "thermal",
+        }
+    }
+}
+
+/// A shaken sample set up for `kind`.
+fn scene(model: &BondedModel, kind: Scene) -> ExplicitSim {
+    let failure = matches!(kind, Scene::FailureTest | Scene::FailureContacts);
     let params = ExplicitParams {
         damping: Damping::Local { alpha: 0.7 },
         failure: if failure {
@@ -85,19 +118,31 @@ fn scene(model: &BondedModel, failure: bool) -> ExplicitSim {
         let v = DVec3::new(rng.next(), rng.next(), rng.next()) * 1e-3;
         sim.set_velocity(e, v, v * 1e3);
     }
-    if failure {
+    if let Scene::FailureContacts = kind {
         let cut: Vec<u32> = (0..model.ends.len() as u32).step_by(50).collect();
         sim.break_bonds(&cut);
+    }
+    if let Scene::Thermal = kind {
+        // Slow enough that the schedule outlasts every timing.
+        sim.set_temperature(CoolingSchedule {
+            start: 0.0,
+            end: -100.0,
+            rate: 1.0,
+            reference: 0.0,
+        })
+        .unwrap();
     }
     sim.run_steps(20).unwrap();
     sim
 }
 
-/// Steps per timing, and timings per figure (the best is kept: the machine is shared).
-const STEPS: usize = 60;
+/// Bond-updates per timing (at most 60 steps), and timings per figure (the best is kept: the
+/// machine is shared).
+const UPDATES: usize = 2_500_000;
 const REPEATS: usize = 7;
 
 fn thread_report(model: &BondedModel) {
+    let steps = (UPDATES / model.ends.len()).clamp(5, 60);
     println!(
         "explicit step, {} elements, {} bonds:",
         model.len(),
@@ -106,13 +151,13 @@ fn thread_report(model: &BondedModel) {
     // The beam kernel alone over the same bonds and poses, one thread: what the step costs
     // at least.
     {
-        let sim = scene(model, false);
+        let sim = scene(model, Scene::Elastic);
         let poses = sim.poses();
         let mut best = f64::INFINITY;
         for _ in 0..REPEATS {
             let start = Instant::now();
             let mut acc = DVec3::ZERO;
-            for _ in 0..STEPS {
+            for _ in 0..steps {
                 for (b, &[i, j]) in model.ends.iter().enumerate() {
                     let load = model.beams[b].load([poses[i as usize], poses[j as usize]], 0.0);
                     acc += load.force[1] + load.torque[0];
@@ -123,7 +168,7 @@ fn thread_report(model: &BondedModel) {
         }
         println!(
             "  kernel alone (serial loop over the same bonds): {:.2} M loads/s",
-            (STEPS * model.ends.len()) as f64 / best / 1e6
+            (steps * model.ends.len()) as f64 / best / 1e6
         );
     }
     for threads in [1, 2] {
@@ -131,24 +176,20 @@ fn thread_report(model: &BondedModel) {
             .num_threads(threads)
             .build()
             .unwrap();
-        for failure in [false, true] {
+        for kind in Scene::ALL {
             let rate = pool.install(|| {
-                let mut sim = scene(model, failure);
+                let mut sim = scene(model, kind);
                 let mut best = f64::INFINITY;
                 for _ in 0..REPEATS {
                     let start = Instant::now();
-                    sim.run_steps(STEPS as u64).unwrap();
+                    sim.run_steps(steps as u64).unwrap();
                     best = best.min(start.elapsed().as_secs_f64());
                 }
-                sim.live_bonds() as f64 * STEPS as f64 / best
+                sim.live_bonds() as f64 * steps as f64 / best
             });
             println!(
-                "  {threads} thread(s), {}: {:.2} M bond-updates/s ({:.2} M/s per thread)",
-                if failure {
-                    "failure + contacts"
-                } else {
-                    "elastic only      "
-                },
+                "  {threads} thread(s), {:<16}: {:6.2} M bond-updates/s ({:.2} M/s per thread)",
+                kind.name(),
                 rate / 1e6,
                 rate / 1e6 / threads as f64
             );
@@ -159,10 +200,10 @@ fn thread_report(model: &BondedModel) {
 fn bench(c: &mut Criterion) {
     let model = packing(22);
     let mut group = c.benchmark_group("explicit_step");
-    for (name, failure) in [("elastic", false), ("failure_contacts", true)] {
-        let mut sim = scene(&model, failure);
+    for kind in Scene::ALL {
+        let mut sim = scene(&model, kind);
         group.throughput(Throughput::Elements(sim.live_bonds() as u64));
-        group.bench_function(name, |b| b.iter(|| sim.advance().unwrap()));
+        group.bench_function(kind.name(), |b| b.iter(|| sim.advance().unwrap()));
     }
     group.finish();
 }
@@ -170,7 +211,9 @@ fn bench(c: &mut Criterion) {
 criterion_group!(benches, bench);
 
 fn main() {
+    // 22³ = 10 648 and 47³ = 103 823 elements.
     thread_report(&packing(22));
+    thread_report(&packing(47));
     benches();
     Criterion::default().configure_from_args().final_summary();
 }
