@@ -4,7 +4,7 @@
 //! struct-of-arrays, as a solver keeps them, and visited in bond order.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use dem_beam::{BeamBond, BeamMaterial, ElementPose, FailureCriterion};
+use dem_beam::{BeamBond, BeamMaterial, BlockLoads, BondArrays, ElementPose, FailureCriterion};
 use glam::{DQuat, DVec3};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -65,6 +65,19 @@ fn kernel(c: &mut Criterion) {
             for (bond, [i, j]) in s.bonds.iter().zip(&s.ends) {
                 let l = bond.load([pose(*i), pose(*j)], 0.0);
                 acc += l.force[0] + l.torque[1];
+            }
+            black_box(acc)
+        })
+    });
+    let arrays = BondArrays::new(&s.bonds);
+    let poses: Vec<ElementPose> = (0..s.positions.len() as u32).map(pose).collect();
+    group.bench_function("load_block", |b| {
+        let mut out = BlockLoads::default();
+        b.iter(|| {
+            let mut acc = 0.0;
+            for block in 0..arrays.blocks() {
+                arrays.load_block(block, &s.ends, &poses, 0.0, &mut out);
+                acc += out.force2[0][0] + out.torque1[1][out.len - 1];
             }
             black_box(acc)
         })

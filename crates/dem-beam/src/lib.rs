@@ -35,10 +35,12 @@
 //! assert!((load.force[0].x - expected).abs() < 1e-9 * expected); // element 1 pulled towards 2
 //! ```
 
+pub mod block;
 pub mod bond;
 mod material;
 mod real;
 
+pub use block::{BLOCK, BlockLoads, BondArrays};
 pub use bond::{BeamBond, BondLoad, ElementPose, FailureCriterion};
 pub use material::{BeamMaterial, DEFAULT_BEAM_POISSON_RATIO, Section};
 

@@ -1,7 +1,9 @@
 //! Acceptance tests of the beam bond, each against an independent reference: closed-form
 //! beam theory, rigid-motion invariance, finite differences and conservation laws.
 
-use dem_beam::{BeamBond, BeamMaterial, ElementPose, FailureCriterion};
+use dem_beam::{
+    BLOCK, BeamBond, BeamMaterial, BlockLoads, BondArrays, ElementPose, FailureCriterion,
+};
 use glam::{DQuat, DVec3};
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
@@ -608,6 +610,73 @@ fn bad_parameters_are_rejected() {
     }
     assert!(BeamBond::new(poses, [0.5, -0.5], [&good, &good]).is_err());
     assert!(BeamBond::new([poses[0], poses[0]], [0.5, 0.5], [&good, &good]).is_err());
+}
+
+/// The block kernel is the same force law as `BeamBond::load`: over small and large
+/// deformations (large twists take its atan2 path), one- and two-phase bonds, with and without
+/// a temperature change, and a last block that is not full.
+#[test]
+fn block_kernel_matches_the_bond_kernel() {
+    let (soft, stiff) = (
+        BeamMaterial {
+            thermal_expansion: 1e-5,
+            ..glass()
+        },
+        BeamMaterial {
+            thermal_expansion: 4e-6,
+            ..BeamMaterial::elastic(3400e9, 0.8)
+        },
+    );
+    let count = 3 * BLOCK + 7;
+    let (mut bonds, mut poses, mut ends) = (vec![], vec![], vec![]);
+    for b in 0..count {
+        let amplitude = [1e-6, 1e-3, 2e-2, 0.3][b % 4];
+        let materials = if b % 3 == 0 {
+            [&soft, &soft]
+        } else {
+            [&soft, &stiff]
+        };
+        let (bond, _, deformed) = random_case(9000 + b as u64, amplitude, materials);
+        bonds.push(bond);
+        ends.push([poses.len() as u32, poses.len() as u32 + 1]);
+        poses.extend(deformed);
+    }
+    let arrays = BondArrays::new(&bonds);
+    assert_eq!(arrays.blocks(), count.div_ceil(BLOCK));
+    let mut out = BlockLoads::default();
+    let close = |got: DVec3, want: DVec3, what: &str, b: usize| {
+        assert!(
+            (got - want).length() <= 1e-12 * want.length(),
+            "bond {b} {what}: {got} vs {want}"
+        );
+    };
+    for dt in [0.0, -300.0] {
+        for block in 0..arrays.blocks() {
+            arrays.load_block(block, &ends, &poses, dt, &mut out);
+            assert_eq!(out.len, BLOCK.min(count - block * BLOCK));
+            for l in 0..out.len {
+                let b = block * BLOCK + l;
+                let [i, j] = ends[b];
+                let want = bonds[b].load([poses[i as usize], poses[j as usize]], dt);
+                let got = out.load(l);
+                for k in 0..2 {
+                    close(got.force[k], want.force[k], "force", b);
+                    close(got.torque[k], want.torque[k], "torque", b);
+                    close(got.end_moments[k], want.end_moments[k], "end moment", b);
+                }
+                for (g, w, what) in [
+                    (got.axial_force, want.axial_force, "axial force"),
+                    (got.twist_moment, want.twist_moment, "twist"),
+                    (got.length, want.length, "length"),
+                ] {
+                    assert!(
+                        (g - w).abs() <= 1e-12 * w.abs(),
+                        "bond {b} {what}: {g} vs {w}"
+                    );
+                }
+            }
+        }
+    }
 }
 
 proptest! {

@@ -9,7 +9,7 @@
 use std::time::Instant;
 
 use criterion::{Criterion, Throughput, criterion_group};
-use dem_beam::BeamMaterial;
+use dem_beam::{BeamMaterial, BlockLoads, BondArrays};
 use dem_solve::{BondedModel, CoolingSchedule, Damping, ExplicitParams, ExplicitSim, Failure};
 use glam::DVec3;
 
@@ -136,10 +136,32 @@ fn scene(model: &BondedModel, kind: Scene) -> ExplicitSim {
     sim
 }
 
+/// Nanoseconds this thread has run on a CPU (Linux), if known: on a shared machine the
+/// one-thread figure per on-CPU second is what the code costs, whatever else runs.
+fn thread_cpu_ns() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    text.split_whitespace().next()?.parse().ok()
+}
+
 /// Bond-updates per timing (at most 60 steps), and timings per figure (the best is kept: the
 /// machine is shared).
 const UPDATES: usize = 2_500_000;
 const REPEATS: usize = 7;
+
+/// Best wall and on-CPU seconds of `REPEATS` calls of `f`.
+fn best_of(mut f: impl FnMut()) -> (f64, f64) {
+    let (mut wall, mut cpu) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..REPEATS {
+        let c = thread_cpu_ns();
+        let start = Instant::now();
+        f();
+        wall = wall.min(start.elapsed().as_secs_f64());
+        if let (Some(a), Some(b)) = (c, thread_cpu_ns()) {
+            cpu = cpu.min((b - a) as f64 * 1e-9);
+        }
+    }
+    (wall, cpu)
+}
 
 fn thread_report(model: &BondedModel) {
     let steps = (UPDATES / model.ends.len()).clamp(5, 60);
@@ -148,14 +170,14 @@ fn thread_report(model: &BondedModel) {
         model.len(),
         model.ends.len()
     );
-    // The beam kernel alone over the same bonds and poses, one thread: what the step costs
+    // The beam kernels alone over the same bonds and poses, one thread: what the step costs
     // at least.
     {
         let sim = scene(model, Scene::Elastic);
         let poses = sim.poses();
-        let mut best = f64::INFINITY;
-        for _ in 0..REPEATS {
-            let start = Instant::now();
+        let arrays = BondArrays::new(&model.beams);
+        let mut out = BlockLoads::default();
+        let scalar = best_of(|| {
             let mut acc = DVec3::ZERO;
             for _ in 0..steps {
                 for (b, &[i, j]) in model.ends.iter().enumerate() {
@@ -163,13 +185,28 @@ fn thread_report(model: &BondedModel) {
                     acc += load.force[1] + load.torque[0];
                 }
             }
-            best = best.min(start.elapsed().as_secs_f64());
             std::hint::black_box(acc);
+        });
+        let block = best_of(|| {
+            let mut acc = 0.0;
+            for _ in 0..steps {
+                for k in 0..arrays.blocks() {
+                    arrays.load_block(k, &model.ends, poses, 0.0, &mut out);
+                    acc += out.force2[0][0] + out.torque1[1][out.len - 1];
+                }
+            }
+            std::hint::black_box(acc);
+        });
+        for (name, (wall, cpu)) in [
+            ("BeamBond::load", scalar),
+            ("BondArrays::load_block", block),
+        ] {
+            println!(
+                "  kernel alone, {name:<22}: {:6.2} M loads/s ({:.2} per on-CPU second)",
+                (steps * model.ends.len()) as f64 / wall / 1e6,
+                (steps * model.ends.len()) as f64 / cpu / 1e6
+            );
         }
-        println!(
-            "  kernel alone (serial loop over the same bonds): {:.2} M loads/s",
-            (steps * model.ends.len()) as f64 / best / 1e6
-        );
     }
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -177,18 +214,21 @@ fn thread_report(model: &BondedModel) {
             .build()
             .unwrap();
         for kind in Scene::ALL {
-            let rate = pool.install(|| {
+            let (rate, cpu_rate) = pool.install(|| {
                 let mut sim = scene(model, kind);
-                let mut best = f64::INFINITY;
-                for _ in 0..REPEATS {
-                    let start = Instant::now();
+                let (wall, cpu) = best_of(|| {
                     sim.run_steps(steps as u64).unwrap();
-                    best = best.min(start.elapsed().as_secs_f64());
-                }
-                sim.live_bonds() as f64 * steps as f64 / best
+                });
+                let updates = sim.live_bonds() as f64 * steps as f64;
+                (updates / wall, updates / cpu)
             });
+            let on_cpu = if threads == 1 && cpu_rate.is_finite() {
+                format!(", {:.2} M/s per on-CPU second", cpu_rate / 1e6)
+            } else {
+                String::new()
+            };
             println!(
-                "  {threads} thread(s), {:<16}: {:6.2} M bond-updates/s ({:.2} M/s per thread)",
+                "  {threads} thread(s), {:<16}: {:6.2} M bond-updates/s ({:.2} M/s per thread{on_cpu})",
                 kind.name(),
                 rate / 1e6,
                 rate / 1e6 / threads as f64
@@ -211,9 +251,11 @@ fn bench(c: &mut Criterion) {
 criterion_group!(benches, bench);
 
 fn main() {
-    // 22³ = 10 648 and 47³ = 103 823 elements.
-    thread_report(&packing(22));
-    thread_report(&packing(47));
+    // 22³ = 10 648 and 47³ = 103 823 elements; not when profiling criterion's loop.
+    if !std::env::args().any(|a| a == "--profile-time") {
+        thread_report(&packing(22));
+        thread_report(&packing(47));
+    }
     benches();
     Criterion::default().configure_from_args().final_summary();
 }

@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use dem_beam::{BeamBond, ElementPose, FailureCriterion};
+use dem_beam::{BLOCK, BeamBond, BlockLoads, BondArrays, ElementPose, FailureCriterion};
 use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
 
@@ -14,8 +14,9 @@ use crate::model::BondedModel;
 
 /// Elements per parallel work unit (fixed: the partial sums do not depend on threads).
 const ELEMENT_CHUNK: usize = 512;
-/// Bonds (or contacts) per parallel work unit.
+/// Bonds (or contacts) per parallel work unit; whole kernel blocks.
 const BOND_CHUNK: usize = 1024;
+const _: () = assert!(BOND_CHUNK.is_multiple_of(BLOCK));
 
 /// How the time step is chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -412,8 +413,9 @@ struct Stages {
 /// An explicit simulation of a bonded sample.
 ///
 /// Element state is stored struct-of-arrays (poses, velocities, spins, loads, inverse masses
-/// and inertias); bonds keep their [`BeamBond`], a live flag and a load slot; each element
-/// gathers its bonds' slots in a fixed (CSR incidence) order.
+/// and inertias); bonds keep their [`BeamBond`], the force-law data the block kernel streams
+/// ([`BondArrays`]), a live flag and a load slot; each element gathers its bonds' slots in a
+/// fixed (CSR incidence) order.
 #[derive(Debug)]
 pub struct ExplicitSim {
     params: ExplicitParams,
@@ -443,6 +445,7 @@ pub struct ExplicitSim {
     // Bonds.
     ends: Vec<[u32; 2]>,
     beams: Vec<BeamBond>,
+    arrays: BondArrays,
     alive: Vec<bool>,
     slots: Vec<BondSlot>,
     ratios: Vec<f64>,
@@ -639,6 +642,7 @@ impl ExplicitSim {
             partials: vec![Partial::default(); n.div_ceil(ELEMENT_CHUNK)],
             ends: model.ends.clone(),
             beams: model.beams.clone(),
+            arrays: BondArrays::new(&model.beams),
             alive: vec![true; nb],
             slots: vec![BondSlot::default(); nb],
             ratios: vec![0.0; nb],
@@ -1419,7 +1423,13 @@ impl ExplicitSim {
 
     fn bond_pass(&mut self, criterion: Option<FailureCriterion>, thermal: bool) {
         let poses = &self.poses;
-        let (beams, ends, alive, kappa) = (&self.beams, &self.ends, &self.alive, &self.kappa);
+        let (arrays, beams, ends, alive, kappa) = (
+            &self.arrays,
+            &self.beams,
+            &self.ends,
+            &self.alive,
+            &self.kappa,
+        );
         let dt = self.delta_t;
         self.slots
             .par_chunks_mut(BOND_CHUNK)
@@ -1427,25 +1437,32 @@ impl ExplicitSim {
             .zip(self.bond_partials.par_iter_mut())
             .enumerate()
             .for_each(|(c, ((slots, ratios), partial))| {
-                let base = c * BOND_CHUNK;
+                let mut out = BlockLoads::default();
                 let mut th = 0.0;
-                for k in 0..slots.len() {
-                    let b = base + k;
-                    if !alive[b] {
-                        continue;
-                    }
-                    let [i, j] = ends[b];
-                    let load = beams[b].load([poses[i as usize], poses[j as usize]], dt);
-                    slots[k] = BondSlot {
-                        f2: load.force[1],
-                        t1: load.torque[0],
-                        t2: load.torque[1],
-                    };
-                    if let Some(crit) = criterion {
-                        ratios[k] = beams[b].failure_ratio(&load, crit);
-                    }
-                    if thermal {
-                        th += load.axial_force * kappa[b];
+                for (k, (slots, ratios)) in slots
+                    .chunks_mut(BLOCK)
+                    .zip(ratios.chunks_mut(BLOCK))
+                    .enumerate()
+                {
+                    let block = c * (BOND_CHUNK / BLOCK) + k;
+                    arrays.load_block(block, ends, poses, dt, &mut out);
+                    let base = block * BLOCK;
+                    for l in 0..slots.len() {
+                        let b = base + l;
+                        if !alive[b] {
+                            continue;
+                        }
+                        slots[l] = BondSlot {
+                            f2: out.force2(l),
+                            t1: out.torque1(l),
+                            t2: out.torque2(l),
+                        };
+                        if let Some(crit) = criterion {
+                            ratios[l] = beams[b].failure_ratio(&out.load(l), crit);
+                        }
+                        if thermal {
+                            th += out.axial_force[l] * kappa[b];
+                        }
                     }
                 }
                 *partial = th;
