@@ -69,14 +69,14 @@ fn kernel(c: &mut Criterion) {
             black_box(acc)
         })
     });
-    let arrays = BondArrays::new(&s.bonds);
+    let arrays = BondArrays::new(&s.bonds, &s.ends);
     let poses: Vec<ElementPose> = (0..s.positions.len() as u32).map(pose).collect();
     group.bench_function("load_block", |b| {
         let mut out = BlockLoads::default();
         b.iter(|| {
             let mut acc = 0.0;
             for block in 0..arrays.blocks() {
-                arrays.load_block(block, &s.ends, &poses, 0.0, &mut out);
+                arrays.load_block(block, &poses, 0.0, &mut out);
                 acc += out.force2[0][0] + out.torque1[1][out.len - 1];
             }
             black_box(acc)

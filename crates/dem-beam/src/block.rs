@@ -33,6 +33,8 @@ pub struct BondArrays {
 
 #[derive(Clone, Debug, PartialEq)]
 struct BondBlock {
+    /// The two elements of each lane's bond.
+    ends: [[u32; BLOCK]; 2],
     /// Body-frame bond direction of end k, component c: `direction[k][c][lane]`.
     direction: [[[f64; BLOCK]; 3]; 2],
     /// Body-frame torsion reference of end k, component c.
@@ -67,15 +69,6 @@ pub struct BlockLoads {
     pub twist_moment: [f64; BLOCK],
     /// Chord length, m.
     pub length: [f64; BLOCK],
-    gathered: Gathered,
-}
-
-/// The element data of a block's lanes, and their free lengths.
-#[derive(Clone, Debug)]
-struct Gathered {
-    position: [[[f64; BLOCK]; 3]; 2],
-    orientation: [[[f64; BLOCK]; 4]; 2],
-    free_length: [f64; BLOCK],
 }
 
 impl Default for BlockLoads {
@@ -90,11 +83,6 @@ impl Default for BlockLoads {
             moment2: [[0.0; BLOCK]; 3],
             twist_moment: [0.0; BLOCK],
             length: [0.0; BLOCK],
-            gathered: Gathered {
-                position: [[[0.0; BLOCK]; 3]; 2],
-                orientation: [[[0.0; BLOCK]; 4]; 2],
-                free_length: [0.0; BLOCK],
-            },
         }
     }
 }
@@ -134,16 +122,24 @@ impl BlockLoads {
 }
 
 impl BondArrays {
-    /// The force-law data of `bonds`, in their order.
-    pub fn new(bonds: &[BeamBond]) -> Self {
+    /// The force-law data of `bonds` between the elements `ends`, in their order.
+    ///
+    /// # Panics
+    ///
+    /// If `ends` and `bonds` differ in length.
+    pub fn new(bonds: &[BeamBond], ends: &[[u32; 2]]) -> Self {
+        assert_eq!(bonds.len(), ends.len(), "one pair of ends per bond");
         let blocks = bonds
             .chunks(BLOCK)
-            .map(|chunk| {
-                let b = |l: usize| &chunk[l.min(chunk.len() - 1)];
+            .zip(ends.chunks(BLOCK))
+            .map(|(chunk, chunk_ends)| {
+                let last = |l: usize| l.min(chunk.len() - 1);
+                let b = |l: usize| &chunk[last(l)];
                 let lanes = |f: &dyn Fn(&BeamBond) -> f64| -> [f64; BLOCK] {
                     std::array::from_fn(|l| f(b(l)))
                 };
                 BondBlock {
+                    ends: std::array::from_fn(|k| std::array::from_fn(|l| chunk_ends[last(l)][k])),
                     direction: std::array::from_fn(|k| {
                         std::array::from_fn(|c| lanes(&|b| b.direction_body[k][c]))
                     }),
@@ -181,13 +177,16 @@ impl BondArrays {
     }
 
     /// The loads of the bonds of block `block` (bonds `BLOCK·block ..`, at most [`BLOCK`])
-    /// between the elements `ends[b]` in `poses` after a uniform temperature change
-    /// `delta_t`, into `out`; lane `l` is what [`BeamBond::load`] gives for bond
-    /// `BLOCK·block + l`, to round-off.
+    /// with the elements in `poses` after a uniform temperature change `delta_t`, into `out`;
+    /// lane `l` is what [`BeamBond::load`] gives for bond `BLOCK·block + l`, to round-off.
+    ///
+    /// # Panics
+    ///
+    /// If `poses` is empty, or (debug builds) has no entry for an element of the block;
+    /// release builds then read the last pose instead, which is not meaningful.
     pub fn load_block(
         &self,
         block: usize,
-        ends: &[[u32; 2]],
         poses: &[ElementPose],
         delta_t: f64,
         out: &mut BlockLoads,
@@ -196,44 +195,38 @@ impl BondArrays {
         let first = block * BLOCK;
         let n = BLOCK.min(self.len - first);
         out.len = n;
-        let g = &mut out.gathered;
-        for l in 0..BLOCK {
-            // Padding lanes repeat the last bond: finite values, never read.
-            let [i, j] = ends[first + l.min(n - 1)];
-            for (k, e) in [i, j].into_iter().enumerate() {
-                let p = &poses[e as usize];
-                for c in 0..3 {
-                    g.position[k][c][l] = p.position[c];
-                }
-                let q = p.orientation;
-                for (c, v) in [q.x, q.y, q.z, q.w].into_iter().enumerate() {
-                    g.orientation[k][c][l] = v;
-                }
-            }
-        }
         // Exactly BeamBond::free_length: at ΔT = 0 that is l₁ + l₂ (1 + 0 = 1 exactly).
-        if delta_t == 0.0 {
-            g.free_length = data.rest_length;
-        } else {
+        let mut free_length = data.rest_length;
+        if delta_t != 0.0 {
             let ([l1, l2], [a1, a2]) = (&data.segment, &data.expansion);
             for l in 0..BLOCK {
-                g.free_length[l] =
-                    l1[l] * (1.0 + a1[l] * delta_t) + l2[l] * (1.0 + a2[l] * delta_t);
+                free_length[l] = l1[l] * (1.0 + a1[l] * delta_t) + l2[l] * (1.0 + a2[l] * delta_t);
             }
         }
-        let g = &out.gathered;
+        // A clamp rather than a bounds check, so that the loop has no branch and vectorises.
+        debug_assert!(
+            data.ends
+                .iter()
+                .flatten()
+                .all(|&e| (e as usize) < poses.len()),
+            "a bond end outside the poses"
+        );
+        assert!(!poses.is_empty(), "bonds need elements");
+        let last = poses.len() - 1;
         let vec3 = |a: &[[f64; BLOCK]; 3], l: usize| DVec3::new(a[0][l], a[1][l], a[2][l]);
-        let quat =
-            |a: &[[f64; BLOCK]; 4], l: usize| DQuat::from_xyzw(a[0][l], a[1][l], a[2][l], a[3][l]);
-        let input = |l: usize| LaneInput {
-            position: [vec3(&g.position[0], l), vec3(&g.position[1], l)],
-            orientation: [quat(&g.orientation[0], l), quat(&g.orientation[1], l)],
-            direction: [vec3(&data.direction[0], l), vec3(&data.direction[1], l)],
-            reference: [vec3(&data.reference[0], l), vec3(&data.reference[1], l)],
-            axial: data.axial[l],
-            torsion: data.torsion[l],
-            bending: [data.bending[0][l], data.bending[1][l], data.bending[2][l]],
-            free_length: g.free_length[l],
+        let input = |l: usize| {
+            let p1 = &poses[(data.ends[0][l] as usize).min(last)];
+            let p2 = &poses[(data.ends[1][l] as usize).min(last)];
+            LaneInput {
+                position: [p1.position, p2.position],
+                orientation: [p1.orientation, p2.orientation],
+                direction: [vec3(&data.direction[0], l), vec3(&data.direction[1], l)],
+                reference: [vec3(&data.reference[0], l), vec3(&data.reference[1], l)],
+                axial: data.axial[l],
+                torsion: data.torsion[l],
+                bending: [data.bending[0][l], data.bending[1][l], data.bending[2][l]],
+                free_length: free_length[l],
+            }
         };
         let mut outside = [false; BLOCK];
         for l in 0..BLOCK {

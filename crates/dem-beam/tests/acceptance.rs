@@ -641,7 +641,7 @@ fn block_kernel_matches_the_bond_kernel() {
         ends.push([poses.len() as u32, poses.len() as u32 + 1]);
         poses.extend(deformed);
     }
-    let arrays = BondArrays::new(&bonds);
+    let arrays = BondArrays::new(&bonds, &ends);
     assert_eq!(arrays.blocks(), count.div_ceil(BLOCK));
     let mut out = BlockLoads::default();
     let close = |got: DVec3, want: DVec3, what: &str, b: usize| {
@@ -652,7 +652,7 @@ fn block_kernel_matches_the_bond_kernel() {
     };
     for dt in [0.0, -300.0] {
         for block in 0..arrays.blocks() {
-            arrays.load_block(block, &ends, &poses, dt, &mut out);
+            arrays.load_block(block, &poses, dt, &mut out);
             assert_eq!(out.len, BLOCK.min(count - block * BLOCK));
             for l in 0..out.len {
                 let b = block * BLOCK + l;

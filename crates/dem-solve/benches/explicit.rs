@@ -4,7 +4,8 @@
 //! post-failure contacts, and a cooling schedule. Before criterion runs (10k only), the scenes
 //! are timed on 1 and 2 rayon threads and printed.
 //!
-//! `cargo bench -p dem-solve --bench explicit`
+//! `cargo bench -p dem-solve --bench explicit` (`-- --profile-time 5 elastic` for criterion's
+//! loop alone, e.g. under perf).
 
 use std::time::Instant;
 
@@ -175,7 +176,7 @@ fn thread_report(model: &BondedModel) {
     {
         let sim = scene(model, Scene::Elastic);
         let poses = sim.poses();
-        let arrays = BondArrays::new(&model.beams);
+        let arrays = BondArrays::new(&model.beams, &model.ends);
         let mut out = BlockLoads::default();
         let scalar = best_of(|| {
             let mut acc = DVec3::ZERO;
@@ -191,7 +192,7 @@ fn thread_report(model: &BondedModel) {
             let mut acc = 0.0;
             for _ in 0..steps {
                 for k in 0..arrays.blocks() {
-                    arrays.load_block(k, &model.ends, poses, 0.0, &mut out);
+                    arrays.load_block(k, poses, 0.0, &mut out);
                     acc += out.force2[0][0] + out.torque1[1][out.len - 1];
                 }
             }
@@ -251,10 +252,13 @@ fn bench(c: &mut Criterion) {
 criterion_group!(benches, bench);
 
 fn main() {
-    // 22³ = 10 648 and 47³ = 103 823 elements; not when profiling criterion's loop.
+    // 22³ = 10 648 and 47³ = 103 823 elements (EXPLICIT_BENCH_SIZES="22,47" to choose);
+    // not when profiling criterion's loop.
     if !std::env::args().any(|a| a == "--profile-time") {
-        thread_report(&packing(22));
-        thread_report(&packing(47));
+        let sizes = std::env::var("EXPLICIT_BENCH_SIZES").unwrap_or_else(|_| "22,47".into());
+        for n in sizes.split(',').filter_map(|n| n.trim().parse().ok()) {
+            thread_report(&packing(n));
+        }
     }
     benches();
     Criterion::default().configure_from_args().final_summary();

@@ -642,7 +642,7 @@ impl ExplicitSim {
             partials: vec![Partial::default(); n.div_ceil(ELEMENT_CHUNK)],
             ends: model.ends.clone(),
             beams: model.beams.clone(),
-            arrays: BondArrays::new(&model.beams),
+            arrays: BondArrays::new(&model.beams, &model.ends),
             alive: vec![true; nb],
             slots: vec![BondSlot::default(); nb],
             ratios: vec![0.0; nb],
@@ -1324,24 +1324,26 @@ impl ExplicitSim {
         }
     }
 
-    /// Wall seconds spent in kick/drift, the bond pass and the gather over `steps` steps.
+    /// The shortest wall seconds of kick/drift, the bond pass and the gather over `steps`
+    /// steps (the shortest: on a shared machine the others include time the thread was
+    /// descheduled).
     #[cfg(test)]
     pub(super) fn profile_stages(&mut self, steps: usize) -> [f64; 3] {
-        let mut t = [0.0; 3];
+        let mut t = [f64::INFINITY; 3];
         for _ in 0..steps {
             let s = Instant::now();
             self.kick_drift();
-            t[0] += s.elapsed().as_secs_f64();
+            t[0] = t[0].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
             self.bond_pass(None, false);
-            t[1] += s.elapsed().as_secs_f64();
+            t[1] = t[1].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
             self.gather(Stages {
                 measure: false,
                 kick: true,
             })
             .unwrap();
-            t[2] += s.elapsed().as_secs_f64();
+            t[2] = t[2].min(s.elapsed().as_secs_f64());
         }
         t
     }
@@ -1423,13 +1425,7 @@ impl ExplicitSim {
 
     fn bond_pass(&mut self, criterion: Option<FailureCriterion>, thermal: bool) {
         let poses = &self.poses;
-        let (arrays, beams, ends, alive, kappa) = (
-            &self.arrays,
-            &self.beams,
-            &self.ends,
-            &self.alive,
-            &self.kappa,
-        );
+        let (arrays, beams, alive, kappa) = (&self.arrays, &self.beams, &self.alive, &self.kappa);
         let dt = self.delta_t;
         self.slots
             .par_chunks_mut(BOND_CHUNK)
@@ -1445,7 +1441,7 @@ impl ExplicitSim {
                     .enumerate()
                 {
                     let block = c * (BOND_CHUNK / BLOCK) + k;
-                    arrays.load_block(block, ends, poses, dt, &mut out);
+                    arrays.load_block(block, poses, dt, &mut out);
                     let base = block * BLOCK;
                     for l in 0..slots.len() {
                         let b = base + l;

@@ -773,17 +773,15 @@ fn profile_step_stages() {
     pool.install(|| {
         let mut sim = ExplicitSim::new(&model, &vec![2500.0; model.len()], quasi_static()).unwrap();
         shake(&mut sim, 1, 1e-3);
-        for _ in 0..3 {
-            let t = sim.profile_stages(50);
-            let per = |x: f64| x / 50.0 * 1e3;
-            println!(
-                "{} bonds: kick/drift {:.3} ms, bonds {:.3} ms ({:.2} M/s), gather {:.3} ms",
-                model.ends.len(),
-                per(t[0]),
-                per(t[1]),
-                model.ends.len() as f64 * 50.0 / t[1] / 1e6,
-                per(t[2])
-            );
-        }
+        let t = sim.profile_stages(200);
+        let nb = model.ends.len() as f64;
+        println!(
+            "{} bonds, per bond: kick/drift {:.1} ns, bond pass {:.1} ns, gather {:.1} ns; {:.2} M bond-updates/s",
+            model.ends.len(),
+            t[0] / nb * 1e9,
+            t[1] / nb * 1e9,
+            t[2] / nb * 1e9,
+            nb / (t[0] + t[1] + t[2]) / 1e6
+        );
     });
 }
