@@ -12,7 +12,7 @@
 
 use glam::{DQuat, DVec3};
 
-use crate::{BeamBond, BondLoad, ElementPose};
+use crate::{BeamBond, BondLoad, ElementPose, FailureCriterion};
 
 /// Bonds per block: enough lanes for any vector width, small enough that a block's inputs,
 /// temporaries and outputs stay in the L1 cache.
@@ -28,6 +28,10 @@ const SERIES_LIMIT: f64 = 0.1;
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct BondArrays {
     blocks: Vec<BondBlock>,
+    // What only a temperature change or the failure test reads, apart, so that the force
+    // pass of an elastic step streams only what it uses.
+    thermal: Vec<ThermalBlock>,
+    failure: Vec<FailureBlock>,
     len: usize,
 }
 
@@ -44,8 +48,24 @@ struct BondBlock {
     bending: [[f64; BLOCK]; 3],
     /// Free length at ΔT = 0, what [`BeamBond::free_length`] gives there, exactly.
     rest_length: [f64; BLOCK],
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct ThermalBlock {
     segment: [[f64; BLOCK]; 2],
     expansion: [[f64; BLOCK]; 2],
+}
+
+/// What [`BeamBond::failure_stress`] reads, by segment k: `area[k][lane]`.
+#[derive(Clone, Debug, PartialEq)]
+struct FailureBlock {
+    /// l₁ / L₀: where the segments join.
+    lambda: [f64; BLOCK],
+    radius: [[f64; BLOCK]; 2],
+    area: [[f64; BLOCK]; 2],
+    inertia: [[f64; BLOCK]; 2],
+    polar: [[f64; BLOCK]; 2],
+    strength: [[f64; BLOCK]; 2],
 }
 
 /// The loads of one block of bonds, lane `l` for bond `BLOCK·block + l`.
@@ -129,36 +149,45 @@ impl BondArrays {
     /// If `ends` and `bonds` differ in length.
     pub fn new(bonds: &[BeamBond], ends: &[[u32; 2]]) -> Self {
         assert_eq!(bonds.len(), ends.len(), "one pair of ends per bond");
-        let blocks = bonds
-            .chunks(BLOCK)
-            .zip(ends.chunks(BLOCK))
-            .map(|(chunk, chunk_ends)| {
-                let last = |l: usize| l.min(chunk.len() - 1);
-                let b = |l: usize| &chunk[last(l)];
-                let lanes = |f: &dyn Fn(&BeamBond) -> f64| -> [f64; BLOCK] {
-                    std::array::from_fn(|l| f(b(l)))
-                };
-                BondBlock {
-                    ends: std::array::from_fn(|k| std::array::from_fn(|l| chunk_ends[last(l)][k])),
-                    direction: std::array::from_fn(|k| {
-                        std::array::from_fn(|c| lanes(&|b| b.direction_body[k][c]))
-                    }),
-                    reference: std::array::from_fn(|k| {
-                        std::array::from_fn(|c| lanes(&|b| b.torsion_reference_body[k][c]))
-                    }),
-                    axial: lanes(&|b| b.axial_stiffness),
-                    torsion: lanes(&|b| b.torsion_stiffness),
-                    bending: std::array::from_fn(|c| lanes(&|b| b.bending_stiffness[c])),
-                    rest_length: lanes(&|b| b.free_length(0.0)),
-                    segment: std::array::from_fn(|k| lanes(&|b| b.segment_lengths[k])),
-                    expansion: std::array::from_fn(|k| lanes(&|b| b.thermal_expansion[k])),
-                }
-            })
-            .collect();
-        Self {
-            blocks,
+        let mut arrays = Self {
             len: bonds.len(),
+            ..Self::default()
+        };
+        for (chunk, chunk_ends) in bonds.chunks(BLOCK).zip(ends.chunks(BLOCK)) {
+            let last = |l: usize| l.min(chunk.len() - 1);
+            let b = |l: usize| &chunk[last(l)];
+            let lanes =
+                |f: &dyn Fn(&BeamBond) -> f64| -> [f64; BLOCK] { std::array::from_fn(|l| f(b(l))) };
+            let segments = |f: &dyn Fn(&BeamBond, usize) -> f64| -> [[f64; BLOCK]; 2] {
+                std::array::from_fn(|k| lanes(&|b| f(b, k)))
+            };
+            arrays.thermal.push(ThermalBlock {
+                segment: segments(&|b, k| b.segment_lengths[k]),
+                expansion: segments(&|b, k| b.thermal_expansion[k]),
+            });
+            arrays.failure.push(FailureBlock {
+                lambda: lanes(&|b| b.segment_lengths[0] / b.reference_length()),
+                radius: segments(&|b, k| b.sections[k].radius),
+                area: segments(&|b, k| b.sections[k].area),
+                inertia: segments(&|b, k| b.sections[k].inertia),
+                polar: segments(&|b, k| b.sections[k].polar),
+                strength: segments(&|b, k| b.strength[k]),
+            });
+            arrays.blocks.push(BondBlock {
+                ends: std::array::from_fn(|k| std::array::from_fn(|l| chunk_ends[last(l)][k])),
+                direction: std::array::from_fn(|k| {
+                    std::array::from_fn(|c| lanes(&|b| b.direction_body[k][c]))
+                }),
+                reference: std::array::from_fn(|k| {
+                    std::array::from_fn(|c| lanes(&|b| b.torsion_reference_body[k][c]))
+                }),
+                axial: lanes(&|b| b.axial_stiffness),
+                torsion: lanes(&|b| b.torsion_stiffness),
+                bending: std::array::from_fn(|c| lanes(&|b| b.bending_stiffness[c])),
+                rest_length: lanes(&|b| b.free_length(0.0)),
+            });
         }
+        arrays
     }
 
     /// Number of bonds.
@@ -198,7 +227,8 @@ impl BondArrays {
         // Exactly BeamBond::free_length: at ΔT = 0 that is l₁ + l₂ (1 + 0 = 1 exactly).
         let mut free_length = data.rest_length;
         if delta_t != 0.0 {
-            let ([l1, l2], [a1, a2]) = (&data.segment, &data.expansion);
+            let t = &self.thermal[block];
+            let ([l1, l2], [a1, a2]) = (&t.segment, &t.expansion);
             for l in 0..BLOCK {
                 free_length[l] = l1[l] * (1.0 + a1[l] * delta_t) + l2[l] * (1.0 + a2[l] * delta_t);
             }
@@ -247,6 +277,39 @@ impl BondArrays {
                 out.twist_moment[l] = o.twist_moment;
                 out.length[l] = o.length;
             }
+        }
+    }
+
+    /// The failure ratio of each lane of `loads` (from [`BondArrays::load_block`] for
+    /// `block`): what [`BeamBond::failure_ratio`] gives for that lane's load, to round-off.
+    pub fn failure_ratios(
+        &self,
+        block: usize,
+        loads: &BlockLoads,
+        criterion: FailureCriterion,
+        ratios: &mut [f64; BLOCK],
+    ) {
+        let f = &self.failure[block];
+        let v = |a: &[[f64; BLOCK]; 3], l: usize| DVec3::new(a[0][l], a[1][l], a[2][l]);
+        let principal = criterion == FailureCriterion::MaxPrincipalStress;
+        for l in 0..BLOCK {
+            // BeamBond::failure_stress, term for term.
+            let (m1, m2) = (v(&loads.moment1, l), v(&loads.moment2, l));
+            let lambda = f.lambda[l];
+            let joint = (m1 * (1.0 - lambda) - m2 * lambda).length();
+            let ends = [m1.length(), m2.length()];
+            let stress = |k: usize| {
+                let moment = ends[k].max(joint);
+                let sigma =
+                    loads.axial_force[l] / f.area[k][l] + f.radius[k][l] * moment / f.inertia[k][l];
+                if principal {
+                    let tau = loads.twist_moment[l].abs() * f.radius[k][l] / f.polar[k][l];
+                    0.5 * sigma + (0.25 * sigma * sigma + tau * tau).sqrt()
+                } else {
+                    sigma
+                }
+            };
+            ratios[l] = (stress(0) / f.strength[0][l]).max(stress(1) / f.strength[1][l]);
         }
     }
 }

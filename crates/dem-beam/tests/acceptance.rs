@@ -612,18 +612,21 @@ fn bad_parameters_are_rejected() {
     assert!(BeamBond::new([poses[0], poses[0]], [0.5, 0.5], [&good, &good]).is_err());
 }
 
-/// The block kernel is the same force law as `BeamBond::load`: over small and large
-/// deformations (large twists take its atan2 path), one- and two-phase bonds, with and without
-/// a temperature change, and a last block that is not full.
+/// The block kernel is the same force law and failure test as `BeamBond::load` and
+/// `failure_ratio`: over small and large deformations (large twists take its atan2 path),
+/// one- and two-phase bonds, with and without a temperature change, and a last block that is
+/// not full.
 #[test]
 fn block_kernel_matches_the_bond_kernel() {
     let (soft, stiff) = (
         BeamMaterial {
             thermal_expansion: 1e-5,
+            strength: 2e8,
             ..glass()
         },
         BeamMaterial {
             thermal_expansion: 4e-6,
+            strength: 9e8,
             ..BeamMaterial::elastic(3400e9, 0.8)
         },
     );
@@ -644,6 +647,11 @@ fn block_kernel_matches_the_bond_kernel() {
     let arrays = BondArrays::new(&bonds, &ends);
     assert_eq!(arrays.blocks(), count.div_ceil(BLOCK));
     let mut out = BlockLoads::default();
+    let mut ratios = [[0.0; BLOCK]; 2];
+    let criteria = [
+        FailureCriterion::MaxNormalStress,
+        FailureCriterion::MaxPrincipalStress,
+    ];
     let close = |got: DVec3, want: DVec3, what: &str, b: usize| {
         assert!(
             (got - want).length() <= 1e-12 * want.length(),
@@ -654,6 +662,9 @@ fn block_kernel_matches_the_bond_kernel() {
         for block in 0..arrays.blocks() {
             arrays.load_block(block, &poses, dt, &mut out);
             assert_eq!(out.len, BLOCK.min(count - block * BLOCK));
+            for (c, r) in criteria.into_iter().zip(&mut ratios) {
+                arrays.failure_ratios(block, &out, c, r);
+            }
             for l in 0..out.len {
                 let b = block * BLOCK + l;
                 let [i, j] = ends[b];
@@ -668,6 +679,16 @@ fn block_kernel_matches_the_bond_kernel() {
                     (got.axial_force, want.axial_force, "axial force"),
                     (got.twist_moment, want.twist_moment, "twist"),
                     (got.length, want.length, "length"),
+                    (
+                        ratios[0][l],
+                        bonds[b].failure_ratio(&want, criteria[0]),
+                        "normal-stress ratio",
+                    ),
+                    (
+                        ratios[1][l],
+                        bonds[b].failure_ratio(&want, criteria[1]),
+                        "principal-stress ratio",
+                    ),
                 ] {
                     assert!(
                         (g - w).abs() <= 1e-12 * w.abs(),

@@ -1425,7 +1425,7 @@ impl ExplicitSim {
 
     fn bond_pass(&mut self, criterion: Option<FailureCriterion>, thermal: bool) {
         let poses = &self.poses;
-        let (arrays, beams, alive, kappa) = (&self.arrays, &self.beams, &self.alive, &self.kappa);
+        let (arrays, alive, kappa) = (&self.arrays, &self.alive, &self.kappa);
         let dt = self.delta_t;
         self.slots
             .par_chunks_mut(BOND_CHUNK)
@@ -1434,6 +1434,7 @@ impl ExplicitSim {
             .enumerate()
             .for_each(|(c, ((slots, ratios), partial))| {
                 let mut out = BlockLoads::default();
+                let mut block_ratios = [0.0; BLOCK];
                 let mut th = 0.0;
                 for (k, (slots, ratios)) in slots
                     .chunks_mut(BLOCK)
@@ -1442,6 +1443,9 @@ impl ExplicitSim {
                 {
                     let block = c * (BOND_CHUNK / BLOCK) + k;
                     arrays.load_block(block, poses, dt, &mut out);
+                    if let Some(crit) = criterion {
+                        arrays.failure_ratios(block, &out, crit, &mut block_ratios);
+                    }
                     let base = block * BLOCK;
                     for l in 0..slots.len() {
                         let b = base + l;
@@ -1453,8 +1457,8 @@ impl ExplicitSim {
                             t1: out.torque1(l),
                             t2: out.torque2(l),
                         };
-                        if let Some(crit) = criterion {
-                            ratios[l] = beams[b].failure_ratio(&out.load(l), crit);
+                        if criterion.is_some() {
+                            ratios[l] = block_ratios[l];
                         }
                         if thermal {
                             th += out.axial_force[l] * kappa[b];
