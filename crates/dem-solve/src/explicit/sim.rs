@@ -449,7 +449,8 @@ pub struct ExplicitSim {
     alive: Vec<bool>,
     slots: Vec<BondSlot>,
     ratios: Vec<f64>,
-    bond_partials: Vec<f64>,
+    /// Per bond chunk: the thermal sum Σ N κ and the largest failure ratio of its live bonds.
+    bond_partials: Vec<[f64; 2]>,
     kappa: Vec<f64>,
     inc_start: Vec<u32>,
     incidence: Vec<u32>,
@@ -646,7 +647,7 @@ impl ExplicitSim {
             alive: vec![true; nb],
             slots: vec![BondSlot::default(); nb],
             ratios: vec![0.0; nb],
-            bond_partials: vec![0.0; nb.div_ceil(BOND_CHUNK)],
+            bond_partials: vec![[0.0; 2]; nb.div_ceil(BOND_CHUNK)],
             kappa: model
                 .beams
                 .iter()
@@ -1406,7 +1407,7 @@ impl ExplicitSim {
         let thermal = self.schedule.is_some();
         self.bond_pass(criterion, thermal);
         if thermal {
-            let sum: f64 = self.bond_partials.iter().sum();
+            let sum: f64 = self.bond_partials.iter().map(|p| p[0]).sum();
             self.energy.thermal_work -=
                 0.5 * (self.thermal_sum + sum) * (self.delta_t - old_delta_t);
             self.thermal_sum = sum;
@@ -1435,7 +1436,7 @@ impl ExplicitSim {
             .for_each(|(c, ((slots, ratios), partial))| {
                 let mut out = BlockLoads::default();
                 let mut block_ratios = [0.0; BLOCK];
-                let mut th = 0.0;
+                let (mut th, mut worst) = (0.0, 0.0f64);
                 for (k, (slots, ratios)) in slots
                     .chunks_mut(BLOCK)
                     .zip(ratios.chunks_mut(BLOCK))
@@ -1459,13 +1460,14 @@ impl ExplicitSim {
                         };
                         if criterion.is_some() {
                             ratios[l] = block_ratios[l];
+                            worst = worst.max(block_ratios[l]);
                         }
                         if thermal {
                             th += out.axial_force[l] * kappa[b];
                         }
                     }
                 }
-                *partial = th;
+                *partial = [th, worst];
             });
     }
 
@@ -1474,9 +1476,16 @@ impl ExplicitSim {
             return;
         };
         self.break_buf.clear();
-        for (b, &r) in self.ratios.iter().enumerate() {
-            if r > 1.0 && self.alive[b] {
-                self.break_buf.push((r, b as u32));
+        // Only the chunks with a live bond over 1 (usually none) are scanned.
+        for (c, p) in self.bond_partials.iter().enumerate() {
+            if p[1] > 1.0 {
+                let first = c * BOND_CHUNK;
+                let end = (first + BOND_CHUNK).min(self.ratios.len());
+                for b in first..end {
+                    if self.ratios[b] > 1.0 && self.alive[b] {
+                        self.break_buf.push((self.ratios[b], b as u32));
+                    }
+                }
             }
         }
         if self.break_buf.is_empty() {
