@@ -18,9 +18,9 @@ use crate::{BeamBond, BondLoad, ElementPose, FailureCriterion};
 /// temporaries and outputs stay in the L1 cache.
 pub const BLOCK: usize = 32;
 
-/// |s/c| up to which the twist angle comes from the series. 0.1 rad is far beyond the
+/// |s/c| up to which the twist angle comes from the series. 0.05 rad is far beyond the
 /// twist of any bond short of breaking; the series below is exact to round-off there.
-const SERIES_LIMIT: f64 = 0.1;
+const SERIES_LIMIT: f64 = 0.05;
 
 /// The force-law data of many bonds, in bond order, by blocks of [`BLOCK`]: what
 /// [`BondArrays::load_block`] streams through. Within a block every quantity is an array
@@ -413,21 +413,19 @@ fn lane<const EXACT: bool>(inp: &LaneInput) -> LaneOutput {
     }
 }
 
-/// atan2(s, c) for c > 0 and |s| ≤ 0.1 c by the series of atan(s/c) to z¹⁵: the first
-/// omitted term is below z¹⁷/17 < 6e-18 z, under half an ulp. Returns whether (s, c) is
-/// outside that range (then the value is meaningless).
+/// atan2(s, c) for c > 0 and |s| ≤ 0.05 c by the series of atan(s/c) to z¹¹: the first
+/// omitted term is below z¹³/13 < 2e-17 z, under half an ulp. Returns whether (s, c) is
+/// outside that range (then the value is meaningless). Evaluated in powers of z⁴ (Estrin)
+/// rather than by Horner's rule: half the dependency chain in the middle of the kernel.
 #[inline(always)]
 fn twist_series(s: f64, c: f64) -> (f64, bool) {
     let z = s / c;
     let z2 = z * z;
-    let p = 1.0 / 15.0;
-    let p = 1.0 / 13.0 - z2 * p;
-    let p = 1.0 / 11.0 - z2 * p;
-    let p = 1.0 / 9.0 - z2 * p;
-    let p = 1.0 / 7.0 - z2 * p;
-    let p = 1.0 / 5.0 - z2 * p;
-    let p = 1.0 / 3.0 - z2 * p;
-    let p = 1.0 - z2 * p;
+    let z4 = z2 * z2;
+    let a = 1.0 - z2 * (1.0 / 3.0);
+    let b = 1.0 / 5.0 - z2 * (1.0 / 7.0);
+    let d = 1.0 / 9.0 - z2 * (1.0 / 11.0);
+    let p = a + z4 * (b + z4 * d);
     let inside = c > 0.0 && s.abs() <= SERIES_LIMIT * c;
     (z * p, !inside)
 }

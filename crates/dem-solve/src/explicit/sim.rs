@@ -366,12 +366,16 @@ pub struct BrokenBond {
     pub energy: f64,
 }
 
+/// A bond's loads: force on element 2 (element 1 gets −f2) and the torque on each end,
+/// indexed by side so that the gather picks one without a branch.
 #[derive(Clone, Copy, Debug, Default)]
 struct BondSlot {
     f2: DVec3,
-    t1: DVec3,
-    t2: DVec3,
+    t: [DVec3; 2],
 }
+
+/// The sign of a bond's f2 on the element at `side` of it.
+const SIDE_SIGN: [f64; 2] = [-1.0, 1.0];
 
 #[derive(Clone, Copy, Debug, Default)]
 struct Partial {
@@ -1455,8 +1459,7 @@ impl ExplicitSim {
                         }
                         slots[l] = BondSlot {
                             f2: out.force2(l),
-                            t1: out.torque1(l),
-                            t2: out.torque2(l),
+                            t: [out.torque1(l), out.torque2(l)],
                         };
                         if criterion.is_some() {
                             ratios[l] = block_ratios[l];
@@ -1699,11 +1702,9 @@ impl ExplicitSim {
                         let r2 = 1.0 / (radii[e] * radii[e]);
                         for &code in &inc[inc_start[e] as usize..inc_start[e + 1] as usize] {
                             let s = &slots[(code >> 1) as usize];
-                            let (fb, tb) = if code & 1 == 0 {
-                                (-s.f2, s.t1)
-                            } else {
-                                (s.f2, s.t2)
-                            };
+                            // The side alternates unpredictably: no branch on it.
+                            let side = (code & 1) as usize;
+                            let (fb, tb) = (s.f2 * SIDE_SIGN[side], s.t[side]);
                             f += fb;
                             t += tb;
                             if stages.measure {
@@ -1712,8 +1713,8 @@ impl ExplicitSim {
                         }
                         if contacts_on {
                             for &code in &cinc[cinc_start[e] as usize..cinc_start[e + 1] as usize] {
-                                let fc = cforce[(code >> 1) as usize];
-                                let fc = if code & 1 == 0 { -fc } else { fc };
+                                let fc =
+                                    cforce[(code >> 1) as usize] * SIDE_SIGN[(code & 1) as usize];
                                 f += fc;
                                 if stages.measure {
                                     internal += fc.length_squared();
@@ -1806,7 +1807,7 @@ impl ExplicitSim {
                 .map(|&c| (c >> 1) as usize)
                 .find(|&b| {
                     let s = &self.slots[b];
-                    !(s.f2.is_finite() && s.t1.is_finite() && s.t2.is_finite())
+                    !(s.f2.is_finite() && s.t[0].is_finite() && s.t[1].is_finite())
                 });
             let mut err = self.unstable(Some(e), format!("non-finite load on element {e}"));
             if let (Some(b), SolveError::Unstable { bond: slot, .. }) = (bond, &mut err) {
