@@ -16,7 +16,7 @@ use crate::{BeamBond, BondLoad, ElementPose, FailureCriterion};
 
 /// Bonds per block: enough lanes for any vector width, small enough that a block's inputs,
 /// temporaries and outputs stay in the L1 cache.
-pub const BLOCK: usize = 32;
+pub const BLOCK: usize = 16;
 
 /// |s/c| up to which the twist angle comes from the series. 0.05 rad is far beyond the
 /// twist of any bond short of breaking; the series below is exact to round-off there.

@@ -763,7 +763,12 @@ fn the_exponential_map_series_matches_glam() {
 #[test]
 #[ignore = "timing breakdown, run by hand"]
 fn profile_step_stages() {
-    let s = lattice(22, 1e-3, 0.12, 0.2, 1.3, 5);
+    // PROFILE_LATTICE=47 for ~100k elements.
+    let n = std::env::var("PROFILE_LATTICE")
+        .ok()
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(22);
+    let s = lattice(n, 1e-3, 0.12, 0.2, 1.3, 5);
     let m = BeamMaterial::elastic(6e11, 0.5);
     let model = build(&s, |_| [m, m]);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -773,7 +778,7 @@ fn profile_step_stages() {
     pool.install(|| {
         let mut sim = ExplicitSim::new(&model, &vec![2500.0; model.len()], quasi_static()).unwrap();
         shake(&mut sim, 1, 1e-3);
-        let t = sim.profile_stages(200);
+        let t = sim.profile_stages(if n > 30 { 30 } else { 200 });
         let nb = model.ends.len() as f64;
         println!(
             "{} bonds, per bond: kick/drift {:.1} ns, bond pass {:.1} ns, gather {:.1} ns; {:.2} M bond-updates/s",
