@@ -43,6 +43,10 @@ struct BondBlock {
     direction: [[[f64; BLOCK]; 3]; 2],
     /// Body-frame torsion reference of end k, component c.
     reference: [[[f64; BLOCK]; 3]; 2],
+    /// Whether both ends' body-frame vectors are the same in every lane (bonds made between
+    /// elements of the same orientation, as from a fresh packing): the kernel then reads only
+    /// end 1's, a third less memory traffic per bond.
+    shared_body_vectors: bool,
     axial: [f64; BLOCK],
     torsion: [f64; BLOCK],
     bending: [[f64; BLOCK]; 3],
@@ -181,6 +185,10 @@ impl BondArrays {
                 reference: std::array::from_fn(|k| {
                     std::array::from_fn(|c| lanes(&|b| b.torsion_reference_body[k][c]))
                 }),
+                shared_body_vectors: chunk.iter().all(|b| {
+                    b.direction_body[0] == b.direction_body[1]
+                        && b.torsion_reference_body[0] == b.torsion_reference_body[1]
+                }),
                 axial: lanes(&|b| b.axial_stiffness),
                 torsion: lanes(&|b| b.torsion_stiffness),
                 bending: std::array::from_fn(|c| lanes(&|b| b.bending_stiffness[c])),
@@ -244,14 +252,22 @@ impl BondArrays {
         assert!(!poses.is_empty(), "bonds need elements");
         let last = poses.len() - 1;
         let vec3 = |a: &[[f64; BLOCK]; 3], l: usize| DVec3::new(a[0][l], a[1][l], a[2][l]);
+        // The same values either way; end 1's are already in cache.
+        let second = usize::from(!data.shared_body_vectors);
         let input = |l: usize| {
             let p1 = &poses[(data.ends[0][l] as usize).min(last)];
             let p2 = &poses[(data.ends[1][l] as usize).min(last)];
             LaneInput {
                 position: [p1.position, p2.position],
                 orientation: [p1.orientation, p2.orientation],
-                direction: [vec3(&data.direction[0], l), vec3(&data.direction[1], l)],
-                reference: [vec3(&data.reference[0], l), vec3(&data.reference[1], l)],
+                direction: [
+                    vec3(&data.direction[0], l),
+                    vec3(&data.direction[second], l),
+                ],
+                reference: [
+                    vec3(&data.reference[0], l),
+                    vec3(&data.reference[second], l),
+                ],
                 axial: data.axial[l],
                 torsion: data.torsion[l],
                 bending: [data.bending[0][l], data.bending[1][l], data.bending[2][l]],

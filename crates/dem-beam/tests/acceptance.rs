@@ -614,8 +614,8 @@ fn bad_parameters_are_rejected() {
 
 /// The block kernel is the same force law and failure test as `BeamBond::load` and
 /// `failure_ratio`: over small and large deformations (large twists take its atan2 path),
-/// one- and two-phase bonds, with and without a temperature change, and a last block that is
-/// not full.
+/// one- and two-phase bonds, with and without a temperature change, with equal and different
+/// body-frame vectors at the two ends, and a last block that is not full.
 #[test]
 fn block_kernel_matches_the_bond_kernel() {
     let (soft, stiff) = (
@@ -639,7 +639,20 @@ fn block_kernel_matches_the_bond_kernel() {
         } else {
             [&soft, &stiff]
         };
-        let (bond, _, deformed) = random_case(9000 + b as u64, amplitude, materials);
+        let (mut bond, reference, deformed) = random_case(9000 + b as u64, amplitude, materials);
+        if b >= 2 * BLOCK {
+            // From the third block on, bonds made between elements of the same orientation
+            // (as in a fresh packing): the kernel's shared body-vector path.
+            let same = [
+                reference[0],
+                ElementPose {
+                    orientation: reference[0].orientation,
+                    ..reference[1]
+                },
+            ];
+            bond = BeamBond::new(same, [R, R], materials).unwrap();
+            assert_eq!(bond.direction_body[0], bond.direction_body[1]);
+        }
         bonds.push(bond);
         ends.push([poses.len() as u32, poses.len() as u32 + 1]);
         poses.extend(deformed);
