@@ -43,6 +43,14 @@
 //! threads. A step allocates nothing; only a contact-list refresh (after an element has
 //! moved half the search margin) and the damage log do.
 //!
+//! The bond pass evaluates the force law (and the failure ratios) 16 bonds at a time with
+//! dem-beam's block kernel ([`dem_beam::BondArrays`]), which the compiler vectorises; it is
+//! tested against [`dem_beam::BeamBond::load`] to 1e-12. On a 2-core Xeon (Sapphire Rapids)
+//! a step costs ~50 ns per bond on 10k elements, of which ~35 ns is the bond pass, and ~70 ns
+//! on 100k elements, where element and bond data no longer stay in the caches
+//! (`cargo bench -p dem-solve --bench explicit`). Built for the machine
+//! (`RUSTFLAGS="-C target-cpu=native"`, AVX2), the kernel alone runs ~1.8× faster.
+//!
 //! # Post-failure contact
 //!
 //! Once a bond has broken, elements within `R_i + R_j + margin` that are not joined by a
