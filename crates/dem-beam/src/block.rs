@@ -12,6 +12,7 @@
 
 use glam::{DQuat, DVec3};
 
+use crate::bond::rotate;
 use crate::{BeamBond, BondLoad, ElementPose, FailureCriterion};
 
 /// Bonds per block: enough lanes for any vector width, small enough that a block's inputs,
@@ -379,10 +380,10 @@ struct LaneOutput {
 #[inline(always)]
 fn lane<const EXACT: bool>(inp: &LaneInput) -> LaneOutput {
     let [q1, q2] = inp.orientation;
-    let t1 = q1 * inp.direction[0];
-    let t2 = q2 * inp.direction[1];
-    let a1 = q1 * inp.reference[0];
-    let a2 = q2 * inp.reference[1];
+    let t1 = rotate(q1, inp.direction[0]);
+    let t2 = rotate(q2, inp.direction[1]);
+    let a1 = rotate(q1, inp.reference[0]);
+    let a2 = rotate(q2, inp.reference[1]);
     let chord = inp.position[1] - inp.position[0];
 
     let length = chord.length();

@@ -338,12 +338,12 @@ impl BeamBond {
         Kinematics {
             chord: V3::from_f64(poses[1].position - poses[0].position),
             tangent: [
-                V3::from_f64(q[0] * self.direction_body[0]),
-                V3::from_f64(q[1] * self.direction_body[1]),
+                V3::from_f64(rotate(q[0], self.direction_body[0])),
+                V3::from_f64(rotate(q[1], self.direction_body[1])),
             ],
             reference: [
-                V3::from_f64(q[0] * self.torsion_reference_body[0]),
-                V3::from_f64(q[1] * self.torsion_reference_body[1]),
+                V3::from_f64(rotate(q[0], self.torsion_reference_body[0])),
+                V3::from_f64(rotate(q[1], self.torsion_reference_body[1])),
             ],
         }
     }
@@ -400,6 +400,17 @@ impl BeamBond {
             length: length.value(),
         }
     }
+}
+
+/// `v` rotated by the unit quaternion `q` = (b, w): v + w t + b × t with t = 2 b × v, 15
+/// multiplications where `q * v` takes 24. Both kernels rotate with it, so that they agree
+/// bit for bit.
+#[inline(always)]
+pub(crate) fn rotate(q: DQuat, v: DVec3) -> DVec3 {
+    let b = DVec3::new(q.x, q.y, q.z);
+    let t = b.cross(v);
+    let t = t + t;
+    v + t * q.w + b.cross(t)
 }
 
 /// (x·(a₁ × a₂), a₁·a₂ − (x·a₁)(x·a₂)): sine and cosine (times the projected lengths) of the
