@@ -61,16 +61,18 @@ struct ThermalBlock {
     expansion: [[f64; BLOCK]; 2],
 }
 
-/// What [`BeamBond::failure_stress`] reads, by segment k: `area[k][lane]`.
+/// What [`BeamBond::failure_stress`] reads, by segment k: `inv_area[k][lane]`.
 #[derive(Clone, Debug, PartialEq)]
+///
+/// As factors, 1/S, r/I, r/J and 1/σ_f: a division costs as much as a dozen multiplications,
+/// and these change the ratios by an ulp or two only.
 struct FailureBlock {
     /// l₁ / L₀: where the segments join.
     lambda: [f64; BLOCK],
-    radius: [[f64; BLOCK]; 2],
-    area: [[f64; BLOCK]; 2],
-    inertia: [[f64; BLOCK]; 2],
-    polar: [[f64; BLOCK]; 2],
-    strength: [[f64; BLOCK]; 2],
+    inv_area: [[f64; BLOCK]; 2],
+    bending: [[f64; BLOCK]; 2],
+    twisting: [[f64; BLOCK]; 2],
+    inv_strength: [[f64; BLOCK]; 2],
 }
 
 /// The loads of one block of bonds, lane `l` for bond `BLOCK·block + l`.
@@ -172,11 +174,10 @@ impl BondArrays {
             });
             arrays.failure.push(FailureBlock {
                 lambda: lanes(&|b| b.segment_lengths[0] / b.reference_length()),
-                radius: segments(&|b, k| b.sections[k].radius),
-                area: segments(&|b, k| b.sections[k].area),
-                inertia: segments(&|b, k| b.sections[k].inertia),
-                polar: segments(&|b, k| b.sections[k].polar),
-                strength: segments(&|b, k| b.strength[k]),
+                inv_area: segments(&|b, k| 1.0 / b.sections[k].area),
+                bending: segments(&|b, k| b.sections[k].radius / b.sections[k].inertia),
+                twisting: segments(&|b, k| b.sections[k].radius / b.sections[k].polar),
+                inv_strength: segments(&|b, k| 1.0 / b.strength[k]),
             });
             arrays.blocks.push(BondBlock {
                 ends: std::array::from_fn(|k| std::array::from_fn(|l| chunk_ends[last(l)][k])),
@@ -310,23 +311,22 @@ impl BondArrays {
         let v = |a: &[[f64; BLOCK]; 3], l: usize| DVec3::new(a[0][l], a[1][l], a[2][l]);
         let principal = criterion == FailureCriterion::MaxPrincipalStress;
         for l in 0..BLOCK {
-            // BeamBond::failure_stress, term for term.
+            // BeamBond::failure_stress, term for term but for the factors.
             let (m1, m2) = (v(&loads.moment1, l), v(&loads.moment2, l));
             let lambda = f.lambda[l];
             let joint = (m1 * (1.0 - lambda) - m2 * lambda).length();
             let ends = [m1.length(), m2.length()];
             let stress = |k: usize| {
                 let moment = ends[k].max(joint);
-                let sigma =
-                    loads.axial_force[l] / f.area[k][l] + f.radius[k][l] * moment / f.inertia[k][l];
+                let sigma = loads.axial_force[l] * f.inv_area[k][l] + moment * f.bending[k][l];
                 if principal {
-                    let tau = loads.twist_moment[l].abs() * f.radius[k][l] / f.polar[k][l];
+                    let tau = loads.twist_moment[l].abs() * f.twisting[k][l];
                     0.5 * sigma + (0.25 * sigma * sigma + tau * tau).sqrt()
                 } else {
                     sigma
                 }
             };
-            ratios[l] = (stress(0) / f.strength[0][l]).max(stress(1) / f.strength[1][l]);
+            ratios[l] = (stress(0) * f.inv_strength[0][l]).max(stress(1) * f.inv_strength[1][l]);
         }
     }
 }
