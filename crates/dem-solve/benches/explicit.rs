@@ -1,15 +1,17 @@
-//! The explicit step on a ~10k-element bonded packing (jittered simple cubic lattice, bonds to
-//! all neighbours within 1.3 (R_i + R_j)): bond-updates per second, elastic-only against
-//! failure test + post-failure contacts. Before criterion runs, the same two scenes are timed
-//! on 1 and 2 rayon threads and printed.
+//! The explicit step on ~10k- and ~100k-element bonded packings (jittered simple cubic
+//! lattice, bonds to all neighbours within 1.3 (R_i + R_j)): bond-updates per second for the
+//! stages a scene uses: elastic only, the failure test before any bond broke, failure test +
+//! post-failure contacts, and a cooling schedule. Before criterion runs (10k only), the scenes
+//! are timed on 1 and 2 rayon threads and printed.
 //!
-//! `cargo bench -p dem-solve --bench explicit`
+//! `cargo bench -p dem-solve --bench explicit` (`-- --profile-time 5 elastic` for criterion's
+//! loop alone, e.g. under perf).
 
 use std::time::Instant;
 
 use criterion::{Criterion, Throughput, criterion_group};
-use dem_beam::BeamMaterial;
-use dem_solve::{BondedModel, Damping, ExplicitParams, ExplicitSim, Failure};
+use dem_beam::{BeamMaterial, BlockLoads, BondArrays};
+use dem_solve::{BondedModel, CoolingSchedule, Damping, ExplicitParams, ExplicitSim, Failure};
 use glam::DVec3;
 
 struct Rng(u64);
@@ -68,8 +70,40 @@ fn packing(n: usize) -> BondedModel {
     BondedModel::build(positions, radii, ends, |_| [m, m]).unwrap()
 }
 
-/// A shaken sample; with `failure`, 2 % of the bonds are broken first so that contacts are on.
-fn scene(model: &BondedModel, failure: bool) -> ExplicitSim {
+/// Which stages a scene's step runs.
+#[derive(Clone, Copy)]
+enum Scene {
+    /// Bonds and integration only.
+    Elastic,
+    /// Plus the failure test (no bond has broken: no contact search yet).
+    FailureTest,
+    /// Plus 2 % of the bonds broken first, so that contacts are on.
+    FailureContacts,
+    /// Elastic, under a cooling schedule (temperature update and thermal work).
+    Thermal,
+}
+
+impl Scene {
+    const ALL: [Scene; 4] = [
+        Scene::Elastic,
+        Scene::FailureTest,
+        Scene::FailureContacts,
+        Scene::Thermal,
+    ];
+
+    fn name(self) -> &'static str {
+        match self {
+            Scene::Elastic => "elastic",
+            Scene::FailureTest => "failure_test",
+            Scene::FailureContacts => "failure_contacts",
+            Scene::Thermal => "thermal",
+        }
+    }
+}
+
+/// A shaken sample set up for `kind`.
+fn scene(model: &BondedModel, kind: Scene) -> ExplicitSim {
+    let failure = matches!(kind, Scene::FailureTest | Scene::FailureContacts);
     let params = ExplicitParams {
         damping: Damping::Local { alpha: 0.7 },
         failure: if failure {
@@ -85,70 +119,118 @@ fn scene(model: &BondedModel, failure: bool) -> ExplicitSim {
         let v = DVec3::new(rng.next(), rng.next(), rng.next()) * 1e-3;
         sim.set_velocity(e, v, v * 1e3);
     }
-    if failure {
+    if let Scene::FailureContacts = kind {
         let cut: Vec<u32> = (0..model.ends.len() as u32).step_by(50).collect();
         sim.break_bonds(&cut);
+    }
+    if let Scene::Thermal = kind {
+        // Slow enough that the schedule outlasts every timing.
+        sim.set_temperature(CoolingSchedule {
+            start: 0.0,
+            end: -100.0,
+            rate: 1.0,
+            reference: 0.0,
+        })
+        .unwrap();
     }
     sim.run_steps(20).unwrap();
     sim
 }
 
-/// Steps per timing, and timings per figure (the best is kept: the machine is shared).
-const STEPS: usize = 60;
+/// Nanoseconds this thread has run on a CPU (Linux), if known: on a shared machine the
+/// one-thread figure per on-CPU second is what the code costs, whatever else runs.
+fn thread_cpu_ns() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    text.split_whitespace().next()?.parse().ok()
+}
+
+/// Bond-updates per timing (at most 60 steps), and timings per figure (the best is kept: the
+/// machine is shared).
+const UPDATES: usize = 2_500_000;
 const REPEATS: usize = 7;
 
+/// Best wall and on-CPU seconds of `REPEATS` calls of `f`.
+fn best_of(mut f: impl FnMut()) -> (f64, f64) {
+    let (mut wall, mut cpu) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..REPEATS {
+        let c = thread_cpu_ns();
+        let start = Instant::now();
+        f();
+        wall = wall.min(start.elapsed().as_secs_f64());
+        if let (Some(a), Some(b)) = (c, thread_cpu_ns()) {
+            cpu = cpu.min((b - a) as f64 * 1e-9);
+        }
+    }
+    (wall, cpu)
+}
+
 fn thread_report(model: &BondedModel) {
+    let steps = (UPDATES / model.ends.len()).clamp(5, 60);
     println!(
         "explicit step, {} elements, {} bonds:",
         model.len(),
         model.ends.len()
     );
-    // The beam kernel alone over the same bonds and poses, one thread: what the step costs
+    // The beam kernels alone over the same bonds and poses, one thread: what the step costs
     // at least.
     {
-        let sim = scene(model, false);
+        let sim = scene(model, Scene::Elastic);
         let poses = sim.poses();
-        let mut best = f64::INFINITY;
-        for _ in 0..REPEATS {
-            let start = Instant::now();
+        let arrays = BondArrays::new(&model.beams, &model.ends);
+        let mut out = BlockLoads::default();
+        let scalar = best_of(|| {
             let mut acc = DVec3::ZERO;
-            for _ in 0..STEPS {
+            for _ in 0..steps {
                 for (b, &[i, j]) in model.ends.iter().enumerate() {
                     let load = model.beams[b].load([poses[i as usize], poses[j as usize]], 0.0);
                     acc += load.force[1] + load.torque[0];
                 }
             }
-            best = best.min(start.elapsed().as_secs_f64());
             std::hint::black_box(acc);
+        });
+        let block = best_of(|| {
+            let mut acc = 0.0;
+            for _ in 0..steps {
+                for k in 0..arrays.blocks() {
+                    arrays.load_block(k, poses, 0.0, &mut out);
+                    acc += out.force2[0][0] + out.torque1[1][out.len - 1];
+                }
+            }
+            std::hint::black_box(acc);
+        });
+        for (name, (wall, cpu)) in [
+            ("BeamBond::load", scalar),
+            ("BondArrays::load_block", block),
+        ] {
+            println!(
+                "  kernel alone, {name:<22}: {:6.2} M loads/s ({:.2} per on-CPU second)",
+                (steps * model.ends.len()) as f64 / wall / 1e6,
+                (steps * model.ends.len()) as f64 / cpu / 1e6
+            );
         }
-        println!(
-            "  kernel alone (serial loop over the same bonds): {:.2} M loads/s",
-            (STEPS * model.ends.len()) as f64 / best / 1e6
-        );
     }
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap();
-        for failure in [false, true] {
-            let rate = pool.install(|| {
-                let mut sim = scene(model, failure);
-                let mut best = f64::INFINITY;
-                for _ in 0..REPEATS {
-                    let start = Instant::now();
-                    sim.run_steps(STEPS as u64).unwrap();
-                    best = best.min(start.elapsed().as_secs_f64());
-                }
-                sim.live_bonds() as f64 * STEPS as f64 / best
+        for kind in Scene::ALL {
+            let (rate, cpu_rate) = pool.install(|| {
+                let mut sim = scene(model, kind);
+                let (wall, cpu) = best_of(|| {
+                    sim.run_steps(steps as u64).unwrap();
+                });
+                let updates = sim.live_bonds() as f64 * steps as f64;
+                (updates / wall, updates / cpu)
             });
+            let on_cpu = if threads == 1 && cpu_rate.is_finite() {
+                format!(", {:.2} M/s per on-CPU second", cpu_rate / 1e6)
+            } else {
+                String::new()
+            };
             println!(
-                "  {threads} thread(s), {}: {:.2} M bond-updates/s ({:.2} M/s per thread)",
-                if failure {
-                    "failure + contacts"
-                } else {
-                    "elastic only      "
-                },
+                "  {threads} thread(s), {:<16}: {:6.2} M bond-updates/s ({:.2} M/s per thread{on_cpu})",
+                kind.name(),
                 rate / 1e6,
                 rate / 1e6 / threads as f64
             );
@@ -159,10 +241,10 @@ fn thread_report(model: &BondedModel) {
 fn bench(c: &mut Criterion) {
     let model = packing(22);
     let mut group = c.benchmark_group("explicit_step");
-    for (name, failure) in [("elastic", false), ("failure_contacts", true)] {
-        let mut sim = scene(&model, failure);
+    for kind in Scene::ALL {
+        let mut sim = scene(&model, kind);
         group.throughput(Throughput::Elements(sim.live_bonds() as u64));
-        group.bench_function(name, |b| b.iter(|| sim.advance().unwrap()));
+        group.bench_function(kind.name(), |b| b.iter(|| sim.advance().unwrap()));
     }
     group.finish();
 }
@@ -170,7 +252,14 @@ fn bench(c: &mut Criterion) {
 criterion_group!(benches, bench);
 
 fn main() {
-    thread_report(&packing(22));
+    // 22³ = 10 648 and 47³ = 103 823 elements (EXPLICIT_BENCH_SIZES="22,47" to choose);
+    // not when profiling criterion's loop.
+    if !std::env::args().any(|a| a == "--profile-time") {
+        let sizes = std::env::var("EXPLICIT_BENCH_SIZES").unwrap_or_else(|_| "22,47".into());
+        for n in sizes.split(',').filter_map(|n| n.trim().parse().ok()) {
+            thread_report(&packing(n));
+        }
+    }
     benches();
     Criterion::default().configure_from_args().final_summary();
 }

@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use dem_beam::{BeamBond, ElementPose, FailureCriterion};
+use dem_beam::{BLOCK, BeamBond, BlockLoads, BondArrays, ElementPose, FailureCriterion};
 use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
 
@@ -14,8 +14,9 @@ use crate::model::BondedModel;
 
 /// Elements per parallel work unit (fixed: the partial sums do not depend on threads).
 const ELEMENT_CHUNK: usize = 512;
-/// Bonds (or contacts) per parallel work unit.
+/// Bonds (or contacts) per parallel work unit; whole kernel blocks.
 const BOND_CHUNK: usize = 1024;
+const _: () = assert!(BOND_CHUNK.is_multiple_of(BLOCK));
 
 /// How the time step is chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -365,12 +366,16 @@ pub struct BrokenBond {
     pub energy: f64,
 }
 
+/// A bond's loads: force on element 2 (element 1 gets −f2) and the torque on each end,
+/// indexed by side so that the gather picks one without a branch.
 #[derive(Clone, Copy, Debug, Default)]
 struct BondSlot {
     f2: DVec3,
-    t1: DVec3,
-    t2: DVec3,
+    t: [DVec3; 2],
 }
+
+/// The sign of a bond's f2 on the element at `side` of it.
+const SIDE_SIGN: [f64; 2] = [-1.0, 1.0];
 
 #[derive(Clone, Copy, Debug, Default)]
 struct Partial {
@@ -412,8 +417,9 @@ struct Stages {
 /// An explicit simulation of a bonded sample.
 ///
 /// Element state is stored struct-of-arrays (poses, velocities, spins, loads, inverse masses
-/// and inertias); bonds keep their [`BeamBond`], a live flag and a load slot; each element
-/// gathers its bonds' slots in a fixed (CSR incidence) order.
+/// and inertias); bonds keep their [`BeamBond`], the force-law data the block kernel streams
+/// ([`BondArrays`]), a live flag and a load slot; each element gathers its bonds' slots in a
+/// fixed (CSR incidence) order.
 #[derive(Debug)]
 pub struct ExplicitSim {
     params: ExplicitParams,
@@ -443,10 +449,12 @@ pub struct ExplicitSim {
     // Bonds.
     ends: Vec<[u32; 2]>,
     beams: Vec<BeamBond>,
+    arrays: BondArrays,
     alive: Vec<bool>,
     slots: Vec<BondSlot>,
     ratios: Vec<f64>,
-    bond_partials: Vec<f64>,
+    /// Per bond chunk: the thermal sum Σ N κ and the largest failure ratio of its live bonds.
+    bond_partials: Vec<[f64; 2]>,
     kappa: Vec<f64>,
     inc_start: Vec<u32>,
     incidence: Vec<u32>,
@@ -639,10 +647,11 @@ impl ExplicitSim {
             partials: vec![Partial::default(); n.div_ceil(ELEMENT_CHUNK)],
             ends: model.ends.clone(),
             beams: model.beams.clone(),
+            arrays: BondArrays::new(&model.beams, &model.ends),
             alive: vec![true; nb],
             slots: vec![BondSlot::default(); nb],
             ratios: vec![0.0; nb],
-            bond_partials: vec![0.0; nb.div_ceil(BOND_CHUNK)],
+            bond_partials: vec![[0.0; 2]; nb.div_ceil(BOND_CHUNK)],
             kappa: model
                 .beams
                 .iter()
@@ -1320,24 +1329,26 @@ impl ExplicitSim {
         }
     }
 
-    /// Wall seconds spent in kick/drift, the bond pass and the gather over `steps` steps.
+    /// The shortest wall seconds of kick/drift, the bond pass and the gather over `steps`
+    /// steps (the shortest: on a shared machine the others include time the thread was
+    /// descheduled).
     #[cfg(test)]
     pub(super) fn profile_stages(&mut self, steps: usize) -> [f64; 3] {
-        let mut t = [0.0; 3];
+        let mut t = [f64::INFINITY; 3];
         for _ in 0..steps {
             let s = Instant::now();
             self.kick_drift();
-            t[0] += s.elapsed().as_secs_f64();
+            t[0] = t[0].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
             self.bond_pass(None, false);
-            t[1] += s.elapsed().as_secs_f64();
+            t[1] = t[1].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
             self.gather(Stages {
                 measure: false,
                 kick: true,
             })
             .unwrap();
-            t[2] += s.elapsed().as_secs_f64();
+            t[2] = t[2].min(s.elapsed().as_secs_f64());
         }
         t
     }
@@ -1400,7 +1411,7 @@ impl ExplicitSim {
         let thermal = self.schedule.is_some();
         self.bond_pass(criterion, thermal);
         if thermal {
-            let sum: f64 = self.bond_partials.iter().sum();
+            let sum: f64 = self.bond_partials.iter().map(|p| p[0]).sum();
             self.energy.thermal_work -=
                 0.5 * (self.thermal_sum + sum) * (self.delta_t - old_delta_t);
             self.thermal_sum = sum;
@@ -1419,7 +1430,7 @@ impl ExplicitSim {
 
     fn bond_pass(&mut self, criterion: Option<FailureCriterion>, thermal: bool) {
         let poses = &self.poses;
-        let (beams, ends, alive, kappa) = (&self.beams, &self.ends, &self.alive, &self.kappa);
+        let (arrays, alive, kappa) = (&self.arrays, &self.alive, &self.kappa);
         let dt = self.delta_t;
         self.slots
             .par_chunks_mut(BOND_CHUNK)
@@ -1427,28 +1438,39 @@ impl ExplicitSim {
             .zip(self.bond_partials.par_iter_mut())
             .enumerate()
             .for_each(|(c, ((slots, ratios), partial))| {
-                let base = c * BOND_CHUNK;
-                let mut th = 0.0;
-                for k in 0..slots.len() {
-                    let b = base + k;
-                    if !alive[b] {
-                        continue;
-                    }
-                    let [i, j] = ends[b];
-                    let load = beams[b].load([poses[i as usize], poses[j as usize]], dt);
-                    slots[k] = BondSlot {
-                        f2: load.force[1],
-                        t1: load.torque[0],
-                        t2: load.torque[1],
-                    };
+                let mut out = BlockLoads::default();
+                let mut block_ratios = [0.0; BLOCK];
+                let (mut th, mut worst) = (0.0, 0.0f64);
+                for (k, (slots, ratios)) in slots
+                    .chunks_mut(BLOCK)
+                    .zip(ratios.chunks_mut(BLOCK))
+                    .enumerate()
+                {
+                    let block = c * (BOND_CHUNK / BLOCK) + k;
+                    arrays.load_block(block, poses, dt, &mut out);
                     if let Some(crit) = criterion {
-                        ratios[k] = beams[b].failure_ratio(&load, crit);
+                        arrays.failure_ratios(block, &out, crit, &mut block_ratios);
                     }
-                    if thermal {
-                        th += load.axial_force * kappa[b];
+                    let base = block * BLOCK;
+                    for l in 0..slots.len() {
+                        let b = base + l;
+                        if !alive[b] {
+                            continue;
+                        }
+                        slots[l] = BondSlot {
+                            f2: out.force2(l),
+                            t: [out.torque1(l), out.torque2(l)],
+                        };
+                        if criterion.is_some() {
+                            ratios[l] = block_ratios[l];
+                            worst = worst.max(block_ratios[l]);
+                        }
+                        if thermal {
+                            th += out.axial_force[l] * kappa[b];
+                        }
                     }
                 }
-                *partial = th;
+                *partial = [th, worst];
             });
     }
 
@@ -1457,9 +1479,16 @@ impl ExplicitSim {
             return;
         };
         self.break_buf.clear();
-        for (b, &r) in self.ratios.iter().enumerate() {
-            if r > 1.0 && self.alive[b] {
-                self.break_buf.push((r, b as u32));
+        // Only the chunks with a live bond over 1 (usually none) are scanned.
+        for (c, p) in self.bond_partials.iter().enumerate() {
+            if p[1] > 1.0 {
+                let first = c * BOND_CHUNK;
+                let end = (first + BOND_CHUNK).min(self.ratios.len());
+                for b in first..end {
+                    if self.ratios[b] > 1.0 && self.alive[b] {
+                        self.break_buf.push((self.ratios[b], b as u32));
+                    }
+                }
             }
         }
         if self.break_buf.is_empty() {
@@ -1673,11 +1702,9 @@ impl ExplicitSim {
                         let r2 = 1.0 / (radii[e] * radii[e]);
                         for &code in &inc[inc_start[e] as usize..inc_start[e + 1] as usize] {
                             let s = &slots[(code >> 1) as usize];
-                            let (fb, tb) = if code & 1 == 0 {
-                                (-s.f2, s.t1)
-                            } else {
-                                (s.f2, s.t2)
-                            };
+                            // The side alternates unpredictably: no branch on it.
+                            let side = (code & 1) as usize;
+                            let (fb, tb) = (s.f2 * SIDE_SIGN[side], s.t[side]);
                             f += fb;
                             t += tb;
                             if stages.measure {
@@ -1686,8 +1713,8 @@ impl ExplicitSim {
                         }
                         if contacts_on {
                             for &code in &cinc[cinc_start[e] as usize..cinc_start[e + 1] as usize] {
-                                let fc = cforce[(code >> 1) as usize];
-                                let fc = if code & 1 == 0 { -fc } else { fc };
+                                let fc =
+                                    cforce[(code >> 1) as usize] * SIDE_SIGN[(code & 1) as usize];
                                 f += fc;
                                 if stages.measure {
                                     internal += fc.length_squared();
@@ -1780,7 +1807,7 @@ impl ExplicitSim {
                 .map(|&c| (c >> 1) as usize)
                 .find(|&b| {
                     let s = &self.slots[b];
-                    !(s.f2.is_finite() && s.t1.is_finite() && s.t2.is_finite())
+                    !(s.f2.is_finite() && s.t[0].is_finite() && s.t[1].is_finite())
                 });
             let mut err = self.unstable(Some(e), format!("non-finite load on element {e}"));
             if let (Some(b), SolveError::Unstable { bond: slot, .. }) = (bond, &mut err) {
