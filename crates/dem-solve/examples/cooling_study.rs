@@ -80,10 +80,11 @@ fn main() {
                 window: w,
                 cg: dem_solve::CgParams {
                     tolerance: std::env::var("CG_TOL").map_or(1e-6, |v| v.parse().unwrap()),
-                    preconditioner: if std::env::var("PRECOND").as_deref() == Ok("jacobi") {
-                        dem_solve::Preconditioning::BlockJacobi
-                    } else {
+                    // PRECOND=amg: multigrid instead of the default block-Jacobi.
+                    preconditioner: if std::env::var("PRECOND").as_deref() == Ok("amg") {
                         dem_solve::Preconditioning::AUTO
+                    } else {
+                        dem_solve::Preconditioning::BlockJacobi
                     },
                     ..Default::default()
                 },

@@ -240,8 +240,14 @@ impl Default for CoolingParams {
             window: 0.005,
             max_events: 100_000,
             rebuild_iterations: 60,
+            // Block-Jacobi, not multigrid: warm-started from the previous event, a solve
+            // needs ~190 block-Jacobi iterations against ~25 multigrid ones, but one multigrid
+            // iteration costs ~10 matrix products, and a stale hierarchy needs rebuilding.
+            // Measured on a 3000-element, 30 % alumina cooling (`cooling_study` example):
+            // 63,950 iterations in 102 s against 8,394 in 124 s.
             cg: CgParams {
                 tolerance: 1e-6,
+                preconditioner: cg::Preconditioning::BlockJacobi,
                 ..Default::default()
             },
         }
