@@ -339,6 +339,54 @@ fn gather(out: &Path, quick: bool, stages: &[(&str, f64)]) -> Result<(), ExpErro
         let _ = writeln!(md, "Protocol warnings: {w:?}\n");
     }
 
+    // Tables 3-4 on periodic cells, beside the cubes, when that protocol was run.
+    let periodic = out
+        .parent()
+        .map(|p| p.join("validation_periodic").join("summary.json"))
+        .and_then(|f| std::fs::read_to_string(f).ok())
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    match periodic {
+        Some(pv) => {
+            let _ = writeln!(
+                md,
+                "## Tables 3-4 on periodic cells
+
+The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_periodic.toml`, then `configs/validation_periodic.toml`): no faces, E and ν from the isotropic projection of each cell's homogenised stiffness. r_m and E_m beside the cube values above.\n\n| material | cn | r_m periodic | r_m cube | E_m periodic (GPa) | E_m cube (GPa) | ν residual (%) | E residual (%) |\n|---|---|---|---|---|---|---|---|"
+            );
+            let mut worst: f64 = 0.0;
+            for row in pv["result"]["rows"].as_array().cloned().unwrap_or_default() {
+                let g = |k: &str| row[k].as_f64().unwrap_or(f64::NAN);
+                let cube = rows
+                    .iter()
+                    .find(|r| r["material"] == row["material"] && r["cn"] == row["cn"]);
+                let c = |k: &str| cube.and_then(|r| r[k].as_f64()).unwrap_or(f64::NAN);
+                worst = worst.max(g("nu_residual_pct")).max(g("e_residual_pct"));
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {:.3} | {:.3} | {:.1} | {:.1} | {:.2} | {:.2} |",
+                    row["material"].as_str().unwrap_or("?"),
+                    g("cn"),
+                    g("r_m"),
+                    c("r_m"),
+                    g("e_m_gpa"),
+                    c("e_m_gpa"),
+                    g("nu_residual_pct"),
+                    g("e_residual_pct")
+                );
+            }
+            let _ = writeln!(
+                md,
+                "\nLargest residual on periodic cells: **{worst:.2} %**. The two protocols give different micro-parameters for the same material (the cube's boundary layer): a law holds only for the protocol it was made with.\n"
+            );
+        }
+        None => {
+            let _ = writeln!(
+                md,
+                "## Tables 3-4 on periodic cells\n\nNot run: `dem run configs/calibration_periodic.toml --out results/calibration_periodic`, then `dem run configs/validation_periodic.toml --out results/validation_periodic`, and this report includes them.\n"
+            );
+        }
+    }
+
     // Fig. 7.
     let f = &sf["result"];
     let _ = writeln!(md, "## Fig. 7 — Young's modulus against alumina fraction\n");
