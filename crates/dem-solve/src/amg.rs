@@ -39,7 +39,7 @@ use rayon::prelude::*;
 use crate::SolveError;
 use crate::cg::{Preconditioner, invert6};
 use crate::par;
-use crate::sparse::{Block, BlockMatrix};
+use crate::sparse::{Block, BlockMatrix, mul_block_vec};
 
 const ZERO: Block = [[0.0; 6]; 6];
 
@@ -117,18 +117,6 @@ fn transpose_block(a: &Block) -> Block {
     t
 }
 
-fn mul_block_vec(a: &Block, x: &[f64], acc: &mut [f64; 6]) {
-    for r in 0..6 {
-        let row = &a[r];
-        acc[r] += row[0] * x[0]
-            + row[1] * x[1]
-            + row[2] * x[2]
-            + row[3] * x[3]
-            + row[4] * x[4]
-            + row[5] * x[5];
-    }
-}
-
 impl BlockCsr {
     fn from_rows(cols: usize, rows: Vec<(Vec<u32>, Vec<Block>)>) -> Self {
         let mut row_start = Vec::with_capacity(rows.len() + 1);
@@ -158,19 +146,15 @@ impl BlockCsr {
 
     /// y = A x, in parallel over block rows (each row summed in a fixed order).
     fn multiply(&self, x: &[f64], y: &mut [f64]) {
-        y.par_chunks_mut(6).enumerate().for_each(|(i, yi)| {
-            let (cols, vals) = self.row(i);
-            let mut acc = [0.0; 6];
-            for (&j, a) in cols.iter().zip(vals) {
-                let j = j as usize;
-                mul_block_vec(a, &x[6 * j..6 * j + 6], &mut acc);
-            }
-            yi.copy_from_slice(&acc);
-        });
+        self.product(x, y, false);
     }
 
     /// y += A x.
     fn multiply_add(&self, x: &[f64], y: &mut [f64]) {
+        self.product(x, y, true);
+    }
+
+    fn product(&self, x: &[f64], y: &mut [f64], add: bool) {
         y.par_chunks_mut(6).enumerate().for_each(|(i, yi)| {
             let (cols, vals) = self.row(i);
             let mut acc = [0.0; 6];
@@ -179,7 +163,7 @@ impl BlockCsr {
                 mul_block_vec(a, &x[6 * j..6 * j + 6], &mut acc);
             }
             for (y, a) in yi.iter_mut().zip(acc) {
-                *y += a;
+                *y = if add { *y + a } else { a };
             }
         });
     }

@@ -169,7 +169,7 @@ pub fn solve_with(
     f: &[f64],
     u: &mut [f64],
     params: &CgParams,
-    precond: &impl Preconditioner,
+    precond: &(impl Preconditioner + ?Sized),
 ) -> Result<CgReport, SolveError> {
     let n = u.len();
     let mask = |v: &mut [f64]| {

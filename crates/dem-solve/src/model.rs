@@ -32,24 +32,7 @@ impl BondedModel {
         ends: Vec<[u32; 2]>,
         materials: impl Fn(usize) -> [BeamMaterial; 2] + Sync,
     ) -> Result<Self, SolveError> {
-        if positions.len() != radii.len() {
-            return Err(SolveError::InvalidModel(format!(
-                "{} positions but {} radii",
-                positions.len(),
-                radii.len()
-            )));
-        }
-        let n = positions.len();
-        if let Some((b, e)) = ends
-            .iter()
-            .enumerate()
-            .find(|(_, e)| e[0] as usize >= n || e[1] as usize >= n || e[0] == e[1])
-        {
-            return Err(SolveError::InvalidModel(format!(
-                "bond {b} joins elements {} and {} of a model with {n} elements",
-                e[0], e[1]
-            )));
-        }
+        check_topology(&positions, &radii, &ends)?;
         let beams = ends
             .par_iter()
             .enumerate()
@@ -266,4 +249,31 @@ pub(crate) fn bond_components(
         id[i] = id[root];
     }
     (id, count as usize)
+}
+
+/// One radius per position, and every bond between two distinct existing elements.
+pub(crate) fn check_topology(
+    positions: &[DVec3],
+    radii: &[f64],
+    ends: &[[u32; 2]],
+) -> Result<(), SolveError> {
+    if positions.len() != radii.len() {
+        return Err(SolveError::InvalidModel(format!(
+            "{} positions but {} radii",
+            positions.len(),
+            radii.len()
+        )));
+    }
+    let n = positions.len();
+    if let Some((b, e)) = ends
+        .iter()
+        .enumerate()
+        .find(|(_, e)| e[0] as usize >= n || e[1] as usize >= n || e[0] == e[1])
+    {
+        return Err(SolveError::InvalidModel(format!(
+            "bond {b} joins elements {} and {} of a model with {n} elements",
+            e[0], e[1]
+        )));
+    }
+    Ok(())
 }

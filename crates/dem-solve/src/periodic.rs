@@ -133,29 +133,12 @@ impl PeriodicModel {
         shifts: Vec<ImageShift>,
         materials: impl Fn(usize) -> [BeamMaterial; 2] + Sync,
     ) -> Result<Self, SolveError> {
-        if positions.len() != radii.len() {
-            return Err(SolveError::InvalidModel(format!(
-                "{} positions but {} radii",
-                positions.len(),
-                radii.len()
-            )));
-        }
+        crate::model::check_topology(&positions, &radii, &ends)?;
         if ends.len() != shifts.len() {
             return Err(SolveError::InvalidModel(format!(
                 "{} bonds but {} image shifts",
                 ends.len(),
                 shifts.len()
-            )));
-        }
-        let n = positions.len();
-        if let Some((b, e)) = ends
-            .iter()
-            .enumerate()
-            .find(|(_, e)| e[0] as usize >= n || e[1] as usize >= n || e[0] == e[1])
-        {
-            return Err(SolveError::InvalidModel(format!(
-                "bond {b} joins elements {} and {} of a model with {n} elements",
-                e[0], e[1]
             )));
         }
         let beams = ends

@@ -166,7 +166,7 @@ fn free_thermal_response_with(
     delta_t: f64,
     u: &mut Vec<f64>,
     cg: &CgParams,
-    precond: &impl cg::Preconditioner,
+    precond: &(impl cg::Preconditioner + ?Sized),
 ) -> Result<CgReport, SolveError> {
     let f = thermal_load(model, active, delta_t);
     u.resize(6 * model.len(), 0.0);
@@ -323,42 +323,33 @@ pub fn cool_sequentially(
         // of an earlier state was measured 3.7x slower than block-Jacobi here: its
         // refactoring is far dearer than a multigrid setup.)
         let fixed = free_supports(model, Some(&active));
-        let report = match multigrid {
+        let jacobi;
+        let precond: &dyn cg::Preconditioner = match multigrid {
             Some(amg_params) => {
                 if hierarchy.is_none() {
                     hierarchy = Some(Amg::new(&matrix, &fixed, &model.positions, &amg_params)?);
                     rebuilds += 1;
                 }
-                let amg = hierarchy.as_ref().expect("built above");
-                let report = free_thermal_response_with(
-                    model,
-                    &matrix,
-                    Some(&active),
-                    &fixed,
-                    sign,
-                    &mut u,
-                    &params.cg,
-                    amg,
-                )?;
-                if report.iterations > params.rebuild_iterations {
-                    hierarchy = None;
-                }
-                report
+                hierarchy.as_ref().expect("built above")
             }
             None => {
-                let precond = cg::BlockJacobi::new(&matrix, &fixed)?;
-                free_thermal_response_with(
-                    model,
-                    &matrix,
-                    Some(&active),
-                    &fixed,
-                    sign,
-                    &mut u,
-                    &params.cg,
-                    &precond,
-                )?
+                jacobi = cg::BlockJacobi::new(&matrix, &fixed)?;
+                &jacobi
             }
         };
+        let report = free_thermal_response_with(
+            model,
+            &matrix,
+            Some(&active),
+            &fixed,
+            sign,
+            &mut u,
+            &params.cg,
+            precond,
+        )?;
+        if multigrid.is_some() && report.iterations > params.rebuild_iterations {
+            hierarchy = None;
+        }
         solves += 1;
         iterations += report.iterations;
         // Failure load of each surviving bond, in |ΔT|.

@@ -181,19 +181,21 @@ impl BlockMatrix {
             let mut acc = [0.0; 6];
             for k in p.row_start[i]..p.row_start[i + 1] {
                 let j = p.cols[k] as usize;
-                let xj = &x[6 * j..6 * j + 6];
-                let a = &self.values[k];
-                for r in 0..6 {
-                    let row = &a[r];
-                    acc[r] += row[0] * xj[0]
-                        + row[1] * xj[1]
-                        + row[2] * xj[2]
-                        + row[3] * xj[3]
-                        + row[4] * xj[4]
-                        + row[5] * xj[5];
-                }
+                mul_block_vec(&self.values[k], &x[6 * j..6 * j + 6], &mut acc);
             }
             yi.copy_from_slice(&acc);
         });
+    }
+}
+
+/// acc += a x for one 6×6 block, each row summed in a fixed order.
+pub(crate) fn mul_block_vec(a: &Block, x: &[f64], acc: &mut [f64; 6]) {
+    for (r, row) in a.iter().enumerate() {
+        acc[r] += row[0] * x[0]
+            + row[1] * x[1]
+            + row[2] * x[2]
+            + row[3] * x[3]
+            + row[4] * x[4]
+            + row[5] * x[5];
     }
 }
