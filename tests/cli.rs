@@ -415,5 +415,8 @@ fn the_periodic_protocol_calibrates_and_validates_in_quick_mode() {
         &format!("{SMALL_SWEEP}[test]\nprotocol = \"periodic\"\n"),
     );
     let err = dem_err!("run", path(&bad), "--out", path(&d.join("bad2")));
-    assert!(err.contains("protocol") && err.contains("line"), "{err}");
+    assert!(
+        err.contains("bad2.toml:") && err.contains("test.protocol"),
+        "{err}"
+    );
 }
