@@ -75,7 +75,7 @@ impl Default for AmgParams {
 }
 
 /// Block compressed sparse rows: `rows` × `cols` blocks of 6×6.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 struct BlockCsr {
     rows: usize,
     cols: usize,
@@ -152,6 +152,14 @@ impl BlockCsr {
     /// y += A x.
     fn multiply_add(&self, x: &[f64], y: &mut [f64]) {
         self.product(x, y, true);
+    }
+
+    /// r = b − A x.
+    fn residual(&self, x: &[f64], b: &[f64], r: &mut [f64]) {
+        self.multiply(x, r);
+        r.par_iter_mut()
+            .zip(b.par_iter())
+            .for_each(|(r, b)| *r = b - *r);
     }
 
     fn product(&self, x: &[f64], y: &mut [f64], add: bool) {
@@ -247,8 +255,9 @@ impl BlockCsr {
     }
 }
 
-/// One level of the hierarchy: its matrix, smoother data and the prolongator to it from the
-/// next coarser level.
+/// One smoothed level of the hierarchy (every level but the coarsest, which is solved
+/// directly): its matrix, smoother data and the prolongator to it from the next coarser
+/// level.
 struct Level {
     a: BlockCsr,
     /// Inverse 6×6 diagonal blocks.
@@ -275,6 +284,8 @@ struct Scratch {
 pub struct Amg {
     levels: Vec<Level>,
     coarse: DenseCholesky,
+    /// Block rows and stored blocks of the coarsest level.
+    coarse_size: (usize, usize),
     degree: usize,
     scratch: Mutex<Vec<Scratch>>,
 }
@@ -300,9 +311,20 @@ impl Amg {
         let n = a.pattern().len();
         assert_eq!(fixed.len(), 6 * n, "one flag per DOF");
         assert_eq!(positions.len(), n, "one position per element");
-        // The fine matrix with prescribed rows and columns replaced by the identity.
-        let mut rows: Vec<(Vec<u32>, Vec<Block>)> = vec![(vec![], vec![]); n];
+        // The fine matrix with prescribed rows and columns replaced by the identity, copied
+        // once: `for_each_block` visits the rows in order, each in column order.
+        let mut matrix = BlockCsr {
+            rows: n,
+            cols: n,
+            row_start: Vec::with_capacity(n + 1),
+            col: Vec::with_capacity(a.pattern().block_count()),
+            val: Vec::with_capacity(a.pattern().block_count()),
+        };
+        matrix.row_start.push(0);
         a.for_each_block(|i, j, block| {
+            while matrix.row_start.len() <= i {
+                matrix.row_start.push(matrix.col.len());
+            }
             let mut b = *block;
             for r in 0..6 {
                 for c in 0..6 {
@@ -311,10 +333,12 @@ impl Amg {
                     }
                 }
             }
-            rows[i].0.push(j as u32);
-            rows[i].1.push(b);
+            matrix.col.push(j as u32);
+            matrix.val.push(b);
         });
-        let mut matrix = BlockCsr::from_rows(n, rows);
+        while matrix.row_start.len() <= n {
+            matrix.row_start.push(matrix.col.len());
+        }
         // Rigid-body modes per element, in the global frame; the aggregation recentres them.
         let mut modes: Vec<Block> = (0..n)
             .map(|e| {
@@ -332,8 +356,6 @@ impl Amg {
 
         let mut levels = vec![];
         loop {
-            let dinv = block_diagonal_inverse(&matrix)?;
-            let rho = spectral_radius(&matrix, &dinv);
             let coarsen =
                 matrix.rows > params.max_coarse_rows && levels.len() + 1 < params.max_levels;
             let aggregates = if coarsen {
@@ -350,18 +372,10 @@ impl Amg {
                 None
             };
             let Some((aggregate, count)) = aggregates else {
-                let coarse = dense_cholesky(&matrix)?;
-                levels.push(Level {
-                    a: matrix,
-                    diagonal_inverse: dinv,
-                    spectral_radius: rho,
-                    p: BlockCsr::default(),
-                    r: BlockCsr::default(),
-                });
-                let scratch = levels
-                    .iter()
-                    .map(|l| {
-                        let m = 6 * l.a.rows;
+                let sizes = levels.iter().map(|l: &Level| l.a.rows).chain([matrix.rows]);
+                let scratch = sizes
+                    .map(|rows| {
+                        let m = 6 * rows;
                         Scratch {
                             x: vec![0.0; m],
                             b: vec![0.0; m],
@@ -373,11 +387,14 @@ impl Amg {
                     .collect();
                 return Ok(Self {
                     levels,
-                    coarse,
+                    coarse: dense_cholesky(&matrix)?,
+                    coarse_size: (matrix.rows, matrix.col.len()),
                     degree: params.smoother_degree.max(1),
                     scratch: Mutex::new(scratch),
                 });
             };
+            let dinv = block_diagonal_inverse(&matrix)?;
+            let rho = spectral_radius(&matrix, &dinv);
             let (tentative, coarse_modes, coarse_centres) =
                 tentative_prolongator(&aggregate, count, &modes, &centres, first);
             first = false;
@@ -444,27 +461,32 @@ impl Amg {
     /// Sizes of the hierarchy.
     pub fn report(&self) -> AmgReport {
         AmgReport {
-            rows: self.levels.iter().map(|l| l.a.rows).collect(),
-            blocks: self.levels.iter().map(|l| l.a.col.len()).collect(),
+            rows: self
+                .levels
+                .iter()
+                .map(|l| l.a.rows)
+                .chain([self.coarse_size.0])
+                .collect(),
+            blocks: self
+                .levels
+                .iter()
+                .map(|l| l.a.col.len())
+                .chain([self.coarse_size.1])
+                .collect(),
         }
     }
 
     fn cycle(&self, level: usize, scratch: &mut [Scratch]) {
         let (this, rest) = scratch.split_first_mut().expect("one scratch per level");
-        let l = &self.levels[level];
-        if level + 1 == self.levels.len() {
+        let Some(l) = self.levels.get(level) else {
             this.x.copy_from_slice(&this.b);
             self.coarse.solve_in_place(&mut this.x);
             return;
-        }
+        };
         this.x.fill(0.0);
         chebyshev(l, self.degree, this, true);
         // Restrict the residual.
-        l.a.multiply(&this.x, &mut this.r);
-        this.r
-            .par_iter_mut()
-            .zip(this.b.par_iter())
-            .for_each(|(r, b)| *r = b - *r);
+        l.a.residual(&this.x, &this.b, &mut this.r);
         let next = &mut rest[0];
         l.r.multiply(&this.r, &mut next.b);
         self.cycle(level + 1, rest);
@@ -495,10 +517,7 @@ fn chebyshev(l: &Level, degree: usize, s: &mut Scratch, from_zero: bool) {
     if from_zero {
         s.r.copy_from_slice(&s.b);
     } else {
-        l.a.multiply(&s.x, &mut s.r);
-        s.r.par_iter_mut()
-            .zip(s.b.par_iter())
-            .for_each(|(r, b)| *r = b - *r);
+        l.a.residual(&s.x, &s.b, &mut s.r);
     }
     apply_block_diagonal(&l.diagonal_inverse, &s.r, &mut s.d, 1.0 / theta, 0.0);
     for k in 0..degree {
