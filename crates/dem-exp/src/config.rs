@@ -272,6 +272,25 @@ impl TestConfig {
                 ));
             }
         };
+        Ok(dem_solve::TensileTest {
+            strain: self.strain,
+            protocol,
+            lateral_region: match protocol {
+                dem_solve::TensileProtocol::AxialEnds => (0.0, 1.0),
+                dem_solve::TensileProtocol::ClampedEnds => (0.25, 0.75),
+            },
+            cg: self.solver_settings(source, prefix)?,
+            ..Default::default()
+        })
+    }
+
+    /// Checks `strain` and `cg_tolerance` (whatever the protocol) and gives the CG settings.
+    fn solver_settings(
+        &self,
+        source: &Source,
+        prefix: &str,
+    ) -> Result<dem_solve::CgParams, ExpError> {
+        let key = |k: &str| format!("{prefix}.{k}");
         if !(self.strain.is_finite() && self.strain != 0.0 && self.strain.abs() < 0.01) {
             return Err(source.invalid(
                 &key("strain"),
@@ -287,17 +306,8 @@ impl TestConfig {
                 format!("tolerance {} must lie in (0, 1e-2)", self.cg_tolerance),
             ));
         }
-        Ok(dem_solve::TensileTest {
-            strain: self.strain,
-            protocol,
-            lateral_region: match protocol {
-                dem_solve::TensileProtocol::AxialEnds => (0.0, 1.0),
-                dem_solve::TensileProtocol::ClampedEnds => (0.25, 0.75),
-            },
-            cg: dem_solve::CgParams {
-                tolerance: self.cg_tolerance,
-                ..Default::default()
-            },
+        Ok(dem_solve::CgParams {
+            tolerance: self.cg_tolerance,
             ..Default::default()
         })
     }
@@ -321,13 +331,9 @@ impl TestConfig {
                     ),
                 ));
             }
-            // Range checks of strain and tolerance, with a box protocol standing in.
-            let mut as_box = self.clone();
-            as_box.protocol = "axial_ends".into();
-            let t = as_box.resolve(source, prefix)?;
             return Ok(crate::specimen::Specimen::Periodic(
                 dem_solve::periodic::PeriodicTest {
-                    cg: t.cg,
+                    cg: self.solver_settings(source, prefix)?,
                     ..Default::default()
                 },
             ));
