@@ -386,25 +386,41 @@ fn too_large_a_time_step_is_a_clear_error() {
     }
 }
 
+/// A glass-like matrix around one stiffer, less expanding spherical inclusion (the elements
+/// within `radius` of `centre`), with bond strengths `[matrix, inclusion]`. Returns the model
+/// and which elements are inclusion.
+fn one_inclusion(
+    s: &Sample,
+    centre: DVec3,
+    radius: f64,
+    strength: [f64; 2],
+) -> (BondedModel, Vec<bool>) {
+    let inclusion: Vec<bool> = s
+        .positions
+        .iter()
+        .map(|p| p.distance(centre) < radius)
+        .collect();
+    let matrix = BeamMaterial {
+        thermal_expansion: 11.6e-6,
+        strength: strength[0],
+        ..BeamMaterial::elastic(6e11, 0.5)
+    };
+    let incl = BeamMaterial {
+        thermal_expansion: 7.6e-6,
+        strength: strength[1],
+        ..BeamMaterial::elastic(2.8e12, 0.5)
+    };
+    let phase = |e: u32| if inclusion[e as usize] { incl } else { matrix };
+    let model = build(s, |b| [phase(s.ends[b][0]), phase(s.ends[b][1])]);
+    (model, inclusion)
+}
+
 /// A two-phase sample cooled with failure on, then pulled: the whole pipeline.
 fn damage_scene() -> (Vec<DVec3>, Vec<DQuat>, usize, Energies) {
     let s = lattice(10, 1e-3, 0.1, 0.2, 1.3, 21);
     let n = s.n;
     let centre = DVec3::splat((n - 1) as f64 * 1e-3);
-    let inclusion = |e: u32| s.positions[e as usize].distance(centre) < 3.5e-3;
-    let matrix = BeamMaterial {
-        thermal_expansion: 11.6e-6,
-        strength: 3e8,
-        ..BeamMaterial::elastic(6e11, 0.5)
-    };
-    let incl = BeamMaterial {
-        thermal_expansion: 7.6e-6,
-        strength: 3e9,
-        ..BeamMaterial::elastic(2.8e12, 0.5)
-    };
-    let phase = |e: u32| if inclusion(e) { incl } else { matrix };
-    let ends = s.ends.clone();
-    let model = build(&s, |b| [phase(ends[b][0]), phase(ends[b][1])]);
+    let (model, _) = one_inclusion(&s, centre, 3.5e-3, [3e8, 3e9]);
     let mut sim = ExplicitSim::new(
         &model,
         &vec![2500.0; model.len()],
@@ -621,28 +637,17 @@ fn virial_stress_of_a_simple_cubic_lattice_is_the_macroscopic_stress() {
 #[test]
 fn a_cooled_damaged_sample_is_softer_in_a_frozen_tensile_test() {
     let s = lattice(8, 1e-3, 0.1, 0.2, 1.3, 31);
-    let centre = DVec3::splat(7e-3);
-    let inclusion = |e: u32| s.positions[e as usize].distance(centre) < 3.2e-3;
-    let matrix = BeamMaterial {
-        thermal_expansion: 11.6e-6,
-        strength: 5e8,
-        ..BeamMaterial::elastic(6e11, 0.5)
-    };
-    let incl = BeamMaterial {
-        thermal_expansion: 7.6e-6,
-        strength: 1e11,
-        ..BeamMaterial::elastic(2.8e12, 0.5)
-    };
-    let phase = |e: u32| if inclusion(e) { incl } else { matrix };
-    let ends = s.ends.clone();
-    let model = build(&s, |b| [phase(ends[b][0]), phase(ends[b][1])]);
-    let class: Vec<u8> = ends
+    let (model, inclusion) = one_inclusion(&s, DVec3::splat(7e-3), 3.2e-3, [5e8, 1e11]);
+    let class: Vec<u8> = s
+        .ends
         .iter()
-        .map(|&[i, j]| match (inclusion(i), inclusion(j)) {
-            (false, false) => 0,
-            (true, true) => 1,
-            _ => 2,
-        })
+        .map(
+            |&[i, j]| match (inclusion[i as usize], inclusion[j as usize]) {
+                (false, false) => 0,
+                (true, true) => 1,
+                _ => 2,
+            },
+        )
         .collect();
     let density = vec![2500.0; model.len()];
     // Cool from the stress-free 450 °C to 20 °C, with failure on or frozen (the control:
@@ -692,7 +697,7 @@ fn a_cooled_damaged_sample_is_softer_in_a_frozen_tensile_test() {
         .unwrap();
     println!(
         "cooling: {broken} of {} bonds broken (matrix/inclusion/interface {counts:?}), released {:e} J, balance {:e}; E_M cooled intact {:e}, damaged {:e}",
-        ends.len(),
+        s.ends.len(),
         e.released,
         e.relative_balance_error(),
         intact.young_modulus,
