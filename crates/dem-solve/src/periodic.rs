@@ -236,11 +236,12 @@ impl PeriodicModel {
 /// uniform temperature change, with the periodic fluctuations solved for.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PeriodicTest {
-    /// The linear solver. Default [`LinearSolver::ConjugateGradient`] (six block-Jacobi CG
-    /// solves): faster than one Cholesky factorisation for all six strains from a few
-    /// thousand elements on, as the factor's fill grows fast in a periodic network (measured
-    /// per 5k / 20k-element cell: 4 s / 19 s with CG, 6 s / 83–116 s with Cholesky, the
-    /// same E to 1e-5). [`LinearSolver::Cholesky`] is exact to round-off.
+    /// The linear solver. Default [`LinearSolver::ConjugateGradient`] (six CG solves on one
+    /// preconditioner, multigrid from 2000 elements up): faster than one Cholesky
+    /// factorisation for all six strains from a few thousand elements on, as the factor's
+    /// fill grows fast in a periodic network (measured per 5k / 20k-element cell with
+    /// block-Jacobi CG: 4 s / 19 s, against 6 s / 83–116 s with Cholesky, the same E to
+    /// 1e-5). [`LinearSolver::Cholesky`] is exact to round-off.
     pub solver: LinearSolver,
     /// Conjugate-gradient settings, when `solver` is [`LinearSolver::ConjugateGradient`].
     pub cg: CgParams,
