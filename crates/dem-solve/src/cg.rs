@@ -141,12 +141,6 @@ impl Preconditioner for BlockJacobi {
     }
 }
 
-impl<P: Preconditioner + ?Sized> Preconditioner for Box<P> {
-    fn apply(&self, r: &[f64], z: &mut [f64]) {
-        (**self).apply(r, z)
-    }
-}
-
 /// Solves K u = f on the free DOFs with the preconditioner `params` names (`positions`, the
 /// element centres, give multigrid its rigid-body modes); `u` holds the prescribed values on
 /// entry (and a warm start on the free DOFs) and the solution on exit.
@@ -159,7 +153,7 @@ pub fn solve(
     params: &CgParams,
 ) -> Result<CgReport, SolveError> {
     let precond = params.preconditioner.build(a, fixed, positions)?;
-    solve_with(a, fixed, f, u, params, &precond)
+    solve_with(a, fixed, f, u, params, precond.as_ref())
 }
 
 /// [`solve`] with any preconditioner.

@@ -655,9 +655,14 @@ impl<'a> System<'a> {
                     relative_residual: cg::relative_residual(&self.matrix, &self.fixed, &f, &u),
                 }
             }
-            Factor::Cg(params, precond) => {
-                cg::solve_with(&self.matrix, &self.fixed, &f, &mut u, params, precond)?
-            }
+            Factor::Cg(params, precond) => cg::solve_with(
+                &self.matrix,
+                &self.fixed,
+                &f,
+                &mut u,
+                params,
+                precond.as_ref(),
+            )?,
         };
 
         // σ = (1/V) Σ_b F₁,b ⊗ d_b with F_b = g_b(ΔT) − K_b q_b.

@@ -109,7 +109,16 @@ pub fn free_thermal_response(
 ) -> Result<CgReport, SolveError> {
     let fixed = free_supports(model, active);
     let precond = cg.preconditioner.build(matrix, &fixed, &model.positions)?;
-    free_thermal_response_with(model, matrix, active, &fixed, delta_t, u, cg, &precond)
+    free_thermal_response_with(
+        model,
+        matrix,
+        active,
+        &fixed,
+        delta_t,
+        u,
+        cg,
+        precond.as_ref(),
+    )
 }
 
 /// For each surviving bond, the load factor λ at which it fails when the response `u` (to
