@@ -184,9 +184,10 @@ fn run_kind(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result<Str
             let mut exp: crate::fraction::FractionExperiment = source.parse()?;
             exp.validate(&source)?;
             if options.quick {
-                // Same box, a quarter of the elements: the pipeline, not the resolution.
-                exp.sample.elements /= 4;
-                exp.sample.element_radius_mm *= 4f64.cbrt();
+                // Same box, at most ~800 elements: the pipeline, not the resolution.
+                let fewer = exp.sample.elements.min(800);
+                exp.sample.element_radius_mm *= (exp.sample.elements as f64 / fewer as f64).cbrt();
+                exp.sample.elements = fewer;
                 exp.samples = 1;
                 exp.strength.elements = exp.strength.elements.min(600);
                 // Whole inclusions of a few elements cannot hit a fraction to 1.5 %.

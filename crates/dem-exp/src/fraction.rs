@@ -117,6 +117,28 @@ pub struct CoolingConfig {
     /// moves. Doubles the cooling cost.
     #[serde(default)]
     pub halving_check: bool,
+    /// How many samples of each fraction get the halving check (the first ones); all of
+    /// them when absent.
+    #[serde(default)]
+    pub halving_samples: Option<usize>,
+    /// Sequential solver: relative CG residual of each event's solve.
+    #[serde(default = "default_cooling_tolerance")]
+    pub cg_tolerance: f64,
+    /// Sequential solver: "multigrid" (a light V-cycle, rebuilt as bonds break) or
+    /// "block_jacobi".
+    #[serde(default = "default_cooling_preconditioner")]
+    pub preconditioner: String,
+}
+
+fn default_cooling_tolerance() -> f64 {
+    CoolingParams::default().cg.tolerance
+}
+fn default_cooling_preconditioner() -> String {
+    match CoolingParams::default().cg.preconditioner {
+        dem_solve::Preconditioning::BlockJacobi => "block_jacobi",
+        _ => "multigrid",
+    }
+    .into()
 }
 
 fn default_window() -> f64 {
@@ -195,13 +217,23 @@ impl CoolingConfig {
                 solves_or_steps: report.steps as usize,
             });
         }
+        let defaults = CoolingParams::default();
+        let preconditioner = match self.preconditioner.as_str() {
+            "block_jacobi" => dem_solve::Preconditioning::BlockJacobi,
+            _ => dem_solve::Preconditioning::Multigrid(CoolingParams::multigrid()),
+        };
         let r = cool_sequentially(
             model,
             &CoolingParams {
                 delta_t,
                 criterion,
                 window: self.window,
-                ..Default::default()
+                cg: dem_solve::CgParams {
+                    tolerance: self.cg_tolerance,
+                    preconditioner,
+                    ..defaults.cg
+                },
+                ..defaults
             },
         )?;
         Ok(Damage {
@@ -278,8 +310,9 @@ pub struct FractionCase {
     pub onset_temperature_c: Option<f64>,
     /// (temperature °C, cumulative broken matrix, inclusion, interface) at each event.
     pub damage_history: Vec<(f64, [usize; 3])>,
-    /// Mean radial and hoop virial stress of matrix elements in the shell a < r < 1.5a
-    /// around the inclusions at the end temperature without failure, MPa.
+    /// Mean radial and hoop virial stress of the matrix elements bonded to an inclusion (the
+    /// first layer, in that inclusion's radial frame) at the end temperature without
+    /// failure, MPa.
     pub shell_stress_mpa: Option<[f64; 2]>,
     /// E undamaged, GPa.
     pub e_no_cracks_gpa: f64,
@@ -409,6 +442,24 @@ impl FractionExperiment {
         if !(self.cooling.window >= 0.0 && self.cooling.window < 0.1) {
             return Err(source.invalid("cooling.window", "window must lie in [0, 0.1)"));
         }
+        if !(self.cooling.cg_tolerance > 0.0 && self.cooling.cg_tolerance <= 1e-3) {
+            return Err(source.invalid(
+                "cooling.cg_tolerance",
+                "the cooling's CG tolerance must lie in (0, 1e-3]: looser solves misplace the failures",
+            ));
+        }
+        if !matches!(
+            self.cooling.preconditioner.as_str(),
+            "multigrid" | "block_jacobi"
+        ) {
+            return Err(source.invalid(
+                "cooling.preconditioner",
+                format!(
+                    "unknown preconditioner \"{}\": use \"multigrid\" or \"block_jacobi\"",
+                    self.cooling.preconditioner
+                ),
+            ));
+        }
         self.interface_rule(source)?;
         if self.samples == 0 {
             return Err(source.invalid("samples", "need at least one sample per fraction"));
@@ -509,11 +560,14 @@ impl FractionExperiment {
         let mut stages = vec![clock.stage("strength calibration")];
 
         let delta_t = self.cooling.end_temperature_c - self.cooling.start_temperature_c;
-        let cases: Vec<(f64, u32)> = self
+        // Largest fraction first: its coolings are the longest, so the two cores finish
+        // together instead of one waiting on a 45 % sample started last.
+        let mut cases: Vec<(f64, u32)> = self
             .fractions
             .iter()
             .flat_map(|&f| (0..self.samples as u32).map(move |k| (f, k)))
             .collect();
+        cases.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         let (results, _) = run_cases(
             options,
             &cases,
@@ -552,7 +606,11 @@ impl FractionExperiment {
                 let cooling_start = Instant::now();
                 let cooling = self.cooling.cool(&model, criterion)?;
                 let cooling_wall_s = cooling_start.elapsed().as_secs_f64();
-                let broken_at_half_rate = if self.cooling.halving_check && f > 0.0 {
+                let checked = self
+                    .cooling
+                    .halving_samples
+                    .is_none_or(|n| (k as usize) < n);
+                let broken_at_half_rate = if self.cooling.halving_check && checked && f > 0.0 {
                     Some(self.cooling.halved().cool(&model, criterion)?.broken.len())
                 } else {
                     None
@@ -595,7 +653,10 @@ impl FractionExperiment {
             "fig. 7 cases",
         )?;
         stages.push(clock.stage("cooling and tests"));
-        let cases: Vec<FractionCase> = results.into_iter().flatten().collect();
+        let mut cases: Vec<FractionCase> = results.into_iter().flatten().collect();
+        cases.sort_by(|a, b| {
+            (a.fraction_target.total_cmp(&b.fraction_target)).then(a.sample.cmp(&b.sample))
+        });
         let [m, i] = [&self.material[0], &self.material[1]];
         let (mi, ii) = (
             Isotropic {
@@ -662,8 +723,9 @@ impl FractionExperiment {
     }
 }
 
-/// Mean radial and hoop virial stress (MPa) of matrix elements in the shells a < r < 1.5 a
-/// around the inclusions, after the full temperature change with failure off (linear).
+/// Mean radial and hoop virial stress (MPa) of the matrix elements bonded to an inclusion,
+/// in that inclusion's radial frame, after the full temperature change with failure off
+/// (linear).
 fn shell_stress(
     model: &BondedModel,
     sample: &dem_domain::Sample,
@@ -699,21 +761,41 @@ fn shell_stress(
         })
         .collect();
     let stress = dem_solve::virial_stress(model, &loads, sample.packing_fraction());
-    let (mut rr, mut tt, mut n) = (0.0, 0.0, 0usize);
-    for e in 0..model.len() {
-        if sample.phases[e] != 0 {
-            continue;
-        }
-        let p = model.positions[e];
-        let Some(inc) = sample.inclusions.iter().min_by(|a, b| {
-            (p.distance(a.center) / a.radius).total_cmp(&(p.distance(b.center) / b.radius))
-        }) else {
-            continue;
+    // The first matrix layer: glass elements bonded to the alumina of exactly one inclusion
+    // (the one holding the alumina element's centre). A wider shell (a < r < 1.5a) at 30 and
+    // 45 % mixes in the neighbours' fields, where one inclusion's radial direction is another's
+    // hoop; the layer at the interface is where the Selsing field, and damage, start.
+    let inclusion_of = |p: glam::DVec3| {
+        sample
+            .inclusions
+            .iter()
+            .enumerate()
+            .min_by(|(_, a), (_, b)| {
+                (p.distance(a.center) / a.radius).total_cmp(&(p.distance(b.center) / b.radius))
+            })
+            .map(|(k, _)| k)
+    };
+    let mut touches: Vec<Option<Option<usize>>> = vec![None; model.len()];
+    for &[i, j] in &model.ends {
+        let (i, j) = (i as usize, j as usize);
+        let (glass, alumina) = match (sample.phases[i], sample.phases[j]) {
+            (0, 1) => (i, j),
+            (1, 0) => (j, i),
+            _ => continue,
         };
+        let k = inclusion_of(model.positions[alumina]);
+        touches[glass] = match touches[glass] {
+            None => Some(k),
+            Some(prev) if prev == k => Some(k),
+            Some(_) => Some(None),
+        };
+    }
+    let (mut rr, mut tt, mut n) = (0.0, 0.0, 0usize);
+    for (e, t) in touches.iter().enumerate() {
+        let Some(Some(k)) = t else { continue };
+        let inc = &sample.inclusions[*k];
+        let p = model.positions[e];
         let r = p.distance(inc.center);
-        if r <= inc.radius || r >= 1.5 * inc.radius {
-            continue;
-        }
         let radial = (p - inc.center) / r;
         let s = stress[e];
         let srr: f64 = (0..3)

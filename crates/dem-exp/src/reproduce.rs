@@ -453,6 +453,46 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
             halving.join("; ")
         );
     }
+    // Damage where the physics puts it, per fraction over its samples.
+    let cases = f["cases"].as_array().cloned().unwrap_or_default();
+    let _ = writeln!(
+        md,
+        "\n| fraction | samples | elements | inclusions | broken matrix / interface / inside alumina | onset (°C) | first glass layer before failure: radial / hoop stress (MPa) | cooling wall (s) |\n|---|---|---|---|---|---|---|---|"
+    );
+    for r in f["rows"].as_array().cloned().unwrap_or_default() {
+        let target = r["fraction_target"].as_f64().unwrap_or(f64::NAN);
+        let at: Vec<&serde_json::Value> = cases
+            .iter()
+            .filter(|c| c["fraction_target"].as_f64() == Some(target))
+            .collect();
+        if target == 0.0 || at.is_empty() {
+            continue;
+        }
+        let mean = |k: &dyn Fn(&serde_json::Value) -> Option<f64>| {
+            let v: Vec<f64> = at.iter().filter_map(|c| k(c)).collect();
+            v.iter().sum::<f64>() / v.len().max(1) as f64
+        };
+        let class = |i: usize| -> u64 {
+            at.iter()
+                .filter_map(|c| c["broken_by_class"][i].as_u64())
+                .sum()
+        };
+        let _ = writeln!(
+            md,
+            "| {:.2} | {} | {:.0} | {:.1} | {} / {} / {} | {:.0} | {:+.1} / {:+.1} | {:.0} |",
+            target,
+            at.len(),
+            mean(&|c| c["elements"].as_f64()),
+            mean(&|c| c["inclusions"].as_f64()),
+            class(0),
+            class(2),
+            class(1),
+            mean(&|c| c["onset_temperature_c"].as_f64()),
+            mean(&|c| c["shell_stress_mpa"][0].as_f64()),
+            mean(&|c| c["shell_stress_mpa"][1].as_f64()),
+            mean(&|c| c["cooling_wall_s"].as_f64()),
+        );
+    }
     let _ = writeln!(
         md,
         "\nDamage by class, onset temperature and the pre-failure shell stresses of every sample are in `fig7/summary.json`; the damage history in `fig7/damage_history.csv`. Experimental points: {} (none are shipped; give a CSV in the config to show them).\n\n![Fig. 7](fig7.png)\n",

@@ -86,12 +86,15 @@ where
         .collect();
     tracing::info!(what, cases = cases.len(), to_run = todo.len(), shard = %format!("{}/{}", options.shard.index + 1, options.shard.count), "sweep");
     let bar = options.progress(todo.len(), what);
-    todo.par_iter().try_for_each(|&k| -> Result<(), ExpError> {
-        let result = work(&cases[k])?;
-        store.save(&id(&cases[k]), &result)?;
-        bar.inc(1);
-        Ok(())
-    })?;
+    // One case per task: cases are few and long, so rayon must not batch them.
+    todo.par_iter()
+        .with_max_len(1)
+        .try_for_each(|&k| -> Result<(), ExpError> {
+            let result = work(&cases[k])?;
+            store.save(&id(&cases[k]), &result)?;
+            bar.inc(1);
+            Ok(())
+        })?;
     bar.finish_and_clear();
     let results: Vec<Option<R>> = cases.iter().map(|c| store.load(&id(c))).collect();
     let complete = results.iter().all(Option::is_some);

@@ -71,18 +71,37 @@ fn main() {
         t.elapsed().as_secs_f64()
     );
     println!(
-        "elements,window,events,iterations,multigrid_builds,broken_matrix,broken_inclusion,broken_interface,wall_s"
+        "elements,window,events,cascade_events,loose_cascade_events,iterations,multigrid_builds,broken_matrix,broken_inclusion,broken_interface,wall_s"
     );
     for w in windows {
         let r = cool_sequentially(
             &model,
             &CoolingParams {
                 window: w,
+                // CASCADE_TOL / CASCADE_MARGIN: the loose first solve after a break.
+                cascade_tolerance: std::env::var("CASCADE_TOL")
+                    .map_or(CoolingParams::default().cascade_tolerance, |v| {
+                        v.parse().unwrap()
+                    }),
+                cascade_margin: std::env::var("CASCADE_MARGIN")
+                    .map_or(CoolingParams::default().cascade_margin, |v| {
+                        v.parse().unwrap()
+                    }),
                 cg: dem_solve::CgParams {
                     tolerance: std::env::var("CG_TOL").map_or(1e-6, |v| v.parse().unwrap()),
                     // PRECOND=amg: multigrid instead of the default block-Jacobi.
+                    // AMG_DEGREE / AMG_OMEGA / AMG_COARSE: the multigrid's smoother degree,
+                    // prolongator weight (0: unsmoothed aggregation) and coarsest size.
                     preconditioner: if std::env::var("PRECOND").as_deref() == Ok("amg") {
-                        dem_solve::Preconditioning::AUTO
+                        let env =
+                            |k: &str, d: f64| std::env::var(k).map_or(d, |v| v.parse().unwrap());
+                        let d = dem_solve::AmgParams::default();
+                        dem_solve::Preconditioning::Multigrid(dem_solve::AmgParams {
+                            smoother_degree: env("AMG_DEGREE", d.smoother_degree as f64) as usize,
+                            prolongator_weight: env("AMG_OMEGA", d.prolongator_weight),
+                            max_coarse_rows: env("AMG_COARSE", d.max_coarse_rows as f64) as usize,
+                            ..d
+                        })
                     } else {
                         dem_solve::Preconditioning::BlockJacobi
                     },
@@ -101,9 +120,11 @@ fn main() {
             }] += 1;
         }
         println!(
-            "{},{w},{},{},{},{},{},{},{:.1}",
+            "{},{w},{},{},{},{},{},{},{},{},{:.1}",
             s.len(),
             r.solves,
+            r.cascade_solves,
+            r.loose_cascade_solves,
             r.iterations,
             r.multigrid_builds,
             by_class[0],

@@ -55,15 +55,18 @@ fn main() {
                 .collect();
             let mut z = vec![0.0; r.len()];
             let t = Instant::now();
-            for _ in 0..20 {
+            for _ in 0..200 {
                 amg.apply(&r, &mut z);
             }
-            eprintln!("amg apply {:.2} ms", t.elapsed().as_secs_f64() / 20.0 * 1e3);
+            eprintln!(
+                "amg apply {:.2} ms",
+                t.elapsed().as_secs_f64() / 200.0 * 1e3
+            );
             let t = Instant::now();
-            for _ in 0..20 {
+            for _ in 0..200 {
                 k.multiply(&r, &mut z);
             }
-            eprintln!("matvec {:.2} ms", t.elapsed().as_secs_f64() / 20.0 * 1e3);
+            eprintln!("matvec {:.2} ms", t.elapsed().as_secs_f64() / 200.0 * 1e3);
         }
         for (name, p) in [
             ("multigrid", Preconditioning::Multigrid(Default::default())),

@@ -157,22 +157,28 @@ impl BlockCsr {
     /// r = b − A x.
     fn residual(&self, x: &[f64], b: &[f64], r: &mut [f64]) {
         self.multiply(x, r);
-        r.par_iter_mut()
-            .zip(b.par_iter())
-            .for_each(|(r, b)| *r = b - *r);
+        par::fill_chunks(r, |r, range| {
+            for (r, b) in r.iter_mut().zip(&b[range]) {
+                *r = b - *r;
+            }
+            0.0
+        });
     }
 
     fn product(&self, x: &[f64], y: &mut [f64], add: bool) {
-        y.par_chunks_mut(6).enumerate().for_each(|(i, yi)| {
-            let (cols, vals) = self.row(i);
-            let mut acc = [0.0; 6];
-            for (&j, a) in cols.iter().zip(vals) {
-                let j = j as usize;
-                mul_block_vec(a, &x[6 * j..6 * j + 6], &mut acc);
+        par::fill_chunks(y, |out, range| {
+            for (k, yi) in out.chunks_mut(6).enumerate() {
+                let (cols, vals) = self.row(range.start / 6 + k);
+                let mut acc = [0.0; 6];
+                for (&j, a) in cols.iter().zip(vals) {
+                    let j = j as usize;
+                    mul_block_vec(a, &x[6 * j..6 * j + 6], &mut acc);
+                }
+                for (y, a) in yi.iter_mut().zip(acc) {
+                    *y = if add { *y + a } else { a };
+                }
             }
-            for (y, a) in yi.iter_mut().zip(acc) {
-                *y = if add { *y + a } else { a };
-            }
+            0.0
         });
     }
 
@@ -521,16 +527,18 @@ fn chebyshev(l: &Level, degree: usize, s: &mut Scratch, from_zero: bool) {
     }
     apply_block_diagonal(&l.diagonal_inverse, &s.r, &mut s.d, 1.0 / theta, 0.0);
     for k in 0..degree {
-        s.x.par_iter_mut()
-            .zip(s.d.par_iter())
-            .for_each(|(x, d)| *x += d);
+        par::fill_chunks(&mut s.x, |x, range| {
+            x.iter_mut().zip(&s.d[range]).for_each(|(x, d)| *x += d);
+            0.0
+        });
         if k + 1 == degree {
             break;
         }
         l.a.multiply(&s.d, &mut s.ad);
-        s.r.par_iter_mut()
-            .zip(s.ad.par_iter())
-            .for_each(|(r, ad)| *r -= ad);
+        par::fill_chunks(&mut s.r, |r, range| {
+            r.iter_mut().zip(&s.ad[range]).for_each(|(r, ad)| *r -= ad);
+            0.0
+        });
         let rho_new = 1.0 / (2.0 * sigma - rho_old);
         apply_block_diagonal(
             &l.diagonal_inverse,
@@ -545,12 +553,16 @@ fn chebyshev(l: &Level, degree: usize, s: &mut Scratch, from_zero: bool) {
 
 /// d ← a·D⁻¹r + c·d.
 fn apply_block_diagonal(dinv: &[Block], r: &[f64], d: &mut [f64], a: f64, c: f64) {
-    d.par_chunks_mut(6).enumerate().for_each(|(i, di)| {
-        let mut acc = [0.0; 6];
-        mul_block_vec(&dinv[i], &r[6 * i..6 * i + 6], &mut acc);
-        for (d, v) in di.iter_mut().zip(acc) {
-            *d = a * v + c * *d;
+    par::fill_chunks(d, |out, range| {
+        for (k, di) in out.chunks_mut(6).enumerate() {
+            let i = range.start / 6 + k;
+            let mut acc = [0.0; 6];
+            mul_block_vec(&dinv[i], &r[6 * i..6 * i + 6], &mut acc);
+            for (d, v) in di.iter_mut().zip(acc) {
+                *d = a * v + c * *d;
+            }
         }
+        0.0
     });
 }
 

@@ -131,12 +131,16 @@ pub trait Preconditioner: Sync + Send {
 
 impl Preconditioner for BlockJacobi {
     fn apply(&self, r: &[f64], z: &mut [f64]) {
-        z.par_chunks_mut(6).enumerate().for_each(|(i, zi)| {
-            let m = &self.inverse[i];
-            let ri = &r[6 * i..6 * i + 6];
-            for a in 0..6 {
-                zi[a] = (0..6).map(|b| m[a][b] * ri[b]).sum();
+        par::fill_chunks(z, |out, range| {
+            let first = range.start / 6;
+            for (k, zi) in out.chunks_mut(6).enumerate() {
+                let m = &self.inverse[first + k];
+                let ri = &r[6 * (first + k)..6 * (first + k) + 6];
+                for a in 0..6 {
+                    zi[a] = (0..6).map(|b| m[a][b] * ri[b]).sum();
+                }
             }
+            0.0
         });
     }
 }
@@ -166,19 +170,32 @@ pub fn solve_with(
     precond: &(impl Preconditioner + ?Sized),
 ) -> Result<CgReport, SolveError> {
     let n = u.len();
-    let mask = |v: &mut [f64]| {
-        v.par_iter_mut().zip(fixed.par_iter()).for_each(|(x, &fx)| {
+    // Each pass below runs over par's fixed chunks and fuses what it can (the product with
+    // its dot, both updates with ‖r‖²), so an iteration reads each vector about twice and
+    // small systems never pay a thread hand-off.
+    let mask_chunk = |v: &mut [f64], range: std::ops::Range<usize>| {
+        for (x, &fx) in v.iter_mut().zip(&fixed[range]) {
             if fx {
                 *x = 0.0;
             }
-        })
+        }
     };
     let residual = |u: &[f64], r: &mut [f64]| {
-        a.multiply(u, r);
-        r.par_iter_mut()
-            .zip(f.par_iter())
-            .for_each(|(r, f)| *r = f - *r);
-        mask(r);
+        a.multiply_dot(u, r, |r, range| {
+            for (r, f) in r.iter_mut().zip(&f[range.clone()]) {
+                *r = f - *r;
+            }
+            mask_chunk(r, range);
+            0.0
+        });
+    };
+    // z = M⁻¹ r, masked; returns rᵀz.
+    let precondition = |r: &[f64], z: &mut [f64]| {
+        precond.apply(r, z);
+        par::fill_chunks(z, |z, range| {
+            mask_chunk(z, range.clone());
+            z.iter().zip(&r[range]).map(|(z, r)| z * r).sum()
+        })
     };
 
     // Reference norm: the effective load with the free DOFs at zero.
@@ -191,12 +208,10 @@ pub fn solve_with(
     residual(&prescribed, &mut r);
     let reference = par::dot(&r, &r).sqrt();
     let mut z = vec![0.0; n];
-    precond.apply(&r, &mut z);
-    mask(&mut z);
     // The plain norm is dominated by forces (N) over torques (N·m, smaller by a length
     // scale), so it alone would stop with rotations unconverged; the preconditioned norm
     // √(rᵀM⁻¹r) weighs both like energy. Both must fall below the tolerance.
-    let reference_energy = par::dot(&r, &z).max(0.0).sqrt();
+    let reference_energy = precondition(&r, &mut z).max(0.0).sqrt();
     residual(u, &mut r);
     if reference == 0.0 {
         return Ok(CgReport {
@@ -205,11 +220,9 @@ pub fn solve_with(
         });
     }
 
-    precond.apply(&r, &mut z);
-    mask(&mut z);
+    let mut rz = precondition(&r, &mut z);
     let mut p = z.clone();
     let mut q = vec![0.0; n];
-    let mut rz = par::dot(&r, &z);
     let mut rel = par::dot(&r, &r).sqrt() / reference;
     let mut iterations = 0;
     let energy_rel = |rz: f64| rz.max(0.0).sqrt() / reference_energy;
@@ -220,35 +233,44 @@ pub fn solve_with(
                 relative_residual: rel,
             });
         }
-        a.multiply(&p, &mut q);
-        mask(&mut q);
-        let pq = par::dot(&p, &q);
+        let pq = a.multiply_dot(&p, &mut q, |q, range| {
+            mask_chunk(q, range.clone());
+            q.iter().zip(&p[range]).map(|(q, p)| q * p).sum()
+        });
         if pq.is_nan() || pq <= 0.0 {
             return Err(SolveError::NotPositiveDefinite {
                 iteration: iterations,
             });
         }
         let alpha = rz / pq;
-        u.par_iter_mut()
-            .zip(p.par_iter())
-            .for_each(|(u, p)| *u += alpha * p);
-        r.par_iter_mut()
-            .zip(q.par_iter())
-            .for_each(|(r, q)| *r -= alpha * q);
+        let rr = par::fill_chunks2(u, &mut r, |u, r, range| {
+            for (u, p) in u.iter_mut().zip(&p[range.clone()]) {
+                *u += alpha * p;
+            }
+            let mut rr = 0.0;
+            for (r, q) in r.iter_mut().zip(&q[range]) {
+                *r -= alpha * q;
+                rr += *r * *r;
+            }
+            rr
+        });
         iterations += 1;
         // Recompute the true residual now and then: the recurrence drifts at tight tolerances.
-        if iterations % 500 == 0 {
+        rel = if iterations % 500 == 0 {
             residual(u, &mut r);
-        }
-        precond.apply(&r, &mut z);
-        mask(&mut z);
-        let rz_new = par::dot(&r, &z);
+            par::dot(&r, &r).sqrt() / reference
+        } else {
+            rr.sqrt() / reference
+        };
+        let rz_new = precondition(&r, &mut z);
         let beta = rz_new / rz;
         rz = rz_new;
-        p.par_iter_mut()
-            .zip(z.par_iter())
-            .for_each(|(p, z)| *p = z + beta * *p);
-        rel = par::dot(&r, &r).sqrt() / reference;
+        par::fill_chunks(&mut p, |p, range| {
+            for (p, z) in p.iter_mut().zip(&z[range]) {
+                *p = z + beta * *p;
+            }
+            0.0
+        });
         if !rel.is_finite() {
             return Err(SolveError::NotConverged {
                 iterations,

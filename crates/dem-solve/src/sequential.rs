@@ -42,9 +42,21 @@ pub fn linear_bond_load(
     delta_t: f64,
 ) -> BondLoad {
     let [i, j] = model.ends[b];
+    let base = model.beams[b].load([model.reference_pose(i), model.reference_pose(j)], delta_t);
+    linear_bond_load_from(model, b, &base, stiffness, u)
+}
+
+/// [`linear_bond_load`] from the bond's load at the reference positions (`base`, which
+/// depends only on ΔT and is worth computing once when many `u` are tried).
+fn linear_bond_load_from(
+    model: &BondedModel,
+    b: usize,
+    base: &BondLoad,
+    stiffness: &[[f64; 12]; 12],
+    u: &[f64],
+) -> BondLoad {
+    let [i, j] = model.ends[b];
     let reference = [model.reference_pose(i), model.reference_pose(j)];
-    let beam = &model.beams[b];
-    let base = beam.load(reference, delta_t);
     let mut ub = [0.0; 12];
     ub[..6].copy_from_slice(&u[6 * i as usize..6 * i as usize + 6]);
     ub[6..].copy_from_slice(&u[6 * j as usize..6 * j as usize + 6]);
@@ -63,7 +75,7 @@ pub fn linear_bond_load(
         axial_force: -force[1].dot(x),
         end_moments: [-perp(torque[0]), -perp(torque[1])],
         twist_moment: torque[0].dot(x),
-        length: beam.reference_length(),
+        length: model.beams[b].reference_length(),
     }
 }
 
@@ -122,14 +134,14 @@ pub fn free_thermal_response(
 }
 
 /// For each surviving bond, the load factor λ at which it fails when the response `u` (to
-/// the unit load, with uniform change `delta_t`) is scaled by λ: 1/ρ_b, ρ_b its failure ratio;
+/// the unit load, whose bond loads at the reference positions are `base`) is scaled by λ: 1/ρ_b, ρ_b its failure ratio;
 /// infinite for broken bonds and bonds that are not loaded towards failure.
 fn failure_loads(
     model: &BondedModel,
     stiffness: &[[[f64; 12]; 12]],
+    base: &[BondLoad],
     active: &[bool],
     u: &[f64],
-    delta_t: f64,
     criterion: FailureCriterion,
 ) -> Vec<f64> {
     (0..model.ends.len())
@@ -139,7 +151,7 @@ fn failure_loads(
                 return f64::INFINITY;
             }
             let ratio = model.beams[b].failure_ratio(
-                &linear_bond_load(model, b, &stiffness[b], u, delta_t),
+                &linear_bond_load_from(model, b, &base[b], &stiffness[b], u),
                 criterion,
             );
             if ratio > 0.0 {
@@ -147,6 +159,17 @@ fn failure_loads(
             } else {
                 f64::INFINITY
             }
+        })
+        .collect()
+}
+
+/// Every bond's load at the reference positions after a uniform change `delta_t`.
+fn reference_loads(model: &BondedModel, delta_t: f64) -> Vec<BondLoad> {
+    (0..model.ends.len())
+        .into_par_iter()
+        .map(|b| {
+            let [i, j] = model.ends[b];
+            model.beams[b].load([model.reference_pose(i), model.reference_pose(j)], delta_t)
         })
         .collect()
 }
@@ -231,6 +254,17 @@ pub struct CoolingParams {
     pub window: f64,
     /// Cap on events (solves); reaching it is an error.
     pub max_events: usize,
+    /// Relative CG tolerance of the first solve after a break. Most events are steps of a
+    /// cascade at fixed ΔT (80 % at 13k elements), where all that is needed is which bonds
+    /// are now over strength: when the loose solve shows some beyond `cascade_margin`, they
+    /// break with no tight solve; otherwise the solve goes on to `cg.tolerance`. Equal to
+    /// `cg.tolerance`: every event is solved tightly.
+    pub cascade_tolerance: f64,
+    /// How far over strength (relative) a bond must be on the loose solve to break on it.
+    /// Bonds nearer their strength wait for the next solve, loose or tight: within a
+    /// cascade the most overloaded bonds go first, and the load rises only after a tight
+    /// solve has shown that nothing is over strength.
+    pub cascade_margin: f64,
     /// Linear solver settings.
     pub cg: CgParams,
     /// With multigrid: a solve that takes more CG iterations than this rebuilds the
@@ -242,23 +276,43 @@ pub struct CoolingParams {
 
 impl Default for CoolingParams {
     fn default() -> Self {
-        // CG to 1e-6: failure loads are then exact to ~1e-5, far inside the window.
+        // CG to 1e-5. The damage path is chaotic: on one 3000-element 30 % sample, tolerances
+        // 1e-4 / 1e-5 / 1e-6 / 1e-7 break 1215 / 1196 / 1132 / 1178 bonds, and windows
+        // 0.0025 / 0.005 / 0.01 break 1210 / 1132 / 1225: tightening past 1e-5 moves the count
+        // no more than any other perturbation, and costs 2.2x the iterations per decade.
         Self {
             delta_t: -430.0,
             criterion: FailureCriterion::MaxNormalStress,
             window: 0.005,
             max_events: 100_000,
             rebuild_iterations: 60,
+            // Loose cascade steps: 28 % fewer iterations on the same sample (20,881 against
+            // 29,019), 1196 bonds broken against 1196.
+            cascade_tolerance: 1e-3,
+            cascade_margin: 0.005,
             // Block-Jacobi, not multigrid: warm-started from the previous event, a solve
-            // needs ~190 block-Jacobi iterations against ~25 multigrid ones, but one multigrid
-            // iteration costs ~10 matrix products, and a stale hierarchy needs rebuilding.
-            // Measured on a 3000-element, 30 % alumina cooling (`cooling_study` example):
-            // 63,950 iterations in 102 s against 8,394 in 124 s.
+            // needs ~110-190 block-Jacobi iterations against ~20 multigrid ones, but one
+            // multigrid iteration costs ~12 matrix products (even with degree-1 smoothing),
+            // and a stale hierarchy needs rebuilding. Measured (`cooling_study` example,
+            // 13,000 elements, 15 %, tolerance 1e-5, both under the same load): block-Jacobi
+            // 56,589 iterations in 228 s, multigrid 12,357 in 397 s.
             cg: CgParams {
-                tolerance: 1e-6,
+                tolerance: 1e-5,
                 preconditioner: cg::Preconditioning::BlockJacobi,
                 ..Default::default()
             },
+        }
+    }
+}
+
+impl CoolingParams {
+    /// The multigrid a cooling uses when asked for one: degree-1 smoothing. Warm-started
+    /// after a few broken bonds a solve needs ~20 cycles either way, and a degree-1 cycle
+    /// costs about half a degree-2 one (3000 elements, 30 %: 12.1 s against 19.6 s).
+    pub fn multigrid() -> crate::AmgParams {
+        crate::AmgParams {
+            smoother_degree: 1,
+            ..Default::default()
         }
     }
 }
@@ -283,6 +337,11 @@ pub struct CoolingResult {
     pub broken: Vec<BrokenBond>,
     /// Solves done.
     pub solves: usize,
+    /// Of those, the solves after which the next failure needed no more load: steps of a
+    /// cascade at fixed ΔT.
+    pub cascade_solves: usize,
+    /// Of those, the ones decided on the loose solve alone (`cascade_tolerance`).
+    pub loose_cascade_solves: usize,
     /// CG iterations over all solves.
     pub iterations: usize,
     /// Multigrid hierarchies built (0 with block-Jacobi).
@@ -313,6 +372,7 @@ pub fn cool_sequentially(
     let mut active = vec![true; nb];
     let pattern = BlockPattern::new(model.len(), &model.ends);
     let stiffness = model.reference_stiffnesses();
+    let base = reference_loads(model, sign);
     let mut matrix = BlockMatrix::zeros(pattern);
     for (b, k) in stiffness.iter().enumerate() {
         matrix.add_pair(b, k);
@@ -320,10 +380,14 @@ pub fn cool_sequentially(
     let mut u = vec![];
     let mut broken = vec![];
     let mut lambda: f64 = 0.0;
-    let (mut solves, mut iterations) = (0, 0);
+    let (mut solves, mut iterations, mut cascade_solves, mut loose_cascade_solves) = (0, 0, 0, 0);
     let multigrid = params.cg.preconditioner.uses_multigrid(model.len());
     let mut hierarchy: Option<Amg> = None;
     let mut rebuilds = 0;
+    // After a break, the first solve is loose: if it shows bonds overloaded beyond any
+    // doubt (a cascade step), they break without a tight solve; otherwise the same solve is
+    // continued to the tight tolerance and the next failure load is taken from it.
+    let mut after_break = false;
     loop {
         // CG warm-started from the previous event. With multigrid, the hierarchy of an
         // earlier state keeps serving as the preconditioner (still symmetric positive
@@ -346,23 +410,62 @@ pub fn cool_sequentially(
                 &jacobi
             }
         };
-        let report = free_thermal_response_with(
-            model,
-            &matrix,
-            Some(&active),
-            &fixed,
-            sign,
-            &mut u,
-            &params.cg,
-            precond,
-        )?;
-        if multigrid.is_some() && report.iterations > params.rebuild_iterations {
+        let mut rebuild = false;
+        let mut solve = |tolerance: f64, u: &mut Vec<f64>| -> Result<(), SolveError> {
+            let report = free_thermal_response_with(
+                model,
+                &matrix,
+                Some(&active),
+                &fixed,
+                sign,
+                u,
+                &CgParams {
+                    tolerance,
+                    ..params.cg
+                },
+                precond,
+            )?;
+            iterations += report.iterations;
+            if report.iterations > params.rebuild_iterations {
+                rebuild = true;
+            }
+            Ok(())
+        };
+        solves += 1;
+        let cascade_check = after_break && params.cascade_tolerance > params.cg.tolerance;
+        if cascade_check {
+            solve(params.cascade_tolerance, &mut u)?;
+            let failure_at = failure_loads(model, &stiffness, &base, &active, &u, params.criterion);
+            let certain = lambda * (1.0 - params.cascade_margin);
+            if failure_at.iter().any(|&at| at <= certain) {
+                cascade_solves += 1;
+                loose_cascade_solves += 1;
+                let event = solves - 1;
+                for (b, &at) in failure_at.iter().enumerate() {
+                    if at <= certain {
+                        active[b] = false;
+                        broken.push(BrokenBond {
+                            bond: b,
+                            delta_t: sign * lambda,
+                            event,
+                        });
+                        let mut minus = stiffness[b];
+                        minus.iter_mut().flatten().for_each(|v| *v = -*v);
+                        matrix.add_pair(b, &minus);
+                    }
+                }
+                if multigrid.is_some() && rebuild {
+                    hierarchy = None;
+                }
+                continue;
+            }
+        }
+        solve(params.cg.tolerance, &mut u)?;
+        if multigrid.is_some() && rebuild {
             hierarchy = None;
         }
-        solves += 1;
-        iterations += report.iterations;
         // Failure load of each surviving bond, in |ΔT|.
-        let failure_at = failure_loads(model, &stiffness, &active, &u, sign, params.criterion);
+        let failure_at = failure_loads(model, &stiffness, &base, &active, &u, params.criterion);
         let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
         if next > target {
             let final_max_ratio = lambda.max(target) / next;
@@ -370,6 +473,8 @@ pub fn cool_sequentially(
                 active,
                 broken,
                 solves,
+                cascade_solves,
+                loose_cascade_solves,
                 iterations,
                 multigrid_builds: rebuilds,
                 final_max_ratio,
@@ -381,6 +486,9 @@ pub fn cool_sequentially(
                 "sequentially linear cooling stopped after {solves} events at ΔT = {} K with bonds still failing: raise max_events or the window",
                 sign * lambda
             )));
+        }
+        if next <= lambda {
+            cascade_solves += 1;
         }
         lambda = lambda.max(next);
         let limit = lambda * (1.0 + params.window);
@@ -398,6 +506,7 @@ pub fn cool_sequentially(
                 matrix.add_pair(b, &minus);
             }
         }
+        after_break = true;
     }
 }
 
@@ -433,6 +542,7 @@ pub fn tensile_strength_sequentially(
 ) -> Result<StrengthResult, SolveError> {
     let nb = model.ends.len();
     let stiffness = model.reference_stiffnesses();
+    let base = reference_loads(model, 0.0);
     let mut active = vec![true; nb];
     let mut curve = vec![];
     let (mut peak_stress, mut peak_strain) = (0.0f64, 0.0);
@@ -450,7 +560,7 @@ pub fn tensile_strength_sequentially(
             u[6 * e..6 * e + 3].copy_from_slice(&r.displacement[e].to_array());
             u[6 * e + 3..6 * e + 6].copy_from_slice(&r.rotation[e].to_array());
         }
-        let failure_at = failure_loads(model, &stiffness, &active, &u, 0.0, criterion);
+        let failure_at = failure_loads(model, &stiffness, &base, &active, &u, criterion);
         let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
         if !next.is_finite() {
             break;

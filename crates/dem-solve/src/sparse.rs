@@ -173,22 +173,40 @@ impl BlockMatrix {
         &self.values[self.pattern.diagonal[i]]
     }
 
-    /// y = A x, in parallel over block rows.
+    /// y = A x, over fixed chunks of block rows (parallel for long vectors).
     pub fn multiply(&self, x: &[f64], y: &mut [f64]) {
+        self.multiply_dot(x, y, |_, _| 0.0);
+    }
+
+    /// y = A x, then `post(y chunk, its DOF range)` on each chunk while it is still in
+    /// cache; returns the chunk results added in order (a fused reduction such as xᵀy).
+    pub(crate) fn multiply_dot(
+        &self,
+        x: &[f64],
+        y: &mut [f64],
+        post: impl Fn(&mut [f64], std::ops::Range<usize>) -> f64 + Sync + Send,
+    ) -> f64 {
         let p = &self.pattern;
         debug_assert_eq!(x.len(), 6 * p.n);
-        y.par_chunks_mut(6).enumerate().for_each(|(i, yi)| {
-            let mut acc = [0.0; 6];
-            for k in p.row_start[i]..p.row_start[i + 1] {
-                let j = p.cols[k] as usize;
-                mul_block_vec(&self.values[k], &x[6 * j..6 * j + 6], &mut acc);
+        crate::par::fill_chunks(y, |out, range| {
+            let first = range.start / 6;
+            for (k, yi) in out.chunks_mut(6).enumerate() {
+                let i = first + k;
+                let mut acc = [0.0; 6];
+                for b in p.row_start[i]..p.row_start[i + 1] {
+                    let j = p.cols[b] as usize;
+                    mul_block_vec(&self.values[b], &x[6 * j..6 * j + 6], &mut acc);
+                }
+                yi.copy_from_slice(&acc);
             }
-            yi.copy_from_slice(&acc);
-        });
+            post(out, range)
+        })
     }
 }
 
-/// acc += a x for one 6×6 block, each row summed in a fixed order.
+/// acc += a x for one 6×6 block, each row summed in a fixed order. Inlined: called once per
+/// stored block, the call alone cost more than the arithmetic (60 % of a cooling profile).
+#[inline(always)]
 pub(crate) fn mul_block_vec(a: &Block, x: &[f64], acc: &mut [f64; 6]) {
     for (r, row) in a.iter().enumerate() {
         acc[r] += row[0] * x[0]

@@ -333,6 +333,30 @@ fn a_misfitting_inclusion_puts_the_matrix_in_hoop_tension_and_cracks_it_there() 
     assert_eq!(inside, 0, "bonds broke inside the alumina");
     // The survivors are all below strength at the end (the sequence is complete).
     assert!(r.final_max_ratio <= 1.0 + 1e-9);
+    // Against every event solved tightly: the loose cascade steps must not move the onset
+    // (the first solve is tight either way) nor, beyond the path's own scatter, the damage.
+    let tight = CoolingParams::default().cg.tolerance;
+    let exact = cool_sequentially(
+        &model,
+        &CoolingParams {
+            delta_t: -430.0,
+            cascade_tolerance: tight,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(exact.loose_cascade_solves, 0);
+    assert!(
+        r.loose_cascade_solves > 0,
+        "no cascade step was decided loosely"
+    );
+    let onset = |c: &dem_solve::CoolingResult| c.broken[0].delta_t;
+    assert!((onset(&r) - onset(&exact)).abs() < 1e-6 * onset(&exact).abs());
+    let (a, b) = (r.broken.len() as f64, exact.broken.len() as f64);
+    assert!(
+        (a / b - 1.0).abs() < 0.1,
+        "{a} bonds broken with loose cascade steps, {b} with every event tight"
+    );
     // Heating instead: the glass expands more, the matrix hoop stress turns compressive; it
     // runs and reports its own damage.
     let h = cool_sequentially(
