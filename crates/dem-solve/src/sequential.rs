@@ -56,10 +56,23 @@ fn linear_bond_load_from(
     u: &[f64],
 ) -> BondLoad {
     let [i, j] = model.ends[b];
-    let reference = [model.reference_pose(i), model.reference_pose(j)];
     let mut ub = [0.0; 12];
     ub[..6].copy_from_slice(&u[6 * i as usize..6 * i as usize + 6]);
     ub[6..].copy_from_slice(&u[6 * j as usize..6 * j as usize + 6]);
+    let axis = (model.positions[j as usize] - model.positions[i as usize]).normalize();
+    bond_load_from(base, stiffness, &ub, axis, model.beams[b].reference_length())
+}
+
+/// The section resultants of a bond whose ends moved by `ub` (P₁, ω₁, P₂, ω₂) from the
+/// reference state where its load is `base`: g = g₀ − K_b u_b, then N = −F₂·x, twist = T₁·x
+/// and the bending end moments m_k = −(T_k)⊥, x the reference `axis` (unit).
+pub(crate) fn bond_load_from(
+    base: &BondLoad,
+    stiffness: &[[f64; 12]; 12],
+    ub: &[f64; 12],
+    axis: DVec3,
+    length: f64,
+) -> BondLoad {
     let mut g = [0.0; 12];
     for r in 0..12 {
         g[r] = -(0..12).map(|c| stiffness[r][c] * ub[c]).sum::<f64>();
@@ -67,7 +80,7 @@ fn linear_bond_load_from(
     let v = |k: usize| DVec3::new(g[k], g[k + 1], g[k + 2]);
     let force = [base.force[0] + v(0), base.force[1] + v(6)];
     let torque = [base.torque[0] + v(3), base.torque[1] + v(9)];
-    let x = (reference[1].position - reference[0].position).normalize();
+    let x = axis;
     let perp = |t: DVec3| t - x * x.dot(t);
     BondLoad {
         force,
@@ -75,7 +88,7 @@ fn linear_bond_load_from(
         axial_force: -force[1].dot(x),
         end_moments: [-perp(torque[0]), -perp(torque[1])],
         twist_moment: torque[0].dot(x),
-        length: model.beams[b].reference_length(),
+        length,
     }
 }
 
@@ -164,7 +177,7 @@ fn failure_loads(
 }
 
 /// Every bond's load at the reference positions after a uniform change `delta_t`.
-fn reference_loads(model: &BondedModel, delta_t: f64) -> Vec<BondLoad> {
+pub(crate) fn reference_loads(model: &BondedModel, delta_t: f64) -> Vec<BondLoad> {
     (0..model.ends.len())
         .into_par_iter()
         .map(|b| {
@@ -219,8 +232,16 @@ fn free_thermal_response_with(
 /// thermal loads, and a relative residual of 1e-6 already breaks bonds of a stress-free
 /// one-phase sample; the shifted one has no such cancellation.
 pub fn mismatch_model(model: &BondedModel) -> BondedModel {
+    let mut shifted = model.clone();
+    shift_thermal_expansion(&mut shifted.beams);
+    shifted
+}
+
+/// Shifts every segment CTE of `beams` by the most common one, α_ref, and returns α_ref
+/// (see [`mismatch_model`]).
+pub(crate) fn shift_thermal_expansion(beams: &mut [dem_beam::BeamBond]) -> f64 {
     let mut counts: Vec<(u64, usize)> = vec![];
-    for beam in &model.beams {
+    for beam in beams.iter() {
         for a in beam.thermal_expansion {
             match counts.iter_mut().find(|(bits, _)| *bits == a.to_bits()) {
                 Some((_, n)) => *n += 1,
@@ -232,11 +253,10 @@ pub fn mismatch_model(model: &BondedModel) -> BondedModel {
         .iter()
         .max_by_key(|(bits, n)| (*n, std::cmp::Reverse(*bits)))
         .map_or(0.0, |(bits, _)| f64::from_bits(*bits));
-    let mut shifted = model.clone();
-    for beam in &mut shifted.beams {
+    for beam in beams.iter_mut() {
         beam.thermal_expansion = beam.thermal_expansion.map(|a| a - reference);
     }
-    shifted
+    reference
 }
 
 /// Settings of a sequentially linear cooling (or heating).
