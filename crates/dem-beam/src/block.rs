@@ -9,10 +9,15 @@
 //! opaque library call that no compiler vectorises, so it is replaced by its series, exact to
 //! round-off in the range of a stable run; a lane outside that range is recomputed with
 //! atan2. The tests hold the two implementations to each other at 1e-12.
+//!
+//! The kernel is compiled twice, for the build's target and for x86-64-v3 (AVX2, twice the
+//! lanes per instruction of the SSE2 a generic x86-64 build has), and [`BondArrays`] picks
+//! one per machine ([`KernelIsa`]) through pulp, whose dispatch is the safe form of
+//! `#[target_feature]`. Neither uses fused multiply-add, so both give the same bits.
 
-use glam::{DQuat, DVec3};
+use glam::DVec3;
 
-use crate::bond::rotate;
+use crate::lanes::{Num, Q, V, WIDTH, Wide};
 use crate::{BeamBond, BondLoad, ElementPose, FailureCriterion};
 
 /// Bonds per block: enough lanes for any vector width, small enough that a block's inputs,
@@ -34,6 +39,54 @@ pub struct BondArrays {
     thermal: Vec<ThermalBlock>,
     failure: Vec<FailureBlock>,
     len: usize,
+    isa: KernelIsa,
+}
+
+/// The instructions [`BondArrays::load_block`] runs on, chosen once per machine when the
+/// arrays are built ([`KernelIsa::detect`]).
+///
+/// Both give the same bits: the kernel is the same code compiled twice, lane-wise IEEE
+/// operations in the same order and no fused multiply-add, so a result does not depend on
+/// the machine it was computed on.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum KernelIsa {
+    /// Whatever the build targets (SSE2 on a generic x86-64 build).
+    #[default]
+    Generic,
+    /// x86-64-v3 (AVX2, four f64 per instruction), on a machine that has it.
+    X86V3,
+}
+
+impl KernelIsa {
+    /// The best this machine runs.
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if pulp::x86::V3::is_available() {
+            return Self::X86V3;
+        }
+        Self::Generic
+    }
+}
+
+/// [`BondArrays::kernel`] as pulp runs it, inside a function compiled for the detected
+/// instructions; everything it calls is inlined into it, so compiled for them too.
+#[cfg(target_arch = "x86_64")]
+struct Kernel<'a> {
+    arrays: &'a BondArrays,
+    block: usize,
+    poses: &'a [ElementPose],
+    delta_t: f64,
+    out: &'a mut BlockLoads,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl pulp::NullaryFnOnce for Kernel<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn call(self) {
+        self.arrays
+            .kernel(self.block, self.poses, self.delta_t, self.out)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -96,6 +149,9 @@ pub struct BlockLoads {
     pub twist_moment: [f64; BLOCK],
     /// Chord length, m.
     pub length: [f64; BLOCK],
+    /// The kernel's own scratch, here so that a caller's one `BlockLoads` per thread spares
+    /// it a 2 KB clear per block.
+    poses: PoseLanes,
 }
 
 impl Default for BlockLoads {
@@ -110,6 +166,7 @@ impl Default for BlockLoads {
             moment2: [[0.0; BLOCK]; 3],
             twist_moment: [0.0; BLOCK],
             length: [0.0; BLOCK],
+            poses: PoseLanes::default(),
         }
     }
 }
@@ -158,6 +215,7 @@ impl BondArrays {
         assert_eq!(bonds.len(), ends.len(), "one pair of ends per bond");
         let mut arrays = Self {
             len: bonds.len(),
+            isa: KernelIsa::detect(),
             ..Self::default()
         };
         for (chunk, chunk_ends) in bonds.chunks(BLOCK).zip(ends.chunks(BLOCK)) {
@@ -210,6 +268,21 @@ impl BondArrays {
         self.len == 0
     }
 
+    /// The instructions the kernel runs on.
+    pub fn isa(&self) -> KernelIsa {
+        self.isa
+    }
+
+    /// Runs the kernel on `isa` (if this machine has it; on the generic path otherwise): for
+    /// tests and benchmarks, as the result is the same.
+    pub fn set_isa(&mut self, isa: KernelIsa) {
+        self.isa = if isa == KernelIsa::detect() {
+            isa
+        } else {
+            KernelIsa::Generic
+        };
+    }
+
     /// Number of blocks, ⌈len / BLOCK⌉.
     pub fn blocks(&self) -> usize {
         self.blocks.len()
@@ -230,6 +303,23 @@ impl BondArrays {
         delta_t: f64,
         out: &mut BlockLoads,
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if self.isa == KernelIsa::X86V3
+            && let Some(simd) = pulp::x86::V3::try_new()
+        {
+            return simd.vectorize(Kernel {
+                arrays: self,
+                block,
+                poses,
+                delta_t,
+                out,
+            });
+        }
+        self.kernel(block, poses, delta_t, out)
+    }
+
+    #[inline(always)]
+    fn kernel(&self, block: usize, poses: &[ElementPose], delta_t: f64, out: &mut BlockLoads) {
         let data = &self.blocks[block];
         let first = block * BLOCK;
         let n = BLOCK.min(self.len - first);
@@ -253,47 +343,43 @@ impl BondArrays {
         );
         assert!(!poses.is_empty(), "bonds need elements");
         let last = poses.len() - 1;
-        let vec3 = |a: &[[f64; BLOCK]; 3], l: usize| DVec3::new(a[0][l], a[1][l], a[2][l]);
+        // The poses first, lane by lane, into arrays over the lanes: the indexed loads have
+        // no vector form on a generic x86-64, and in the same loop as the force law they
+        // keep the compiler from vectorising that across the lanes.
+        let pose = &mut out.poses;
+        for l in 0..BLOCK {
+            for k in 0..2 {
+                let p = &poses[(data.ends[k][l] as usize).min(last)];
+                for c in 0..3 {
+                    pose.position[k][c][l] = p.position[c];
+                }
+                let q = p.orientation;
+                pose.orientation[k][0][l] = q.x;
+                pose.orientation[k][1][l] = q.y;
+                pose.orientation[k][2][l] = q.z;
+                pose.orientation[k][3][l] = q.w;
+            }
+        }
         // The same values either way; end 1's are already in cache.
         let second = usize::from(!data.shared_body_vectors);
-        let input = |l: usize| {
-            let p1 = &poses[(data.ends[0][l] as usize).min(last)];
-            let p2 = &poses[(data.ends[1][l] as usize).min(last)];
-            LaneInput {
-                position: [p1.position, p2.position],
-                orientation: [p1.orientation, p2.orientation],
-                direction: [
-                    vec3(&data.direction[0], l),
-                    vec3(&data.direction[second], l),
-                ],
-                reference: [
-                    vec3(&data.reference[0], l),
-                    vec3(&data.reference[second], l),
-                ],
-                axial: data.axial[l],
-                torsion: data.torsion[l],
-                bending: [data.bending[0][l], data.bending[1][l], data.bending[2][l]],
-                free_length: free_length[l],
-            }
-        };
         let mut outside = [false; BLOCK];
-        for l in 0..BLOCK {
-            let o = lane::<false>(&input(l));
-            outside[l] = o.outside;
-            store(&mut out.force2, &mut out.torque1, &mut out.torque2, l, &o);
-            store_section(&mut out.moment1, &mut out.moment2, l, &o);
-            out.axial_force[l] = o.axial_force;
-            out.twist_moment[l] = o.twist_moment;
-            out.length[l] = o.length;
+        for at in (0..BLOCK).step_by(WIDTH) {
+            let inp = LaneInput::gather(data, &out.poses, &free_length, second, |a| {
+                Wide::load(a, at)
+            });
+            let o = lane(&inp, twist_series);
+            let mut st = |src: Wide, dst: &mut [f64; BLOCK]| src.store(dst, at);
+            o.store(&mut st, out);
+            for i in 0..WIDTH {
+                let (s, c) = (o.sin.0[i], o.cos.0[i]);
+                outside[at + i] = !((c > 0.0) & (s.abs() <= SERIES_LIMIT * c));
+            }
         }
         for l in 0..n {
             if outside[l] {
-                let o = lane::<true>(&input(l));
-                store(&mut out.force2, &mut out.torque1, &mut out.torque2, l, &o);
-                store_section(&mut out.moment1, &mut out.moment2, l, &o);
-                out.axial_force[l] = o.axial_force;
-                out.twist_moment[l] = o.twist_moment;
-                out.length[l] = o.length;
+                let inp = LaneInput::gather(data, &out.poses, &free_length, second, |a| a[l]);
+                let o = lane(&inp, f64::atan2);
+                o.store(&mut |src: f64, dst: &mut [f64; BLOCK]| dst[l] = src, out);
             }
         }
     }
@@ -331,71 +417,111 @@ impl BondArrays {
     }
 }
 
-type Lanes3 = [[f64; BLOCK]; 3];
+/// Both ends' poses of a block's lanes: `position[k][c][lane]`, `orientation[k][xyzw][lane]`.
+#[derive(Clone, Debug, Default)]
+struct PoseLanes {
+    position: [[[f64; BLOCK]; 3]; 2],
+    orientation: [[[f64; BLOCK]; 4]; 2],
+}
 
-#[inline(always)]
-fn store(f2: &mut Lanes3, t1: &mut Lanes3, t2: &mut Lanes3, l: usize, o: &LaneOutput) {
-    for c in 0..3 {
-        f2[c][l] = o.force2[c];
-        t1[c][l] = o.torque1[c];
-        t2[c][l] = o.torque2[c];
+struct LaneInput<T> {
+    position: [V<T>; 2],
+    orientation: [Q<T>; 2],
+    direction: [V<T>; 2],
+    reference: [V<T>; 2],
+    axial: T,
+    torsion: T,
+    bending: [T; 3],
+    free_length: T,
+}
+
+impl<T: Num> LaneInput<T> {
+    /// The inputs `get` picks from each of a block's arrays over the lanes.
+    #[inline(always)]
+    fn gather(
+        data: &BondBlock,
+        pose: &PoseLanes,
+        free_length: &[f64; BLOCK],
+        second: usize,
+        get: impl Fn(&[f64; BLOCK]) -> T,
+    ) -> Self {
+        let v = |a: &[[f64; BLOCK]; 3]| V::new(get(&a[0]), get(&a[1]), get(&a[2]));
+        let q = |a: &[[f64; BLOCK]; 4]| Q {
+            v: V::new(get(&a[0]), get(&a[1]), get(&a[2])),
+            w: get(&a[3]),
+        };
+        Self {
+            position: [v(&pose.position[0]), v(&pose.position[1])],
+            orientation: [q(&pose.orientation[0]), q(&pose.orientation[1])],
+            direction: [v(&data.direction[0]), v(&data.direction[second])],
+            reference: [v(&data.reference[0]), v(&data.reference[second])],
+            axial: get(&data.axial),
+            torsion: get(&data.torsion),
+            bending: [
+                get(&data.bending[0]),
+                get(&data.bending[1]),
+                get(&data.bending[2]),
+            ],
+            free_length: get(free_length),
+        }
     }
 }
 
-#[inline(always)]
-fn store_section(m1: &mut Lanes3, m2: &mut Lanes3, l: usize, o: &LaneOutput) {
-    for c in 0..3 {
-        m1[c][l] = o.moment1[c];
-        m2[c][l] = o.moment2[c];
+struct LaneOutput<T> {
+    force2: V<T>,
+    torque1: V<T>,
+    torque2: V<T>,
+    moment1: V<T>,
+    moment2: V<T>,
+    axial_force: T,
+    twist_moment: T,
+    length: T,
+    /// The twist's sine and cosine (times the projected lengths), for the series' range.
+    sin: T,
+    cos: T,
+}
+
+impl<T: Num> LaneOutput<T> {
+    #[inline(always)]
+    fn store(&self, put: &mut impl FnMut(T, &mut [f64; BLOCK]), out: &mut BlockLoads) {
+        let mut v = |src: V<T>, dst: &mut [[f64; BLOCK]; 3]| {
+            let [x, y, z] = dst;
+            put(src.x, x);
+            put(src.y, y);
+            put(src.z, z);
+        };
+        v(self.force2, &mut out.force2);
+        v(self.torque1, &mut out.torque1);
+        v(self.torque2, &mut out.torque2);
+        v(self.moment1, &mut out.moment1);
+        v(self.moment2, &mut out.moment2);
+        put(self.axial_force, &mut out.axial_force);
+        put(self.twist_moment, &mut out.twist_moment);
+        put(self.length, &mut out.length);
     }
 }
 
-struct LaneInput {
-    position: [DVec3; 2],
-    orientation: [DQuat; 2],
-    direction: [DVec3; 2],
-    reference: [DVec3; 2],
-    axial: f64,
-    torsion: f64,
-    bending: [f64; 3],
-    free_length: f64,
-}
-
-#[derive(Clone, Copy, Default)]
-struct LaneOutput {
-    force2: DVec3,
-    torque1: DVec3,
-    torque2: DVec3,
-    moment1: DVec3,
-    moment2: DVec3,
-    axial_force: f64,
-    twist_moment: f64,
-    length: f64,
-    outside: bool,
-}
-
-/// One bond: `BeamBond::kinematics` then `BeamBond::generalized_forces`, term for term. With
-/// `EXACT` the twist angle is atan2; otherwise its series, and `outside` tells whether the
-/// lane was out of the series' range.
+/// One bond per lane: `BeamBond::kinematics` then `BeamBond::generalized_forces`, term for
+/// term, with the twist angle `atan2`-like `angle(s, c)`.
 #[inline(always)]
-fn lane<const EXACT: bool>(inp: &LaneInput) -> LaneOutput {
+fn lane<T: Num>(inp: &LaneInput<T>, angle: impl Fn(T, T) -> T) -> LaneOutput<T> {
     let [q1, q2] = inp.orientation;
-    let t1 = rotate(q1, inp.direction[0]);
-    let t2 = rotate(q2, inp.direction[1]);
-    let a1 = rotate(q1, inp.reference[0]);
-    let a2 = rotate(q2, inp.reference[1]);
+    let t1 = q1.rotate(inp.direction[0]);
+    let t2 = q2.rotate(inp.direction[1]);
+    let a1 = q1.rotate(inp.reference[0]);
+    let a2 = q2.rotate(inp.reference[1]);
     let chord = inp.position[1] - inp.position[0];
 
     let length = chord.length();
-    let inv_length = 1.0 / length;
-    let x = chord * inv_length;
+    let inv_length = T::splat(1.0) / length;
+    let x = chord.scale(inv_length);
     let axial = (length - inp.free_length) * inp.axial;
 
     let [k11, k12, k22] = inp.bending;
     let theta1 = x.cross(t1);
     let theta2 = x.cross(t2);
-    let m1 = theta1 * k11 + theta2 * k12;
-    let m2 = theta1 * k12 + theta2 * k22;
+    let m1 = theta1.scale(k11) + theta2.scale(k12);
+    let m2 = theta1.scale(k12) + theta2.scale(k22);
 
     let xa1 = x.dot(a1);
     let xa2 = x.dot(a2);
@@ -403,22 +529,24 @@ fn lane<const EXACT: bool>(inp: &LaneInput) -> LaneOutput {
     let a1xa2 = a1.cross(a2);
     let s = x.dot(a1xa2);
     let c = a1a2 - xa1 * xa2;
-    let (phi, outside) = if EXACT {
-        (s.atan2(c), false)
-    } else {
-        twist_series(s, c)
-    };
+    let phi = angle(s, c);
     let twist = phi * inp.torsion;
     let scale = twist / (s * s + c * c);
-    let twist_grad = |ds: DVec3, dc: DVec3| (ds * c - dc * s) * scale;
-    let twist_x = twist_grad(a1xa2, -(a1 * xa2 + a2 * xa1));
-    let twist_w1 = twist_grad(a2 * xa1 - x * a1a2, a1xa2 - a1.cross(x) * xa2);
-    let twist_w2 = twist_grad(x * a1a2 - a1 * xa2, -a1xa2 - a2.cross(x) * xa1);
+    let twist_grad = |ds: V<T>, dc: V<T>| (ds.scale(c) - dc.scale(s)).scale(scale);
+    let twist_x = twist_grad(a1xa2, -(a1.scale(xa2) + a2.scale(xa1)));
+    let twist_w1 = twist_grad(
+        a2.scale(xa1) - x.scale(a1a2),
+        a1xa2 - a1.cross(x).scale(xa2),
+    );
+    let twist_w2 = twist_grad(
+        x.scale(a1a2) - a1.scale(xa2),
+        -a1xa2 - a2.cross(x).scale(xa1),
+    );
 
     let g = t1.cross(m1) + t2.cross(m2) + twist_x;
-    let g_perp = g - x * x.dot(g);
+    let g_perp = g - x.scale(x.dot(g));
     LaneOutput {
-        force2: -(x * axial + g_perp * inv_length),
+        force2: -(x.scale(axial) + g_perp.scale(inv_length)),
         torque1: -(t1.cross(m1.cross(x)) + twist_w1),
         torque2: -(t2.cross(m2.cross(x)) + twist_w2),
         moment1: m1,
@@ -426,25 +554,26 @@ fn lane<const EXACT: bool>(inp: &LaneInput) -> LaneOutput {
         axial_force: axial,
         twist_moment: twist,
         length,
-        outside,
+        sin: s,
+        cos: c,
     }
 }
 
-/// atan2(s, c) for c > 0 and |s| ≤ 0.05 c by the series of atan(s/c) to z¹¹: the first
-/// omitted term is below z¹³/13 < 2e-17 z, under half an ulp. Returns whether (s, c) is
-/// outside that range (then the value is meaningless). Evaluated in powers of z⁴ (Estrin)
-/// rather than by Horner's rule: half the dependency chain in the middle of the kernel.
+/// atan2(s, c) for c > 0 and |s| ≤ [`SERIES_LIMIT`]·c by the series of atan(s/c) to z¹¹:
+/// the first omitted term is below z¹³/13 < 2e-17 z, under half an ulp; meaningless outside
+/// that range (the caller tests it). Evaluated in powers of z⁴ (Estrin) rather than by
+/// Horner's rule: half the dependency chain in the middle of the kernel.
 #[inline(always)]
-fn twist_series(s: f64, c: f64) -> (f64, bool) {
+fn twist_series<T: Num>(s: T, c: T) -> T {
+    let k = T::splat;
     let z = s / c;
     let z2 = z * z;
     let z4 = z2 * z2;
-    let a = 1.0 - z2 * (1.0 / 3.0);
-    let b = 1.0 / 5.0 - z2 * (1.0 / 7.0);
-    let d = 1.0 / 9.0 - z2 * (1.0 / 11.0);
+    let a = k(1.0) - z2 * k(1.0 / 3.0);
+    let b = k(1.0 / 5.0) - z2 * k(1.0 / 7.0);
+    let d = k(1.0 / 9.0) - z2 * k(1.0 / 11.0);
     let p = a + z4 * (b + z4 * d);
-    let inside = c > 0.0 && s.abs() <= SERIES_LIMIT * c;
-    (z * p, !inside)
+    z * p
 }
 
 #[cfg(test)]
@@ -457,8 +586,7 @@ mod tests {
             let z = SERIES_LIMIT * (k as f64 / 1000.0 - 1.0);
             for c in [1e-3, 0.7, 1.0, 3.0] {
                 let s = z * c;
-                let (phi, outside) = twist_series(s, c);
-                assert!(!outside);
+                let phi = twist_series(s, c);
                 let want = s.atan2(c);
                 assert!(
                     (phi - want).abs() <= 4.0 * f64::EPSILON * want.abs(),
@@ -466,8 +594,5 @@ mod tests {
                 );
             }
         }
-        assert!(twist_series(0.2, 1.0).1);
-        assert!(twist_series(0.01, -1.0).1);
-        assert!(twist_series(f64::NAN, 1.0).1);
     }
 }

@@ -37,10 +37,11 @@
 
 pub mod block;
 pub mod bond;
+mod lanes;
 mod material;
 mod real;
 
-pub use block::{BLOCK, BlockLoads, BondArrays};
+pub use block::{BLOCK, BlockLoads, BondArrays, KernelIsa};
 pub use bond::{BeamBond, BondLoad, ElementPose, FailureCriterion};
 pub use material::{BeamMaterial, DEFAULT_BEAM_POISSON_RATIO, Section};
 

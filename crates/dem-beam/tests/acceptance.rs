@@ -2,7 +2,7 @@
 //! beam theory, rigid-motion invariance, finite differences and conservation laws.
 
 use dem_beam::{
-    BLOCK, BeamBond, BeamMaterial, BlockLoads, BondArrays, ElementPose, FailureCriterion,
+    BLOCK, BeamBond, BeamMaterial, BlockLoads, BondArrays, ElementPose, FailureCriterion, KernelIsa,
 };
 use glam::{DQuat, DVec3};
 use proptest::prelude::*;
@@ -615,7 +615,8 @@ fn bad_parameters_are_rejected() {
 /// The block kernel is the same force law and failure test as `BeamBond::load` and
 /// `failure_ratio`: over small and large deformations (large twists take its atan2 path),
 /// one- and two-phase bonds, with and without a temperature change, with equal and different
-/// body-frame vectors at the two ends, and a last block that is not full.
+/// body-frame vectors at the two ends, and a last block that is not full. On this machine's
+/// instruction set and on the generic path, which agree to the bit.
 #[test]
 fn block_kernel_matches_the_bond_kernel() {
     let (soft, stiff) = (
@@ -659,7 +660,12 @@ fn block_kernel_matches_the_bond_kernel() {
     }
     let arrays = BondArrays::new(&bonds, &ends);
     assert_eq!(arrays.blocks(), count.div_ceil(BLOCK));
+    assert_eq!(arrays.isa(), KernelIsa::detect());
+    let mut generic = arrays.clone();
+    generic.set_isa(KernelIsa::Generic);
+    assert_eq!(generic.isa(), KernelIsa::Generic);
     let mut out = BlockLoads::default();
+    let mut generic_out = BlockLoads::default();
     let mut ratios = [[0.0; BLOCK]; 2];
     let criteria = [
         FailureCriterion::MaxNormalStress,
@@ -675,6 +681,15 @@ fn block_kernel_matches_the_bond_kernel() {
         for block in 0..arrays.blocks() {
             arrays.load_block(block, &poses, dt, &mut out);
             assert_eq!(out.len, BLOCK.min(count - block * BLOCK));
+            generic.load_block(block, &poses, dt, &mut generic_out);
+            for l in 0..out.len {
+                let (a, b) = (out.load(l), generic_out.load(l));
+                assert_eq!(
+                    format!("{a:?}"),
+                    format!("{b:?}"),
+                    "bond {l} of block {block}"
+                );
+            }
             for (c, r) in criteria.into_iter().zip(&mut ratios) {
                 arrays.failure_ratios(block, &out, c, r);
             }

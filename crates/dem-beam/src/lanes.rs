@@ -1,0 +1,181 @@
+//! The arithmetic the block kernel is written in: a scalar type [`Num`] that is either one
+//! f64 or [`Wide`], [`WIDTH`] f64 operated on lane by lane, and 3-vectors and quaternions
+//! over it. Written as plain per-lane loops so that any x86-64 target vectorises them (two
+//! lanes per SSE2 instruction, four per AVX2 one) and so that each lane computes exactly
+//! what the one-f64 code computes: IEEE operations in the same order, no fused multiply-add.
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// Lanes per [`Wide`]: one AVX2 register, two SSE2 ones. Wider values spill: the force law
+/// keeps about forty of them live.
+pub(crate) const WIDTH: usize = 4;
+
+pub(crate) trait Num:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    fn splat(v: f64) -> Self;
+    fn sqrt(self) -> Self;
+}
+
+impl Num for f64 {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Wide(pub(crate) [f64; WIDTH]);
+
+impl Wide {
+    /// Lanes `at .. at + WIDTH` of `a`.
+    #[inline(always)]
+    pub(crate) fn load<const N: usize>(a: &[f64; N], at: usize) -> Self {
+        let mut r = [0.0; WIDTH];
+        r.copy_from_slice(&a[at..at + WIDTH]);
+        Wide(r)
+    }
+
+    #[inline(always)]
+    pub(crate) fn store<const N: usize>(self, a: &mut [f64; N], at: usize) {
+        a[at..at + WIDTH].copy_from_slice(&self.0);
+    }
+
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        let mut r = self.0;
+        for v in &mut r {
+            *v = f(*v);
+        }
+        Wide(r)
+    }
+
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        let mut r = self.0;
+        for i in 0..WIDTH {
+            r[i] = f(r[i], o.0[i]);
+        }
+        Wide(r)
+    }
+}
+
+macro_rules! wide_op {
+    ($trait:ident, $method:ident, $op:tt) => {
+        impl $trait for Wide {
+            type Output = Wide;
+            #[inline(always)]
+            fn $method(self, o: Wide) -> Wide {
+                self.zip(o, |a, b| a $op b)
+            }
+        }
+    };
+}
+wide_op!(Add, add, +);
+wide_op!(Sub, sub, -);
+wide_op!(Mul, mul, *);
+wide_op!(Div, div, /);
+
+impl Neg for Wide {
+    type Output = Wide;
+    #[inline(always)]
+    fn neg(self) -> Wide {
+        self.map(|a| -a)
+    }
+}
+
+impl Num for Wide {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Wide([v; WIDTH])
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.map(f64::sqrt)
+    }
+}
+
+/// A 3-vector over [`Num`], with glam's `DVec3` formulas term for term.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct V<T> {
+    pub(crate) x: T,
+    pub(crate) y: T,
+    pub(crate) z: T,
+}
+
+impl<T: Num> V<T> {
+    #[inline(always)]
+    pub(crate) fn new(x: T, y: T, z: T) -> Self {
+        Self { x, y, z }
+    }
+    #[inline(always)]
+    pub(crate) fn dot(self, o: Self) -> T {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    #[inline(always)]
+    pub(crate) fn cross(self, o: Self) -> Self {
+        Self::new(
+            self.y * o.z - o.y * self.z,
+            self.z * o.x - o.z * self.x,
+            self.x * o.y - o.x * self.y,
+        )
+    }
+    #[inline(always)]
+    pub(crate) fn length(self) -> T {
+        self.dot(self).sqrt()
+    }
+    #[inline(always)]
+    pub(crate) fn scale(self, s: T) -> Self {
+        Self::new(self.x * s, self.y * s, self.z * s)
+    }
+}
+
+impl<T: Num> Add for V<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+}
+
+impl<T: Num> Sub for V<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Self::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
+
+impl<T: Num> Neg for V<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Self::new(-self.x, -self.y, -self.z)
+    }
+}
+
+/// A unit quaternion over [`Num`] (x, y, z vector part, w scalar part).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Q<T> {
+    pub(crate) v: V<T>,
+    pub(crate) w: T,
+}
+
+impl<T: Num> Q<T> {
+    /// `q v q*`, as `crate::bond::rotate` computes it.
+    #[inline(always)]
+    pub(crate) fn rotate(self, v: V<T>) -> V<T> {
+        let t = self.v.cross(v);
+        let t = t + t;
+        v + t.scale(self.w) + self.v.cross(t)
+    }
+}
