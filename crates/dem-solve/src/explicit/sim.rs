@@ -452,6 +452,15 @@ pub struct ExplicitSim {
     arrays: BondArrays,
     alive: Vec<bool>,
     slots: Vec<BondSlot>,
+    /// Whether `slots` hold the loads of the current state; not after a serial bond pass,
+    /// which adds the loads straight into the elements' sums.
+    slots_current: bool,
+    /// Whether `internal_force`, `internal_torque` (and, on a measured step,
+    /// `bond_internal`) hold the bond sums of the last bond pass, for the gather to start
+    /// from.
+    scattered: bool,
+    /// Per element: Σ |f|² + |t|²/R² over its bonds, on a measured step of a serial pass.
+    bond_internal: Vec<f64>,
     ratios: Vec<f64>,
     /// Per bond chunk: the thermal sum Σ N κ and the largest failure ratio of its live bonds.
     bond_partials: Vec<[f64; 2]>,
@@ -650,6 +659,9 @@ impl ExplicitSim {
             arrays: BondArrays::new(&model.beams, &model.ends),
             alive: vec![true; nb],
             slots: vec![BondSlot::default(); nb],
+            slots_current: false,
+            scattered: false,
+            bond_internal: vec![0.0; n],
             ratios: vec![0.0; nb],
             bond_partials: vec![[0.0; 2]; nb.div_ceil(BOND_CHUNK)],
             kappa: model
@@ -1340,7 +1352,7 @@ impl ExplicitSim {
             self.kick_drift();
             t[0] = t[0].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
-            self.bond_pass(None, false);
+            self.bond_pass(None, false, false);
             t[1] = t[1].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
             self.gather(Stages {
@@ -1409,15 +1421,17 @@ impl ExplicitSim {
             _ => None,
         };
         let thermal = self.schedule.is_some();
-        self.bond_pass(criterion, thermal);
+        self.bond_pass(criterion, thermal, stages.measure && stages.kick);
         if thermal {
             let sum: f64 = self.bond_partials.iter().map(|p| p[0]).sum();
             self.energy.thermal_work -=
                 0.5 * (self.thermal_sum + sum) * (self.delta_t - old_delta_t);
             self.thermal_sum = sum;
         }
-        if criterion.is_some() {
-            self.break_over_one();
+        if criterion.is_some() && self.break_over_one() && self.scattered {
+            // The sums include the bonds that just broke: the gather starts over from the
+            // slots of the live ones, as a parallel step would.
+            self.refresh_slots();
         }
         if self.contacts_on {
             if self.contact_refresh {
@@ -1428,7 +1442,28 @@ impl ExplicitSim {
         self.gather(stages)
     }
 
-    fn bond_pass(&mut self, criterion: Option<FailureCriterion>, thermal: bool) {
+    /// The bonds' loads, failure ratios and thermal sums. On one thread, added straight
+    /// into the elements' sums in bond order ([`ExplicitSim::scatter_bonds`]); otherwise into
+    /// the slots, which the gather sums per element in the same order: the same additions,
+    /// so the same bits either way.
+    fn bond_pass(&mut self, criterion: Option<FailureCriterion>, thermal: bool, measure: bool) {
+        if rayon::current_num_threads() == 1 {
+            self.scatter_bonds(criterion, thermal, measure);
+        } else {
+            self.fill_slots(criterion, thermal);
+        }
+    }
+
+    /// The slots of the current state, if a serial pass left them stale.
+    fn refresh_slots(&mut self) {
+        if !self.slots_current {
+            self.fill_slots(None, false);
+        }
+    }
+
+    fn fill_slots(&mut self, criterion: Option<FailureCriterion>, thermal: bool) {
+        self.slots_current = true;
+        self.scattered = false;
         let poses = &self.poses;
         let (arrays, alive, kappa) = (&self.arrays, &self.alive, &self.kappa);
         let dt = self.delta_t;
@@ -1474,9 +1509,67 @@ impl ExplicitSim {
             });
     }
 
-    fn break_over_one(&mut self) {
+    /// The serial bond pass: each bond's loads added to its two elements' sums as it is
+    /// evaluated, in bond order, which is each element's incidence order. Spares writing
+    /// the slots and the gather's scattered reads of them; a broken bond adds zeros, as its
+    /// zeroed slot does in the gather.
+    fn scatter_bonds(&mut self, criterion: Option<FailureCriterion>, thermal: bool, measure: bool) {
+        self.slots_current = false;
+        self.scattered = true;
+        let (arrays, alive, kappa, ends) = (&self.arrays, &self.alive, &self.kappa, &self.ends);
+        let (force, torque) = (&mut self.internal_force, &mut self.internal_torque);
+        let (internal, radii) = (&mut self.bond_internal, &self.radii);
+        force.fill(DVec3::ZERO);
+        torque.fill(DVec3::ZERO);
+        if measure {
+            internal.fill(0.0);
+        }
+        let mut out = BlockLoads::default();
+        let mut block_ratios = [0.0; BLOCK];
+        for (c, partial) in self.bond_partials.iter_mut().enumerate() {
+            let (mut th, mut worst) = (0.0, 0.0f64);
+            let first = c * (BOND_CHUNK / BLOCK);
+            let last = (first + BOND_CHUNK / BLOCK).min(arrays.blocks());
+            for block in first..last {
+                arrays.load_block(block, &self.poses, self.delta_t, &mut out);
+                if let Some(crit) = criterion {
+                    arrays.failure_ratios(block, &out, crit, &mut block_ratios);
+                }
+                let base = block * BLOCK;
+                for l in 0..out.len {
+                    let b = base + l;
+                    let (f2, t) = if alive[b] {
+                        if criterion.is_some() {
+                            self.ratios[b] = block_ratios[l];
+                            worst = worst.max(block_ratios[l]);
+                        }
+                        if thermal {
+                            th += out.axial_force[l] * kappa[b];
+                        }
+                        (out.force2(l), [out.torque1(l), out.torque2(l)])
+                    } else {
+                        (DVec3::ZERO, [DVec3::ZERO; 2])
+                    };
+                    for (side, &e) in ends[b].iter().enumerate() {
+                        let e = e as usize;
+                        let (fb, tb) = (f2 * SIDE_SIGN[side], t[side]);
+                        force[e] += fb;
+                        torque[e] += tb;
+                        if measure {
+                            let r2 = 1.0 / (radii[e] * radii[e]);
+                            internal[e] += fb.length_squared() + tb.length_squared() * r2;
+                        }
+                    }
+                }
+            }
+            *partial = [th, worst];
+        }
+    }
+
+    /// Whether a bond broke.
+    fn break_over_one(&mut self) -> bool {
         let Failure::Brittle { max_per_step, .. } = self.params.failure else {
-            return;
+            return false;
         };
         self.break_buf.clear();
         // Only the chunks with a live bond over 1 (usually none) are scanned.
@@ -1492,7 +1585,7 @@ impl ExplicitSim {
             }
         }
         if self.break_buf.is_empty() {
-            return;
+            return false;
         }
         self.break_buf
             .sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
@@ -1501,6 +1594,7 @@ impl ExplicitSim {
             let (r, b) = self.break_buf[k];
             self.remove_bond(b, r);
         }
+        true
     }
 
     fn remove_bond(&mut self, b: u32, ratio: f64) {
@@ -1669,6 +1763,7 @@ impl ExplicitSim {
         let damping = self.params.damping;
         let sets = &self.sets;
         let (slots, inc, inc_start) = (&self.slots, &self.incidence, &self.inc_start);
+        let (scattered, bond_internal) = (self.scattered, &self.bond_internal);
         let contacts_on = self.contacts_on;
         let (cforce, cinc, cinc_start) = (&self.contact_force, &self.cinc, &self.cinc_start);
         let (inv_m, inv_i, mass, inertia, mask, set_of, radii) = (
@@ -1700,7 +1795,18 @@ impl ExplicitSim {
                         let (mut f, mut t) = (DVec3::ZERO, DVec3::ZERO);
                         let mut internal = 0.0;
                         let r2 = 1.0 / (radii[e] * radii[e]);
-                        for &code in &inc[inc_start[e] as usize..inc_start[e + 1] as usize] {
+                        if scattered {
+                            (f, t) = (fint[k], tint[k]);
+                            if stages.measure {
+                                internal = bond_internal[e];
+                            }
+                        }
+                        let row = if scattered {
+                            &[][..]
+                        } else {
+                            &inc[inc_start[e] as usize..inc_start[e + 1] as usize]
+                        };
+                        for &code in row {
                             let s = &slots[(code >> 1) as usize];
                             // The side alternates unpredictably: no branch on it.
                             let side = (code & 1) as usize;
@@ -1801,6 +1907,7 @@ impl ExplicitSim {
             }
         }
         if let Some(e) = total.bad {
+            self.refresh_slots();
             let e = e as usize;
             let bond = self.incidence[self.inc_start[e] as usize..self.inc_start[e + 1] as usize]
                 .iter()
@@ -1865,6 +1972,7 @@ impl ExplicitSim {
     /// Tension positive.
     pub fn element_stress(&mut self) -> Vec<DMat3> {
         self.ensure_forces();
+        self.refresh_slots();
         let n = self.poses.len();
         let mut sigma = vec![DMat3::ZERO; n];
         let sym = |l: DVec3, f: DVec3| {

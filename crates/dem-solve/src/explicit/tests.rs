@@ -2,7 +2,7 @@
 //! lattice moduli, energy conservation, the static solver, the beam strength.
 
 use dem_beam::{BeamMaterial, ElementPose};
-use glam::{DQuat, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 
 use super::*;
 use crate::{BondedModel, FaceSets, SolveError, TensileTest};
@@ -416,7 +416,9 @@ fn one_inclusion(
 }
 
 /// A two-phase sample cooled with failure on, then pulled: the whole pipeline.
-fn damage_scene() -> (Vec<DVec3>, Vec<DQuat>, usize, Energies) {
+/// The state after a pull and cooling that break bonds, and the element stresses (which read
+/// the bond slots that a one-thread step does not write).
+fn damage_scene() -> (Vec<DVec3>, Vec<DQuat>, usize, Energies, Vec<DMat3>) {
     let s = lattice(10, 1e-3, 0.1, 0.2, 1.3, 21);
     let n = s.n;
     let centre = DVec3::splat((n - 1) as f64 * 1e-3);
@@ -455,11 +457,13 @@ fn damage_scene() -> (Vec<DVec3>, Vec<DQuat>, usize, Energies) {
     assert!(sim.broken_bonds().iter().all(|b| b.strain.is_some()));
     let broken = sim.broken_bonds().len();
     let e = sim.energies();
+    let stress = sim.element_stress();
     (
         sim.poses().iter().map(|p| p.position).collect(),
         sim.poses().iter().map(|p| p.orientation).collect(),
         broken,
         e,
+        stress,
     )
 }
 
@@ -482,6 +486,10 @@ fn same_bits_on_one_and_two_threads() {
         "states differ between 1 and 2 threads"
     );
     assert_eq!(one.3, two.3);
+    assert!(
+        one.4 == two.4,
+        "element stresses differ between 1 and 2 threads"
+    );
 }
 
 #[test]
