@@ -89,6 +89,26 @@ impl pulp::NullaryFnOnce for Kernel<'_> {
     }
 }
 
+/// [`BondArrays::ratios`] as pulp runs it, like [`Kernel`].
+#[cfg(target_arch = "x86_64")]
+struct Ratios<'a> {
+    arrays: &'a BondArrays,
+    block: usize,
+    loads: &'a BlockLoads,
+    criterion: FailureCriterion,
+    ratios: &'a mut [f64; BLOCK],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl pulp::NullaryFnOnce for Ratios<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn call(self) {
+        self.arrays
+            .ratios(self.block, self.loads, self.criterion, self.ratios)
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 struct BondBlock {
     /// The two elements of each lane's bond.
@@ -387,6 +407,29 @@ impl BondArrays {
     /// The failure ratio of each lane of `loads` (from [`BondArrays::load_block`] for
     /// `block`): what [`BeamBond::failure_ratio`] gives for that lane's load, to round-off.
     pub fn failure_ratios(
+        &self,
+        block: usize,
+        loads: &BlockLoads,
+        criterion: FailureCriterion,
+        ratios: &mut [f64; BLOCK],
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if self.isa == KernelIsa::X86V3
+            && let Some(simd) = pulp::x86::V3::try_new()
+        {
+            return simd.vectorize(Ratios {
+                arrays: self,
+                block,
+                loads,
+                criterion,
+                ratios,
+            });
+        }
+        self.ratios(block, loads, criterion, ratios)
+    }
+
+    #[inline(always)]
+    fn ratios(
         &self,
         block: usize,
         loads: &BlockLoads,

@@ -10,7 +10,7 @@
 use std::time::Instant;
 
 use criterion::{Criterion, Throughput, criterion_group};
-use dem_beam::{BeamMaterial, BlockLoads, BondArrays};
+use dem_beam::{BeamMaterial, BlockLoads, BondArrays, KernelIsa};
 use dem_solve::{BondedModel, CoolingSchedule, Damping, ExplicitParams, ExplicitSim, Failure};
 use glam::DVec3;
 
@@ -176,7 +176,7 @@ fn thread_report(model: &BondedModel) {
     {
         let sim = scene(model, Scene::Elastic);
         let poses = sim.poses();
-        let arrays = BondArrays::new(&model.beams, &model.ends);
+        let mut arrays = BondArrays::new(&model.beams, &model.ends);
         let mut out = BlockLoads::default();
         let scalar = best_of(|| {
             let mut acc = DVec3::ZERO;
@@ -188,22 +188,31 @@ fn thread_report(model: &BondedModel) {
             }
             std::hint::black_box(acc);
         });
-        let block = best_of(|| {
-            let mut acc = 0.0;
-            for _ in 0..steps {
-                for k in 0..arrays.blocks() {
-                    arrays.load_block(k, poses, 0.0, &mut out);
-                    acc += out.force2[0][0] + out.torque1[1][out.len - 1];
+        let mut blocks = |arrays: &BondArrays, range: std::ops::Range<usize>, reps: usize| {
+            best_of(|| {
+                let mut acc = 0.0;
+                for _ in 0..reps {
+                    for k in range.clone() {
+                        arrays.load_block(k, poses, 0.0, &mut out);
+                        acc += out.force2[0][0] + out.torque1[1][out.len - 1];
+                    }
                 }
-            }
-            std::hint::black_box(acc);
-        });
+                std::hint::black_box(acc);
+            })
+        };
+        let block = blocks(&arrays, 0..arrays.blocks(), steps);
+        let isa = arrays.isa();
+        // What the machine's instruction set is worth (the same bits either way).
+        arrays.set_isa(KernelIsa::Generic);
+        let generic = blocks(&arrays, 0..arrays.blocks(), steps);
+        let block_name = format!("load_block ({isa:?})");
         for (name, (wall, cpu)) in [
             ("BeamBond::load", scalar),
-            ("BondArrays::load_block", block),
+            (block_name.as_str(), block),
+            ("load_block (Generic)", generic),
         ] {
             println!(
-                "  kernel alone, {name:<22}: {:6.2} M loads/s ({:.2} per on-CPU second)",
+                "  kernel alone, {name:<24}: {:6.2} M loads/s ({:.2} per on-CPU second)",
                 (steps * model.ends.len()) as f64 / wall / 1e6,
                 (steps * model.ends.len()) as f64 / cpu / 1e6
             );

@@ -44,12 +44,15 @@
 //! moved half the search margin) and the damage log do.
 //!
 //! The bond pass evaluates the force law (and the failure ratios) 16 bonds at a time with
-//! dem-beam's block kernel ([`dem_beam::BondArrays`]), which the compiler vectorises; it is
-//! tested against [`dem_beam::BeamBond::load`] to 1e-12. On a 2-core Xeon (Sapphire Rapids)
-//! a step costs ~50 ns per bond on 10k elements, of which ~35 ns is the bond pass, and ~70 ns
-//! on 100k elements, where element and bond data no longer stay in the caches
-//! (`cargo bench -p dem-solve --bench explicit`). Built for the machine
-//! (`RUSTFLAGS="-C target-cpu=native"`, AVX2), the kernel alone runs ~1.8× faster.
+//! dem-beam's block kernel ([`dem_beam::BondArrays`]), vectorised and, on a machine with
+//! AVX2, run on it (chosen at run time: the same bits either way); it is tested against
+//! [`dem_beam::BeamBond::load`] to 1e-12. On one thread the pass adds each bond's loads
+//! straight into its two elements' sums, in bond order; on more, it writes per-bond slots
+//! that the gather sums per element in that same order, so both give the same bits. On a
+//! 2-core Xeon (Sapphire Rapids, shared) one thread runs ~30 M bond-updates/s on the
+//! 10k-element lattice of `cargo bench -p dem-solve --bench explicit` (~31 ns per bond, of
+//! which ~19 ns is the kernel) and ~19 M/s on 100k elements, where the bond data and the
+//! elements no longer stay in the caches.
 //!
 //! # Post-failure contact
 //!
