@@ -403,6 +403,40 @@ fn the_periodic_protocol_calibrates_and_validates_in_quick_mode() {
     );
     assert!(line.contains("validation"), "{line}");
 
+    // Fig. 7 on free periodic cells: cooling cracks them and softens them.
+    let fig7 = d.join("fig7");
+    dem_ok!(
+        "run",
+        &format!("{configs}/fig7_periodic.toml"),
+        "--quick",
+        "--law",
+        path(&law),
+        "--out",
+        path(&fig7)
+    );
+    let csv = std::fs::read_to_string(fig7.join("fig7.csv")).unwrap();
+    for row in csv.lines().skip(2) {
+        let v: Vec<f64> = row.split(',').map(|x| x.parse().unwrap()).collect();
+        assert!(
+            v[8] > 0.0 && v[6] < v[4],
+            "no damage or no softening: {row}"
+        );
+    }
+    let text = std::fs::read_to_string(format!("{configs}/fig7_periodic.toml")).unwrap();
+    let bad = d.file(
+        "explicit.toml",
+        &text.replacen(
+            "window = 0.01\n",
+            "window = 0.01\nsolver = \"explicit\"\n",
+            1,
+        ),
+    );
+    let err = dem_err!("run", path(&bad), "--out", path(&d.join("bad0")));
+    assert!(
+        err.contains("cooling.solver") && err.contains("periodic"),
+        "{err}"
+    );
+
     // A periodic cell has no faces to pull, and a box is not a periodic cell.
     let bad = d.file(
         "bad.toml",

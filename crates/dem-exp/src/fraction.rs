@@ -15,7 +15,7 @@ use dem_beam::{BeamMaterial, FailureCriterion};
 use dem_domain::InclusionParams;
 use dem_solve::sequential::{free_thermal_response, linear_bond_load};
 use dem_solve::{
-    BondedModel, CoolingParams, InterfaceRule, cool_sequentially, face_sets,
+    BondedModel, CoolingParams, InterfaceRule, PeriodicModel, cool_sequentially, face_sets,
     tensile_strength_sequentially,
 };
 use serde::{Deserialize, Serialize};
@@ -26,6 +26,7 @@ use crate::config::{MaterialConfig, SampleConfig, Source, TestConfig, check_cn};
 use crate::plot::{Chart, Mark, Series};
 use crate::run::{RunOptions, StageTime, Stopwatch, mean_and_std, run_cases};
 use crate::samples;
+use crate::specimen::Specimen;
 use crate::store::{CaseStore, write_atomic};
 
 /// A volume-fraction experiment file.
@@ -217,30 +218,49 @@ impl CoolingConfig {
                 solves_or_steps: report.steps as usize,
             });
         }
-        let defaults = CoolingParams::default();
-        let preconditioner = match self.preconditioner.as_str() {
-            "block_jacobi" => dem_solve::Preconditioning::BlockJacobi,
-            _ => dem_solve::Preconditioning::Multigrid(CoolingParams::multigrid()),
-        };
-        let r = cool_sequentially(
-            model,
-            &CoolingParams {
-                delta_t,
-                criterion,
-                window: self.window,
-                cg: dem_solve::CgParams {
-                    tolerance: self.cg_tolerance,
-                    preconditioner,
-                    ..defaults.cg
-                },
-                ..defaults
-            },
-        )?;
+        let r = cool_sequentially(model, &self.sequential_params(criterion))?;
         Ok(Damage {
             broken: r.broken.iter().map(|b| (b.bond, b.delta_t)).collect(),
             active: r.active,
             solves_or_steps: r.solves,
         })
+    }
+
+    /// Cools a free periodic cell (sequentially linearly: the explicit solver has no
+    /// periodic boundaries).
+    fn cool_periodic(
+        &self,
+        model: &PeriodicModel,
+        test: &dem_solve::PeriodicTest,
+        criterion: FailureCriterion,
+    ) -> Result<Damage, ExpError> {
+        let r = test
+            .cool_sequentially(model, &self.sequential_params(criterion))?
+            .damage;
+        Ok(Damage {
+            broken: r.broken.iter().map(|b| (b.bond, b.delta_t)).collect(),
+            active: r.active,
+            solves_or_steps: r.solves,
+        })
+    }
+
+    fn sequential_params(&self, criterion: FailureCriterion) -> CoolingParams {
+        let defaults = CoolingParams::default();
+        let preconditioner = match self.preconditioner.as_str() {
+            "block_jacobi" => dem_solve::Preconditioning::BlockJacobi,
+            _ => dem_solve::Preconditioning::Multigrid(CoolingParams::multigrid()),
+        };
+        CoolingParams {
+            delta_t: self.end_temperature_c - self.start_temperature_c,
+            criterion,
+            window: self.window,
+            cg: dem_solve::CgParams {
+                tolerance: self.cg_tolerance,
+                preconditioner,
+                ..defaults.cg
+            },
+            ..defaults
+        }
     }
 }
 
@@ -314,6 +334,10 @@ pub struct FractionCase {
     /// first layer, in that inclusion's radial frame) at the end temperature without
     /// failure, MPa.
     pub shell_stress_mpa: Option<[f64; 2]>,
+    /// Mean axial stress N/A of the interface bonds at the end temperature without failure
+    /// (the radial traction across the interface, compressive negative), MPa.
+    #[serde(default)]
+    pub interface_stress_mpa: Option<f64>,
     /// E undamaged, GPa.
     pub e_no_cracks_gpa: f64,
     /// ν undamaged.
@@ -330,6 +354,9 @@ pub struct FractionCase {
     /// Broken bonds of the same cooling at half the window or rate (`halving_check`).
     #[serde(default)]
     pub broken_at_half_rate: Option<usize>,
+    /// Wall time of that second cooling, s.
+    #[serde(default)]
+    pub halving_wall_s: f64,
     /// Wall time, s.
     pub wall_s: f64,
 }
@@ -381,7 +408,13 @@ impl FractionExperiment {
     /// Checks the file's values.
     pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
         self.sample.validate(source, "sample")?;
-        self.test.resolve(source, "test")?;
+        let specimen = self.test.resolve_specimen(source, "test", &self.sample)?;
+        if matches!(specimen, Specimen::Periodic(_)) && self.cooling.solver == "explicit" {
+            return Err(source.invalid(
+                "cooling.solver",
+                "the explicit solver has no periodic boundaries yet: cool periodic cells with \"sequential\"",
+            ));
+        }
         check_cn(source, "coordination", self.coordination)?;
         if self.material.len() != 2 {
             return Err(source.invalid("material", format!("{} materials given: the study needs exactly two, the matrix then the inclusion", self.material.len())));
@@ -490,7 +523,19 @@ impl FractionExperiment {
                 .map(Path::to_path_buf)
                 .unwrap_or_else(|| base.join(&self.law)),
         )?;
-        let test = self.test.resolve(source, "test")?;
+        let specimen = self.test.resolve_specimen(source, "test", &self.sample)?;
+        // The strength calibration pulls a box to failure: a periodic cell has no faces.
+        let (test, strength_shape) = match &specimen {
+            Specimen::Box(t) => (t.clone(), self.sample.shape.clone()),
+            Specimen::Periodic(p) => (
+                dem_solve::TensileTest {
+                    strain: self.test.strain,
+                    cg: p.cg,
+                    ..Default::default()
+                },
+                "cube".to_string(),
+            ),
+        };
         let rule = self.interface_rule(source)?;
         let criterion = FailureCriterion::MaxNormalStress;
         let cn = self.coordination;
@@ -519,6 +564,7 @@ impl FractionExperiment {
                 })?;
             let cfg = SampleConfig {
                 elements: self.strength.elements,
+                shape: strength_shape.clone(),
                 ..self.sample.clone()
             };
             let mut sample = samples::pack(&cfg, 500 + k as u64)?;
@@ -590,30 +636,88 @@ impl FractionExperiment {
                     inclusions = report.n_inclusions;
                 }
                 samples::bond(&mut sample, cn, self.sample.seed + k as u64)?;
-                let model = BondedModel::from_sample(&sample, &materials, rule)?;
-                let faces = face_sets(&sample);
                 let class: Vec<usize> = (0..sample.bonds.len())
                     .map(|b| sample.bond_class(b).code() as usize)
                     .collect();
                 let mut bonds_by_class = [0; 3];
                 class.iter().for_each(|&c| bonds_by_class[c] += 1);
-                let undamaged = test.run(&model, &faces)?;
-                let shell_stress_mpa = if sample.inclusions.is_empty() {
-                    None
-                } else {
-                    Some(shell_stress(&model, &sample, delta_t, &self.test)?)
-                };
-                let cooling_start = Instant::now();
-                let cooling = self.cooling.cool(&model, criterion)?;
-                let cooling_wall_s = cooling_start.elapsed().as_secs_f64();
                 let checked = self
                     .cooling
                     .halving_samples
                     .is_none_or(|n| (k as usize) < n);
-                let broken_at_half_rate = if self.cooling.halving_check && checked && f > 0.0 {
-                    Some(self.cooling.halved().cool(&model, criterion)?.broken.len())
-                } else {
-                    None
+                let halving = self.cooling.halving_check && checked && f > 0.0;
+                let cooling_wall_s;
+                let mut halving_wall_s = 0.0;
+                let (
+                    undamaged,
+                    damaged,
+                    cooling,
+                    broken_at_half_rate,
+                    shell_stress_mpa,
+                    interface_stress_mpa,
+                ) = match &specimen {
+                    Specimen::Box(_) => {
+                        let model = BondedModel::from_sample(&sample, &materials, rule)?;
+                        let faces = face_sets(&sample);
+                        let undamaged = test.run(&model, &faces)?;
+                        let shell = if sample.inclusions.is_empty() {
+                            None
+                        } else {
+                            Some(shell_stress(&model, &sample, delta_t, &self.test)?)
+                        };
+                        let (shell, interface) = (shell.map(|s| s.0), shell.map(|s| s.1));
+                        let t = Instant::now();
+                        let cooling = self.cooling.cool(&model, criterion)?;
+                        cooling_wall_s = t.elapsed().as_secs_f64();
+                        let half = if halving {
+                            let t = Instant::now();
+                            let n = self.cooling.halved().cool(&model, criterion)?.broken.len();
+                            halving_wall_s = t.elapsed().as_secs_f64();
+                            Some(n)
+                        } else {
+                            None
+                        };
+                        let damaged = test.run_with_bonds(&model, &faces, Some(&cooling.active))?;
+                        (
+                            (undamaged.young_modulus, undamaged.poisson_ratio),
+                            (damaged.young_modulus, damaged.poisson_ratio),
+                            cooling,
+                            half,
+                            shell,
+                            interface,
+                        )
+                    }
+                    Specimen::Periodic(cell_test) => {
+                        let model = PeriodicModel::from_sample(&sample, &materials, rule)?;
+                        let undamaged = cell_test.stiffness(&model)?.isotropic;
+                        let t = Instant::now();
+                        let cooling = self.cooling.cool_periodic(&model, cell_test, criterion)?;
+                        cooling_wall_s = t.elapsed().as_secs_f64();
+                        let half = if halving {
+                            let t = Instant::now();
+                            let n = self
+                                .cooling
+                                .halved()
+                                .cool_periodic(&model, cell_test, criterion)?
+                                .broken
+                                .len();
+                            halving_wall_s = t.elapsed().as_secs_f64();
+                            Some(n)
+                        } else {
+                            None
+                        };
+                        let damaged = cell_test
+                            .stiffness_with_bonds(&model, Some(&cooling.active))?
+                            .isotropic;
+                        (
+                            (undamaged.young_modulus, undamaged.poisson_ratio),
+                            (damaged.young_modulus, damaged.poisson_ratio),
+                            cooling,
+                            half,
+                            None,
+                            None,
+                        )
+                    }
                 };
                 let mut broken_by_class = [0; 3];
                 let mut damage_history = vec![];
@@ -625,7 +729,6 @@ impl FractionExperiment {
                         _ => damage_history.push((t, broken_by_class)),
                     }
                 }
-                let damaged = test.run_with_bonds(&model, &faces, Some(&cooling.active))?;
                 Ok(FractionCase {
                     fraction_target: f,
                     fraction_actual: sample.phase_volume_fraction(1),
@@ -640,13 +743,15 @@ impl FractionExperiment {
                         .map(|b| self.cooling.start_temperature_c + b.1),
                     damage_history,
                     shell_stress_mpa,
-                    e_no_cracks_gpa: undamaged.young_modulus / 1e9,
-                    nu_no_cracks: undamaged.poisson_ratio,
-                    e_cracks_gpa: damaged.young_modulus / 1e9,
-                    nu_cracks: damaged.poisson_ratio,
+                    interface_stress_mpa,
+                    e_no_cracks_gpa: undamaged.0 / 1e9,
+                    nu_no_cracks: undamaged.1,
+                    e_cracks_gpa: damaged.0 / 1e9,
+                    nu_cracks: damaged.1,
                     cooling_solves: cooling.solves_or_steps,
                     cooling_wall_s,
                     broken_at_half_rate,
+                    halving_wall_s,
                     wall_s: start.elapsed().as_secs_f64(),
                 })
             },
@@ -731,7 +836,7 @@ fn shell_stress(
     sample: &dem_domain::Sample,
     delta_t: f64,
     test: &TestConfig,
-) -> Result<[f64; 2], ExpError> {
+) -> Result<([f64; 2], f64), ExpError> {
     let shifted = dem_solve::sequential::mismatch_model(model);
     let model = &shifted;
     let pattern = dem_solve::sparse::BlockPattern::new(model.len(), &model.ends);
@@ -790,6 +895,21 @@ fn shell_stress(
             Some(_) => Some(None),
         };
     }
+    // The traction across the interface itself: the mean axial stress N/A of the interface
+    // bonds (A on the glass side), which traction continuity makes the radial stress there,
+    // free of any averaging over an element's other bonds.
+    let (mut traction, mut bonds) = (0.0, 0usize);
+    for (b, &[i, j]) in model.ends.iter().enumerate() {
+        let (pi, pj) = (sample.phases[i as usize], sample.phases[j as usize]);
+        if pi == pj {
+            continue;
+        }
+        let glass_side = if pi == 0 { 0 } else { 1 };
+        let load = loads[b].as_ref().expect("every bond loaded");
+        traction += load.axial_force / model.beams[b].sections[glass_side].area;
+        bonds += 1;
+    }
+    let traction = traction / bonds.max(1) as f64 / 1e6;
     let (mut rr, mut tt, mut n) = (0.0, 0.0, 0usize);
     for (e, t) in touches.iter().enumerate() {
         let Some(Some(k)) = t else { continue };
@@ -807,7 +927,10 @@ fn shell_stress(
         tt += 0.5 * (trace - srr);
         n += 1;
     }
-    Ok([rr / n.max(1) as f64 / 1e6, tt / n.max(1) as f64 / 1e6])
+    Ok((
+        [rr / n.max(1) as f64 / 1e6, tt / n.max(1) as f64 / 1e6],
+        traction,
+    ))
 }
 
 fn read_experimental(path: &Path) -> Result<Vec<(f64, f64, f64)>, ExpError> {

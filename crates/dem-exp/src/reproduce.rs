@@ -408,6 +408,143 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
             );
         }
     }
+    fig7_table(&mut md, f);
+    let halving: Vec<String> = f["rows"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default()
+        .iter()
+        .filter_map(|r| {
+            let c = r["half_rate_change"].as_array()?;
+            Some(format!(
+                "{:.0} %: {:+.1} ± {:.1} %",
+                100.0 * r["fraction_target"].as_f64()?,
+                100.0 * c.first()?.as_f64()?,
+                100.0 * c.get(1)?.as_f64()?
+            ))
+        })
+        .collect();
+    if !halving.is_empty() {
+        let (cooling, check): (f64, f64) = f["cases"]
+            .as_array()
+            .cloned()
+            .unwrap_or_default()
+            .iter()
+            .map(|c| {
+                (
+                    c["cooling_wall_s"].as_f64().unwrap_or(0.0),
+                    c["halving_wall_s"].as_f64().unwrap_or(0.0),
+                )
+            })
+            .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let _ = writeln!(
+            md,
+            "\nQuasi-static check (coolings repeated at half the event window; target: the broken-bond count moves by under 5 %), mean ± std over the checked samples: {}. The coolings took {:.0} core-seconds, the check {:.0} more.",
+            halving.join("; "),
+            cooling,
+            check
+        );
+    }
+    // Damage where the physics puts it, per fraction over its samples.
+    let cases = f["cases"].as_array().cloned().unwrap_or_default();
+    let _ = writeln!(
+        md,
+        "\n| fraction | samples | elements | inclusions | broken matrix / interface / inside alumina | onset (°C) | before failure: interface traction (MPa) | first glass layer: radial / hoop stress (MPa) | cooling wall (s) |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    for r in f["rows"].as_array().cloned().unwrap_or_default() {
+        let target = r["fraction_target"].as_f64().unwrap_or(f64::NAN);
+        let at: Vec<&serde_json::Value> = cases
+            .iter()
+            .filter(|c| c["fraction_target"].as_f64() == Some(target))
+            .collect();
+        if target == 0.0 || at.is_empty() {
+            continue;
+        }
+        let mean = |k: &dyn Fn(&serde_json::Value) -> Option<f64>| {
+            let v: Vec<f64> = at.iter().filter_map(|c| k(c)).collect();
+            v.iter().sum::<f64>() / v.len().max(1) as f64
+        };
+        let class = |i: usize| -> u64 {
+            at.iter()
+                .filter_map(|c| c["broken_by_class"][i].as_u64())
+                .sum()
+        };
+        let _ = writeln!(
+            md,
+            "| {:.2} | {} | {:.0} | {:.1} | {} / {} / {} | {:.0} | {:+.1} | {:+.1} / {:+.1} | {:.0} |",
+            target,
+            at.len(),
+            mean(&|c| c["elements"].as_f64()),
+            mean(&|c| c["inclusions"].as_f64()),
+            class(0),
+            class(2),
+            class(1),
+            mean(&|c| c["onset_temperature_c"].as_f64()),
+            mean(&|c| c["interface_stress_mpa"].as_f64()),
+            mean(&|c| c["shell_stress_mpa"][0].as_f64()),
+            mean(&|c| c["shell_stress_mpa"][1].as_f64()),
+            mean(&|c| c["cooling_wall_s"].as_f64()),
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nDamage by class, onset temperature and the pre-failure shell stresses of every sample are in `fig7/summary.json`; the damage history in `fig7/damage_history.csv`. Experimental points: {} (none are shipped; give a CSV in the config to show them).\n\n![Fig. 7](fig7.png)\n",
+        f["experimental_points"]
+    );
+    // The same study at another resolution, or on periodic cells, when it was run.
+    for (dir, title, command) in [
+        (
+            "fig7_coarse",
+            "Fig. 7 at 3000 elements (3.7 across an inclusion): the size dependence",
+            "dem run configs/fig7_coarse.toml --law results/reproduce/calibration_law.toml --out results/fig7_coarse",
+        ),
+        (
+            "fig7_periodic",
+            "Fig. 7 on periodic cells (free RVEs, the periodic calibration law)",
+            "dem run configs/fig7_periodic.toml --out results/fig7_periodic",
+        ),
+    ] {
+        let companion = out
+            .parent()
+            .map(|p| p.join(dir).join("summary.json"))
+            .and_then(|f| std::fs::read_to_string(f).ok())
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+        let _ = writeln!(md, "\n## {title}\n");
+        match companion {
+            Some(c) => {
+                let _ = writeln!(md, "`{command}`");
+                fig7_table(&mut md, &c["result"]);
+            }
+            None => {
+                let _ = writeln!(md, "Not run: `{command}`, and this report includes it.");
+            }
+        }
+    }
+    // The studies of `cargo xtask accuracy` and `cargo xtask stability`, when they were run.
+    for (study, command) in [
+        ("accuracy", "cargo xtask accuracy"),
+        ("stability", "cargo xtask stability"),
+    ] {
+        let file = out
+            .parent()
+            .map(|p| p.join(study).join(format!("{study}.md")));
+        match file.and_then(|f| std::fs::read_to_string(f).ok()) {
+            Some(text) => {
+                let _ = writeln!(md, "\n{}", text.replacen("# ", "## ", 1));
+            }
+            None => {
+                let _ = writeln!(
+                    md,
+                    "\n## {study}\n\nNot run yet: `{command}` writes it to `results/{study}/` and the next reproduction includes it here.\n"
+                );
+            }
+        }
+    }
+    crate::store::write_atomic(&out.join("REPORT.md"), md.as_bytes())
+}
+
+/// The Fig. 7 table of one volume-fraction study's `result`.
+fn fig7_table(md: &mut String, f: &Value) {
     let _ = writeln!(
         md,
         "\n| fraction (target / actual) | HS⁻ (GPa) | HS⁺ (GPa) | DEM without cracks (GPa) | vs HS⁻ (%) | DEM with cracks (GPa) | loss (%) | broken bonds | wall (s) |\n|---|---|---|---|---|---|---|---|---|"
@@ -431,92 +568,4 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
             g("wall_s")
         );
     }
-    let halving: Vec<String> = f["rows"]
-        .as_array()
-        .cloned()
-        .unwrap_or_default()
-        .iter()
-        .filter_map(|r| {
-            let c = r["half_rate_change"].as_array()?;
-            Some(format!(
-                "{:.0} %: {:+.1} ± {:.1} %",
-                100.0 * r["fraction_target"].as_f64()?,
-                100.0 * c.first()?.as_f64()?,
-                100.0 * c.get(1)?.as_f64()?
-            ))
-        })
-        .collect();
-    if !halving.is_empty() {
-        let _ = writeln!(
-            md,
-            "\nQuasi-static check (each cooling repeated at half the event window; target: the broken-bond count moves by under 5 %), mean ± std over the samples: {}.",
-            halving.join("; ")
-        );
-    }
-    // Damage where the physics puts it, per fraction over its samples.
-    let cases = f["cases"].as_array().cloned().unwrap_or_default();
-    let _ = writeln!(
-        md,
-        "\n| fraction | samples | elements | inclusions | broken matrix / interface / inside alumina | onset (°C) | first glass layer before failure: radial / hoop stress (MPa) | cooling wall (s) |\n|---|---|---|---|---|---|---|---|"
-    );
-    for r in f["rows"].as_array().cloned().unwrap_or_default() {
-        let target = r["fraction_target"].as_f64().unwrap_or(f64::NAN);
-        let at: Vec<&serde_json::Value> = cases
-            .iter()
-            .filter(|c| c["fraction_target"].as_f64() == Some(target))
-            .collect();
-        if target == 0.0 || at.is_empty() {
-            continue;
-        }
-        let mean = |k: &dyn Fn(&serde_json::Value) -> Option<f64>| {
-            let v: Vec<f64> = at.iter().filter_map(|c| k(c)).collect();
-            v.iter().sum::<f64>() / v.len().max(1) as f64
-        };
-        let class = |i: usize| -> u64 {
-            at.iter()
-                .filter_map(|c| c["broken_by_class"][i].as_u64())
-                .sum()
-        };
-        let _ = writeln!(
-            md,
-            "| {:.2} | {} | {:.0} | {:.1} | {} / {} / {} | {:.0} | {:+.1} / {:+.1} | {:.0} |",
-            target,
-            at.len(),
-            mean(&|c| c["elements"].as_f64()),
-            mean(&|c| c["inclusions"].as_f64()),
-            class(0),
-            class(2),
-            class(1),
-            mean(&|c| c["onset_temperature_c"].as_f64()),
-            mean(&|c| c["shell_stress_mpa"][0].as_f64()),
-            mean(&|c| c["shell_stress_mpa"][1].as_f64()),
-            mean(&|c| c["cooling_wall_s"].as_f64()),
-        );
-    }
-    let _ = writeln!(
-        md,
-        "\nDamage by class, onset temperature and the pre-failure shell stresses of every sample are in `fig7/summary.json`; the damage history in `fig7/damage_history.csv`. Experimental points: {} (none are shipped; give a CSV in the config to show them).\n\n![Fig. 7](fig7.png)\n",
-        f["experimental_points"]
-    );
-    // The studies of `cargo xtask accuracy` and `cargo xtask stability`, when they were run.
-    for (study, command) in [
-        ("accuracy", "cargo xtask accuracy"),
-        ("stability", "cargo xtask stability"),
-    ] {
-        let file = out
-            .parent()
-            .map(|p| p.join(study).join(format!("{study}.md")));
-        match file.and_then(|f| std::fs::read_to_string(f).ok()) {
-            Some(text) => {
-                let _ = writeln!(md, "\n{}", text.replacen("# ", "## ", 1));
-            }
-            None => {
-                let _ = writeln!(
-                    md,
-                    "\n## {study}\n\nNot run yet: `{command}` writes it to `results/{study}/` and the next reproduction includes it here.\n"
-                );
-            }
-        }
-    }
-    crate::store::write_atomic(&out.join("REPORT.md"), md.as_bytes())
 }

@@ -70,8 +70,8 @@ pub use explicit::{
 };
 pub use model::{BondedModel, InterfaceRule, face_sets};
 pub use periodic::{
-    FreeThermalResponse, IsotropicElasticity, PeriodicModel, PeriodicResponse, PeriodicStiffness,
-    PeriodicTest,
+    FreeThermalResponse, IsotropicElasticity, PeriodicCooling, PeriodicModel, PeriodicResponse,
+    PeriodicStiffness, PeriodicTest,
 };
 pub use sequential::{
     CoolingParams, CoolingResult, StrengthResult, cool_sequentially, tensile_strength_sequentially,

@@ -854,3 +854,262 @@ fn solve6(c: &Voigt6, rhs: &[f64; 6]) -> Option<[f64; 6]> {
     let s = invert6(c)?;
     Some([0, 1, 2, 3, 4, 5].map(|a| (0..6).map(|b| s[a][b] * rhs[b]).sum()))
 }
+
+/// What a sequentially linear cooling of a free periodic cell did.
+#[derive(Clone, Debug)]
+pub struct PeriodicCooling {
+    /// Damage and cost, as for a box ([`crate::cool_sequentially`]).
+    pub damage: crate::CoolingResult,
+    /// The macro strain of the free cell at the end of the schedule (its thermal strain,
+    /// including the mean dilation α_ref·ΔT).
+    pub final_strain: Tensor3,
+    /// Largest |macro stress| left at any event after its correction, relative to the
+    /// clamped cell's thermal stress: how free the cell was.
+    pub worst_macro_stress: f64,
+}
+
+impl PeriodicTest {
+    /// Cools (or heats) a free periodic cell (zero macro stress) by `params.delta_t`,
+    /// breaking bonds sequentially linearly, as [`crate::cool_sequentially`] does a box.
+    ///
+    /// The cell strain is an unknown too. For a fixed set of bonds the free response to the
+    /// unit load is u(E) with E = −C⁻¹σ_T; as bonds break, C softens and E must follow. Each
+    /// event solves for the fluctuations at the current E, measures the macro stress σ it
+    /// leaves, and corrects E ← E − C₀⁻¹σ with the intact stiffness C₀ (the damaged C is
+    /// softer, so the iteration contracts) until |σ| ≤ 1e-4 of the clamped thermal stress;
+    /// one break changes σ little, so one solve per event is the rule. Failure loads are
+    /// then read at that (u, E). Components that stop wrapping the cell (fragments) are
+    /// held as free bodies, by one element's six DOFs: they carry no macro load.
+    ///
+    /// Every event is solved to `params.cg.tolerance` (the loose cascade steps of the box
+    /// solver are not used here), with block-Jacobi CG.
+    ///
+    /// # Errors
+    /// As [`crate::cool_sequentially`], and as [`PeriodicTest::stiffness`].
+    pub fn cool_sequentially(
+        &self,
+        model: &PeriodicModel,
+        params: &crate::CoolingParams,
+    ) -> Result<PeriodicCooling, SolveError> {
+        let start = Instant::now();
+        if !(params.delta_t.is_finite() && params.delta_t != 0.0) {
+            return Err(SolveError::InvalidSetup(format!(
+                "temperature change {} K must be finite and non-zero",
+                params.delta_t
+            )));
+        }
+        let sign = params.delta_t.signum();
+        let target = params.delta_t.abs();
+        let mut shifted = model.clone();
+        let alpha_ref = crate::sequential::shift_thermal_expansion(&mut shifted.beams);
+        let model = &shifted;
+        let n = model.len();
+        let nb = model.ends.len();
+        // The intact cell: C₀ and the free strain at the unit load.
+        let free = self.free_thermal_response(model, None, sign)?;
+        let c0 = free.stiffness.stiffness;
+        let mut strain = free.strain;
+        let stress_scale = free
+            .clamped_stress
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, v| m.max(v.abs()))
+            .max(f64::MIN_POSITIVE);
+
+        let stiffness: Vec<[[f64; 12]; 12]> = (0..nb)
+            .into_par_iter()
+            .map(|b| model.reference_stiffness(b))
+            .collect();
+        let base: Vec<dem_beam::BondLoad> = (0..nb)
+            .into_par_iter()
+            .map(|b| model.beams[b].load(model.reference_poses(b), sign))
+            .collect();
+        let axis: Vec<DVec3> = (0..nb).map(|b| model.bond_vector(b).normalize()).collect();
+        let mut matrix = BlockMatrix::zeros(BlockPattern::new(n, &model.ends));
+        for (b, k) in stiffness.iter().enumerate() {
+            matrix.add_pair(b, k);
+        }
+        let mut active = vec![true; nb];
+        let mut broken = vec![];
+        let mut u = vec![0.0; 6 * n];
+        let (mut lambda, mut solves, mut iterations, mut cascade_solves) = (0.0f64, 0, 0, 0);
+        let mut worst_macro_stress = 0.0f64;
+        let cg_params = CgParams {
+            preconditioner: cg::Preconditioning::BlockJacobi,
+            ..params.cg
+        };
+        loop {
+            let fixed = periodic_supports(model, &active);
+            let jacobi = cg::BlockJacobi::new(&matrix, &fixed)?;
+            // The bond displacement (P₁, ω₁, P₂ + E·d, ω₂) of bond b.
+            let bond_q = |b: usize, u: &[f64], e: &Tensor3| -> [f64; 12] {
+                let [i, j] = model.ends[b];
+                let mut q = [0.0; 12];
+                q[..6].copy_from_slice(&u[6 * i as usize..6 * i as usize + 6]);
+                q[6..].copy_from_slice(&u[6 * j as usize..6 * j as usize + 6]);
+                let d = model.bond_vector(b);
+                for a in 0..3 {
+                    q[6 + a] += e[a][0] * d.x + e[a][1] * d.y + e[a][2] * d.z;
+                }
+                q
+            };
+            let mut corrections = 0;
+            loop {
+                // f = Σ_b P_bᵀ [g_b − K_b (0, 0, E·d_b, 0)], in bond order.
+                let mut f = vec![0.0; 6 * n];
+                let zero = vec![0.0; 6 * n];
+                for b in (0..nb).filter(|&b| active[b]) {
+                    let q = bond_q(b, &zero, &strain);
+                    let g = generalised(&base[b]);
+                    let [i, j] = model.ends[b];
+                    for r in 0..12 {
+                        let v = g[r] - (0..12).map(|c| stiffness[b][r][c] * q[c]).sum::<f64>();
+                        let e = if r < 6 { i } else { j } as usize;
+                        f[6 * e + r % 6] += v;
+                    }
+                }
+                for (x, &fx) in u.iter_mut().zip(&fixed) {
+                    if fx {
+                        *x = 0.0;
+                    }
+                }
+                let report = cg::solve_with(&matrix, &fixed, &f, &mut u, &cg_params, &jacobi)?;
+                iterations += report.iterations;
+                // σ = (1/V) Σ_b F₁,b ⊗ d_b.
+                let mut sigma = [[0.0; 3]; 3];
+                for b in (0..nb).filter(|&b| active[b]) {
+                    let q = bond_q(b, &u, &strain);
+                    let g = generalised(&base[b]);
+                    let d = model.bond_vector(b).to_array();
+                    for k in 0..3 {
+                        let f1 = g[k] - (0..12).map(|c| stiffness[b][k][c] * q[c]).sum::<f64>();
+                        for l in 0..3 {
+                            sigma[k][l] += f1 * d[l] / model.volume();
+                        }
+                    }
+                }
+                let sigma = symmetrised(&sigma);
+                let size = sigma.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+                if size <= 1e-4 * stress_scale || corrections >= 20 {
+                    worst_macro_stress = worst_macro_stress.max(size / stress_scale);
+                    break;
+                }
+                let rhs: [f64; 6] = VOIGT.map(|(a, b)| -sigma[a][b]);
+                let de =
+                    solve6(&c0, &rhs).ok_or(SolveError::NotPositiveDefinite { iteration: 0 })?;
+                for (k, &(a, b)) in VOIGT.iter().enumerate() {
+                    let v = if a == b { de[k] } else { 0.5 * de[k] };
+                    strain[a][b] += v;
+                    if a != b {
+                        strain[b][a] += v;
+                    }
+                }
+                corrections += 1;
+            }
+            solves += 1;
+            let failure_at: Vec<f64> = (0..nb)
+                .into_par_iter()
+                .map(|b| {
+                    if !active[b] {
+                        return f64::INFINITY;
+                    }
+                    let q = bond_q(b, &u, &strain);
+                    let load = crate::sequential::bond_load_from(
+                        &base[b],
+                        &stiffness[b],
+                        &q,
+                        axis[b],
+                        model.beams[b].reference_length(),
+                    );
+                    let ratio = model.beams[b].failure_ratio(&load, params.criterion);
+                    if ratio > 0.0 {
+                        1.0 / ratio
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                .collect();
+            let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
+            if next > target {
+                let mut final_strain = strain;
+                for (a, row) in final_strain.iter_mut().enumerate() {
+                    for v in row.iter_mut() {
+                        *v *= target;
+                    }
+                    row[a] += alpha_ref * sign * target;
+                }
+                return Ok(PeriodicCooling {
+                    damage: crate::CoolingResult {
+                        active,
+                        broken,
+                        solves,
+                        cascade_solves,
+                        loose_cascade_solves: 0,
+                        iterations,
+                        multigrid_builds: 0,
+                        final_max_ratio: lambda.max(target) / next,
+                        wall_seconds: start.elapsed().as_secs_f64(),
+                    },
+                    final_strain,
+                    worst_macro_stress,
+                });
+            }
+            if solves >= params.max_events {
+                return Err(SolveError::InvalidSetup(format!(
+                    "sequentially linear cooling stopped after {solves} events at ΔT = {} K with bonds still failing: raise max_events or the window",
+                    sign * lambda
+                )));
+            }
+            if next <= lambda {
+                cascade_solves += 1;
+            }
+            lambda = lambda.max(next);
+            let limit = lambda * (1.0 + params.window);
+            for (b, &at) in failure_at.iter().enumerate() {
+                if at <= limit {
+                    active[b] = false;
+                    broken.push(crate::sequential::BrokenBond {
+                        bond: b,
+                        delta_t: sign * lambda.max(at),
+                        event: solves - 1,
+                    });
+                    let mut minus = stiffness[b];
+                    minus.iter_mut().flatten().for_each(|v| *v = -*v);
+                    matrix.add_pair(b, &minus);
+                }
+            }
+        }
+    }
+}
+
+/// A bond load's generalised forces (F₁, T₁, F₂, T₂) as one 12-vector.
+fn generalised(l: &dem_beam::BondLoad) -> [f64; 12] {
+    let mut g = [0.0; 12];
+    for c in 0..3 {
+        g[c] = l.force[0][c];
+        g[3 + c] = l.torque[0][c];
+        g[6 + c] = l.force[1][c];
+        g[9 + c] = l.torque[1][c];
+    }
+    g
+}
+
+/// Supports of a free periodic cell with the bonds `active`: the translation of one element
+/// per component that wraps the cell (its rigid translation), all six DOFs of one element
+/// per component that does not (a free body, which a uniform rotation also moves rigidly).
+fn periodic_supports(model: &PeriodicModel, active: &[bool]) -> Vec<bool> {
+    let n = model.len();
+    let (component, count) = bond_components(n, &model.ends, Some(active));
+    let wraps = wrapping(model, active, &component, count);
+    let mut fixed = vec![false; 6 * n];
+    let mut held = vec![false; count];
+    for e in 0..n {
+        let c = component[e] as usize;
+        if !held[c] {
+            held[c] = true;
+            let dofs = if wraps[c] { 3 } else { 6 };
+            fixed[6 * e..6 * e + dofs].fill(true);
+        }
+    }
+    fixed
+}

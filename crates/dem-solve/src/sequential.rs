@@ -60,7 +60,13 @@ fn linear_bond_load_from(
     ub[..6].copy_from_slice(&u[6 * i as usize..6 * i as usize + 6]);
     ub[6..].copy_from_slice(&u[6 * j as usize..6 * j as usize + 6]);
     let axis = (model.positions[j as usize] - model.positions[i as usize]).normalize();
-    bond_load_from(base, stiffness, &ub, axis, model.beams[b].reference_length())
+    bond_load_from(
+        base,
+        stiffness,
+        &ub,
+        axis,
+        model.beams[b].reference_length(),
+    )
 }
 
 /// The section resultants of a bond whose ends moved by `ub` (P₁, ω₁, P₂, ω₂) from the

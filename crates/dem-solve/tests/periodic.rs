@@ -360,3 +360,104 @@ fn periodic_samples_need_the_periodic_model() {
         Err(SolveError::InvalidModel(_))
     ));
 }
+
+#[test]
+fn a_free_cell_cooled_sequentially_cracks_the_glass_and_stays_stress_free() {
+    use dem_domain::{InclusionParams, place_inclusions};
+    use dem_solve::CoolingParams;
+    let alpha = 11.6e-6;
+    let glass = BeamMaterial {
+        thermal_expansion: alpha,
+        strength: 2e9,
+        ..BeamMaterial::elastic(600e9, 0.45)
+    };
+    // One phase: stress-free at any ΔT, nothing breaks, the cell shrinks by α ΔT.
+    let s = random_sample(600, 6.5, 3);
+    let one = PeriodicModel::from_sample(&s, &[glass], InterfaceRule::Series).unwrap();
+    let params = CoolingParams {
+        delta_t: -430.0,
+        ..Default::default()
+    };
+    let r = PeriodicTest::default()
+        .cool_sequentially(&one, &params)
+        .unwrap();
+    assert!(r.damage.broken.is_empty());
+    for a in 0..3 {
+        for b in 0..3 {
+            let want = if a == b { alpha * -430.0 } else { 0.0 };
+            assert!((r.final_strain[a][b] - want).abs() < 1e-6 * (alpha * 430.0));
+        }
+    }
+
+    // Alumina inclusions that wrap across the faces: the glass cracks, the alumina does not,
+    // and the damaged cell, re-measured by the independent homogenisation path at the strain
+    // the cooling ended with, carries no macro stress and is softer.
+    let mut s = pack(&PackingParams {
+        n_elements: 1500,
+        container: ContainerShape::periodic_cube(),
+        mean_radius_m: 5e-5,
+        seed: 5,
+        ..Default::default()
+    })
+    .unwrap();
+    let edge = s.periodic_cell().unwrap().lengths().x;
+    place_inclusions(
+        &mut s,
+        &InclusionParams {
+            diameter_m: 0.4 * edge,
+            volume_fraction: 0.15,
+            tolerance: 0.05,
+            seed: 2,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    bond_to_coordination(
+        &mut s,
+        &BondingParams {
+            target_cn: 6.5,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let alumina = BeamMaterial {
+        thermal_expansion: 7.6e-6,
+        strength: 2e10,
+        ..BeamMaterial::elastic(3500e9, 0.42)
+    };
+    let model = PeriodicModel::from_sample(&s, &[glass, alumina], InterfaceRule::Series).unwrap();
+    let r = PeriodicTest::default()
+        .cool_sequentially(&model, &params)
+        .unwrap();
+    assert!(
+        !r.damage.broken.is_empty(),
+        "the misfit must crack the glass"
+    );
+    let inside = r
+        .damage
+        .broken
+        .iter()
+        .filter(|b| s.bond_class(b.bond) == dem_domain::BondClass::Inclusion)
+        .count();
+    assert_eq!(inside, 0, "bonds broke inside the alumina");
+    assert!(r.damage.final_max_ratio <= 1.0 + 1e-9);
+    assert!(r.worst_macro_stress <= 1e-4);
+    let check = exact()
+        .response(&model, Some(&r.damage.active), r.final_strain, -430.0)
+        .unwrap();
+    let intact = exact().stiffness(&model).unwrap();
+    let scale = intact.isotropic.young_modulus * (alpha - 7.6e-6) * 430.0;
+    let residual = check
+        .stress
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(
+        residual < 1e-3 * scale,
+        "macro stress {residual:e} Pa left in the free cell (scale {scale:e})"
+    );
+    let damaged = exact()
+        .stiffness_with_bonds(&model, Some(&r.damage.active))
+        .unwrap();
+    assert!(damaged.isotropic.young_modulus < intact.isotropic.young_modulus);
+}
