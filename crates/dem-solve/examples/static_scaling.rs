@@ -62,11 +62,16 @@ fn main() {
                 "amg apply {:.2} ms",
                 t.elapsed().as_secs_f64() / 200.0 * 1e3
             );
-            let t = Instant::now();
-            for _ in 0..200 {
-                k.multiply(&r, &mut z);
+            // The fastest of 20 batches: robust to other jobs on the machine.
+            let mut best = f64::INFINITY;
+            for _ in 0..20 {
+                let t = Instant::now();
+                for _ in 0..20 {
+                    k.multiply(&r, &mut z);
+                }
+                best = best.min(t.elapsed().as_secs_f64() / 20.0);
             }
-            eprintln!("matvec {:.2} ms", t.elapsed().as_secs_f64() / 200.0 * 1e3);
+            eprintln!("matvec {:.2} ms", best * 1e3);
         }
         for (name, p) in [
             ("multigrid", Preconditioning::Multigrid(Default::default())),
