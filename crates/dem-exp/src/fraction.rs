@@ -338,6 +338,11 @@ pub struct FractionCase {
     /// (the radial traction across the interface, compressive negative), MPa.
     #[serde(default)]
     pub interface_stress_mpa: Option<f64>,
+    /// The same over the interface bonds away from any other inclusion (no second inclusion
+    /// within one element diameter of the glass end), MPa, and their share of the interface
+    /// bonds.
+    #[serde(default)]
+    pub open_interface_stress_mpa: Option<(f64, f64)>,
     /// E undamaged, GPa.
     pub e_no_cracks_gpa: f64,
     /// ν undamaged.
@@ -655,6 +660,7 @@ impl FractionExperiment {
                     broken_at_half_rate,
                     shell_stress_mpa,
                     interface_stress_mpa,
+                    open_interface_stress_mpa,
                 ) = match &specimen {
                     Specimen::Box(_) => {
                         let model = BondedModel::from_sample(&sample, &materials, rule)?;
@@ -665,7 +671,8 @@ impl FractionExperiment {
                         } else {
                             Some(shell_stress(&model, &sample, delta_t, &self.test)?)
                         };
-                        let (shell, interface) = (shell.map(|s| s.0), shell.map(|s| s.1));
+                        let (shell, interface, open) =
+                            (shell.map(|s| s.0), shell.map(|s| s.1), shell.map(|s| s.2));
                         let t = Instant::now();
                         let cooling = self.cooling.cool(&model, criterion)?;
                         cooling_wall_s = t.elapsed().as_secs_f64();
@@ -685,6 +692,7 @@ impl FractionExperiment {
                             half,
                             shell,
                             interface,
+                            open,
                         )
                     }
                     Specimen::Periodic(cell_test) => {
@@ -716,6 +724,7 @@ impl FractionExperiment {
                             half,
                             None,
                             None,
+                            None,
                         )
                     }
                 };
@@ -744,6 +753,7 @@ impl FractionExperiment {
                     damage_history,
                     shell_stress_mpa,
                     interface_stress_mpa,
+                    open_interface_stress_mpa,
                     e_no_cracks_gpa: undamaged.0 / 1e9,
                     nu_no_cracks: undamaged.1,
                     e_cracks_gpa: damaged.0 / 1e9,
@@ -836,7 +846,7 @@ fn shell_stress(
     sample: &dem_domain::Sample,
     delta_t: f64,
     test: &TestConfig,
-) -> Result<([f64; 2], f64), ExpError> {
+) -> Result<([f64; 2], f64, (f64, f64)), ExpError> {
     let shifted = dem_solve::sequential::mismatch_model(model);
     let model = &shifted;
     let pattern = dem_solve::sparse::BlockPattern::new(model.len(), &model.ends);
@@ -898,17 +908,39 @@ fn shell_stress(
     // The traction across the interface itself: the mean axial stress N/A of the interface
     // bonds (A on the glass side), which traction continuity makes the radial stress there,
     // free of any averaging over an element's other bonds.
+    // Split: interface bonds whose glass element lies within one element diameter of
+    // another inclusion's surface (a narrow glass gap between two inclusions, which both
+    // stretch across it as it shrinks) and the others (the Selsing-like open interface).
     let (mut traction, mut bonds) = (0.0, 0usize);
+    let (mut open_traction, mut open_bonds) = (0.0, 0usize);
     for (b, &[i, j]) in model.ends.iter().enumerate() {
         let (pi, pj) = (sample.phases[i as usize], sample.phases[j as usize]);
         if pi == pj {
             continue;
         }
-        let glass_side = if pi == 0 { 0 } else { 1 };
+        let (glass_side, glass, alumina) = if pi == 0 {
+            (0, i as usize, j as usize)
+        } else {
+            (1, j as usize, i as usize)
+        };
         let load = loads[b].as_ref().expect("every bond loaded");
-        traction += load.axial_force / model.beams[b].sections[glass_side].area;
+        let t = load.axial_force / model.beams[b].sections[glass_side].area;
+        traction += t;
         bonds += 1;
+        let own = inclusion_of(model.positions[alumina]);
+        let p = model.positions[glass];
+        let in_gap = sample.inclusions.iter().enumerate().any(|(m, inc)| {
+            Some(m) != own && p.distance(inc.center) - inc.radius < 2.0 * model.radii[glass]
+        });
+        if !in_gap {
+            open_traction += t;
+            open_bonds += 1;
+        }
     }
+    let open = (
+        open_traction / open_bonds.max(1) as f64 / 1e6,
+        open_bonds as f64 / bonds.max(1) as f64,
+    );
     let traction = traction / bonds.max(1) as f64 / 1e6;
     let (mut rr, mut tt, mut n) = (0.0, 0.0, 0usize);
     for (e, t) in touches.iter().enumerate() {
@@ -930,6 +962,7 @@ fn shell_stress(
     Ok((
         [rr / n.max(1) as f64 / 1e6, tt / n.max(1) as f64 / 1e6],
         traction,
+        open,
     ))
 }
 

@@ -449,7 +449,7 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
     let cases = f["cases"].as_array().cloned().unwrap_or_default();
     let _ = writeln!(
         md,
-        "\n| fraction | samples | elements | inclusions | broken matrix / interface / inside alumina | onset (°C) | before failure: interface traction (MPa) | first glass layer: radial / hoop stress (MPa) | cooling wall (s) |\n|---|---|---|---|---|---|---|---|---|"
+        "\n| fraction | samples | elements | inclusions | broken matrix / interface / inside alumina | onset (°C) | before failure: interface traction, all / away from other inclusions (share) (MPa) | first glass layer: radial / hoop stress (MPa) | cooling wall (s) |\n|---|---|---|---|---|---|---|---|---|"
     );
     for r in f["rows"].as_array().cloned().unwrap_or_default() {
         let target = r["fraction_target"].as_f64().unwrap_or(f64::NAN);
@@ -471,7 +471,7 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
         };
         let _ = writeln!(
             md,
-            "| {:.2} | {} | {:.0} | {:.1} | {} / {} / {} | {:.0} | {:+.1} | {:+.1} / {:+.1} | {:.0} |",
+            "| {:.2} | {} | {:.0} | {:.1} | {} / {} / {} | {:.0} | {:+.1} / {:+.1} ({:.0} %) | {:+.1} / {:+.1} | {:.0} |",
             target,
             at.len(),
             mean(&|c| c["elements"].as_f64()),
@@ -481,6 +481,8 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
             class(1),
             mean(&|c| c["onset_temperature_c"].as_f64()),
             mean(&|c| c["interface_stress_mpa"].as_f64()),
+            mean(&|c| c["open_interface_stress_mpa"][0].as_f64()),
+            100.0 * mean(&|c| c["open_interface_stress_mpa"][1].as_f64()),
             mean(&|c| c["shell_stress_mpa"][0].as_f64()),
             mean(&|c| c["shell_stress_mpa"][1].as_f64()),
             mean(&|c| c["cooling_wall_s"].as_f64()),
