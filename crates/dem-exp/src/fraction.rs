@@ -671,8 +671,11 @@ impl FractionExperiment {
                         } else {
                             Some(shell_stress(&model, &sample, delta_t, &self.test)?)
                         };
-                        let (shell, interface, open) =
-                            (shell.map(|s| s.0), shell.map(|s| s.1), shell.map(|s| s.2));
+                        let (shell, interface, open) = (
+                            shell.as_ref().map(|s| s.first_layer),
+                            shell.as_ref().map(|s| s.interface),
+                            shell.as_ref().map(|s| s.open_interface),
+                        );
                         let t = Instant::now();
                         let cooling = self.cooling.cool(&model, criterion)?;
                         cooling_wall_s = t.elapsed().as_secs_f64();
@@ -838,6 +841,14 @@ impl FractionExperiment {
     }
 }
 
+/// The stresses around the inclusions after the full temperature change without failure
+/// ([`FractionCase`] documents each).
+struct PreFailureStress {
+    first_layer: [f64; 2],
+    interface: f64,
+    open_interface: (f64, f64),
+}
+
 /// Mean radial and hoop virial stress (MPa) of the matrix elements bonded to an inclusion,
 /// in that inclusion's radial frame, after the full temperature change with failure off
 /// (linear).
@@ -846,7 +857,7 @@ fn shell_stress(
     sample: &dem_domain::Sample,
     delta_t: f64,
     test: &TestConfig,
-) -> Result<([f64; 2], f64, (f64, f64)), ExpError> {
+) -> Result<PreFailureStress, ExpError> {
     let shifted = dem_solve::sequential::mismatch_model(model);
     let model = &shifted;
     let pattern = dem_solve::sparse::BlockPattern::new(model.len(), &model.ends);
@@ -959,11 +970,11 @@ fn shell_stress(
         tt += 0.5 * (trace - srr);
         n += 1;
     }
-    Ok((
-        [rr / n.max(1) as f64 / 1e6, tt / n.max(1) as f64 / 1e6],
-        traction,
-        open,
-    ))
+    Ok(PreFailureStress {
+        first_layer: [rr / n.max(1) as f64 / 1e6, tt / n.max(1) as f64 / 1e6],
+        interface: traction,
+        open_interface: open,
+    })
 }
 
 fn read_experimental(path: &Path) -> Result<Vec<(f64, f64, f64)>, ExpError> {

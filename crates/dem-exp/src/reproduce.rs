@@ -409,6 +409,14 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
         }
     }
     fig7_table(&mut md, f);
+    let case_seconds: f64 = f["cases"]
+        .as_array()
+        .map_or(0.0, |c| c.iter().filter_map(|c| c["wall_s"].as_f64()).sum());
+    let _ = writeln!(
+        md,
+        "\nCompute time: {case_seconds:.0} core-seconds over the cases (packing, bonding, tests, coolings), {:.0} s on 2 cores when balanced; target for the whole study: 15 minutes.",
+        case_seconds / 2.0
+    );
     let halving: Vec<String> = f["rows"]
         .as_array()
         .cloned()
@@ -445,49 +453,7 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
             check
         );
     }
-    // Damage where the physics puts it, per fraction over its samples.
-    let cases = f["cases"].as_array().cloned().unwrap_or_default();
-    let _ = writeln!(
-        md,
-        "\n| fraction | samples | elements | inclusions | broken matrix / interface / inside alumina | onset (°C) | before failure: interface traction, all / away from other inclusions (share) (MPa) | first glass layer: radial / hoop stress (MPa) | cooling wall (s) |\n|---|---|---|---|---|---|---|---|---|"
-    );
-    for r in f["rows"].as_array().cloned().unwrap_or_default() {
-        let target = r["fraction_target"].as_f64().unwrap_or(f64::NAN);
-        let at: Vec<&serde_json::Value> = cases
-            .iter()
-            .filter(|c| c["fraction_target"].as_f64() == Some(target))
-            .collect();
-        if target == 0.0 || at.is_empty() {
-            continue;
-        }
-        let mean = |k: &dyn Fn(&serde_json::Value) -> Option<f64>| {
-            let v: Vec<f64> = at.iter().filter_map(|c| k(c)).collect();
-            v.iter().sum::<f64>() / v.len().max(1) as f64
-        };
-        let class = |i: usize| -> u64 {
-            at.iter()
-                .filter_map(|c| c["broken_by_class"][i].as_u64())
-                .sum()
-        };
-        let _ = writeln!(
-            md,
-            "| {:.2} | {} | {:.0} | {:.1} | {} / {} / {} | {:.0} | {:+.1} / {:+.1} ({:.0} %) | {:+.1} / {:+.1} | {:.0} |",
-            target,
-            at.len(),
-            mean(&|c| c["elements"].as_f64()),
-            mean(&|c| c["inclusions"].as_f64()),
-            class(0),
-            class(2),
-            class(1),
-            mean(&|c| c["onset_temperature_c"].as_f64()),
-            mean(&|c| c["interface_stress_mpa"].as_f64()),
-            mean(&|c| c["open_interface_stress_mpa"][0].as_f64()),
-            100.0 * mean(&|c| c["open_interface_stress_mpa"][1].as_f64()),
-            mean(&|c| c["shell_stress_mpa"][0].as_f64()),
-            mean(&|c| c["shell_stress_mpa"][1].as_f64()),
-            mean(&|c| c["cooling_wall_s"].as_f64()),
-        );
-    }
+    damage_table(&mut md, f);
     let _ = writeln!(
         md,
         "\nDamage by class, onset temperature and the pre-failure shell stresses of every sample are in `fig7/summary.json`; the damage history in `fig7/damage_history.csv`. Experimental points: {} (none are shipped; give a CSV in the config to show them).\n\n![Fig. 7](fig7.png)\n",
@@ -505,6 +471,11 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
             "Fig. 7 on periodic cells (free RVEs, the periodic calibration law)",
             "dem run configs/fig7_periodic.toml --out results/fig7_periodic",
         ),
+        (
+            "heating",
+            "Heating instead of cooling (20 → 450 °C, one 3000-element 30 % sample)",
+            "dem run configs/heating.toml --law results/reproduce/calibration_law.toml --out results/heating",
+        ),
     ] {
         let companion = out
             .parent()
@@ -516,6 +487,7 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
             Some(c) => {
                 let _ = writeln!(md, "`{command}`");
                 fig7_table(&mut md, &c["result"]);
+                damage_table(&mut md, &c["result"]);
             }
             None => {
                 let _ = writeln!(md, "Not run: `{command}`, and this report includes it.");
@@ -568,6 +540,53 @@ fn fig7_table(md: &mut String, f: &Value) {
             100.0 * (1.0 - g("e_cracks_gpa") / g("e_no_cracks_gpa")),
             100.0 * g("broken_bond_fraction"),
             g("wall_s")
+        );
+    }
+}
+
+/// Damage where the physics puts it, per fraction over its samples, of one volume-fraction
+/// study's `result`.
+fn damage_table(md: &mut String, f: &Value) {
+    let cases = f["cases"].as_array().cloned().unwrap_or_default();
+    let _ = writeln!(
+        md,
+        "\n| fraction | samples | elements | inclusions | broken matrix / interface / inside alumina | onset (°C) | before failure: interface traction, all / away from other inclusions (share) (MPa) | first glass layer: radial / hoop stress (MPa) | cooling wall (s) |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    for r in f["rows"].as_array().cloned().unwrap_or_default() {
+        let target = r["fraction_target"].as_f64().unwrap_or(f64::NAN);
+        let at: Vec<&serde_json::Value> = cases
+            .iter()
+            .filter(|c| c["fraction_target"].as_f64() == Some(target))
+            .collect();
+        if target == 0.0 || at.is_empty() {
+            continue;
+        }
+        let mean = |k: &dyn Fn(&serde_json::Value) -> Option<f64>| {
+            let v: Vec<f64> = at.iter().filter_map(|c| k(c)).collect();
+            v.iter().sum::<f64>() / v.len().max(1) as f64
+        };
+        let class = |i: usize| -> u64 {
+            at.iter()
+                .filter_map(|c| c["broken_by_class"][i].as_u64())
+                .sum()
+        };
+        let _ = writeln!(
+            md,
+            "| {:.2} | {} | {:.0} | {:.1} | {} / {} / {} | {:.0} | {:+.1} / {:+.1} ({:.0} %) | {:+.1} / {:+.1} | {:.0} |",
+            target,
+            at.len(),
+            mean(&|c| c["elements"].as_f64()),
+            mean(&|c| c["inclusions"].as_f64()),
+            class(0),
+            class(2),
+            class(1),
+            mean(&|c| c["onset_temperature_c"].as_f64()),
+            mean(&|c| c["interface_stress_mpa"].as_f64()),
+            mean(&|c| c["open_interface_stress_mpa"][0].as_f64()),
+            100.0 * mean(&|c| c["open_interface_stress_mpa"][1].as_f64()),
+            mean(&|c| c["shell_stress_mpa"][0].as_f64()),
+            mean(&|c| c["shell_stress_mpa"][1].as_f64()),
+            mean(&|c| c["cooling_wall_s"].as_f64()),
         );
     }
 }

@@ -1054,30 +1054,21 @@ impl PeriodicTest {
                     worst_macro_stress,
                 });
             }
-            if solves >= params.max_events {
-                return Err(SolveError::InvalidSetup(format!(
-                    "sequentially linear cooling stopped after {solves} events at ΔT = {} K with bonds still failing: raise max_events or the window",
-                    sign * lambda
-                )));
-            }
+            crate::sequential::check_event_budget(solves, params, sign * lambda)?;
             if next <= lambda {
                 cascade_solves += 1;
             }
             lambda = lambda.max(next);
-            let limit = lambda * (1.0 + params.window);
-            for (b, &at) in failure_at.iter().enumerate() {
-                if at <= limit {
-                    active[b] = false;
-                    broken.push(crate::sequential::BrokenBond {
-                        bond: b,
-                        delta_t: sign * lambda.max(at),
-                        event: solves - 1,
-                    });
-                    let mut minus = stiffness[b];
-                    minus.iter_mut().flatten().for_each(|v| *v = -*v);
-                    matrix.add_pair(b, &minus);
-                }
-            }
+            crate::sequential::break_bonds(
+                &failure_at,
+                lambda * (1.0 + params.window),
+                sign * lambda,
+                solves - 1,
+                &stiffness,
+                &mut active,
+                &mut broken,
+                &mut matrix,
+            );
         }
     }
 }

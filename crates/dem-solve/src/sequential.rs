@@ -466,20 +466,16 @@ pub fn cool_sequentially(
             if failure_at.iter().any(|&at| at <= certain) {
                 cascade_solves += 1;
                 loose_cascade_solves += 1;
-                let event = solves - 1;
-                for (b, &at) in failure_at.iter().enumerate() {
-                    if at <= certain {
-                        active[b] = false;
-                        broken.push(BrokenBond {
-                            bond: b,
-                            delta_t: sign * lambda,
-                            event,
-                        });
-                        let mut minus = stiffness[b];
-                        minus.iter_mut().flatten().for_each(|v| *v = -*v);
-                        matrix.add_pair(b, &minus);
-                    }
-                }
+                break_bonds(
+                    &failure_at,
+                    certain,
+                    sign * lambda,
+                    solves - 1,
+                    &stiffness,
+                    &mut active,
+                    &mut broken,
+                    &mut matrix,
+                );
                 if multigrid.is_some() && rebuild {
                     hierarchy = None;
                 }
@@ -507,33 +503,65 @@ pub fn cool_sequentially(
                 wall_seconds: start.elapsed().as_secs_f64(),
             });
         }
-        if solves >= params.max_events {
-            return Err(SolveError::InvalidSetup(format!(
-                "sequentially linear cooling stopped after {solves} events at ΔT = {} K with bonds still failing: raise max_events or the window",
-                sign * lambda
-            )));
-        }
+        check_event_budget(solves, params, sign * lambda)?;
         if next <= lambda {
             cascade_solves += 1;
         }
         lambda = lambda.max(next);
-        let limit = lambda * (1.0 + params.window);
-        let event = solves - 1;
-        for (b, &at) in failure_at.iter().enumerate() {
-            if at <= limit {
-                active[b] = false;
-                broken.push(BrokenBond {
-                    bond: b,
-                    delta_t: sign * lambda.max(at),
-                    event,
-                });
-                let mut minus = stiffness[b];
-                minus.iter_mut().flatten().for_each(|v| *v = -*v);
-                matrix.add_pair(b, &minus);
-            }
-        }
+        break_bonds(
+            &failure_at,
+            lambda * (1.0 + params.window),
+            sign * lambda,
+            solves - 1,
+            &stiffness,
+            &mut active,
+            &mut broken,
+            &mut matrix,
+        );
         after_break = true;
     }
+}
+
+/// Breaks every surviving bond whose failure load is at most `limit`, recording it at the
+/// current ΔT `delta_t` (or its own failure load, if that lies beyond: inside the window),
+/// and takes its stiffness out of `matrix`.
+pub(crate) fn break_bonds(
+    failure_at: &[f64],
+    limit: f64,
+    delta_t: f64,
+    event: usize,
+    stiffness: &[[[f64; 12]; 12]],
+    active: &mut [bool],
+    broken: &mut Vec<BrokenBond>,
+    matrix: &mut BlockMatrix,
+) {
+    for (b, &at) in failure_at.iter().enumerate() {
+        if at <= limit {
+            active[b] = false;
+            broken.push(BrokenBond {
+                bond: b,
+                delta_t: delta_t.signum() * delta_t.abs().max(at),
+                event,
+            });
+            let mut minus = stiffness[b];
+            minus.iter_mut().flatten().for_each(|v| *v = -*v);
+            matrix.add_pair(b, &minus);
+        }
+    }
+}
+
+/// The error once a cooling has used `params.max_events` solves.
+pub(crate) fn check_event_budget(
+    solves: usize,
+    params: &CoolingParams,
+    delta_t: f64,
+) -> Result<(), SolveError> {
+    if solves >= params.max_events {
+        return Err(SolveError::InvalidSetup(format!(
+            "sequentially linear cooling stopped after {solves} events at ΔT = {delta_t} K with bonds still failing: raise max_events or the window"
+        )));
+    }
+    Ok(())
 }
 
 /// The peak of a sequentially linear tensile test to failure.
