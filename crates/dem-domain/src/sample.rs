@@ -168,9 +168,10 @@ pub struct Inclusion {
 pub enum BondClass {
     /// Both ends in the matrix (phase 0).
     Matrix,
-    /// Both ends in the same non-matrix phase.
+    /// Both ends in the same non-matrix phase (and, where the inclusions are known, in the
+    /// same inclusion).
     Inclusion,
-    /// Ends in different phases.
+    /// Ends in different phases, or in two different inclusions ([`Sample::is_bridge`]).
     Interface,
 }
 
@@ -305,7 +306,7 @@ impl Sample {
     pub fn bond_class(&self, b: usize) -> BondClass {
         let bond = self.bonds[b];
         let (pi, pj) = (self.phases[bond.i as usize], self.phases[bond.j as usize]);
-        if pi != pj {
+        if pi != pj || self.is_bridge(b) {
             BondClass::Interface
         } else if pi == 0 {
             BondClass::Matrix
@@ -490,6 +491,53 @@ impl Sample {
         match self.periodic_cell() {
             Some(cell) => d + cell.offset(bond.shift),
             None => d,
+        }
+    }
+
+    /// The inclusion holding element `e`'s centre (minimum image in a periodic cell): the
+    /// nearest relative to its radius, `None` when there is none or `e` lies outside it.
+    ///
+    /// # Panics
+    /// If `e` is not a valid element index.
+    pub fn inclusion_of(&self, e: usize) -> Option<usize> {
+        let p = self.positions[e];
+        let reach = |inc: &Inclusion| {
+            let d = p - inc.center;
+            let d = match self.periodic_cell() {
+                Some(cell) => cell.minimum_image(d),
+                None => d,
+            };
+            d.length() / inc.radius
+        };
+        self.inclusions
+            .iter()
+            .enumerate()
+            .map(|(k, inc)| (k, reach(inc)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .filter(|(_, r)| *r <= 1.0)
+            .map(|(k, _)| k)
+    }
+
+    /// Whether bond `b` joins two different inclusions. Two spheres placed side by side end
+    /// up a few micrometres apart, closer than one element, so their surface elements bond:
+    /// a cohesive bridge the material does not have (separate alumina spheres in glass touch
+    /// through a matrix film, they are not sintered together). A bridge is an interface, and
+    /// the mechanical model gives it the matrix material (dem-solve's `bond_materials`).
+    /// Without it the bridges tie the inclusions into one rigid skeleton (all 15 inclusions
+    /// of a 15 % sample, through 42 bridges), whose shrinking glass pockets put the interface
+    /// in radial tension at 45 %.
+    ///
+    /// # Panics
+    /// If `b` is not a valid bond index.
+    pub fn is_bridge(&self, b: usize) -> bool {
+        let bond = self.bonds[b];
+        let (i, j) = (bond.i as usize, bond.j as usize);
+        if self.phases[i] == 0 || self.phases[i] != self.phases[j] || self.inclusions.len() < 2 {
+            return false;
+        }
+        match (self.inclusion_of(i), self.inclusion_of(j)) {
+            (Some(a), Some(b)) => a != b,
+            _ => false,
         }
     }
 

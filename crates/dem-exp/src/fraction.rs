@@ -891,16 +891,6 @@ fn shell_stress(
     // (the one holding the alumina element's centre). A wider shell (a < r < 1.5a) at 30 and
     // 45 % mixes in the neighbours' fields, where one inclusion's radial direction is another's
     // hoop; the layer at the interface is where the Selsing field, and damage, start.
-    let inclusion_of = |p: glam::DVec3| {
-        sample
-            .inclusions
-            .iter()
-            .enumerate()
-            .min_by(|(_, a), (_, b)| {
-                (p.distance(a.center) / a.radius).total_cmp(&(p.distance(b.center) / b.radius))
-            })
-            .map(|(k, _)| k)
-    };
     let mut touches: Vec<Option<Option<usize>>> = vec![None; model.len()];
     for &[i, j] in &model.ends {
         let (i, j) = (i as usize, j as usize);
@@ -909,7 +899,7 @@ fn shell_stress(
             (1, 0) => (j, i),
             _ => continue,
         };
-        let k = inclusion_of(model.positions[alumina]);
+        let k = sample.inclusion_of(alumina);
         touches[glass] = match touches[glass] {
             None => Some(k),
             Some(prev) if prev == k => Some(k),
@@ -938,7 +928,7 @@ fn shell_stress(
         let t = load.axial_force / model.beams[b].sections[glass_side].area;
         traction += t;
         bonds += 1;
-        let own = inclusion_of(model.positions[alumina]);
+        let own = sample.inclusion_of(alumina);
         let p = model.positions[glass];
         let in_gap = sample.inclusions.iter().enumerate().any(|(m, inc)| {
             Some(m) != own && p.distance(inc.center) - inc.radius < 2.0 * model.radii[glass]

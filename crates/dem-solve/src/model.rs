@@ -166,6 +166,10 @@ pub(crate) fn bond_materials<'a>(
         let bond = sample.bonds[b];
         let (i, j) = (bond.i, bond.j);
         let (mi, mj) = (material(i), material(j));
+        if sample.is_bridge(b) {
+            // Two inclusions touch through a matrix film the elements do not resolve.
+            return [phases[0], phases[0]];
+        }
         if sample.phases[i as usize] == sample.phases[j as usize] {
             return [mi, mj];
         }
