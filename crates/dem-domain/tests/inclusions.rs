@@ -60,19 +60,34 @@ fn fractions_15_30_45_percent() {
                 assert!(ia.center.distance(ib.center) >= ia.radius + ib.radius);
             }
         }
-        // Bond classes follow the phases.
+        // Bond classes follow the phases, and a bond between two different inclusions (found
+        // here by brute force: the inclusion whose sphere holds the centre) is a bridge.
         bond_to_coordination(&mut s, &BondingParams::default()).unwrap();
+        let holder = |e: usize| {
+            s.inclusions
+                .iter()
+                .position(|inc| s.positions[e].distance(inc.center) <= inc.radius)
+        };
+        let mut bridges = 0;
         for b in 0..s.bonds.len() {
-            let (pi, pj) = (
-                s.phases[s.bonds[b].i as usize],
-                s.phases[s.bonds[b].j as usize],
-            );
-            let expect = match (pi, pj) {
+            let (i, j) = (s.bonds[b].i as usize, s.bonds[b].j as usize);
+            let expect = match (s.phases[i], s.phases[j]) {
                 (0, 0) => BondClass::Matrix,
-                (1, 1) => BondClass::Inclusion,
+                (1, 1) if holder(i) == holder(j) => BondClass::Inclusion,
+                (1, 1) => {
+                    bridges += 1;
+                    BondClass::Interface
+                }
                 _ => BondClass::Interface,
             };
             assert_eq!(s.bond_class(b), expect);
+            assert_eq!(
+                s.is_bridge(b),
+                expect == BondClass::Interface && s.phases[i] == s.phases[j]
+            );
+        }
+        if f >= 0.45 {
+            assert!(bridges > 0, "inclusions this crowded touch somewhere");
         }
     }
 }

@@ -369,3 +369,55 @@ fn a_misfitting_inclusion_puts_the_matrix_in_hoop_tension_and_cracks_it_there() 
     .unwrap();
     assert!(h.final_max_ratio <= 1.0 + 1e-9);
 }
+
+#[test]
+fn bridges_between_inclusions_are_made_of_the_matrix() {
+    let mut s = pack(&PackingParams {
+        n_elements: 2000,
+        seed: 4,
+        mean_radius_m: 5e-5,
+        ..Default::default()
+    })
+    .unwrap();
+    let (lo, hi) = s.bounding_box();
+    place_inclusions(
+        &mut s,
+        &InclusionParams {
+            diameter_m: 0.3 * (hi - lo).min_element(),
+            volume_fraction: 0.45,
+            tolerance: 0.05,
+            seed: 3,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    bond_to_coordination(
+        &mut s,
+        &BondingParams {
+            target_cn: 6.5,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let glass = BeamMaterial {
+        thermal_expansion: 11.6e-6,
+        ..BeamMaterial::elastic(600e9, 0.45)
+    };
+    let alumina = BeamMaterial {
+        thermal_expansion: 7.6e-6,
+        ..BeamMaterial::elastic(3500e9, 0.42)
+    };
+    let model = BondedModel::from_sample(&s, &[glass, alumina], InterfaceRule::Series).unwrap();
+    let mut bridges = 0;
+    for b in 0..s.bonds.len() {
+        let (i, j) = (s.bonds[b].i as usize, s.bonds[b].j as usize);
+        let expect = if s.is_bridge(b) {
+            bridges += 1;
+            [glass.thermal_expansion; 2]
+        } else {
+            [i, j].map(|e| [glass, alumina][s.phases[e] as usize].thermal_expansion)
+        };
+        assert_eq!(model.beams[b].thermal_expansion, expect, "bond {b}");
+    }
+    assert!(bridges > 0, "45 % inclusions touch somewhere");
+}
