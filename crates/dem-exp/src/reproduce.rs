@@ -570,9 +570,21 @@ fn damage_table(md: &mut String, f: &Value) {
                 .filter_map(|c| c["broken_by_class"][i].as_u64())
                 .sum()
         };
+        // Stresses are not measured on periodic cells: a dash, not a zero.
+        let stress = match at.iter().any(|c| c["interface_stress_mpa"].is_number()) {
+            true => format!(
+                "{:+.1} / {:+.1} ({:.0} %) | {:+.1} / {:+.1}",
+                mean(&|c| c["interface_stress_mpa"].as_f64()),
+                mean(&|c| c["open_interface_stress_mpa"][0].as_f64()),
+                100.0 * mean(&|c| c["open_interface_stress_mpa"][1].as_f64()),
+                mean(&|c| c["shell_stress_mpa"][0].as_f64()),
+                mean(&|c| c["shell_stress_mpa"][1].as_f64()),
+            ),
+            false => "— | —".to_string(),
+        };
         let _ = writeln!(
             md,
-            "| {:.2} | {} | {:.0} | {:.1} | {} / {} / {} | {:.0} | {:+.1} / {:+.1} ({:.0} %) | {:+.1} / {:+.1} | {:.0} |",
+            "| {:.2} | {} | {:.0} | {:.1} | {} / {} / {} | {:.0} | {stress} | {:.0} |",
             target,
             at.len(),
             mean(&|c| c["elements"].as_f64()),
@@ -581,11 +593,6 @@ fn damage_table(md: &mut String, f: &Value) {
             class(2),
             class(1),
             mean(&|c| c["onset_temperature_c"].as_f64()),
-            mean(&|c| c["interface_stress_mpa"].as_f64()),
-            mean(&|c| c["open_interface_stress_mpa"][0].as_f64()),
-            100.0 * mean(&|c| c["open_interface_stress_mpa"][1].as_f64()),
-            mean(&|c| c["shell_stress_mpa"][0].as_f64()),
-            mean(&|c| c["shell_stress_mpa"][1].as_f64()),
             mean(&|c| c["cooling_wall_s"].as_f64()),
         );
     }
