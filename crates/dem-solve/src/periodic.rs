@@ -892,14 +892,7 @@ impl PeriodicTest {
         params: &crate::CoolingParams,
     ) -> Result<PeriodicCooling, SolveError> {
         let start = Instant::now();
-        if !(params.delta_t.is_finite() && params.delta_t != 0.0) {
-            return Err(SolveError::InvalidSetup(format!(
-                "temperature change {} K must be finite and non-zero",
-                params.delta_t
-            )));
-        }
-        let sign = params.delta_t.signum();
-        let target = params.delta_t.abs();
+        let (sign, target) = params.direction_and_size()?;
         let mut shifted = model.clone();
         let alpha_ref = crate::sequential::shift_thermal_expansion(&mut shifted.beams);
         let model = &shifted;

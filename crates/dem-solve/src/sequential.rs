@@ -332,6 +332,17 @@ impl Default for CoolingParams {
 }
 
 impl CoolingParams {
+    /// The sign (−1 cooling, +1 heating) and size |ΔT| of the temperature change, checked.
+    pub(crate) fn direction_and_size(&self) -> Result<(f64, f64), SolveError> {
+        if !(self.delta_t.is_finite() && self.delta_t != 0.0) {
+            return Err(SolveError::InvalidSetup(format!(
+                "temperature change {} K must be finite and non-zero",
+                self.delta_t
+            )));
+        }
+        Ok((self.delta_t.signum(), self.delta_t.abs()))
+    }
+
     /// The multigrid a cooling uses when asked for one: degree-1 smoothing. Warm-started
     /// after a few broken bonds a solve needs ~20 cycles either way, and a degree-1 cycle
     /// costs about half a degree-2 one (3000 elements, 30 %: 12.1 s against 19.6 s).
@@ -384,14 +395,7 @@ pub fn cool_sequentially(
     params: &CoolingParams,
 ) -> Result<CoolingResult, SolveError> {
     let start = Instant::now();
-    if !(params.delta_t.is_finite() && params.delta_t != 0.0) {
-        return Err(SolveError::InvalidSetup(format!(
-            "temperature change {} K must be finite and non-zero",
-            params.delta_t
-        )));
-    }
-    let sign = params.delta_t.signum();
-    let target = params.delta_t.abs();
+    let (sign, target) = params.direction_and_size()?;
     let shifted = mismatch_model(model);
     let model = &shifted;
     let nb = model.ends.len();
