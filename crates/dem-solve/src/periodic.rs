@@ -605,47 +605,11 @@ impl<'a> System<'a> {
         })
     }
 
-    /// The generalised forces g_b(ΔT) of bond b at its reference poses: zero at ΔT = 0.
-    fn thermal_forces(&self, b: usize, delta_t: f64) -> [f64; 12] {
-        let mut g = [0.0; 12];
-        if delta_t != 0.0 {
-            let l = self.model.beams[b].load(self.model.reference_poses(b), delta_t);
-            for c in 0..3 {
-                g[c] = l.force[0][c];
-                g[3 + c] = l.torque[0][c];
-                g[6 + c] = l.force[1][c];
-                g[9 + c] = l.torque[1][c];
-            }
-        }
-        g
-    }
-
     fn solve_case(&self, strain: &Tensor3, delta_t: f64) -> Result<PeriodicResponse, SolveError> {
         let model = self.model;
         let n = model.len();
-        let affine = |b: usize| -> DVec3 {
-            let d = model.bond_vector(b);
-            DVec3::new(
-                strain[0][0] * d.x + strain[0][1] * d.y + strain[0][2] * d.z,
-                strain[1][0] * d.x + strain[1][1] * d.y + strain[1][2] * d.z,
-                strain[2][0] * d.x + strain[2][1] * d.y + strain[2][2] * d.z,
-            )
-        };
-        // Right-hand side: Σ_b P_bᵀ [g_b(ΔT) − K_b (0, 0, E·d_b, 0)], in bond order.
-        let mut f = vec![0.0; 6 * n];
-        for b in (0..model.ends.len()).filter(|&b| self.active[b]) {
-            let kb = &self.stiffness[b];
-            let a = affine(b);
-            let mut g = self.thermal_forces(b, delta_t);
-            for (r, gr) in g.iter_mut().enumerate() {
-                *gr -= kb[r][6] * a.x + kb[r][7] * a.y + kb[r][8] * a.z;
-            }
-            let [i, j] = model.ends[b];
-            for r in 0..6 {
-                f[6 * i as usize + r] += g[r];
-                f[6 * j as usize + r] += g[6 + r];
-            }
-        }
+        let thermal = thermal_forces(model, &self.active, delta_t);
+        let f = fluctuation_load(model, &self.active, &self.stiffness, strain, &thermal);
         let mut u = vec![0.0; 6 * n];
         let solve = match &self.factor {
             Factor::Cholesky(ch) => {
@@ -665,34 +629,8 @@ impl<'a> System<'a> {
             )?,
         };
 
-        // σ = (1/V) Σ_b F₁,b ⊗ d_b with F_b = g_b(ΔT) − K_b q_b.
-        let mut sigma = [[0.0; 3]; 3];
-        for b in (0..model.ends.len()).filter(|&b| self.active[b]) {
-            let kb = &self.stiffness[b];
-            let [i, j] = model.ends[b];
-            let mut q = [0.0; 12];
-            q[..6].copy_from_slice(&u[6 * i as usize..6 * i as usize + 6]);
-            q[6..].copy_from_slice(&u[6 * j as usize..6 * j as usize + 6]);
-            let a = affine(b);
-            q[6] += a.x;
-            q[7] += a.y;
-            q[8] += a.z;
-            let g = self.thermal_forces(b, delta_t);
-            let d = model.bond_vector(b).to_array();
-            for k in 0..3 {
-                let f1 = g[k] - (0..12).map(|c| kb[k][c] * q[c]).sum::<f64>();
-                for l in 0..3 {
-                    sigma[k][l] += f1 * d[l];
-                }
-            }
-        }
-        let v = model.volume();
+        let sigma = macro_stress(model, &self.active, &self.stiffness, &u, strain, &thermal);
         let (mut scale, mut skew) = (0.0f64, 0.0f64);
-        for a in 0..3 {
-            for b in 0..3 {
-                sigma[a][b] /= v;
-            }
-        }
         for a in 0..3 {
             for b in 0..3 {
                 scale = scale.max(sigma[a][b].abs());
@@ -917,6 +855,7 @@ impl PeriodicTest {
             .into_par_iter()
             .map(|b| model.beams[b].load(model.reference_poses(b), sign))
             .collect();
+        let thermal: Vec<[f64; 12]> = base.iter().map(generalised).collect();
         let axis: Vec<DVec3> = (0..nb).map(|b| model.bond_vector(b).normalize()).collect();
         let mut matrix = BlockMatrix::zeros(BlockPattern::new(n, &model.ends));
         for (b, k) in stiffness.iter().enumerate() {
@@ -934,33 +873,9 @@ impl PeriodicTest {
         loop {
             let fixed = periodic_supports(model, &active);
             let jacobi = cg::BlockJacobi::new(&matrix, &fixed)?;
-            // The bond displacement (P₁, ω₁, P₂ + E·d, ω₂) of bond b.
-            let bond_q = |b: usize, u: &[f64], e: &Tensor3| -> [f64; 12] {
-                let [i, j] = model.ends[b];
-                let mut q = [0.0; 12];
-                q[..6].copy_from_slice(&u[6 * i as usize..6 * i as usize + 6]);
-                q[6..].copy_from_slice(&u[6 * j as usize..6 * j as usize + 6]);
-                let d = model.bond_vector(b);
-                for a in 0..3 {
-                    q[6 + a] += e[a][0] * d.x + e[a][1] * d.y + e[a][2] * d.z;
-                }
-                q
-            };
             let mut corrections = 0;
             loop {
-                // f = Σ_b P_bᵀ [g_b − K_b (0, 0, E·d_b, 0)], in bond order.
-                let mut f = vec![0.0; 6 * n];
-                let zero = vec![0.0; 6 * n];
-                for b in (0..nb).filter(|&b| active[b]) {
-                    let q = bond_q(b, &zero, &strain);
-                    let g = generalised(&base[b]);
-                    let [i, j] = model.ends[b];
-                    for r in 0..12 {
-                        let v = g[r] - (0..12).map(|c| stiffness[b][r][c] * q[c]).sum::<f64>();
-                        let e = if r < 6 { i } else { j } as usize;
-                        f[6 * e + r % 6] += v;
-                    }
-                }
+                let f = fluctuation_load(model, &active, &stiffness, &strain, &thermal);
                 for (x, &fx) in u.iter_mut().zip(&fixed) {
                     if fx {
                         *x = 0.0;
@@ -968,19 +883,7 @@ impl PeriodicTest {
                 }
                 let report = cg::solve_with(&matrix, &fixed, &f, &mut u, &cg_params, &jacobi)?;
                 iterations += report.iterations;
-                // σ = (1/V) Σ_b F₁,b ⊗ d_b.
-                let mut sigma = [[0.0; 3]; 3];
-                for b in (0..nb).filter(|&b| active[b]) {
-                    let q = bond_q(b, &u, &strain);
-                    let g = generalised(&base[b]);
-                    let d = model.bond_vector(b).to_array();
-                    for k in 0..3 {
-                        let f1 = g[k] - (0..12).map(|c| stiffness[b][k][c] * q[c]).sum::<f64>();
-                        for l in 0..3 {
-                            sigma[k][l] += f1 * d[l] / model.volume();
-                        }
-                    }
-                }
+                let sigma = macro_stress(model, &active, &stiffness, &u, &strain, &thermal);
                 let sigma = symmetrised(&sigma);
                 let size = sigma.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
                 if size <= 1e-4 * stress_scale || corrections >= 20 {
@@ -1006,7 +909,7 @@ impl PeriodicTest {
                     if !active[b] {
                         return f64::INFINITY;
                     }
-                    let q = bond_q(b, &u, &strain);
+                    let q = bond_displacement(model, b, &u, &strain);
                     let load = crate::sequential::bond_load_from(
                         &base[b],
                         &stiffness[b],
@@ -1064,6 +967,102 @@ impl PeriodicTest {
             );
         }
     }
+}
+
+/// The generalised forces g_b(ΔT) of every active bond at its reference poses (zero for
+/// the others); empty at ΔT = 0, where they all vanish.
+fn thermal_forces(model: &PeriodicModel, active: &[bool], delta_t: f64) -> Vec<[f64; 12]> {
+    if delta_t == 0.0 {
+        return vec![];
+    }
+    (0..model.ends.len())
+        .into_par_iter()
+        .map(|b| match active[b] {
+            true => generalised(&model.beams[b].load(model.reference_poses(b), delta_t)),
+            false => [0.0; 12],
+        })
+        .collect()
+}
+
+/// E·d_b: how far the macro strain `e` moves bond b's far end relative to its near one.
+fn affine(model: &PeriodicModel, b: usize, e: &Tensor3) -> DVec3 {
+    let d = model.bond_vector(b);
+    DVec3::new(
+        e[0][0] * d.x + e[0][1] * d.y + e[0][2] * d.z,
+        e[1][0] * d.x + e[1][1] * d.y + e[1][2] * d.z,
+        e[2][0] * d.x + e[2][1] * d.y + e[2][2] * d.z,
+    )
+}
+
+/// The generalised displacement q_b = (ũ_i, ω_i, ũ_j + E·d_b, ω_j) of bond b.
+fn bond_displacement(model: &PeriodicModel, b: usize, u: &[f64], e: &Tensor3) -> [f64; 12] {
+    let [i, j] = model.ends[b];
+    let mut q = [0.0; 12];
+    q[..6].copy_from_slice(&u[6 * i as usize..6 * i as usize + 6]);
+    q[6..].copy_from_slice(&u[6 * j as usize..6 * j as usize + 6]);
+    let a = affine(model, b, e);
+    q[6] += a.x;
+    q[7] += a.y;
+    q[8] += a.z;
+    q
+}
+
+/// The right-hand side Σ_b P_bᵀ [g_b(ΔT) − K_b (0, 0, E·d_b, 0)] of the fluctuation problem
+/// over the active bonds, in bond order (`thermal` as [`thermal_forces`] gives it).
+fn fluctuation_load(
+    model: &PeriodicModel,
+    active: &[bool],
+    stiffness: &[[[f64; 12]; 12]],
+    strain: &Tensor3,
+    thermal: &[[f64; 12]],
+) -> Vec<f64> {
+    let mut f = vec![0.0; 6 * model.len()];
+    for b in (0..model.ends.len()).filter(|&b| active[b]) {
+        let kb = &stiffness[b];
+        let a = affine(model, b, strain);
+        let mut g = thermal.get(b).copied().unwrap_or([0.0; 12]);
+        for (r, gr) in g.iter_mut().enumerate() {
+            *gr -= kb[r][6] * a.x + kb[r][7] * a.y + kb[r][8] * a.z;
+        }
+        let [i, j] = model.ends[b];
+        for r in 0..6 {
+            f[6 * i as usize + r] += g[r];
+            f[6 * j as usize + r] += g[6 + r];
+        }
+    }
+    f
+}
+
+/// The volume-averaged stress σ = (1/V) Σ_b F₁,b ⊗ d_b, F_b = g_b(ΔT) − K_b q_b, of the
+/// fluctuations `u` under the macro strain `strain` (not symmetrised).
+fn macro_stress(
+    model: &PeriodicModel,
+    active: &[bool],
+    stiffness: &[[[f64; 12]; 12]],
+    u: &[f64],
+    strain: &Tensor3,
+    thermal: &[[f64; 12]],
+) -> Tensor3 {
+    let mut sigma = [[0.0; 3]; 3];
+    for b in (0..model.ends.len()).filter(|&b| active[b]) {
+        let kb = &stiffness[b];
+        let q = bond_displacement(model, b, u, strain);
+        let g = thermal.get(b).copied().unwrap_or([0.0; 12]);
+        let d = model.bond_vector(b).to_array();
+        for k in 0..3 {
+            let f1 = g[k] - (0..12).map(|c| kb[k][c] * q[c]).sum::<f64>();
+            for l in 0..3 {
+                sigma[k][l] += f1 * d[l];
+            }
+        }
+    }
+    let v = model.volume();
+    for row in &mut sigma {
+        for x in row {
+            *x /= v;
+        }
+    }
+    sigma
 }
 
 /// A bond load's generalised forces (F₁, T₁, F₂, T₂) as one 12-vector.

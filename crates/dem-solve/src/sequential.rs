@@ -101,26 +101,21 @@ pub(crate) fn bond_load_from(
 /// The generalised forces (6 per element) of the active bonds at the reference positions
 /// after a uniform temperature change `delta_t`: the thermal load vector.
 pub fn thermal_load(model: &BondedModel, active: Option<&[bool]>, delta_t: f64) -> Vec<f64> {
-    let n = model.len();
-    let loads: Vec<Option<BondLoad>> = (0..model.ends.len())
-        .into_par_iter()
-        .map(|b| {
-            if active.is_some_and(|a| !a[b]) {
-                return None;
-            }
-            let [i, j] = model.ends[b];
-            Some(model.beams[b].load([model.reference_pose(i), model.reference_pose(j)], delta_t))
-        })
-        .collect();
-    let mut f = vec![0.0; 6 * n];
-    for (b, load) in loads.iter().enumerate() {
-        if let Some(l) = load {
-            for (k, e) in model.ends[b].iter().enumerate() {
-                let d = 6 * *e as usize;
-                for c in 0..3 {
-                    f[d + c] += l.force[k][c];
-                    f[d + 3 + c] += l.torque[k][c];
-                }
+    assemble_loads(model, &reference_loads(model, delta_t), active)
+}
+
+/// Σ over the active bonds of their end forces and torques `loads`, in bond order.
+fn assemble_loads(model: &BondedModel, loads: &[BondLoad], active: Option<&[bool]>) -> Vec<f64> {
+    let mut f = vec![0.0; 6 * model.len()];
+    for (b, l) in loads.iter().enumerate() {
+        if active.is_some_and(|a| !a[b]) {
+            continue;
+        }
+        for (k, e) in model.ends[b].iter().enumerate() {
+            let d = 6 * *e as usize;
+            for c in 0..3 {
+                f[d + c] += l.force[k][c];
+                f[d + 3 + c] += l.torque[k][c];
             }
         }
     }
@@ -140,16 +135,8 @@ pub fn free_thermal_response(
 ) -> Result<CgReport, SolveError> {
     let fixed = free_supports(model, active);
     let precond = cg.preconditioner.build(matrix, &fixed, &model.positions)?;
-    free_thermal_response_with(
-        model,
-        matrix,
-        active,
-        &fixed,
-        delta_t,
-        u,
-        cg,
-        precond.as_ref(),
-    )
+    let f = thermal_load(model, active, delta_t);
+    free_thermal_response_with(model, matrix, &fixed, &f, u, cg, precond.as_ref())
 }
 
 /// For each surviving bond, the load factor λ at which it fails when the response `u` (to
@@ -209,24 +196,23 @@ pub fn free_supports(model: &BondedModel, active: Option<&[bool]>) -> Vec<bool> 
     fixed
 }
 
+/// Solves K u = `f` (a thermal load) for the free body held at `fixed`, warm-started from `u`.
 fn free_thermal_response_with(
     model: &BondedModel,
     matrix: &BlockMatrix,
-    active: Option<&[bool]>,
     fixed: &[bool],
-    delta_t: f64,
+    f: &[f64],
     u: &mut Vec<f64>,
     cg: &CgParams,
     precond: &(impl cg::Preconditioner + ?Sized),
 ) -> Result<CgReport, SolveError> {
-    let f = thermal_load(model, active, delta_t);
     u.resize(6 * model.len(), 0.0);
     for (x, &fx) in u.iter_mut().zip(fixed) {
         if fx {
             *x = 0.0;
         }
     }
-    cg::solve_with(matrix, fixed, &f, u, cg, precond)
+    cg::solve_with(matrix, fixed, f, u, cg, precond)
 }
 
 /// The same model with every segment CTE shifted by the most common one, α_ref.
@@ -418,6 +404,7 @@ pub fn cool_sequentially(
     // doubt (a cascade step), they break without a tight solve; otherwise the same solve is
     // continued to the tight tolerance and the next failure load is taken from it.
     let mut after_break = false;
+    let mut stale = false;
     loop {
         // CG warm-started from the previous event. With multigrid, the hierarchy of an
         // earlier state keeps serving as the preconditioner (still symmetric positive
@@ -425,6 +412,10 @@ pub fn cool_sequentially(
         // solve needs more than `rebuild_iterations`; then it is rebuilt. (A Cholesky factor
         // of an earlier state was measured 3.7x slower than block-Jacobi here: its
         // refactoring is far dearer than a multigrid setup.)
+        if stale {
+            hierarchy = None;
+            stale = false;
+        }
         let fixed = free_supports(model, Some(&active));
         let jacobi;
         let precond: &dyn cg::Preconditioner = match multigrid {
@@ -440,14 +431,14 @@ pub fn cool_sequentially(
                 &jacobi
             }
         };
-        let mut rebuild = false;
+        // The thermal load of the surviving bonds, from their loads at the reference.
+        let f = assemble_loads(model, &base, Some(&active));
         let mut solve = |tolerance: f64, u: &mut Vec<f64>| -> Result<(), SolveError> {
             let report = free_thermal_response_with(
                 model,
                 &matrix,
-                Some(&active),
                 &fixed,
-                sign,
+                &f,
                 u,
                 &CgParams {
                     tolerance,
@@ -456,9 +447,7 @@ pub fn cool_sequentially(
                 precond,
             )?;
             iterations += report.iterations;
-            if report.iterations > params.rebuild_iterations {
-                rebuild = true;
-            }
+            stale |= report.iterations > params.rebuild_iterations;
             Ok(())
         };
         solves += 1;
@@ -480,16 +469,10 @@ pub fn cool_sequentially(
                     &mut broken,
                     &mut matrix,
                 );
-                if multigrid.is_some() && rebuild {
-                    hierarchy = None;
-                }
                 continue;
             }
         }
         solve(params.cg.tolerance, &mut u)?;
-        if multigrid.is_some() && rebuild {
-            hierarchy = None;
-        }
         // Failure load of each surviving bond, in |ΔT|.
         let failure_at = failure_loads(model, &stiffness, &base, &active, &u, params.criterion);
         let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
