@@ -162,6 +162,16 @@ struct Damage {
     solves_or_steps: usize,
 }
 
+impl From<dem_solve::CoolingResult> for Damage {
+    fn from(r: dem_solve::CoolingResult) -> Self {
+        Self {
+            broken: r.broken.iter().map(|b| (b.bond, b.delta_t)).collect(),
+            active: r.active,
+            solves_or_steps: r.solves,
+        }
+    }
+}
+
 impl CoolingConfig {
     /// The same cooling, twice as slow: half the event window, or twice the ramp steps.
     fn halved(&self) -> Self {
@@ -218,12 +228,7 @@ impl CoolingConfig {
                 solves_or_steps: report.steps as usize,
             });
         }
-        let r = cool_sequentially(model, &self.sequential_params(criterion))?;
-        Ok(Damage {
-            broken: r.broken.iter().map(|b| (b.bond, b.delta_t)).collect(),
-            active: r.active,
-            solves_or_steps: r.solves,
-        })
+        Ok(cool_sequentially(model, &self.sequential_params(criterion))?.into())
     }
 
     /// Cools a free periodic cell (sequentially linearly: the explicit solver has no
@@ -234,14 +239,10 @@ impl CoolingConfig {
         test: &dem_solve::PeriodicTest,
         criterion: FailureCriterion,
     ) -> Result<Damage, ExpError> {
-        let r = test
+        Ok(test
             .cool_sequentially(model, &self.sequential_params(criterion))?
-            .damage;
-        Ok(Damage {
-            broken: r.broken.iter().map(|b| (b.bond, b.delta_t)).collect(),
-            active: r.active,
-            solves_or_steps: r.solves,
-        })
+            .damage
+            .into())
     }
 
     fn sequential_params(&self, criterion: FailureCriterion) -> CoolingParams {
@@ -651,86 +652,35 @@ impl FractionExperiment {
                     .halving_samples
                     .is_none_or(|n| (k as usize) < n);
                 let halving = self.cooling.halving_check && checked && f > 0.0;
-                let cooling_wall_s;
-                let mut halving_wall_s = 0.0;
-                let (
-                    undamaged,
-                    damaged,
-                    cooling,
-                    broken_at_half_rate,
-                    shell_stress_mpa,
-                    interface_stress_mpa,
-                    open_interface_stress_mpa,
-                ) = match &specimen {
-                    Specimen::Box(_) => {
-                        let model = BondedModel::from_sample(&sample, &materials, rule)?;
-                        let faces = face_sets(&sample);
-                        let undamaged = test.run(&model, &faces)?;
-                        let shell = if sample.inclusions.is_empty() {
-                            None
-                        } else {
-                            Some(shell_stress(&model, &sample, delta_t, &self.test)?)
-                        };
-                        let (shell, interface, open) = (
-                            shell.as_ref().map(|s| s.first_layer),
-                            shell.as_ref().map(|s| s.interface),
-                            shell.as_ref().map(|s| s.open_interface),
-                        );
-                        let t = Instant::now();
-                        let cooling = self.cooling.cool(&model, criterion)?;
-                        cooling_wall_s = t.elapsed().as_secs_f64();
-                        let half = if halving {
-                            let t = Instant::now();
-                            let n = self.cooling.halved().cool(&model, criterion)?.broken.len();
-                            halving_wall_s = t.elapsed().as_secs_f64();
-                            Some(n)
-                        } else {
-                            None
-                        };
-                        let damaged = test.run_with_bonds(&model, &faces, Some(&cooling.active))?;
-                        (
-                            (undamaged.young_modulus, undamaged.poisson_ratio),
-                            (damaged.young_modulus, damaged.poisson_ratio),
-                            cooling,
-                            half,
-                            shell,
-                            interface,
-                            open,
-                        )
-                    }
-                    Specimen::Periodic(cell_test) => {
-                        let model = PeriodicModel::from_sample(&sample, &materials, rule)?;
-                        let undamaged = cell_test.stiffness(&model)?.isotropic;
-                        let t = Instant::now();
-                        let cooling = self.cooling.cool_periodic(&model, cell_test, criterion)?;
-                        cooling_wall_s = t.elapsed().as_secs_f64();
-                        let half = if halving {
-                            let t = Instant::now();
-                            let n = self
-                                .cooling
-                                .halved()
-                                .cool_periodic(&model, cell_test, criterion)?
-                                .broken
-                                .len();
-                            halving_wall_s = t.elapsed().as_secs_f64();
-                            Some(n)
-                        } else {
-                            None
-                        };
-                        let damaged = cell_test
-                            .stiffness_with_bonds(&model, Some(&cooling.active))?
-                            .isotropic;
-                        (
-                            (undamaged.young_modulus, undamaged.poisson_ratio),
-                            (damaged.young_modulus, damaged.poisson_ratio),
-                            cooling,
-                            half,
-                            None,
-                            None,
-                            None,
-                        )
-                    }
+                let cell = match &specimen {
+                    Specimen::Box(_) => Cell::Box {
+                        model: BondedModel::from_sample(&sample, &materials, rule)?,
+                        faces: face_sets(&sample),
+                        test: &test,
+                    },
+                    Specimen::Periodic(cell_test) => Cell::Periodic {
+                        model: PeriodicModel::from_sample(&sample, &materials, rule)?,
+                        test: cell_test,
+                    },
                 };
+                let undamaged = cell.moduli(None)?;
+                let stress = match &cell {
+                    Cell::Box { model, .. } if !sample.inclusions.is_empty() => {
+                        Some(shell_stress(model, &sample, delta_t, &self.test)?)
+                    }
+                    _ => None,
+                };
+                let t = Instant::now();
+                let cooling = cell.cool(&self.cooling, criterion)?;
+                let cooling_wall_s = t.elapsed().as_secs_f64();
+                let (broken_at_half_rate, halving_wall_s) = if halving {
+                    let t = Instant::now();
+                    let n = cell.cool(&self.cooling.halved(), criterion)?.broken.len();
+                    (Some(n), t.elapsed().as_secs_f64())
+                } else {
+                    (None, 0.0)
+                };
+                let damaged = cell.moduli(Some(&cooling.active))?;
                 let mut broken_by_class = [0; 3];
                 let mut damage_history = vec![];
                 for &(bond, dt) in &cooling.broken {
@@ -754,9 +704,9 @@ impl FractionExperiment {
                         .first()
                         .map(|b| self.cooling.start_temperature_c + b.1),
                     damage_history,
-                    shell_stress_mpa,
-                    interface_stress_mpa,
-                    open_interface_stress_mpa,
+                    shell_stress_mpa: stress.as_ref().map(|s| s.first_layer),
+                    interface_stress_mpa: stress.as_ref().map(|s| s.interface),
+                    open_interface_stress_mpa: stress.as_ref().map(|s| s.open_interface),
                     e_no_cracks_gpa: undamaged.0 / 1e9,
                     nu_no_cracks: undamaged.1,
                     e_cracks_gpa: damaged.0 / 1e9,
@@ -838,6 +788,46 @@ impl FractionExperiment {
             experimental_points: experimental.len(),
             stages,
         })
+    }
+}
+
+/// One sample's mechanical model, as the study's specimen measures it.
+enum Cell<'a> {
+    Box {
+        model: BondedModel,
+        faces: dem_solve::FaceSets,
+        test: &'a dem_solve::TensileTest,
+    },
+    Periodic {
+        model: PeriodicModel,
+        test: &'a dem_solve::PeriodicTest,
+    },
+}
+
+impl Cell<'_> {
+    /// (E, ν) with the bonds `active` (all when `None`), Pa.
+    fn moduli(&self, active: Option<&[bool]>) -> Result<(f64, f64), ExpError> {
+        Ok(match self {
+            Cell::Box { model, faces, test } => {
+                let r = test.run_with_bonds(model, faces, active)?;
+                (r.young_modulus, r.poisson_ratio)
+            }
+            Cell::Periodic { model, test } => {
+                let r = test.stiffness_with_bonds(model, active)?.isotropic;
+                (r.young_modulus, r.poisson_ratio)
+            }
+        })
+    }
+
+    fn cool(
+        &self,
+        cooling: &CoolingConfig,
+        criterion: FailureCriterion,
+    ) -> Result<Damage, ExpError> {
+        match self {
+            Cell::Box { model, .. } => cooling.cool(model, criterion),
+            Cell::Periodic { model, test } => cooling.cool_periodic(model, test, criterion),
+        }
     }
 }
 
