@@ -38,6 +38,9 @@ pub struct BondArrays {
     // pass of an elastic step streams only what it uses.
     thermal: Vec<ThermalBlock>,
     failure: Vec<FailureBlock>,
+    /// Per block, the world offset added to end 2's position, by component: a bond that
+    /// joins element 1 to an image of element 2 in a periodic cell. Empty when no bond does.
+    images: Vec<[[f64; BLOCK]; 3]>,
     len: usize,
     isa: KernelIsa,
 }
@@ -210,6 +213,17 @@ impl BlockLoads {
         DVec3::new(self.torque2[0][l], self.torque2[1][l], self.torque2[2][l])
     }
 
+    /// The chord x₂ − x₁ of lane `l` (with its image offset, if any), m.
+    #[inline(always)]
+    pub fn chord(&self, l: usize) -> DVec3 {
+        let p = &self.poses.position;
+        DVec3::new(
+            p[1][0][l] - p[0][0][l],
+            p[1][1][l] - p[0][1][l],
+            p[1][2][l] - p[0][2][l],
+        )
+    }
+
     /// Lane `l` as the [`BondLoad`] that [`BeamBond::load`] returns.
     pub fn load(&self, l: usize) -> BondLoad {
         let f2 = self.force2(l);
@@ -303,6 +317,32 @@ impl BondArrays {
         };
     }
 
+    /// Sets the world offset o_b added to end 2's position of bond b (a periodic image:
+    /// the bond vector is x₂ + o_b − x₁), for every bond listed; the others keep theirs
+    /// (zero until set).
+    ///
+    /// # Panics
+    ///
+    /// If a bond index is out of range.
+    pub fn set_image_offsets(&mut self, offsets: impl IntoIterator<Item = (usize, DVec3)>) {
+        if self.images.is_empty() {
+            self.images = vec![[[0.0; BLOCK]; 3]; self.blocks.len()];
+        }
+        for (b, o) in offsets {
+            assert!(b < self.len, "bond {b} of {}", self.len);
+            let image = &mut self.images[b / BLOCK];
+            // The padding lanes copy the last bond, image included.
+            let lanes = if b + 1 == self.len {
+                b % BLOCK..BLOCK
+            } else {
+                b % BLOCK..b % BLOCK + 1
+            };
+            for c in 0..3 {
+                image[c][lanes.clone()].fill(o[c]);
+            }
+        }
+    }
+
     /// Number of blocks, ⌈len / BLOCK⌉.
     pub fn blocks(&self) -> usize {
         self.blocks.len()
@@ -378,6 +418,13 @@ impl BondArrays {
                 pose.orientation[k][1][l] = q.y;
                 pose.orientation[k][2][l] = q.z;
                 pose.orientation[k][3][l] = q.w;
+            }
+        }
+        if let Some(image) = self.images.get(block) {
+            for c in 0..3 {
+                for l in 0..BLOCK {
+                    pose.position[1][c][l] += image[c][l];
+                }
             }
         }
         // The same values either way; end 1's are already in cache.

@@ -728,6 +728,46 @@ fn block_kernel_matches_the_bond_kernel() {
     }
 }
 
+/// A bond to a periodic image: with an image offset o on end 2, the block kernel gives what
+/// `BeamBond::load` gives with element 2 moved by o (the chord included), and the bonds
+/// without an offset are untouched, in full and partial blocks alike.
+#[test]
+fn block_kernel_adds_the_image_offset_to_end_two() {
+    let count = BLOCK + 5;
+    let (mut bonds, mut poses, mut ends) = (vec![], vec![], vec![]);
+    for b in 0..count {
+        let (bond, _, deformed) = random_case(7000 + b as u64, 1e-3, [&glass(), &glass()]);
+        bonds.push(bond);
+        ends.push([poses.len() as u32, poses.len() as u32 + 1]);
+        poses.extend(deformed);
+    }
+    let offset = |b: usize| DVec3::new(0.3, -1.2, 2.5) * (b % 3) as f64 * 1e-3;
+    // The elements the kernel reads sit an offset away from where the bond wants them.
+    let mut shifted = poses.clone();
+    for b in 0..count {
+        shifted[2 * b + 1].position -= offset(b);
+    }
+    let mut arrays = BondArrays::new(&bonds, &ends);
+    arrays.set_image_offsets((0..count).map(|b| (b, offset(b))));
+    let mut out = BlockLoads::default();
+    for block in 0..arrays.blocks() {
+        arrays.load_block(block, &shifted, -50.0, &mut out);
+        for l in 0..out.len {
+            let b = block * BLOCK + l;
+            let want = bonds[b].load([poses[2 * b], poses[2 * b + 1]], -50.0);
+            let got = out.load(l);
+            for k in 0..2 {
+                assert!((got.force[k] - want.force[k]).length() <= 1e-9 * want.force[k].length());
+                assert!(
+                    (got.torque[k] - want.torque[k]).length() <= 1e-9 * want.torque[k].length()
+                );
+            }
+            let chord = poses[2 * b + 1].position - poses[2 * b].position;
+            assert!((out.chord(l) - chord).length() <= 1e-12 * chord.length());
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
     #[test]

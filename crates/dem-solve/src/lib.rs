@@ -64,9 +64,9 @@ mod tensile;
 pub use amg::{Amg, AmgParams};
 pub use cg::{CgParams, CgReport, Preconditioning};
 pub use explicit::{
-    Boundary, BrokenBond, ContactParams, CoolingSchedule, Damping, Energies, Equilibrium,
-    ExplicitParams, ExplicitSim, ExplicitTensileResult, ExplicitTensileTest, Failure, Motion,
-    RunReport, TimeStep,
+    Boundary, BrokenBond, CellControl, ContactParams, CoolingSchedule, Damping, Energies,
+    Equilibrium, ExplicitParams, ExplicitSim, ExplicitTensileResult, ExplicitTensileTest, Failure,
+    Motion, RunReport, TimeStep,
 };
 pub use model::{BondedModel, InterfaceRule, face_sets};
 pub use periodic::{

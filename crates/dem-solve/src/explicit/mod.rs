@@ -111,6 +111,7 @@
 //! assert!(result.poisson_ratio.abs() < 1e-6);
 //! ```
 
+mod cell;
 mod contact;
 mod sim;
 mod tensile;
@@ -119,6 +120,7 @@ mod timestep;
 #[cfg(test)]
 mod tests;
 
+pub use cell::{CellControl, DEFAULT_CELL_GAIN};
 pub use sim::{
     Boundary, BrokenBond, ContactParams, CoolingSchedule, Damping, Energies, Equilibrium,
     ExplicitParams, ExplicitSim, Failure, Motion, RunReport, TimeStep,

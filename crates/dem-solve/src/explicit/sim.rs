@@ -6,11 +6,13 @@ use dem_beam::{BLOCK, BeamBond, BlockLoads, BondArrays, ElementPose, FailureCrit
 use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
 
+use super::cell::{CellControl, CellState, double_dot, outer};
 use super::contact::CellGrid;
 use super::timestep::{self, CriticalStep};
 use super::{DEFAULT_LOCAL_DAMPING, DEFAULT_PACKING_FRACTION, DEFAULT_TIME_STEP_SAFETY};
 use crate::SolveError;
 use crate::model::BondedModel;
+use crate::periodic::PeriodicModel;
 
 /// Elements per parallel work unit (fixed: the partial sums do not depend on threads).
 const ELEMENT_CHUNK: usize = 512;
@@ -405,6 +407,9 @@ struct ContactPair {
     ends: [u32; 2],
     stiffness: f64,
     rest: f64,
+    /// In a periodic cell, the reference offset k∘L₀ of the image of `ends[1]` in contact
+    /// (world offset F·(k∘L₀)); zero in a box.
+    image: DVec3,
 }
 
 /// Which stages the next force evaluation needs.
@@ -412,6 +417,16 @@ struct ContactPair {
 struct Stages {
     measure: bool,
     kick: bool,
+}
+
+/// What [`ExplicitSim::assemble`] builds a simulation from: a box model's arrays, or a
+/// periodic one's with its cell and image shifts.
+struct Parts<'a> {
+    positions: &'a [DVec3],
+    radii: &'a [f64],
+    ends: &'a [[u32; 2]],
+    beams: &'a [BeamBond],
+    cell: Option<(dem_domain::PeriodicCell, &'a [dem_domain::ImageShift])>,
 }
 
 /// An explicit simulation of a bonded sample.
@@ -446,6 +461,10 @@ pub struct ExplicitSim {
     set_of: Vec<u32>,
     anchor: Vec<DVec3>,
     partials: Vec<Partial>,
+    /// The periodic cell, if the sample is one.
+    cell: Option<Box<CellState>>,
+    /// Per bond, the current world offset F·(s_b∘L₀) of its second end; empty in a box.
+    images: Vec<DVec3>,
     // Bonds.
     ends: Vec<[u32; 2]>,
     beams: Vec<BeamBond>,
@@ -464,6 +483,10 @@ pub struct ExplicitSim {
     ratios: Vec<f64>,
     /// Per bond chunk: the thermal sum Σ N κ and the largest failure ratio of its live bonds.
     bond_partials: Vec<[f64; 2]>,
+    /// Per bond chunk, Σ F₁ ⊗ d of its live bonds: filled in a periodic cell only.
+    bond_virial: Vec<DMat3>,
+    /// Per contact chunk, the same for the contacts.
+    contact_virial: Vec<DMat3>,
     kappa: Vec<f64>,
     inc_start: Vec<u32>,
     incidence: Vec<u32>,
@@ -508,7 +531,51 @@ impl ExplicitSim {
         density: &[f64],
         params: ExplicitParams,
     ) -> Result<Self, SolveError> {
-        let n = model.len();
+        Self::assemble(
+            Parts {
+                positions: &model.positions,
+                radii: &model.radii,
+                ends: &model.ends,
+                beams: &model.beams,
+                cell: None,
+            },
+            density,
+            params,
+        )
+    }
+
+    /// A simulation of the periodic cell `model` at rest in its reference state at ΔT = 0
+    /// (macro strain zero), with per-element densities `density` (kg/m³). The cell is free
+    /// ([`CellControl::FreeStress`] with the default gain) until
+    /// [`ExplicitSim::set_cell_control`] says otherwise; see the `cell` module doc of
+    /// [`crate::explicit`] for the kinematics and the servo.
+    ///
+    /// # Errors
+    /// As [`ExplicitSim::new`].
+    pub fn periodic(
+        model: &PeriodicModel,
+        density: &[f64],
+        params: ExplicitParams,
+    ) -> Result<Self, SolveError> {
+        Self::assemble(
+            Parts {
+                positions: &model.positions,
+                radii: &model.radii,
+                ends: &model.ends,
+                beams: &model.beams,
+                cell: Some((model.cell, &model.shifts)),
+            },
+            density,
+            params,
+        )
+    }
+
+    fn assemble(
+        model: Parts<'_>,
+        density: &[f64],
+        params: ExplicitParams,
+    ) -> Result<Self, SolveError> {
+        let n = model.positions.len();
         if density.len() != n {
             return Err(SolveError::InvalidSetup(format!(
                 "{} densities for {n} elements",
@@ -552,9 +619,14 @@ impl ExplicitSim {
             .map(|&p| ElementPose::at(p))
             .collect();
         let nb = model.ends.len();
+        let images: Vec<DVec3> = match model.cell {
+            Some((cell, shifts)) => shifts.iter().map(|&s| cell.offset(s)).collect(),
+            None => vec![],
+        };
+        let pair = |b: usize| pair_poses(&poses, &images, model.ends, b);
         // CSR incidence, bond order within each element.
         let mut inc_start = vec![0u32; n + 1];
-        for &[i, j] in &model.ends {
+        for &[i, j] in model.ends {
             inc_start[i as usize + 1] += 1;
             inc_start[j as usize + 1] += 1;
         }
@@ -588,11 +660,12 @@ impl ExplicitSim {
             })
             .collect();
         let bond_rows = timestep::gershgorin_rows(
-            &poses,
+            n,
+            pair,
             &mass,
             &inertia,
-            &model.ends,
-            &model.beams,
+            model.ends,
+            model.beams,
             None,
             0.0,
         );
@@ -630,6 +703,41 @@ impl ExplicitSim {
                 .map(|b| 0.5 * b.axial_stiffness * b.reference_length().powi(2))
                 .sum::<f64>()
                 .max(f64::MIN_POSITIVE);
+        let mut arrays = BondArrays::new(model.beams, model.ends);
+        let cell = model.cell.map(|(cell, _)| {
+            let crossing: Vec<(u32, DVec3)> = images
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| **o != DVec3::ZERO)
+                .map(|(b, &o)| (b as u32, o))
+                .collect();
+            arrays.set_image_offsets(crossing.iter().map(|&(b, o)| (b as usize, o)));
+            // The affine network's modulus and expansion (the `cell` module doc).
+            let (mut modulus, mut weighted, mut weights) = (0.0, 0.0, 0.0);
+            for (b, beam) in model.beams.iter().enumerate() {
+                let [i, j] = model.ends[b];
+                let d = model.positions[j as usize] + images[b] - model.positions[i as usize];
+                let w = beam.axial_stiffness * d.length_squared();
+                let [l1, l2] = beam.segment_lengths;
+                let [a1, a2] = beam.thermal_expansion;
+                modulus += w / 5.0;
+                weighted += w * (l1 * a1 + l2 * a2) / (l1 + l2);
+                weights += w;
+            }
+            Box::new(CellState {
+                cell,
+                map: DMat3::IDENTITY,
+                crossing,
+                control: CellControl::default(),
+                stress: DMat3::ZERO,
+                modulus: (modulus / cell.volume()).max(f64::MIN_POSITIVE),
+                expansion: if weights > 0.0 {
+                    weighted / weights
+                } else {
+                    0.0
+                },
+            })
+        });
         let mut sim = Self {
             params,
             dt,
@@ -637,8 +745,8 @@ impl ExplicitSim {
             bond_rows,
             time_step_reductions: 0,
             rebase_pending: false,
-            radii: model.radii.clone(),
-            reference: model.positions.clone(),
+            radii: model.radii.to_vec(),
+            reference: model.positions.to_vec(),
             inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
             inv_inertia: inertia.iter().map(|m| 1.0 / m).collect(),
             mass,
@@ -654,9 +762,11 @@ impl ExplicitSim {
             set_of: vec![u32::MAX; n],
             anchor: vec![DVec3::ZERO; n],
             partials: vec![Partial::default(); n.div_ceil(ELEMENT_CHUNK)],
-            ends: model.ends.clone(),
-            beams: model.beams.clone(),
-            arrays: BondArrays::new(&model.beams, &model.ends),
+            cell,
+            images,
+            ends: model.ends.to_vec(),
+            beams: model.beams.to_vec(),
+            arrays,
             alive: vec![true; nb],
             slots: vec![BondSlot::default(); nb],
             slots_current: false,
@@ -664,6 +774,8 @@ impl ExplicitSim {
             bond_internal: vec![0.0; n],
             ratios: vec![0.0; nb],
             bond_partials: vec![[0.0; 2]; nb.div_ceil(BOND_CHUNK)],
+            bond_virial: vec![DMat3::ZERO; nb.div_ceil(BOND_CHUNK)],
+            contact_virial: Vec::new(),
             kappa: model
                 .beams
                 .iter()
@@ -716,6 +828,47 @@ impl ExplicitSim {
 
     // ----------------------------------------------------------------------------------
     // Accessors.
+
+    /// The macro strain E = F − I of a periodic cell (`None` for a box).
+    pub fn cell_strain(&self) -> Option<DMat3> {
+        self.cell.as_ref().map(|c| c.strain())
+    }
+
+    /// The macro (virial) stress of a periodic cell, symmetrised, Pa, tension positive, at
+    /// the current state (`None` for a box).
+    pub fn macro_stress(&mut self) -> Option<DMat3> {
+        self.ensure_forces();
+        self.cell
+            .as_ref()
+            .map(|c| (c.stress + c.stress.transpose()) * 0.5)
+    }
+
+    /// The cell's feed-forward expansion coefficient ᾱ, 1/K (`cell` module doc), and the
+    /// servo modulus M, Pa (`None` for a box).
+    pub fn cell_servo(&self) -> Option<(f64, f64)> {
+        self.cell.as_ref().map(|c| (c.expansion, c.modulus))
+    }
+
+    /// Sets how a periodic cell deforms from now on.
+    ///
+    /// # Errors
+    /// [`SolveError::InvalidSetup`] for a box, or a gain outside (0, 1].
+    pub fn set_cell_control(&mut self, control: CellControl) -> Result<(), SolveError> {
+        let Some(cell) = self.cell.as_mut() else {
+            return Err(SolveError::InvalidSetup(
+                "a cell control needs a periodic sample (ExplicitSim::periodic)".into(),
+            ));
+        };
+        if let CellControl::FreeStress { gain } = control
+            && !(gain > 0.0 && gain <= 1.0)
+        {
+            return Err(SolveError::InvalidSetup(format!(
+                "cell servo gain {gain} must be in (0, 1]"
+            )));
+        }
+        cell.control = control;
+        Ok(())
+    }
 
     /// The time step, s.
     pub fn time_step(&self) -> f64 {
@@ -1137,14 +1290,17 @@ impl ExplicitSim {
             // accumulate exactly (about a fixed axis), like the prescribed positions.
             s.half_rate = std::array::from_fn(|d| (s.now[0][d] - s.prev_u[d]) / dt);
         }
-        self.kick_drift();
+        let old_delta_t = self.delta_t;
+        let new_delta_t = match self.schedule {
+            Some((s, t0)) => s.delta_t(t_new - t0),
+            None => old_delta_t,
+        };
+        let step_map = self.deform_cell(new_delta_t - old_delta_t);
+        self.kick_drift(step_map);
         self.time = t_new;
         self.step += 1;
         let measure = self.step.is_multiple_of(self.params.check_interval);
-        let old_delta_t = self.delta_t;
-        if let Some((s, t0)) = self.schedule {
-            self.delta_t = s.delta_t(self.time - t0);
-        }
+        self.delta_t = new_delta_t;
         self.compute_forces(
             Stages {
                 measure,
@@ -1201,18 +1357,16 @@ impl ExplicitSim {
             self.scratch.resize(chunks, 0.0);
         }
         let (poses, beams, ends, alive) = (&self.poses, &self.beams, &self.ends, &self.alive);
+        let images = &self.images;
         let dt = self.delta_t;
-        beams
-            .par_chunks(BOND_CHUNK)
-            .zip(ends.par_chunks(BOND_CHUNK))
-            .zip(alive.par_chunks(BOND_CHUNK))
-            .zip(self.scratch[..chunks].par_iter_mut())
-            .for_each(|(((beams, ends), alive), out)| {
+        self.scratch[..chunks]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, out)| {
                 let mut s = 0.0;
-                for k in 0..beams.len() {
-                    if alive[k] {
-                        let [i, j] = ends[k];
-                        s += beams[k].energy([poses[i as usize], poses[j as usize]], dt);
+                for b in c * BOND_CHUNK..((c + 1) * BOND_CHUNK).min(beams.len()) {
+                    if alive[b] {
+                        s += beams[b].energy(pair_poses(poses, images, ends, b), dt);
                     }
                 }
                 *out = s;
@@ -1226,6 +1380,7 @@ impl ExplicitSim {
             self.scratch.resize(chunks, 0.0);
         }
         let poses = &self.poses;
+        let map = self.cell.as_ref().map(|c| c.map);
         self.contacts
             .par_chunks(BOND_CHUNK)
             .zip(self.scratch[..chunks].par_iter_mut())
@@ -1233,9 +1388,7 @@ impl ExplicitSim {
                 *out = cs
                     .iter()
                     .map(|c| {
-                        let d = poses[c.ends[1] as usize]
-                            .position
-                            .distance(poses[c.ends[0] as usize].position);
+                        let d = contact_chord(poses, map, c).length();
                         let o = (c.rest - d).max(0.0);
                         0.5 * c.stiffness * o * o
                     })
@@ -1349,7 +1502,7 @@ impl ExplicitSim {
         let mut t = [f64::INFINITY; 3];
         for _ in 0..steps {
             let s = Instant::now();
-            self.kick_drift();
+            self.kick_drift(None);
             t[0] = t[0].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
             self.bond_pass(None, false, false);
@@ -1368,7 +1521,34 @@ impl ExplicitSim {
     // ----------------------------------------------------------------------------------
     // Stages.
 
-    fn kick_drift(&mut self) {
+    /// Moves a periodic cell by the servo's increment for a step that changes ΔT by
+    /// `d_delta_t` (the `cell` module doc): updates F and the bonds' image offsets, counts the
+    /// work of the change of shape, and returns the map F′F⁻¹ that carries the positions
+    /// along (`None` when nothing moves).
+    fn deform_cell(&mut self, d_delta_t: f64) -> Option<DMat3> {
+        let cell = self.cell.as_mut()?;
+        let increment = cell.increment(d_delta_t);
+        if increment == DMat3::ZERO {
+            return None;
+        }
+        let map = cell.map + increment;
+        let step_map = map * cell.map.inverse();
+        self.energy.external_work +=
+            cell.volume() * double_dot(&cell.stress, &(step_map - DMat3::IDENTITY));
+        cell.map = map;
+        for &(b, reference) in &cell.crossing {
+            self.images[b as usize] = map * reference;
+        }
+        let images = &self.images;
+        self.arrays.set_image_offsets(
+            cell.crossing
+                .iter()
+                .map(|&(b, _)| (b as usize, images[b as usize])),
+        );
+        Some(step_map)
+    }
+
+    fn kick_drift(&mut self, step_map: Option<DMat3>) {
         let dt = self.dt;
         let h = 0.5 * dt;
         let sets = &self.sets;
@@ -1393,6 +1573,9 @@ impl ExplicitSim {
                     let mut v = vel[k] + force[e] * (h * inv_m[e]);
                     let mut w = spin[k] + torque[e] * (h * inv_i[e]);
                     let mut x = poses[k].position + v * dt;
+                    if let Some(g) = step_map {
+                        x = g * x;
+                    }
                     if m != 0 {
                         let s = &sets[set_of[e] as usize];
                         for d in 0..3 {
@@ -1439,6 +1622,18 @@ impl ExplicitSim {
             }
             self.contact_pass();
         }
+        if let Some(cell) = self.cell.as_mut() {
+            let mut sum = DMat3::ZERO;
+            for v in &self.bond_virial {
+                sum += *v;
+            }
+            if self.contacts_on {
+                for v in &self.contact_virial {
+                    sum += *v;
+                }
+            }
+            cell.stress = sum * (1.0 / cell.volume());
+        }
         self.gather(stages)
     }
 
@@ -1467,15 +1662,18 @@ impl ExplicitSim {
         let poses = &self.poses;
         let (arrays, alive, kappa) = (&self.arrays, &self.alive, &self.kappa);
         let dt = self.delta_t;
+        let periodic = self.cell.is_some();
         self.slots
             .par_chunks_mut(BOND_CHUNK)
             .zip(self.ratios.par_chunks_mut(BOND_CHUNK))
             .zip(self.bond_partials.par_iter_mut())
+            .zip(self.bond_virial.par_iter_mut())
             .enumerate()
-            .for_each(|(c, ((slots, ratios), partial))| {
+            .for_each(|(c, (((slots, ratios), partial), virial))| {
                 let mut out = BlockLoads::default();
                 let mut block_ratios = [0.0; BLOCK];
                 let (mut th, mut worst) = (0.0, 0.0f64);
+                let mut sum = DMat3::ZERO;
                 for (k, (slots, ratios)) in slots
                     .chunks_mut(BLOCK)
                     .zip(ratios.chunks_mut(BLOCK))
@@ -1503,9 +1701,13 @@ impl ExplicitSim {
                         if thermal {
                             th += out.axial_force[l] * kappa[b];
                         }
+                        if periodic {
+                            sum += outer(-out.force2(l), out.chord(l));
+                        }
                     }
                 }
                 *partial = [th, worst];
+                *virial = sum;
             });
     }
 
@@ -1526,8 +1728,15 @@ impl ExplicitSim {
         }
         let mut out = BlockLoads::default();
         let mut block_ratios = [0.0; BLOCK];
-        for (c, partial) in self.bond_partials.iter_mut().enumerate() {
+        let periodic = self.cell.is_some();
+        for (c, (partial, virial)) in self
+            .bond_partials
+            .iter_mut()
+            .zip(self.bond_virial.iter_mut())
+            .enumerate()
+        {
             let (mut th, mut worst) = (0.0, 0.0f64);
+            let mut sum = DMat3::ZERO;
             let first = c * (BOND_CHUNK / BLOCK);
             let last = (first + BOND_CHUNK / BLOCK).min(arrays.blocks());
             for block in first..last {
@@ -1546,6 +1755,9 @@ impl ExplicitSim {
                         if thermal {
                             th += out.axial_force[l] * kappa[b];
                         }
+                        if periodic {
+                            sum += outer(-out.force2(l), out.chord(l));
+                        }
                         (out.force2(l), [out.torque1(l), out.torque2(l)])
                     } else {
                         (DVec3::ZERO, [DVec3::ZERO; 2])
@@ -1563,6 +1775,7 @@ impl ExplicitSim {
                 }
             }
             *partial = [th, worst];
+            *virial = sum;
         }
     }
 
@@ -1599,9 +1812,8 @@ impl ExplicitSim {
 
     fn remove_bond(&mut self, b: u32, ratio: f64) {
         let bu = b as usize;
-        let [i, j] = self.ends[bu];
         let energy = self.beams[bu].energy(
-            [self.poses[i as usize], self.poses[j as usize]],
+            pair_poses(&self.poses, &self.images, &self.ends, bu),
             self.delta_t,
         );
         self.alive[bu] = false;
@@ -1640,7 +1852,8 @@ impl ExplicitSim {
                 &self.mean_kn,
             );
             let scale = self.params.contact.stiffness_scale;
-            self.grid.pairs_within(&positions, radii, margin, |i, j| {
+            let map = self.cell.as_ref().map(|c| c.map);
+            let mut list = |i: u32, j: u32, image: DVec3| {
                 let row = &inc[start[i as usize] as usize..start[i as usize + 1] as usize];
                 let mut broken_k = None;
                 for &code in row {
@@ -1657,17 +1870,27 @@ impl ExplicitSim {
                 // A contact is born unloaded: its rest distance is R_i + R_j, or the distance
                 // at its first listing if that is smaller (pairs overlapping in the packing,
                 // or brought closer by thermal shrinkage); it keeps it while listed.
+                let chord = positions[j as usize] - positions[i as usize]
+                    + map.map_or(DVec3::ZERO, |f| f * image);
                 let rest = match old.binary_search_by_key(&[i, j], |c| c.ends) {
                     Ok(k) => old[k].rest,
-                    Err(_) => (radii[i as usize] + radii[j as usize])
-                        .min(positions[i as usize].distance(positions[j as usize])),
+                    Err(_) => (radii[i as usize] + radii[j as usize]).min(chord.length()),
                 };
                 pairs.push(ContactPair {
                     ends: [i, j],
                     stiffness: k * scale,
                     rest,
+                    image,
                 });
-            });
+            };
+            match self.cell.as_ref() {
+                Some(c) => self
+                    .grid
+                    .periodic_pairs_within(&positions, radii, margin, &c.cell, c.map, &mut list),
+                None => self
+                    .grid
+                    .pairs_within(&positions, radii, margin, |i, j| list(i, j, DVec3::ZERO)),
+            }
         }
         pairs.sort_unstable_by_key(|c| c.ends);
         self.contacts = pairs;
@@ -1738,14 +1961,19 @@ impl ExplicitSim {
     fn contact_pass(&mut self) {
         let poses = &self.poses;
         let contacts = &self.contacts;
+        let map = self.cell.as_ref().map(|c| c.map);
+        self.contact_virial
+            .resize(contacts.len().div_ceil(BOND_CHUNK), DMat3::ZERO);
         self.contact_force
             .par_chunks_mut(BOND_CHUNK)
+            .zip(self.contact_virial.par_iter_mut())
             .enumerate()
-            .for_each(|(c, out)| {
+            .for_each(|(c, (out, virial))| {
                 let base = c * BOND_CHUNK;
+                let mut sum = DMat3::ZERO;
                 for k in 0..out.len() {
                     let p = &contacts[base + k];
-                    let d = poses[p.ends[1] as usize].position - poses[p.ends[0] as usize].position;
+                    let d = contact_chord(poses, map, p);
                     let dist = d.length();
                     let overlap = p.rest - dist;
                     out[k] = if overlap > 0.0 && dist > 0.0 {
@@ -1753,7 +1981,11 @@ impl ExplicitSim {
                     } else {
                         DVec3::ZERO
                     };
+                    if map.is_some() {
+                        sum += outer(-out[k], d);
+                    }
                 }
+                *virial = sum;
             });
     }
 
@@ -1979,8 +2211,7 @@ impl ExplicitSim {
             let a = DMat3::from_cols(l * f.x, l * f.y, l * f.z);
             (a + a.transpose()) * 0.5
         };
-        let mut add = |i: usize, j: usize, f_on_j: DVec3| {
-            let d = self.poses[j].position - self.poses[i].position;
+        let mut add = |i: usize, j: usize, d: DVec3, f_on_j: DVec3| {
             let (ri, rj) = (self.radii[i], self.radii[j]);
             let li = d * (ri / (ri + rj));
             let lj = -d * (rj / (ri + rj));
@@ -1989,14 +2220,22 @@ impl ExplicitSim {
         };
         for (b, &[i, j]) in self.ends.iter().enumerate() {
             if self.alive[b] {
-                add(i as usize, j as usize, self.slots[b].f2);
+                let [p1, p2] = pair_poses(&self.poses, &self.images, &self.ends, b);
+                add(
+                    i as usize,
+                    j as usize,
+                    p2.position - p1.position,
+                    self.slots[b].f2,
+                );
             }
         }
         if self.contacts_on {
+            let map = self.cell.as_ref().map(|c| c.map);
             for (c, p) in self.contacts.iter().enumerate() {
                 add(
                     p.ends[0] as usize,
                     p.ends[1] as usize,
+                    contact_chord(&self.poses, map, p),
                     self.contact_force[c],
                 );
             }
@@ -2007,6 +2246,33 @@ impl ExplicitSim {
             *s *= 1.0 / v;
         }
         sigma
+    }
+}
+
+/// Bond b's two poses, its second end at the image the bond joins (`images` empty in a box).
+#[inline]
+fn pair_poses(
+    poses: &[ElementPose],
+    images: &[DVec3],
+    ends: &[[u32; 2]],
+    b: usize,
+) -> [ElementPose; 2] {
+    let [i, j] = ends[b];
+    let mut far = poses[j as usize];
+    if let Some(o) = images.get(b) {
+        far.position += *o;
+    }
+    [poses[i as usize], far]
+}
+
+/// A contact's chord from its first element to (the image of) its second; `map` is the
+/// periodic cell's F, `None` in a box.
+#[inline]
+fn contact_chord(poses: &[ElementPose], map: Option<DMat3>, c: &ContactPair) -> DVec3 {
+    let d = poses[c.ends[1] as usize].position - poses[c.ends[0] as usize].position;
+    match map {
+        Some(f) => d + f * c.image,
+        None => d,
     }
 }
 

@@ -32,7 +32,17 @@ pub fn critical_time_step(
     alive: Option<&[bool]>,
     delta_t: f64,
 ) -> Option<CriticalStep> {
-    let rows = gershgorin_rows(poses, mass, inertia, ends, beams, alive, delta_t);
+    let pair = |b: usize| ends[b].map(|e| poses[e as usize]);
+    let rows = gershgorin_rows(
+        poses.len(),
+        pair,
+        mass,
+        inertia,
+        ends,
+        beams,
+        alive,
+        delta_t,
+    );
     let any = (0..ends.len()).any(|b| alive.is_none_or(|a| a[b]));
     if !any {
         return None;
@@ -40,9 +50,13 @@ pub fn critical_time_step(
     Some(bound_from_rows(&rows))
 }
 
-/// The per-element Gershgorin row sums (3 translational, 3 rotational DOFs) of the bonds.
+/// The per-element Gershgorin row sums (3 translational, 3 rotational DOFs) of the bonds
+/// over `n` elements, bond b's stiffness taken at the poses `pair(b)` (its second end at
+/// the image the bond joins, in a periodic cell).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn gershgorin_rows(
-    poses: &[ElementPose],
+    n: usize,
+    pair: impl Fn(usize) -> [ElementPose; 2] + Sync,
     mass: &[f64],
     inertia: &[f64],
     ends: &[[u32; 2]],
@@ -50,7 +64,6 @@ pub(crate) fn gershgorin_rows(
     alive: Option<&[bool]>,
     delta_t: f64,
 ) -> Vec<[f64; 6]> {
-    let n = poses.len();
     let rows: Vec<[f64; 12]> = ends
         .par_iter()
         .zip(beams)
@@ -60,7 +73,7 @@ pub(crate) fn gershgorin_rows(
                 return [0.0; 12];
             }
             let (i, j) = (i as usize, j as usize);
-            let k = beam.stiffness([poses[i], poses[j]], delta_t);
+            let k = beam.stiffness(pair(b), delta_t);
             let m = |d: usize| -> f64 {
                 let (e, local) = if d < 6 { (i, d) } else { (j, d - 6) };
                 if local < 3 { mass[e] } else { inertia[e] }

@@ -1,0 +1,112 @@
+//! The deformable periodic cell of an explicit simulation.
+//!
+//! # Kinematics
+//!
+//! The cell of reference edges L₀ (dem-domain's [`PeriodicCell`]) is mapped to the world by
+//! F = I + E, E the macro strain (symmetric: no macroscopic rotation). Element positions are
+//! world positions; bond b joins element i to the image of element j shifted by s_b cells,
+//! whose world offset is F·(s_b∘L₀), so its chord is x_j + F·(s_b∘L₀) − x_i. When the cell
+//! changes from F to F′ in a step, every position is carried along affinely,
+//! x ← F′F⁻¹ x (the reference-frame coordinates are kept), as Yade's periodic cell does:
+//! the velocities stay fluctuation velocities and the change of shape adds no kinetic energy.
+//!
+//! # Macro stress and the free cell
+//!
+//! The volume-averaged (virial) stress is σ = (1/V) Σ F₁,b ⊗ d_b over bonds and contacts
+//! (F₁ the force on the first element, d the chord; tension positive), V = det F · V₀, as in
+//! [`crate::periodic`]. The change of shape does work V σ : (F′F⁻¹ − I) on the sample (the
+//! first-order change of the bond energies), counted as external work.
+//!
+//! A free cell ([`CellControl::FreeStress`]) holds σ near zero by a servo on E, applied at
+//! every step before the drift:
+//!
+//! ```text
+//! ΔE = ᾱ ΔT_step I − (gain / M) σ
+//! ```
+//!
+//! The first term feeds the expected thermal strain forward: ᾱ is the affine network's
+//! expansion coefficient, Σ w_b α_b / Σ w_b with w_b = k_n,b |d_b|² and α_b the bond's
+//! length-weighted CTE (exact for one phase, where the cell then follows the temperature with
+//! no stress at all). The second removes what the feed-forward misses: M = (1/V₀) Σ k_n,b
+//! |d_b|²/5 is the affine axial-network modulus (C₁₁ of a network of springs with isotropic
+//! directions), an upper bound of the stiffness the cell meets, so a gain ≤ 1 never
+//! over-corrects the immediate (affine) response; the relaxation that follows only softens
+//! it. The lag this leaves is measured by [`super::ExplicitSim::macro_stress`].
+
+use dem_domain::PeriodicCell;
+use glam::{DMat3, DVec3};
+
+/// How the periodic cell of an explicit simulation deforms.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CellControl {
+    /// The cell keeps its shape (the macro strain is held; the stress is whatever follows).
+    Held,
+    /// Zero macro stress: the servo of the module doc with this gain per step (0 < gain ≤ 1).
+    FreeStress {
+        /// Fraction of the affine correction applied per step.
+        gain: f64,
+    },
+}
+
+/// The default servo gain: measured on a 3000-element two-phase cell cooled over 4000 steps
+/// (see the module tests), the largest that stays free of ringing with the quasi-static
+/// damping of a cooling run.
+pub const DEFAULT_CELL_GAIN: f64 = 0.05;
+
+impl Default for CellControl {
+    fn default() -> Self {
+        CellControl::FreeStress {
+            gain: DEFAULT_CELL_GAIN,
+        }
+    }
+}
+
+/// The cell's state inside an [`super::ExplicitSim`].
+#[derive(Clone, Debug)]
+pub(crate) struct CellState {
+    pub(crate) cell: PeriodicCell,
+    /// F = I + E.
+    pub(crate) map: DMat3,
+    /// Bonds that cross a face, with their reference offset s_b∘L₀.
+    pub(crate) crossing: Vec<(u32, DVec3)>,
+    pub(crate) control: CellControl,
+    /// σ of the last force evaluation, Pa (not symmetrised).
+    pub(crate) stress: DMat3,
+    /// M of the module doc, Pa.
+    pub(crate) modulus: f64,
+    /// ᾱ of the module doc, 1/K.
+    pub(crate) expansion: f64,
+}
+
+impl CellState {
+    /// The current volume det F · V₀, m³.
+    pub(crate) fn volume(&self) -> f64 {
+        self.map.determinant() * self.cell.volume()
+    }
+
+    /// The macro strain E = F − I.
+    pub(crate) fn strain(&self) -> DMat3 {
+        self.map - DMat3::IDENTITY
+    }
+
+    /// The servo's strain increment for a step that changes ΔT by `d_delta_t` (module doc).
+    pub(crate) fn increment(&self, d_delta_t: f64) -> DMat3 {
+        let mut de = DMat3::from_diagonal(DVec3::splat(self.expansion * d_delta_t));
+        if let CellControl::FreeStress { gain } = self.control {
+            let sym = (self.stress + self.stress.transpose()) * 0.5;
+            de -= sym * (gain / self.modulus);
+        }
+        de
+    }
+}
+
+/// A·B summed over both indices.
+pub(crate) fn double_dot(a: &DMat3, b: &DMat3) -> f64 {
+    a.x_axis.dot(b.x_axis) + a.y_axis.dot(b.y_axis) + a.z_axis.dot(b.z_axis)
+}
+
+/// f ⊗ d as a matrix (row index from f, column from d).
+#[inline(always)]
+pub(crate) fn outer(f: DVec3, d: DVec3) -> DMat3 {
+    DMat3::from_cols(f * d.x, f * d.y, f * d.z)
+}

@@ -1,0 +1,299 @@
+//! The explicit solver on free periodic cells, against independent references: the exact
+//! free expansion of one phase, the static solver's free thermal strain of a composite
+//! cell, energy conservation, and the energy balance with the cell's work.
+
+use dem_beam::BeamMaterial;
+use dem_domain::{
+    BondingParams, ContainerShape, InclusionParams, PackingParams, Sample, bond_to_coordination,
+    pack, place_inclusions,
+};
+use dem_solve::{
+    CellControl, CoolingSchedule, Damping, Equilibrium, ExplicitParams, ExplicitSim, Failure,
+    InterfaceRule, LinearSolver, PeriodicModel, PeriodicTest, TimeStep,
+};
+use glam::{DMat3, DVec3};
+
+const ALPHA_GLASS: f64 = 11.6e-6;
+const ALPHA_ALUMINA: f64 = 7.6e-6;
+
+fn glass() -> BeamMaterial {
+    BeamMaterial {
+        thermal_expansion: ALPHA_GLASS,
+        strength: 2e9,
+        ..BeamMaterial::elastic(600e9, 0.45)
+    }
+}
+
+fn alumina() -> BeamMaterial {
+    BeamMaterial {
+        thermal_expansion: ALPHA_ALUMINA,
+        strength: 2e10,
+        ..BeamMaterial::elastic(3500e9, 0.42)
+    }
+}
+
+fn cell_sample(n: usize, seed: u64, inclusions: bool) -> Sample {
+    let mut s = pack(&PackingParams {
+        n_elements: n,
+        container: ContainerShape::periodic_cube(),
+        mean_radius_m: 5e-5,
+        seed,
+        ..Default::default()
+    })
+    .unwrap();
+    if inclusions {
+        let edge = s.periodic_cell().unwrap().lengths().x;
+        place_inclusions(
+            &mut s,
+            &InclusionParams {
+                diameter_m: 0.4 * edge,
+                volume_fraction: 0.15,
+                tolerance: 0.05,
+                seed: 2,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+    }
+    bond_to_coordination(
+        &mut s,
+        &BondingParams {
+            target_cn: 6.5,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    s
+}
+
+/// A quasi-static explicit run of `model`: the damping and time step of a cooling run.
+fn quasi_static(model: &PeriodicModel, failure: Failure) -> ExplicitSim {
+    let params = ExplicitParams {
+        time_step: TimeStep::Auto { safety: 0.5 },
+        failure,
+        ..Default::default()
+    };
+    let mut sim = ExplicitSim::periodic(model, &vec![2500.0; model.len()], params).unwrap();
+    let omega = sim.critical_step().unwrap().omega_max;
+    sim.set_damping(Damping::Combined {
+        alpha: 0.7,
+        coefficient: 2e-3 * omega,
+    });
+    sim
+}
+
+fn cool(sim: &mut ExplicitSim, delta_t: f64, ramp_steps: u64) {
+    let dt = sim.time_step();
+    sim.set_temperature(CoolingSchedule {
+        start: 450.0,
+        end: 450.0 + delta_t,
+        rate: delta_t.abs() / (ramp_steps as f64 * dt),
+        reference: 450.0,
+    })
+    .unwrap();
+    sim.run_schedule(&Equilibrium {
+        kinetic_ratio: 1e-10,
+        force_ratio: 1e-5,
+        max_steps: 40 * ramp_steps,
+    })
+    .unwrap();
+}
+
+fn max_abs(m: &DMat3) -> f64 {
+    m.to_cols_array().iter().fold(0.0f64, |a, v| a.max(v.abs()))
+}
+
+#[test]
+fn one_phase_free_cell_follows_alpha_delta_t_without_stress() {
+    let s = cell_sample(600, 3, false);
+    let model = PeriodicModel::from_sample(&s, &[glass()], InterfaceRule::Series).unwrap();
+    let mut sim = quasi_static(
+        &model,
+        Failure::Brittle {
+            criterion: dem_beam::FailureCriterion::default(),
+            max_per_step: None,
+        },
+    );
+    let (expansion, _) = sim.cell_servo().unwrap();
+    assert!((expansion - ALPHA_GLASS).abs() < 1e-12 * ALPHA_GLASS);
+    // No equilibrium test: with no stress at all the force ratio is round-off over
+    // round-off.
+    let dt = sim.time_step();
+    sim.set_temperature(CoolingSchedule {
+        start: 450.0,
+        end: 20.0,
+        rate: 430.0 / (1000.0 * dt),
+        reference: 450.0,
+    })
+    .unwrap();
+    sim.run_steps(1200).unwrap();
+    assert!(sim.temperature_done());
+    assert_eq!(sim.broken_bonds().len(), 0);
+    let strain = sim.cell_strain().unwrap();
+    let want = DMat3::from_diagonal(DVec3::splat(-430.0 * ALPHA_GLASS));
+    assert!(
+        max_abs(&(strain - want)) < 1e-9 * 430.0 * ALPHA_GLASS,
+        "cell strain {strain:?}"
+    );
+    // The scale of the stress a clamped cell would carry.
+    let scale = 600e9 * 0.45f64.powi(2) * ALPHA_GLASS * 430.0;
+    let sigma = sim.macro_stress().unwrap();
+    assert!(max_abs(&sigma) < 1e-8 * scale, "macro stress {sigma:?}");
+}
+
+#[test]
+fn composite_free_cell_relaxes_to_the_static_free_thermal_strain() {
+    let s = cell_sample(1500, 5, true);
+    let model =
+        PeriodicModel::from_sample(&s, &[glass(), alumina()], InterfaceRule::Series).unwrap();
+    let delta_t = -100.0;
+    let exact = PeriodicTest {
+        solver: LinearSolver::Cholesky,
+        ..Default::default()
+    }
+    .free_thermal_response(&model, None, delta_t)
+    .unwrap();
+    let mut sim = quasi_static(&model, Failure::Frozen);
+    cool(&mut sim, delta_t, 2000);
+    let strain = sim.cell_strain().unwrap();
+    // The mismatch part of the strain (what the network adds to the expansion of the
+    // majority phase) is what the two solvers must agree on.
+    let mut worst = 0.0f64;
+    let mut size = 0.0f64;
+    for a in 0..3 {
+        for b in 0..3 {
+            let base = if a == b { ALPHA_GLASS * delta_t } else { 0.0 };
+            let want = exact.strain[a][b] - base;
+            worst = worst.max((strain.col(b)[a] - base - want).abs());
+            size = size.max(want.abs());
+        }
+    }
+    assert!(
+        size > 0.05 * ALPHA_GLASS * delta_t.abs(),
+        "the inclusions must change the cell's expansion"
+    );
+    assert!(
+        worst < 5e-3 * size,
+        "explicit cell strain {strain:?} against static {:?}",
+        exact.strain
+    );
+    let clamped = exact
+        .clamped_stress
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let sigma = sim.macro_stress().unwrap();
+    assert!(
+        max_abs(&sigma) < 1e-3 * clamped,
+        "macro stress {sigma:?} against the clamped {clamped:e} Pa"
+    );
+    // The account balances with the work of the cell's change of shape.
+    let e = sim.energies();
+    assert!(
+        e.relative_balance_error() < 1e-2,
+        "energy balance {e:?} ({:e})",
+        e.relative_balance_error()
+    );
+}
+
+#[test]
+fn undamped_periodic_cell_conserves_energy() {
+    let s = cell_sample(400, 7, false);
+    let model = PeriodicModel::from_sample(&s, &[glass()], InterfaceRule::Series).unwrap();
+    let params = ExplicitParams {
+        damping: Damping::None,
+        ..Default::default()
+    };
+    let mut sim = ExplicitSim::periodic(&model, &vec![2500.0; model.len()], params).unwrap();
+    sim.set_cell_control(CellControl::Held).unwrap();
+    // A smooth periodic velocity field: a standing wave across the cell.
+    let edge = s.periodic_cell().unwrap().lengths().x;
+    let k = 2.0 * std::f64::consts::PI / edge;
+    for e in 0..model.len() {
+        let x = model.positions[e];
+        let v = DVec3::new((k * x.y).sin(), (k * x.z).cos(), (k * x.x).sin()) * 1e-3;
+        sim.set_velocity(e, v, DVec3::ZERO);
+    }
+    let e0 = sim.energies();
+    let total0 = e0.mechanical();
+    let mut worst = 0.0f64;
+    for _ in 0..20 {
+        sim.run_steps(1000).unwrap();
+        let e = sim.energies();
+        worst = worst.max((e.mechanical() - total0).abs() / total0);
+    }
+    assert!(worst < 1e-3, "energy drift {worst:e}");
+    // Held: the cell never moved.
+    assert_eq!(sim.cell_strain().unwrap(), DMat3::ZERO);
+}
+
+#[test]
+fn a_free_cell_cooled_explicitly_cracks_the_glass_not_the_alumina() {
+    let s = cell_sample(1500, 5, true);
+    let model =
+        PeriodicModel::from_sample(&s, &[glass(), alumina()], InterfaceRule::Series).unwrap();
+    let mut sim = quasi_static(
+        &model,
+        Failure::Brittle {
+            criterion: dem_beam::FailureCriterion::default(),
+            max_per_step: None,
+        },
+    );
+    cool(&mut sim, -430.0, 3000);
+    let broken = sim.broken_bonds().to_vec();
+    assert!(!broken.is_empty(), "the misfit must crack the glass");
+    let inside = broken
+        .iter()
+        .filter(|b| s.bond_class(b.bond as usize) == dem_domain::BondClass::Inclusion)
+        .count();
+    assert_eq!(inside, 0, "bonds broke inside the alumina");
+    // Free: the macro stress left is small against the stress a clamped cell would carry.
+    let clamped = PeriodicTest::default()
+        .free_thermal_response(&model, None, -430.0)
+        .unwrap()
+        .clamped_stress
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let sigma = sim.macro_stress().unwrap();
+    assert!(max_abs(&sigma) < 2e-3 * clamped, "macro stress {sigma:?}");
+    // The second solver: the sequentially linear cooling of the same free cell breaks
+    // (nearly) the same bonds, from the same onset.
+    let seq = PeriodicTest::default()
+        .cool_sequentially(
+            &model,
+            &dem_solve::CoolingParams {
+                delta_t: -430.0,
+                ..Default::default()
+            },
+        )
+        .unwrap()
+        .damage;
+    let common = broken
+        .iter()
+        .filter(|b| seq.broken.iter().any(|c| c.bond == b.bond as usize))
+        .count();
+    assert!(
+        4 * common >= 3 * broken.len().max(seq.broken.len()),
+        "{common} bonds in common of {} explicit and {} sequential",
+        broken.len(),
+        seq.broken.len()
+    );
+    let onset = |v: f64| v.abs();
+    assert!(
+        (onset(broken[0].delta_t) - onset(seq.broken[0].delta_t)).abs()
+            < 0.01 * onset(seq.broken[0].delta_t),
+        "onset {} K against {} K",
+        broken[0].delta_t,
+        seq.broken[0].delta_t
+    );
+    // The damaged cell is softer.
+    let test = PeriodicTest::default();
+    let intact = test.stiffness(&model).unwrap().isotropic.young_modulus;
+    let damaged = test
+        .stiffness_with_bonds(&model, Some(sim.alive()))
+        .unwrap()
+        .isotropic
+        .young_modulus;
+    assert!(damaged < intact);
+}
