@@ -29,9 +29,9 @@
 //! length-weighted CTE (exact for one phase, where the cell then follows the temperature with
 //! no stress at all). The second removes what the feed-forward misses: M = (1/V₀) Σ k_n,b
 //! |d_b|²/5 is the affine axial-network modulus (C₁₁ of a network of springs with isotropic
-//! directions), an upper bound of the stiffness the cell meets, so a gain ≤ 1 never
-//! over-corrects the immediate (affine) response; the relaxation that follows only softens
-//! it. The lag this leaves is measured by [`super::ExplicitSim::macro_stress`].
+//! directions), the scale of the stiffness the cell meets at once (the affine response); the
+//! relaxation that follows only softens it, so a gain below 1 does not over-correct. The lag
+//! this leaves is read with [`super::ExplicitSim::macro_stress`]: see [`DEFAULT_CELL_GAIN`].
 
 use dem_domain::PeriodicCell;
 use glam::{DMat3, DVec3};
@@ -41,17 +41,22 @@ use glam::{DMat3, DVec3};
 pub enum CellControl {
     /// The cell keeps its shape (the macro strain is held; the stress is whatever follows).
     Held,
-    /// Zero macro stress: the servo of the module doc with this gain per step (0 < gain ≤ 1).
+    /// Zero macro stress: the servo of the module doc with this gain per step (0 < gain ≤ 1,
+    /// [`DEFAULT_CELL_GAIN`] by default).
     FreeStress {
         /// Fraction of the affine correction applied per step.
         gain: f64,
     },
 }
 
-/// The default servo gain: measured on a 3000-element two-phase cell cooled over 4000 steps
-/// (see the module tests), the largest that stays free of ringing with the quasi-static
-/// damping of a cooling run.
-pub const DEFAULT_CELL_GAIN: f64 = 0.05;
+/// The default servo gain. The lag of the macro stress behind zero goes as 1/gain; measured
+/// by `cargo run --release -p dem-solve --example cell_servo` (3000-element cell, 30 %
+/// alumina in glass, cooled by 430 K over 4000 steps with the damping of a cooling run; the
+/// largest |σ| during the ramp over the clamped cell's 675 MPa): 3.9e-3 at gain 0.005,
+/// 4.1e-4 at 0.05, 4.3e-5 at 0.5, 2.2e-5 at 1, every gain stable. M counts only the axial
+/// springs, so contacts and beam bending can make the cell stiffer than M says: 0.5 keeps a
+/// factor 2 from over-correcting.
+pub const DEFAULT_CELL_GAIN: f64 = 0.5;
 
 impl Default for CellControl {
     fn default() -> Self {

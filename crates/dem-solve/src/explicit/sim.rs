@@ -659,16 +659,8 @@ impl ExplicitSim {
                 }
             })
             .collect();
-        let bond_rows = timestep::gershgorin_rows(
-            n,
-            pair,
-            &mass,
-            &inertia,
-            model.ends,
-            model.beams,
-            None,
-            0.0,
-        );
+        let bond_rows =
+            timestep::gershgorin_rows(n, pair, &mass, &inertia, model.ends, model.beams, None, 0.0);
         let critical = (!model.ends.is_empty()).then(|| timestep::bound_from_rows(&bond_rows));
         let dt = match params.time_step {
             TimeStep::Fixed(dt) => {
