@@ -422,19 +422,28 @@ fn the_periodic_protocol_calibrates_and_validates_in_quick_mode() {
             "no damage or no softening: {row}"
         );
     }
-    let text = std::fs::read_to_string(format!("{configs}/fig7_periodic.toml")).unwrap();
-    let bad = d.file(
-        "explicit.toml",
-        &text.replacen(
-            "window = 0.01\n",
-            "window = 0.01\nsolver = \"explicit\"\n",
-            1,
-        ),
+    // The explicit solver cools a free periodic cell too: it cracks and softens it.
+    let explicit = d.join("explicit");
+    dem_ok!(
+        "run",
+        &format!("{configs}/cooling_periodic.toml"),
+        "--quick",
+        "--law",
+        path(&law),
+        "--out",
+        path(&explicit)
     );
-    let err = dem_err!("run", path(&bad), "--out", path(&d.join("bad0")));
+    let csv = std::fs::read_to_string(explicit.join("fig7.csv")).unwrap();
+    let row: Vec<f64> = csv
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
     assert!(
-        err.contains("cooling.solver") && err.contains("periodic"),
-        "{err}"
+        row[8] > 0.0 && row[6] < row[4],
+        "no damage or no softening: {csv}"
     );
 
     // A periodic cell has no faces to pull, and a box is not a periodic cell.

@@ -155,6 +155,19 @@ fn default_density() -> f64 {
     2500.0
 }
 
+/// The explicit solver's settings for a quasi-static cooling with brittle failure: the
+/// quasi-static time step safety 0.5 (the solver's module doc).
+fn explicit_params(criterion: FailureCriterion) -> dem_solve::ExplicitParams {
+    dem_solve::ExplicitParams {
+        time_step: dem_solve::TimeStep::Auto { safety: 0.5 },
+        failure: dem_solve::Failure::Brittle {
+            criterion,
+            max_per_step: None,
+        },
+        ..Default::default()
+    }
+}
+
 /// Broken bonds (index, ΔT at the break, K) and the surviving-bond mask of one cooling.
 struct Damage {
     broken: Vec<(usize, f64)>,
@@ -185,64 +198,68 @@ impl CoolingConfig {
 
     /// Cools `model` from the stress-free start to the end temperature with failure on.
     fn cool(&self, model: &BondedModel, criterion: FailureCriterion) -> Result<Damage, ExpError> {
-        let delta_t = self.end_temperature_c - self.start_temperature_c;
         if self.solver == "explicit" {
-            use dem_solve::{Damping, Equilibrium, ExplicitParams, ExplicitSim, Failure, TimeStep};
             let density = vec![self.density_kg_m3; model.len()];
-            let params = ExplicitParams {
-                time_step: TimeStep::Auto { safety: 0.5 },
-                failure: Failure::Brittle {
-                    criterion,
-                    max_per_step: None,
-                },
-                ..Default::default()
-            };
-            let mut sim = ExplicitSim::new(model, &density, params)?;
-            // Local damping for the quasi-static ramp, and a weak viscous part that also
-            // stops fragments that break free (no force acts on them).
-            let omega = sim.critical_step().map_or(0.0, |c| c.omega_max);
-            sim.set_damping(Damping::Combined {
-                alpha: 0.7,
-                coefficient: 2e-3 * omega,
-            });
-            let dt = sim.time_step();
-            sim.set_temperature(dem_solve::CoolingSchedule {
-                start: self.start_temperature_c,
-                end: self.end_temperature_c,
-                rate: delta_t.abs() / (self.ramp_steps as f64 * dt),
-                reference: self.start_temperature_c,
-            })?;
-            let report = sim.run_schedule(&Equilibrium {
-                kinetic_ratio: 1e-8,
-                force_ratio: 1e-4,
-                max_steps: 50 * self.ramp_steps,
-            })?;
-            let broken = sim
-                .broken_bonds()
-                .iter()
-                .map(|b| (b.bond as usize, b.delta_t))
-                .collect();
-            return Ok(Damage {
-                broken,
-                active: sim.alive().to_vec(),
-                solves_or_steps: report.steps as usize,
-            });
+            let sim = dem_solve::ExplicitSim::new(model, &density, explicit_params(criterion))?;
+            return self.cool_explicitly(sim);
         }
         Ok(cool_sequentially(model, &self.sequential_params(criterion))?.into())
     }
 
-    /// Cools a free periodic cell (sequentially linearly: the explicit solver has no
-    /// periodic boundaries).
+    /// Cools a free periodic cell (zero macro stress): sequentially linearly, or with the
+    /// explicit solver and its cell servo.
     fn cool_periodic(
         &self,
         model: &PeriodicModel,
         test: &dem_solve::PeriodicTest,
         criterion: FailureCriterion,
     ) -> Result<Damage, ExpError> {
+        if self.solver == "explicit" {
+            let density = vec![self.density_kg_m3; model.len()];
+            let sim =
+                dem_solve::ExplicitSim::periodic(model, &density, explicit_params(criterion))?;
+            return self.cool_explicitly(sim);
+        }
         Ok(test
             .cool_sequentially(model, &self.sequential_params(criterion))?
             .damage
             .into())
+    }
+
+    /// The explicit cooling of a box or a periodic cell: the ramp over `ramp_steps`, then
+    /// to equilibrium.
+    fn cool_explicitly(&self, mut sim: dem_solve::ExplicitSim) -> Result<Damage, ExpError> {
+        use dem_solve::{Damping, Equilibrium};
+        // Local damping for the quasi-static ramp, and a weak viscous part that also stops
+        // fragments that break free (no force acts on them).
+        let omega = sim.critical_step().map_or(0.0, |c| c.omega_max);
+        sim.set_damping(Damping::Combined {
+            alpha: 0.7,
+            coefficient: 2e-3 * omega,
+        });
+        let dt = sim.time_step();
+        let delta_t = self.end_temperature_c - self.start_temperature_c;
+        sim.set_temperature(dem_solve::CoolingSchedule {
+            start: self.start_temperature_c,
+            end: self.end_temperature_c,
+            rate: delta_t.abs() / (self.ramp_steps as f64 * dt),
+            reference: self.start_temperature_c,
+        })?;
+        let report = sim.run_schedule(&Equilibrium {
+            kinetic_ratio: 1e-8,
+            force_ratio: 1e-4,
+            max_steps: 50 * self.ramp_steps,
+        })?;
+        let broken = sim
+            .broken_bonds()
+            .iter()
+            .map(|b| (b.bond as usize, b.delta_t))
+            .collect();
+        Ok(Damage {
+            broken,
+            active: sim.alive().to_vec(),
+            solves_or_steps: report.steps as usize,
+        })
     }
 
     fn sequential_params(&self, criterion: FailureCriterion) -> CoolingParams {
@@ -414,13 +431,7 @@ impl FractionExperiment {
     /// Checks the file's values.
     pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
         self.sample.validate(source, "sample")?;
-        let specimen = self.test.resolve_specimen(source, "test", &self.sample)?;
-        if matches!(specimen, Specimen::Periodic(_)) && self.cooling.solver == "explicit" {
-            return Err(source.invalid(
-                "cooling.solver",
-                "the explicit solver has no periodic boundaries yet: cool periodic cells with \"sequential\"",
-            ));
-        }
+        self.test.resolve_specimen(source, "test", &self.sample)?;
         check_cn(source, "coordination", self.coordination)?;
         if self.material.len() != 2 {
             return Err(source.invalid("material", format!("{} materials given: the study needs exactly two, the matrix then the inclusion", self.material.len())));
