@@ -47,6 +47,31 @@ enum Command {
         #[arg(long, default_value_t = 3)]
         samples: u64,
     },
+    /// Size dependence (E, ν of cells and cubes against N; Fig. 7 on cells at several sizes)
+    /// into results/sizes/.
+    Sizes {
+        /// Element counts of the moduli study.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "1000,2000,5000,10000,20000,50000,100000"
+        )]
+        sizes: Vec<usize>,
+        /// Samples per size (one from 50k elements up).
+        #[arg(long, default_value_t = 3)]
+        samples: u64,
+        /// Fig. 7 runs on periodic cells, as elements:radius_mm (none: skip that part).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "1000:0.068,3000:0.068,13000:0.0415,13000:0.068"
+        )]
+        fig7: Vec<String>,
+        /// The periodic calibration law (default: the one `cargo xtask reproduce --periodic`
+        /// made, else results/calibration_periodic/).
+        #[arg(long)]
+        law: Option<PathBuf>,
+    },
     /// The stability matrix (stiff and extreme cases, both solvers) into results/stability/.
     Stability {
         /// Elements per sample.
@@ -94,6 +119,45 @@ fn main() -> ExitCode {
             let out = root.join("results/accuracy");
             dem_exp::accuracy::accuracy(&out, elements, &sizes, samples)
                 .map(|_| println!("wrote {}", out.join("accuracy.md").display()))
+        }
+        Command::Sizes {
+            sizes,
+            samples,
+            fig7,
+            law,
+        } => {
+            let out = root.join("results/sizes");
+            let law = law.unwrap_or_else(|| {
+                let made = root.join("results/reproduce/calibration_periodic/calibration_law.toml");
+                if made.exists() {
+                    made
+                } else {
+                    root.join("results/calibration_periodic/calibration_law.toml")
+                }
+            });
+            let runs: Result<Vec<(usize, f64)>, String> = fig7
+                .iter()
+                .filter(|s| !s.is_empty() && *s != "none")
+                .map(|s| {
+                    let (n, r) = s
+                        .split_once(':')
+                        .ok_or(format!("--fig7 {s}: expected elements:radius_mm"))?;
+                    Ok((
+                        n.parse().map_err(|_| format!("--fig7 {s}: elements"))?,
+                        r.parse().map_err(|_| format!("--fig7 {s}: radius_mm"))?,
+                    ))
+                })
+                .collect();
+            match runs {
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::FAILURE;
+                }
+                Ok(runs) => {
+                    dem_exp::sizes::sizes(&root.join("configs"), &out, &sizes, samples, &runs, &law)
+                        .map(|_| println!("wrote {}", out.join("sizes.md").display()))
+                }
+            }
         }
         Command::Stability { elements, steps } => {
             let out = root.join("results/stability");

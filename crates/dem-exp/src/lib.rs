@@ -40,6 +40,7 @@ pub mod plot;
 pub mod reproduce;
 pub mod run;
 pub mod samples;
+pub mod sizes;
 pub mod specimen;
 pub mod stability;
 pub mod store;
