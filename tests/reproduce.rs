@@ -7,7 +7,7 @@ fn quick_reproduction_writes_every_promised_file() {
     let d = Dir::new();
     let out = d.join("reproduce");
     let configs = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs"));
-    let stages = dem_exp::reproduce::reproduce(configs, &out, true, false, false)
+    let stages = dem_exp::reproduce::reproduce(configs, &out, true, false, false, false)
         .expect("quick reproduction runs");
     assert_eq!(stages.len(), 3);
     for f in [
@@ -56,7 +56,7 @@ fn quick_reproduction_writes_every_promised_file() {
     );
     // A second run resumes: nothing is recomputed, the same files come out.
     let before = std::fs::read_to_string(out.join("calibration").join("sweep.csv")).unwrap();
-    dem_exp::reproduce::reproduce(configs, &out, true, false, false).unwrap();
+    dem_exp::reproduce::reproduce(configs, &out, true, false, false, false).unwrap();
     assert_eq!(
         std::fs::read_to_string(out.join("calibration").join("sweep.csv")).unwrap(),
         before,

@@ -30,6 +30,10 @@ enum Command {
         /// Progress bars.
         #[arg(long)]
         progress: bool,
+        /// Also the calibration, Tables 3-4 and Fig. 7 on periodic cells, beside the cubes
+        /// (about 12 more minutes on 2 cores).
+        #[arg(long)]
+        periodic: bool,
     },
     /// Error against run time (static CG, explicit settings, element count) into results/accuracy/.
     Accuracy {
@@ -94,6 +98,7 @@ fn main() -> ExitCode {
             fresh,
             out,
             progress,
+            periodic,
         } => {
             let out = out.unwrap_or_else(|| {
                 root.join(if quick {
@@ -102,14 +107,20 @@ fn main() -> ExitCode {
                     "results/reproduce"
                 })
             });
-            dem_exp::reproduce::reproduce(&root.join("configs"), &out, quick, fresh, progress).map(
-                |stages| {
-                    for (s, t) in stages {
-                        println!("{s}: {t:.1} s");
-                    }
-                    println!("wrote {}", out.join("REPORT.md").display());
-                },
+            dem_exp::reproduce::reproduce(
+                &root.join("configs"),
+                &out,
+                quick,
+                fresh,
+                progress,
+                periodic,
             )
+            .map(|stages| {
+                for (s, t) in stages {
+                    println!("{s}: {t:.1} s");
+                }
+                println!("wrote {}", out.join("REPORT.md").display());
+            })
         }
         Command::Accuracy {
             elements,

@@ -68,16 +68,36 @@ fn summary(path: &Path) -> Result<Value, ExpError> {
     serde_json::from_str(&text).map_err(|e| io(path, e))
 }
 
+/// A companion study's `summary.json`: run by this reproduction (`out/<dir>`), or beside
+/// it (`out/../<dir>`, by `dem run` or another xtask). The flag says which.
+fn companion(out: &Path, dir: &str) -> Option<(Value, bool)> {
+    let read = |f: &Path| {
+        std::fs::read_to_string(f)
+            .ok()
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+    };
+    read(&out.join(dir).join("summary.json"))
+        .map(|v| (v, true))
+        .or_else(|| {
+            out.parent()
+                .and_then(|p| read(&p.join(dir).join("summary.json")))
+                .map(|v| (v, false))
+        })
+}
+
 /// Runs the whole reproduction from the experiment files in `configs` into `out`.
 ///
 /// `quick` shrinks the samples (same pipeline); `fresh` deletes `out` first instead of
-/// resuming; `progress` shows progress bars. Returns the stage times.
+/// resuming; `progress` shows progress bars; `periodic` also runs the calibration,
+/// validation and Fig. 7 on periodic cells (`configs/*_periodic.toml`), reported beside the
+/// cubes. Returns the stage times.
 pub fn reproduce(
     configs: &Path,
     out: &Path,
     quick: bool,
     fresh: bool,
     progress: bool,
+    periodic: bool,
 ) -> Result<Vec<(String, f64)>, ExpError> {
     if fresh && out.exists() {
         std::fs::remove_dir_all(out).map_err(|e| io(out, e))?;
@@ -90,26 +110,57 @@ pub fn reproduce(
     };
     let mut stages = vec![];
     let law = out.join("calibration").join("calibration_law.toml");
-    for (stage, file, label, with_law) in [
+    let periodic_law = out
+        .join("calibration_periodic")
+        .join("calibration_law.toml");
+    let mut plan = vec![
         (
             "calibration",
             "calibration.toml",
             "calibration sweep and fits",
-            false,
+            None,
         ),
         (
             "validation",
             "validation.toml",
             "validation (Tables 3-4)",
-            true,
+            Some(&law),
         ),
-        ("fig7", "fig7.toml", "volume-fraction study (Fig. 7)", true),
-    ] {
+        (
+            "fig7",
+            "fig7.toml",
+            "volume-fraction study (Fig. 7)",
+            Some(&law),
+        ),
+    ];
+    if periodic {
+        plan.extend([
+            (
+                "calibration_periodic",
+                "calibration_periodic.toml",
+                "periodic cells: calibration sweep and fits",
+                None,
+            ),
+            (
+                "validation_periodic",
+                "validation_periodic.toml",
+                "periodic cells: validation (Tables 3-4)",
+                Some(&periodic_law),
+            ),
+            (
+                "fig7_periodic",
+                "fig7_periodic.toml",
+                "periodic cells: Fig. 7",
+                Some(&periodic_law),
+            ),
+        ]);
+    }
+    for (stage, file, label, stage_law) in plan {
         let t = Instant::now();
         let line = crate::experiment::run_file(
             &configs.join(file),
             &options(stage),
-            with_law.then_some(law.as_path()),
+            stage_law.map(|p| p.as_path()),
         )?;
         if progress {
             eprintln!("{line}");
@@ -340,13 +391,8 @@ fn gather(out: &Path, quick: bool, stages: &[(&str, f64)]) -> Result<(), ExpErro
     }
 
     // Tables 3-4 on periodic cells, beside the cubes, when that protocol was run.
-    let periodic = out
-        .parent()
-        .map(|p| p.join("validation_periodic").join("summary.json"))
-        .and_then(|f| std::fs::read_to_string(f).ok())
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-    match periodic {
-        Some(pv) => {
+    match companion(out, "validation_periodic") {
+        Some((pv, _)) => {
             let _ = writeln!(
                 md,
                 "## Tables 3-4 on periodic cells
@@ -382,7 +428,7 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
         None => {
             let _ = writeln!(
                 md,
-                "## Tables 3-4 on periodic cells\n\nNot run: `dem run configs/calibration_periodic.toml --out results/calibration_periodic`, then `dem run configs/validation_periodic.toml --out results/validation_periodic`, and this report includes them.\n"
+                "## Tables 3-4 on periodic cells\n\nNot run: `cargo xtask reproduce --periodic` (or `dem run configs/calibration_periodic.toml --out results/calibration_periodic`, then `dem run configs/validation_periodic.toml --out results/validation_periodic`), and this report includes them.\n"
             );
         }
     }
@@ -469,7 +515,7 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
         (
             "fig7_periodic",
             "Fig. 7 on periodic cells (free RVEs, the periodic calibration law)",
-            "dem run configs/fig7_periodic.toml --out results/fig7_periodic",
+            "cargo xtask reproduce --periodic (or dem run configs/fig7_periodic.toml --out results/fig7_periodic)",
         ),
         (
             "heating",
@@ -477,15 +523,14 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
             "dem run configs/heating.toml --law results/reproduce/calibration_law.toml --out results/heating",
         ),
     ] {
-        let companion = out
-            .parent()
-            .map(|p| p.join(dir).join("summary.json"))
-            .and_then(|f| std::fs::read_to_string(f).ok())
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
         let _ = writeln!(md, "\n## {title}\n");
-        match companion {
-            Some(c) => {
-                let _ = writeln!(md, "`{command}`");
+        match companion(out, dir) {
+            Some((c, here)) => {
+                if here {
+                    let _ = writeln!(md, "Run by this reproduction (`{dir}/`).");
+                } else {
+                    let _ = writeln!(md, "`{command}`");
+                }
                 fig7_table(&mut md, &c["result"]);
                 damage_table(&mut md, &c["result"]);
             }
@@ -494,10 +539,11 @@ The same pipeline with `[test] protocol = \"periodic\"` (`configs/calibration_pe
             }
         }
     }
-    // The studies of `cargo xtask accuracy` and `cargo xtask stability`, when they were run.
+    // The studies of `cargo xtask accuracy`, `stability` and `sizes`, when they were run.
     for (study, command) in [
         ("accuracy", "cargo xtask accuracy"),
         ("stability", "cargo xtask stability"),
+        ("sizes", "cargo xtask sizes"),
     ] {
         let file = out
             .parent()
