@@ -7,7 +7,7 @@
 //! Small vectors are not worth a thread hand-off: a parallel pass started from outside the
 //! pool wakes a worker and sleeps on a latch (tens of µs), which at a few thousand elements
 //! cost more than the pass itself (measured: 55 % of a 1500-element cooling in futex
-//! wake-ups). Below [`PARALLEL_MIN_LEN`] entries the same chunks run in order on the calling
+//! wake-ups). Below `PARALLEL_MIN_LEN` entries the same chunks run in order on the calling
 //! thread, so the result is the same either way.
 
 use std::ops::Range;

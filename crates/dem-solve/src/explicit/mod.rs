@@ -54,6 +54,22 @@
 //! which ~19 ns is the kernel) and ~19 M/s on 100k elements, where the bond data and the
 //! elements no longer stay in the caches.
 //!
+//! # Periodic cells
+//!
+//! [`ExplicitSim::periodic`] runs a [`crate::PeriodicModel`]: bond b joins element i to the
+//! image of element j shifted by s_b cells, at the world offset F·(s_b∘L₀), with F = I + E the
+//! cell's map (E the macro strain, symmetric). The block kernel adds that offset to the second
+//! end's position, contacts are searched with the nearest image across the faces, and the
+//! macro (virial) stress σ = (1/V) Σ F₁ ⊗ d over bonds and contacts is summed in the bond
+//! pass, in fixed chunks. A change of shape F → F′ carries every position along,
+//! x ← F′F⁻¹x (the velocities stay fluctuation velocities), and does the work V σ:(F′F⁻¹ − I),
+//! counted as external work. [`CellControl::Held`] keeps F; [`CellControl::FreeStress`]
+//! (the default) keeps σ ≈ 0 by the servo, each step
+//! ΔE = ᾱ ΔT_step I − (gain/M) σ: ᾱ the expansion coefficient of the affine network
+//! (Σ w_b α_b / Σ w_b, w_b = k_n,b |d_b|², α_b the bond's length-weighted CTE; exact for one
+//! phase), M = (1/V₀) Σ k_n,b |d_b|²/5 the affine axial-network modulus. See
+//! [`DEFAULT_CELL_GAIN`] for the lag it leaves.
+//!
 //! # Post-failure contact
 //!
 //! Once a bond has broken, elements within `R_i + R_j + margin` that are not joined by a

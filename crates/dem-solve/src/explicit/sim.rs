@@ -547,8 +547,8 @@ impl ExplicitSim {
     /// A simulation of the periodic cell `model` at rest in its reference state at ΔT = 0
     /// (macro strain zero), with per-element densities `density` (kg/m³). The cell is free
     /// ([`CellControl::FreeStress`] with the default gain) until
-    /// [`ExplicitSim::set_cell_control`] says otherwise; see the `cell` module doc of
-    /// [`crate::explicit`] for the kinematics and the servo.
+    /// [`ExplicitSim::set_cell_control`] says otherwise; the kinematics and the servo are in
+    /// the module documentation ("Periodic cells").
     ///
     /// # Errors
     /// As [`ExplicitSim::new`].
@@ -835,8 +835,8 @@ impl ExplicitSim {
             .map(|c| (c.stress + c.stress.transpose()) * 0.5)
     }
 
-    /// The cell's feed-forward expansion coefficient ᾱ, 1/K (`cell` module doc), and the
-    /// servo modulus M, Pa (`None` for a box).
+    /// The cell servo's feed-forward expansion coefficient ᾱ, 1/K, and its modulus M, Pa
+    /// (module documentation, "Periodic cells"; `None` for a box).
     pub fn cell_servo(&self) -> Option<(f64, f64)> {
         self.cell.as_ref().map(|c| (c.expansion, c.modulus))
     }
