@@ -203,40 +203,28 @@ pub fn sizes(
     );
     write_atomic(&out.join("sizes_moduli.csv"), csv.as_bytes())?;
     let [pe, ce, pnu, cnu] = curves;
-    Chart {
-        title: "E_M/E_μ against the element count (cn 6.5, r_m 0.5)".into(),
-        x_label: "log10 elements".into(),
-        y_label: "E_M / E_μ".into(),
-        series: vec![
-            Series {
-                points: pe,
-                ..Series::new("periodic cell (homogenised)", Mark::ErrorBars, [])
-            },
-            Series {
-                points: ce,
-                ..Series::new("cube (axial ends)", Mark::ErrorBars, [])
-            },
-        ],
-        note: None,
+    for (stem, what, periodic, cube) in [
+        ("sizes_young", "E_M / E_μ", pe, ce),
+        ("sizes_poisson", "ν_M", pnu, cnu),
+    ] {
+        Chart {
+            title: format!("{what} against the element count (cn {CN}, r_m {R_M})"),
+            x_label: "log10 elements".into(),
+            y_label: what.into(),
+            series: vec![
+                Series {
+                    points: periodic,
+                    ..Series::new("periodic cell (homogenised)", Mark::ErrorBars, [])
+                },
+                Series {
+                    points: cube,
+                    ..Series::new("cube (axial ends)", Mark::ErrorBars, [])
+                },
+            ],
+            note: None,
+        }
+        .save(&out.join(stem))?;
     }
-    .save(&out.join("sizes_young"))?;
-    Chart {
-        title: "ν_M against the element count (cn 6.5, r_m 0.5)".into(),
-        x_label: "log10 elements".into(),
-        y_label: "ν_M".into(),
-        series: vec![
-            Series {
-                points: pnu,
-                ..Series::new("periodic cell (homogenised)", Mark::ErrorBars, [])
-            },
-            Series {
-                points: cnu,
-                ..Series::new("cube (axial ends)", Mark::ErrorBars, [])
-            },
-        ],
-        note: None,
-    }
-    .save(&out.join("sizes_poisson"))?;
 
     // Part 2.
     if !fig7_sizes.is_empty() {

@@ -54,25 +54,11 @@ impl CellGrid {
         self.origin = lo;
         self.cell = cell;
         let [nx, ny, nz] = self.dims;
-        let cells = nx * ny * nz;
-        self.start.clear();
-        self.start.resize(cells + 1, 0);
-        self.cell_of.clear();
-        for p in positions {
-            let c = self.cell_index(*p);
-            self.cell_of.push(c as u32);
-            self.start[c + 1] += 1;
-        }
-        for c in 0..cells {
-            self.start[c + 1] += self.start[c];
-        }
-        self.items.clear();
-        self.items.resize(n, 0);
-        let mut fill: Vec<u32> = self.start[..cells].to_vec();
-        for (e, &c) in self.cell_of.iter().enumerate() {
-            self.items[fill[c as usize] as usize] = e as u32;
-            fill[c as usize] += 1;
-        }
+        let cell_of: Vec<u32> = positions
+            .iter()
+            .map(|p| self.cell_index(*p) as u32)
+            .collect();
+        self.bin(nx * ny * nz, cell_of);
         for i in 0..n {
             let c = self.cell_of[i] as usize;
             let (cx, cy, cz) = (c % nx, (c / nx) % ny, c / (nx * ny));
@@ -144,26 +130,14 @@ impl CellGrid {
                 (((p[a] / lengths[a]) * dims[a] as f64) as usize).min(dims[a] - 1)
             })
         };
-        let cells = nx * ny * nz;
-        self.start.clear();
-        self.start.resize(cells + 1, 0);
-        self.cell_of.clear();
-        for &p in &wrapped {
-            let [cx, cy, cz] = index(p);
-            let c = cx + nx * (cy + ny * cz);
-            self.cell_of.push(c as u32);
-            self.start[c + 1] += 1;
-        }
-        for c in 0..cells {
-            self.start[c + 1] += self.start[c];
-        }
-        self.items.clear();
-        self.items.resize(n, 0);
-        let mut fill: Vec<u32> = self.start[..cells].to_vec();
-        for (e, &c) in self.cell_of.iter().enumerate() {
-            self.items[fill[c as usize] as usize] = e as u32;
-            fill[c as usize] += 1;
-        }
+        let cell_of: Vec<u32> = wrapped
+            .iter()
+            .map(|&p| {
+                let [cx, cy, cz] = index(p);
+                (cx + nx * (cy + ny * cz)) as u32
+            })
+            .collect();
+        self.bin(nx * ny * nz, cell_of);
         let wrap = |c: usize, d: usize, n: usize| (c + n + d - 1) % n;
         let mut around = Vec::with_capacity(27);
         for i in 0..n {
@@ -203,6 +177,27 @@ impl CellGrid {
                 }
             }
         }
+    }
+
+    /// Counting-sorts the points into `cells` cells by their cell `cell_of`: each cell lists
+    /// its points in increasing index order.
+    fn bin(&mut self, cells: usize, cell_of: Vec<u32>) {
+        self.start.clear();
+        self.start.resize(cells + 1, 0);
+        for &c in &cell_of {
+            self.start[c as usize + 1] += 1;
+        }
+        for c in 0..cells {
+            self.start[c + 1] += self.start[c];
+        }
+        self.items.clear();
+        self.items.resize(cell_of.len(), 0);
+        let mut fill: Vec<u32> = self.start[..cells].to_vec();
+        for (e, &c) in cell_of.iter().enumerate() {
+            self.items[fill[c as usize] as usize] = e as u32;
+            fill[c as usize] += 1;
+        }
+        self.cell_of = cell_of;
     }
 
     fn cell_index(&self, p: DVec3) -> usize {
