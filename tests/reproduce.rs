@@ -139,3 +139,53 @@ fn accuracy_study_converges_to_the_exact_static_solution() {
         d.join("acc").join("accuracy.md").is_file() && d.join("acc").join("accuracy.png").is_file()
     );
 }
+
+/// `cargo xtask sizes` at small sizes: the curves are written, the periodic cell's E is the
+/// same at two sizes (no boundary layer) while the cube's free faces change it, and a second
+/// run resumes from the stored cases.
+#[test]
+fn size_study_writes_both_curves_and_resumes() {
+    let d = Dir::new();
+    let out = d.join("sizes");
+    let configs = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs"));
+    let law = d.join("no_law.toml");
+    dem_exp::sizes::sizes(configs, &out, &[500, 1500], 2, &[], &law).expect("size study runs");
+    for f in [
+        "sizes.md",
+        "sizes_moduli.csv",
+        "sizes_young.png",
+        "sizes_poisson.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(out.join("sizes_moduli.csv")).unwrap();
+    let e = |n: &str, protocol: &str| -> f64 {
+        csv.lines()
+            .find(|l| l.starts_with(&format!("{n},{protocol},")))
+            .unwrap()
+            .split(',')
+            .nth(3)
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (p1, p2) = (e("500", "periodic"), e("1500", "periodic"));
+    let (c1, c2) = (e("500", "axial_ends"), e("1500", "axial_ends"));
+    assert!((p1 / p2 - 1.0).abs() < 0.02, "periodic {p1} vs {p2}");
+    assert!(
+        (c1 / c2 - 1.0).abs() > (p1 / p2 - 1.0).abs(),
+        "cube {c1} vs {c2}"
+    );
+    dem_exp::sizes::sizes(configs, &out, &[500, 1500], 2, &[], &law).unwrap();
+    let again = std::fs::read_to_string(out.join("sizes_moduli.csv")).unwrap();
+    let drop_wall = |t: &str| {
+        t.lines()
+            .map(|l| l.rsplit_once(',').map_or(l, |x| x.0).to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        drop_wall(&again),
+        drop_wall(&csv),
+        "resumed, not recomputed"
+    );
+}
