@@ -78,7 +78,12 @@
 //! f = k_c · max(0, d₀ − d) along the centre line. A contact is born unloaded:
 //! d₀ = min(R_i + R_j, d at its first listing), kept while the pair stays listed, so pairs
 //! that overlapped in the packing, or were brought closer by thermal shrinkage, are not
-//! pushed apart when a neighbouring bond breaks (an injection of energy otherwise). k_c is
+//! pushed apart when a neighbouring bond breaks (an injection of energy otherwise). The rest
+//! distance follows the temperature as the elements do, d₀(ΔT) = d₀(0)(1 + ᾱ ΔT) with ᾱ the
+//! radius-weighted CTE of the pair (each element's from its bonds' segments): crack faces
+//! shrink with their elements, so a uniform cooling loads no contact (without this the
+//! contacts resist the shrinkage and, in a cooled composite, break a third more bonds). The
+//! contacts' share of the thermal work is counted like the bonds'. k_c is
 //! the axial stiffness k_n of the broken bond for a broken pair, and otherwise the mean of
 //! the two elements' mean bond k_n (the stiffness of a bond in those elements' materials),
 //! times [`ContactParams::stiffness_scale`].

@@ -406,7 +406,11 @@ struct SetState {
 struct ContactPair {
     ends: [u32; 2],
     stiffness: f64,
+    /// Rest distance at ΔT = 0; at ΔT it is `rest + expansion·ΔT`.
     rest: f64,
+    /// d(rest)/dΔT: the rest distance grows and shrinks with the two elements, as their
+    /// bonds' free lengths do (m/K).
+    expansion: f64,
     /// In a periodic cell, the reference offset k∘L₀ of the image of `ends[1]` in contact
     /// (world offset F·(k∘L₀)); zero in a box.
     image: DVec3,
@@ -487,11 +491,16 @@ pub struct ExplicitSim {
     bond_virial: Vec<DMat3>,
     /// Per contact chunk, the same for the contacts.
     contact_virial: Vec<DMat3>,
+    /// Per contact chunk, the contacts' thermal sum (see `contact_pass`).
+    contact_thermal: Vec<f64>,
     kappa: Vec<f64>,
     inc_start: Vec<u32>,
     incidence: Vec<u32>,
     live_bonds: usize,
     mean_kn: Vec<f64>,
+    /// Per element, the CTE of its bonds' segments on its side (1/K): what its contacts'
+    /// rest distances expand with.
+    element_expansion: Vec<f64>,
     // Contacts.
     contacts_on: bool,
     contact_refresh: bool,
@@ -659,6 +668,20 @@ impl ExplicitSim {
                 }
             })
             .collect();
+        let element_expansion = {
+            let mut sum = vec![0.0f64; n];
+            let mut count = vec![0u32; n];
+            for (beam, ends) in model.beams.iter().zip(model.ends) {
+                for k in 0..2 {
+                    sum[ends[k] as usize] += beam.thermal_expansion[k];
+                    count[ends[k] as usize] += 1;
+                }
+            }
+            sum.iter()
+                .zip(&count)
+                .map(|(s, &c)| if c > 0 { s / f64::from(c) } else { 0.0 })
+                .collect()
+        };
         let bond_rows =
             timestep::gershgorin_rows(n, pair, &mass, &inertia, model.ends, model.beams, None, 0.0);
         let critical = (!model.ends.is_empty()).then(|| timestep::bound_from_rows(&bond_rows));
@@ -768,6 +791,7 @@ impl ExplicitSim {
             bond_partials: vec![[0.0; 2]; nb.div_ceil(BOND_CHUNK)],
             bond_virial: vec![DMat3::ZERO; nb.div_ceil(BOND_CHUNK)],
             contact_virial: Vec::new(),
+            contact_thermal: Vec::new(),
             kappa: model
                 .beams
                 .iter()
@@ -777,6 +801,7 @@ impl ExplicitSim {
             incidence,
             live_bonds: nb,
             mean_kn,
+            element_expansion,
             contacts_on: false,
             contact_refresh: false,
             grid: CellGrid::default(),
@@ -1126,9 +1151,9 @@ impl ExplicitSim {
                 "temperature schedule {schedule:?}: finite temperatures and a rate > 0 K/s"
             )));
         }
-        let before = self.bond_energy();
+        let before = self.bond_energy() + self.contact_energy();
         self.delta_t = schedule.delta_t(0.0);
-        let after = self.bond_energy();
+        let after = self.bond_energy() + self.contact_energy();
         self.energy.thermal_work += after - before;
         self.schedule = Some((schedule, self.time));
         self.stale = true;
@@ -1367,6 +1392,7 @@ impl ExplicitSim {
     }
 
     fn contact_energy(&mut self) -> f64 {
+        let delta_t = self.delta_t;
         let chunks = self.contacts.len().div_ceil(BOND_CHUNK);
         if self.scratch.len() < chunks {
             self.scratch.resize(chunks, 0.0);
@@ -1381,7 +1407,7 @@ impl ExplicitSim {
                     .iter()
                     .map(|c| {
                         let d = contact_chord(poses, map, c).length();
-                        let o = (c.rest - d).max(0.0);
+                        let o = (c.rest + c.expansion * delta_t - d).max(0.0);
                         0.5 * c.stiffness * o * o
                     })
                     .sum::<f64>();
@@ -1597,12 +1623,11 @@ impl ExplicitSim {
         };
         let thermal = self.schedule.is_some();
         self.bond_pass(criterion, thermal, stages.measure && stages.kick);
-        if thermal {
-            let sum: f64 = self.bond_partials.iter().map(|p| p[0]).sum();
-            self.energy.thermal_work -=
-                0.5 * (self.thermal_sum + sum) * (self.delta_t - old_delta_t);
-            self.thermal_sum = sum;
-        }
+        let bond_thermal: f64 = if thermal {
+            self.bond_partials.iter().map(|p| p[0]).sum()
+        } else {
+            0.0
+        };
         if criterion.is_some() && self.break_over_one() && self.scattered {
             // The sums include the bonds that just broke: the gather starts over from the
             // slots of the live ones, as a parallel step would.
@@ -1613,6 +1638,15 @@ impl ExplicitSim {
                 self.refresh_contacts();
             }
             self.contact_pass();
+        }
+        if thermal {
+            let mut sum = bond_thermal;
+            if self.contacts_on {
+                sum += self.contact_thermal.iter().sum::<f64>();
+            }
+            self.energy.thermal_work -=
+                0.5 * (self.thermal_sum + sum) * (self.delta_t - old_delta_t);
+            self.thermal_sum = sum;
         }
         if let Some(cell) = self.cell.as_mut() {
             let mut sum = DMat3::ZERO;
@@ -1843,6 +1877,7 @@ impl ExplicitSim {
                 &self.radii,
                 &self.mean_kn,
             );
+            let (expansion, delta_t) = (&self.element_expansion, self.delta_t);
             let scale = self.params.contact.stiffness_scale;
             let map = self.cell.as_ref().map(|c| c.map);
             let mut list = |i: u32, j: u32, image: DVec3| {
@@ -1861,17 +1896,25 @@ impl ExplicitSim {
                 let k = broken_k.unwrap_or(0.5 * (mean_kn[i as usize] + mean_kn[j as usize]));
                 // A contact is born unloaded: its rest distance is R_i + R_j, or the distance
                 // at its first listing if that is smaller (pairs overlapping in the packing,
-                // or brought closer by thermal shrinkage); it keeps it while listed.
+                // or brought closer by thermal shrinkage); it keeps it while listed. The two
+                // elements expand with the temperature as their bonds do (R(1 + α ΔT)), and
+                // so does the rest distance: a uniform thermal shrinkage loads no contact.
+                let (ri, rj) = (radii[i as usize], radii[j as usize]);
+                let alpha = (ri * expansion[i as usize] + rj * expansion[j as usize]) / (ri + rj);
                 let chord = positions[j as usize] - positions[i as usize]
                     + map.map_or(DVec3::ZERO, |f| f * image);
-                let rest = match old.binary_search_by_key(&[i, j], |c| c.ends) {
-                    Ok(k) => old[k].rest,
-                    Err(_) => (radii[i as usize] + radii[j as usize]).min(chord.length()),
+                let (rest, grow) = match old.binary_search_by_key(&[i, j], |c| c.ends) {
+                    Ok(k) => (old[k].rest, old[k].expansion),
+                    Err(_) => {
+                        let rest = (ri + rj).min(chord.length() / (1.0 + alpha * delta_t));
+                        (rest, rest * alpha)
+                    }
                 };
                 pairs.push(ContactPair {
                     ends: [i, j],
                     stiffness: k * scale,
                     rest,
+                    expansion: grow,
                     image,
                 });
             };
@@ -1950,25 +1993,32 @@ impl ExplicitSim {
         self.time_step_reductions
     }
 
+    /// The contact forces, and per chunk their virial (periodic cells) and their thermal
+    /// sum Σ N·d(rest)/dΔT (N = −k·overlap, compression negative, as a bond's N κ).
     fn contact_pass(&mut self) {
         let poses = &self.poses;
         let contacts = &self.contacts;
         let map = self.cell.as_ref().map(|c| c.map);
-        self.contact_virial
-            .resize(contacts.len().div_ceil(BOND_CHUNK), DMat3::ZERO);
+        let delta_t = self.delta_t;
+        let chunks = contacts.len().div_ceil(BOND_CHUNK);
+        self.contact_virial.resize(chunks, DMat3::ZERO);
+        self.contact_thermal.resize(chunks, 0.0);
         self.contact_force
             .par_chunks_mut(BOND_CHUNK)
             .zip(self.contact_virial.par_iter_mut())
+            .zip(self.contact_thermal.par_iter_mut())
             .enumerate()
-            .for_each(|(c, (out, virial))| {
+            .for_each(|(c, ((out, virial), thermal))| {
                 let base = c * BOND_CHUNK;
                 let mut sum = DMat3::ZERO;
+                let mut th = 0.0;
                 for k in 0..out.len() {
                     let p = &contacts[base + k];
                     let d = contact_chord(poses, map, p);
                     let dist = d.length();
-                    let overlap = p.rest - dist;
+                    let overlap = p.rest + p.expansion * delta_t - dist;
                     out[k] = if overlap > 0.0 && dist > 0.0 {
+                        th -= p.stiffness * overlap * p.expansion;
                         d * (p.stiffness * overlap / dist)
                     } else {
                         DVec3::ZERO
@@ -1978,6 +2028,7 @@ impl ExplicitSim {
                     }
                 }
                 *virial = sum;
+                *thermal = th;
             });
     }
 

@@ -251,6 +251,50 @@ fn free_heating_is_stress_free_with_the_bond_cte() {
     assert!(e.relative_balance_error() < 1e-2, "{e:?}");
 }
 
+/// Crack faces shrink with their elements: a one-phase sample with broken bonds, cooled
+/// uniformly and freely, stays stress-free with every contact unloaded (the contacts' rest
+/// distances follow α ΔT as the bonds' free lengths do), and the account balances.
+#[test]
+fn uniform_cooling_of_a_cracked_sample_loads_no_contact() {
+    let alpha = 1.2e-5;
+    let s = lattice(6, 1e-3, 0.1, 0.2, 1.3, 4);
+    let m = BeamMaterial {
+        thermal_expansion: alpha,
+        ..BeamMaterial::elastic(1e11, 0.4)
+    };
+    let model = build(&s, |_| [m, m]);
+    let mut sim = ExplicitSim::new(&model, &vec![2500.0; model.len()], quasi_static()).unwrap();
+    // Every fifth bond broken: crack faces everywhere, the sample still one piece.
+    let cut: Vec<u32> = (0..model.ends.len() as u32).step_by(5).collect();
+    sim.break_bonds(&cut);
+    let dt = sim.time_step();
+    sim.set_temperature(CoolingSchedule {
+        start: 450.0,
+        end: 20.0,
+        rate: 430.0 / (2000.0 * dt),
+        reference: 450.0,
+    })
+    .unwrap();
+    sim.run_steps(2500).unwrap();
+    assert!(sim.temperature_done());
+    assert!(
+        sim.contact_pairs() > 0,
+        "the broken bonds' pairs are contacts"
+    );
+    let e = sim.energies();
+    // The scale: one bond shrunk by α ΔT without its free length following.
+    let k = model.beams.iter().map(|b| b.axial_stiffness).sum::<f64>() / model.ends.len() as f64;
+    let shrink = alpha * 430.0 * 2e-3;
+    let scale = 0.5 * k * shrink * shrink;
+    assert!(
+        e.contacts < 1e-6 * scale,
+        "contact energy {:e} J against {scale:e} J per loaded pair",
+        e.contacts
+    );
+    assert!(e.bonds < 1e-6 * scale * model.ends.len() as f64, "{e:?}");
+    assert!(e.relative_balance_error() < 1e-2, "{e:?}");
+}
+
 #[test]
 fn explicit_tensile_test_matches_the_static_solver() {
     let s = lattice(11, 1e-3, 0.12, 0.2, 1.3, 11);
