@@ -81,9 +81,10 @@
 //! pushed apart when a neighbouring bond breaks (an injection of energy otherwise). The rest
 //! distance follows the temperature as the elements do, d₀(ΔT) = d₀(0)(1 + ᾱ ΔT) with ᾱ the
 //! radius-weighted CTE of the pair (each element's from its bonds' segments): crack faces
-//! shrink with their elements, so a uniform cooling loads no contact (without this the
-//! contacts resist the shrinkage and, in a cooled composite, break a third more bonds). The
-//! contacts' share of the thermal work is counted like the bonds'. k_c is
+//! shrink with their elements, so a uniform cooling loads no contact. Without this the
+//! contacts resisted the shrinkage: a 3000-element 30 % periodic cell cooled 450 → 20 °C broke
+//! 1548–1642 bonds instead of the sequentially linear cooling's 1253; it now breaks 1247–1257
+//! (`docs/model.md`). The contacts' share of the thermal work is counted like the bonds'. k_c is
 //! the axial stiffness k_n of the broken bond for a broken pair, and otherwise the mean of
 //! the two elements' mean bond k_n (the stiffness of a bond in those elements' materials),
 //! times [`ContactParams::stiffness_scale`].
