@@ -149,7 +149,16 @@ fn size_study_writes_both_curves_and_resumes() {
     let out = d.join("sizes");
     let configs = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs"));
     let law = d.join("no_law.toml");
-    dem_exp::sizes::sizes(configs, &out, &[500, 1500], 2, &[], &law).expect("size study runs");
+    dem_exp::sizes::sizes(
+        configs,
+        &out,
+        &[500, 1500],
+        2,
+        &[],
+        dem_exp::sizes::SizeCooling::Sequential,
+        &law,
+    )
+    .expect("size study runs");
     for f in [
         "sizes.md",
         "sizes_moduli.csv",
@@ -176,7 +185,16 @@ fn size_study_writes_both_curves_and_resumes() {
         (c1 / c2 - 1.0).abs() > (p1 / p2 - 1.0).abs(),
         "cube {c1} vs {c2}"
     );
-    dem_exp::sizes::sizes(configs, &out, &[500, 1500], 2, &[], &law).unwrap();
+    dem_exp::sizes::sizes(
+        configs,
+        &out,
+        &[500, 1500],
+        2,
+        &[],
+        dem_exp::sizes::SizeCooling::Sequential,
+        &law,
+    )
+    .unwrap();
     let again = std::fs::read_to_string(out.join("sizes_moduli.csv")).unwrap();
     let drop_wall = |t: &str| {
         t.lines()

@@ -68,9 +68,16 @@ enum Command {
         #[arg(
             long,
             value_delimiter = ',',
-            default_value = "1000:0.068,3000:0.068,13000:0.0415,13000:0.068"
+            default_value = "1000:0.068,3000:0.068,13000:0.0415,13000:0.068,50000:0.0415"
         )]
         fig7: Vec<String>,
+        /// How the Fig. 7 cells are cooled: "explicit" (the free cell, fast at these sizes) or
+        /// "sequential".
+        #[arg(long, default_value = "explicit")]
+        cooling: String,
+        /// Ramp steps of the explicit cooling.
+        #[arg(long, default_value_t = 8000)]
+        ramp_steps: u64,
         /// The periodic calibration law (default: the one `cargo xtask reproduce --periodic`
         /// made, else results/calibration_periodic/).
         #[arg(long)]
@@ -135,6 +142,8 @@ fn main() -> ExitCode {
             sizes,
             samples,
             fig7,
+            cooling,
+            ramp_steps,
             law,
         } => {
             let out = root.join("results/sizes");
@@ -159,15 +168,28 @@ fn main() -> ExitCode {
                     ))
                 })
                 .collect();
-            match runs {
+            let cooling = match cooling.as_str() {
+                "explicit" => Ok(dem_exp::sizes::SizeCooling::Explicit { ramp_steps }),
+                "sequential" => Ok(dem_exp::sizes::SizeCooling::Sequential),
+                other => Err(format!(
+                    "--cooling {other}: expected \"explicit\" or \"sequential\""
+                )),
+            };
+            match runs.and_then(|r| cooling.map(|c| (r, c))) {
                 Err(e) => {
                     eprintln!("error: {e}");
                     return ExitCode::FAILURE;
                 }
-                Ok(runs) => {
-                    dem_exp::sizes::sizes(&root.join("configs"), &out, &sizes, samples, &runs, &law)
-                        .map(|_| println!("wrote {}", out.join("sizes.md").display()))
-                }
+                Ok((runs, cooling)) => dem_exp::sizes::sizes(
+                    &root.join("configs"),
+                    &out,
+                    &sizes,
+                    samples,
+                    &runs,
+                    cooling,
+                    &law,
+                )
+                .map(|_| println!("wrote {}", out.join("sizes.md").display())),
             }
         }
         Command::Stability { elements, steps } => {

@@ -9,7 +9,11 @@
 //! 2. Fig. 7 on free periodic cells at several (elements, element radius): a finer
 //!    resolution at the same cell (elements across an inclusion), or a larger cell at the
 //!    same resolution (inclusions per cell), from `configs/fig7_periodic.toml` with those two
-//!    keys changed and the halving check off.
+//!    keys changed, the halving check off, one sample per fraction from 50k elements up, and
+//!    the cooling solver of the caller's choice. The explicit solver with its free cell is the
+//!    fast one at these sizes (a 13,000-element sequentially linear periodic cooling takes
+//!    8–15 min on a loaded 2-core machine), and it agrees with the sequentially linear one on
+//!    periodic cells (`docs/model.md`).
 //!
 //! Every case is stored as it finishes (`cases/`, and one folder per Fig. 7 run), so an
 //! interrupted study resumes where it stopped.
@@ -91,15 +95,29 @@ fn samples_at(n: usize, samples: u64) -> u64 {
     if n >= 50_000 { 1 } else { samples }
 }
 
+/// How the size study's Fig. 7 runs cool their cells.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SizeCooling {
+    /// The sequentially linear cooling of `configs/fig7_periodic.toml`.
+    Sequential,
+    /// The explicit solver with a free cell, over this many ramp steps.
+    Explicit {
+        /// Time steps of the 450 → 20 °C ramp.
+        ramp_steps: u64,
+    },
+}
+
 /// Runs the study into `out`: part 1 at `sizes` with `samples` samples each, part 2 at each
 /// `(elements, element radius mm)` of `fig7_sizes` from `configs/fig7_periodic.toml` with
-/// the periodic law `law`. Writes `sizes.md`, `sizes_moduli.csv` and the figures.
+/// the periodic law `law`, cooled by `cooling`. Writes `sizes.md`, `sizes_moduli.csv` and the
+/// figures.
 pub fn sizes(
     configs: &Path,
     out: &Path,
     sizes: &[usize],
     samples: u64,
     fig7_sizes: &[(usize, f64)],
+    cooling: SizeCooling,
     law: &Path,
 ) -> Result<(), ExpError> {
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
@@ -228,7 +246,7 @@ pub fn sizes(
 
     // Part 2.
     if !fig7_sizes.is_empty() {
-        fig7_part(configs, out, fig7_sizes, law, &mut md)?;
+        fig7_part(configs, out, fig7_sizes, cooling, law, &mut md)?;
     }
     write_atomic(&out.join("sizes.md"), md.as_bytes())
 }
@@ -237,6 +255,7 @@ fn fig7_part(
     configs: &Path,
     out: &Path,
     fig7_sizes: &[(usize, f64)],
+    cooling: SizeCooling,
     law: &Path,
     md: &mut String,
 ) -> Result<(), ExpError> {
@@ -245,8 +264,13 @@ fn fig7_part(
     let base: toml::Table = toml::from_str(&base).map_err(|e| io(&base_path, e))?;
     let _ = writeln!(
         md,
-        "## Fig. 7 on periodic cells against the element count\n\n`configs/fig7_periodic.toml` (3 samples per fraction, the periodic law `{}`) with `[sample] elements` and `element_radius_mm` changed and the halving check off. Same radius: a larger cell (more inclusions); smaller radius at ~the same cell: a finer resolution (more elements across a 500 µm inclusion).\n\n| elements | radius (mm) | elements across an inclusion | inclusions per cell | fraction | E undamaged (GPa) | E damaged (GPa) | loss (%) | broken bonds (%) | wall (s) |\n|---|---|---|---|---|---|---|---|---|---|",
-        law.display()
+        "## Fig. 7 on periodic cells against the element count\n\n`configs/fig7_periodic.toml` (3 samples per fraction, 1 from 50k elements up; the periodic law `{}`; {}) with `[sample] elements` and `element_radius_mm` changed and the halving check off. Same radius: a larger cell (more inclusions); smaller radius at ~the same cell: a finer resolution (more elements across a 500 µm inclusion).\n\n| elements | radius (mm) | elements across an inclusion | inclusions per cell | fraction | E undamaged (GPa) | E damaged (GPa) | loss (%) | broken bonds (%) | wall (s) |\n|---|---|---|---|---|---|---|---|---|---|",
+        law.display(),
+        match cooling {
+            SizeCooling::Sequential => "sequentially linear cooling".to_string(),
+            SizeCooling::Explicit { ramp_steps } =>
+                format!("explicit cooling of a free cell over {ramp_steps} ramp steps"),
+        }
     );
     let mut series = vec![];
     for (g, &(elements, radius_mm)) in fig7_sizes.iter().enumerate() {
@@ -259,8 +283,19 @@ fn fig7_part(
         sample.insert("element_radius_mm".into(), toml::Value::Float(radius_mm));
         if let Some(c) = cfg.get_mut("cooling").and_then(|v| v.as_table_mut()) {
             c.insert("halving_check".into(), toml::Value::Boolean(false));
+            if let SizeCooling::Explicit { ramp_steps } = cooling {
+                c.insert("solver".into(), toml::Value::String("explicit".into()));
+                c.insert("ramp_steps".into(), toml::Value::Integer(ramp_steps as i64));
+            }
         }
-        let name = format!("fig7_periodic_{elements}_r{radius_mm}");
+        if elements >= 50_000 {
+            cfg.insert("samples".into(), toml::Value::Integer(1));
+        }
+        let solver = match cooling {
+            SizeCooling::Sequential => "sequential".to_string(),
+            SizeCooling::Explicit { ramp_steps } => format!("explicit{ramp_steps}"),
+        };
+        let name = format!("fig7_periodic_{elements}_r{radius_mm}_{solver}");
         let file = out.join(format!("{name}.toml"));
         let text = toml::to_string(&cfg).map_err(|e| io(&file, e))?;
         write_atomic(&file, text.as_bytes())?;
