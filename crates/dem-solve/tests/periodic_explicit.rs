@@ -116,17 +116,8 @@ fn one_phase_free_cell_follows_alpha_delta_t_without_stress() {
     );
     let (expansion, _) = sim.cell_servo().unwrap();
     assert!((expansion - ALPHA_GLASS).abs() < 1e-12 * ALPHA_GLASS);
-    // No equilibrium test: with no stress at all the force ratio is round-off over
-    // round-off.
-    let dt = sim.time_step();
-    sim.set_temperature(CoolingSchedule {
-        start: 450.0,
-        end: 20.0,
-        rate: 430.0 / (1000.0 * dt),
-        reference: 450.0,
-    })
-    .unwrap();
-    sim.run_steps(1200).unwrap();
+    // A stress-free state reaches equilibrium too (the force ratio has a round-off floor).
+    cool(&mut sim, -430.0, 1000);
     assert!(sim.temperature_done());
     assert_eq!(sim.broken_bonds().len(), 0);
     let strain = sim.cell_strain().unwrap();

@@ -284,7 +284,8 @@ pub struct RunReport {
     pub kinetic_ratio: f64,
     /// √Σ_free(|F_i|² + |T_i|²/R_i²) of the unbalanced loads over the same norm of the
     /// internal loads (incident bond and contact forces), the latter at its largest over the
-    /// run (last check).
+    /// run, and never below the loads of every bond strained by 1e-8 (a stress-free state
+    /// reaches equilibrium instead of comparing round-off with round-off) (last check).
     pub force_ratio: f64,
     /// Bonds broken during the run.
     pub broken: usize,
@@ -524,6 +525,8 @@ pub struct ExplicitSim {
     peak_elastic: f64,
     peak_internal: f64,
     energy_floor: f64,
+    /// The least Σ |f|² + |t|²/R² the unbalanced-force ratio divides by (N²).
+    internal_floor: f64,
     stale: bool,
     broken: Vec<BrokenBond>,
     break_buf: Vec<(f64, u32)>,
@@ -718,6 +721,16 @@ impl ExplicitSim {
                 .map(|b| 0.5 * b.axial_stiffness * b.reference_length().powi(2))
                 .sum::<f64>()
                 .max(f64::MIN_POSITIVE);
+        // Bond forces below a strain of 1e-8 (k L · 1e-8 at each end) are round-off (positions
+        // carry ~1e-16 of the sample size, a chord ~1e-14 of its length): the
+        // unbalanced-force ratio of a stress-free state compares with them, not with zero.
+        let internal_floor = 2e-16
+            * model
+                .beams
+                .iter()
+                .map(|b| (b.axial_stiffness * b.reference_length()).powi(2))
+                .sum::<f64>()
+                .max(f64::MIN_POSITIVE);
         let mut arrays = BondArrays::new(model.beams, model.ends);
         let cell = model.cell.map(|(cell, _)| {
             let crossing: Vec<(u32, DVec3)> = images
@@ -832,6 +845,7 @@ impl ExplicitSim {
             peak_elastic: 0.0,
             peak_internal: 0.0,
             energy_floor,
+            internal_floor,
             stale: true,
             broken: Vec::new(),
             break_buf: Vec::new(),
@@ -2209,13 +2223,8 @@ impl ExplicitSim {
         }
         if stages.measure {
             self.peak_internal = self.peak_internal.max(total.internal);
-            let force_ratio = if self.peak_internal > 0.0 {
-                (total.unbalanced / self.peak_internal).sqrt()
-            } else if total.unbalanced > 0.0 {
-                f64::INFINITY
-            } else {
-                0.0
-            };
+            let force_ratio =
+                (total.unbalanced / self.peak_internal.max(self.internal_floor)).sqrt();
             self.last_ratios.1 = force_ratio;
         }
         // Reactions R = m ü − F_int on the prescribed DOFs.
