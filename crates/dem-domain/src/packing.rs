@@ -382,10 +382,12 @@ pub fn pack(params: &PackingParams) -> Result<Sample, DomainError> {
         .map(|&r| random_point(&container, r, &mut rng))
         .collect();
 
-    // Reorder by cell for memory locality (a deterministic permutation).
+    // Reorder by cell, cells in Morton order, for memory locality (a deterministic
+    // permutation): a bond's two elements, and an element's neighbours, end up close in
+    // memory, which is what the solvers' gathers and scatters read.
     let rmax = radii.iter().copied().fold(0.0, f64::max);
     let cl = CellList::build(&positions, 2.0 * rmax);
-    let order = cl.order().to_vec();
+    let order = cl.morton_order();
     positions = order.iter().map(|&i| positions[i as usize]).collect();
     radii = order.iter().map(|&i| radii[i as usize]).collect();
 

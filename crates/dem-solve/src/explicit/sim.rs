@@ -1341,12 +1341,12 @@ impl ExplicitSim {
         }
     }
 
-    /// The shortest wall seconds of kick/drift, the bond pass and the gather over `steps`
-    /// steps (the shortest: on a shared machine the others include time the thread was
-    /// descheduled).
-    #[cfg(test)]
-    pub(super) fn profile_stages(&mut self, steps: usize) -> [f64; 3] {
-        let mut t = [f64::INFINITY; 3];
+    /// The shortest wall seconds of kick/drift, the bond pass, the gather and the bond pass
+    /// with the failure test over `steps` steps (the shortest: on a shared machine the others
+    /// include time the thread was descheduled). For profiling by hand, not a stable API.
+    #[doc(hidden)]
+    pub fn profile_stages(&mut self, steps: usize) -> [f64; 4] {
+        let mut t = [f64::INFINITY; 4];
         for _ in 0..steps {
             let s = Instant::now();
             self.kick_drift();
@@ -1361,6 +1361,9 @@ impl ExplicitSim {
             })
             .unwrap();
             t[2] = t[2].min(s.elapsed().as_secs_f64());
+            let s = Instant::now();
+            self.bond_pass(Some(FailureCriterion::MaxNormalStress), false, false);
+            t[3] = t[3].min(s.elapsed().as_secs_f64());
         }
         t
     }

@@ -1,0 +1,165 @@
+//! Explicit-step speed on the random packings of `dem bench` (cn 6.5), without its static
+//! tests: best of several timings per figure (the machine may be shared), the kernel alone,
+//! and how far apart in memory a bond's two elements are.
+//!
+//! `cargo run --release -p dem-exp --example explicit_speed -- 10000,100000`
+
+use std::time::Instant;
+
+use dem_beam::{BeamMaterial, BlockLoads, BondArrays};
+use dem_exp::config::SampleConfig;
+use dem_solve::{BondedModel, ExplicitParams, ExplicitSim, Failure, InterfaceRule};
+
+fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
+    (0..reps)
+        .map(|_| {
+            let s = Instant::now();
+            f();
+            s.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn main() {
+    let sizes = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "10000,100000".into());
+    for n in sizes.split(',').filter_map(|s| s.trim().parse().ok()) {
+        let cfg = SampleConfig {
+            elements: n,
+            coordination: Some(6.5),
+            ..Default::default()
+        };
+        let mut sample = dem_exp::samples::pack(&cfg, 0).unwrap();
+        dem_exp::samples::bond(&mut sample, 6.5, cfg.seed).unwrap();
+        let m = BeamMaterial::elastic(600e9, 0.5);
+        let model = BondedModel::from_sample(&sample, &[m], InterfaceRule::Series).unwrap();
+        let nb = model.ends.len();
+        let gap = model
+            .ends
+            .iter()
+            .map(|&[i, j]| (j as f64 - i as f64).abs())
+            .sum::<f64>()
+            / nb as f64;
+        println!(
+            "{} elements, {nb} bonds, mean |j − i| {gap:.0}",
+            model.len()
+        );
+        let steps = (4_000_000 / nb).clamp(10, 200) as u64;
+        let density = vec![2500.0; model.len()];
+        {
+            let sim = ExplicitSim::new(&model, &density, ExplicitParams::default()).unwrap();
+            let arrays = BondArrays::new(&model.beams, &model.ends);
+            let mut out = BlockLoads::default();
+            let poses = sim.poses();
+            let t = best_of(5, || {
+                let mut acc = 0.0;
+                for _ in 0..steps {
+                    for k in 0..arrays.blocks() {
+                        arrays.load_block(k, poses, 0.0, &mut out);
+                        acc += out.force2[0][0];
+                    }
+                }
+                std::hint::black_box(acc);
+            });
+            println!(
+                "  kernel alone: {:.2} M loads/s",
+                (nb as u64 * steps) as f64 / t / 1e6
+            );
+            if std::env::var("REPLICATE").is_ok() {
+                // Ten copies of the sample side by side in memory: the bond stream of ten
+                // samples with the gathers of one.
+                let ne = model.len() as u32;
+                let beams: Vec<_> = (0..10).flat_map(|_| model.beams.iter().copied()).collect();
+                let ends: Vec<_> = (0..10u32)
+                    .flat_map(|c| {
+                        model
+                            .ends
+                            .iter()
+                            .map(move |&[i, j]| [i + c * ne, j + c * ne])
+                    })
+                    .collect();
+                let big: Vec<_> = (0..10).flat_map(|_| poses.iter().copied()).collect();
+                let arrays = BondArrays::new(&beams, &ends);
+                let t = best_of(5, || {
+                    let mut acc = 0.0;
+                    for _ in 0..steps.div_ceil(10) {
+                        for k in 0..arrays.blocks() {
+                            arrays.load_block(k, &big, 0.0, &mut out);
+                            acc += out.force2[0][0];
+                        }
+                    }
+                    std::hint::black_box(acc);
+                });
+                println!(
+                    "  kernel alone on ten copies: {:.2} M loads/s",
+                    (10 * nb as u64 * steps.div_ceil(10)) as f64 / t / 1e6
+                );
+                // The same bond stream on one copy of the poses.
+                let ends: Vec<_> = (0..10).flat_map(|_| model.ends.iter().copied()).collect();
+                let arrays = BondArrays::new(&beams, &ends);
+                let t = best_of(5, || {
+                    let mut acc = 0.0;
+                    for _ in 0..steps.div_ceil(10) {
+                        for k in 0..arrays.blocks() {
+                            arrays.load_block(k, poses, 0.0, &mut out);
+                            acc += out.force2[0][0];
+                        }
+                    }
+                    std::hint::black_box(acc);
+                });
+                println!(
+                    "  kernel alone, ten copies of the bonds on one of the poses: {:.2} M loads/s",
+                    (10 * nb as u64 * steps.div_ceil(10)) as f64 / t / 1e6
+                );
+            }
+        }
+        {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .build()
+                .unwrap();
+            let t = pool.install(|| {
+                let mut sim =
+                    ExplicitSim::new(&model, &density, ExplicitParams::default()).unwrap();
+                sim.run_steps(5).unwrap();
+                sim.profile_stages(steps as usize)
+            });
+            let ns = |t: f64| t / nb as f64 * 1e9;
+            println!(
+                "  1 thread, per bond: kick/drift {:.1} ns, bond pass {:.1} ns ({:.1} with the failure test), gather {:.1} ns",
+                ns(t[0]),
+                ns(t[1]),
+                ns(t[3]),
+                ns(t[2])
+            );
+        }
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            for (name, failure) in [
+                ("default (failure test)", Failure::default()),
+                ("frozen", Failure::Frozen),
+            ] {
+                let params = ExplicitParams {
+                    failure,
+                    ..Default::default()
+                };
+                let rate = pool.install(|| {
+                    let mut sim = ExplicitSim::new(&model, &density, params).unwrap();
+                    sim.run_steps(5).unwrap();
+                    let t = best_of(5, || {
+                        sim.run_steps(steps).unwrap();
+                    });
+                    (sim.live_bonds() as u64 * steps) as f64 / t
+                });
+                println!(
+                    "  {threads} thread(s), {name:<22}: {:.2} M bond-updates/s",
+                    rate / 1e6
+                );
+            }
+        }
+    }
+}
