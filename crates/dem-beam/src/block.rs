@@ -34,6 +34,9 @@ const SERIES_LIMIT: f64 = 0.05;
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct BondArrays {
     blocks: Vec<BondBlock>,
+    /// The body-frame vectors of the blocks where they are not end 1's direction and the
+    /// torsion reference the kernel derives from it ([`BondBlock::frames`]).
+    frames: Vec<FrameBlock>,
     // What only a temperature change or the failure test reads, apart, so that the force
     // pass of an elastic step streams only what it uses.
     thermal: Vec<ThermalBlock>,
@@ -109,23 +112,36 @@ impl pulp::NullaryFnOnce for Ratios<'_> {
     }
 }
 
+/// What the elastic force pass streams per block: 80 bytes per bond (ends 8, end 1's body
+/// direction 24, five stiffnesses 40, rest length 8), plus 72 in a [`FrameBlock`] for a
+/// block whose bonds were not all made between elements of the identity orientation.
 #[derive(Clone, Debug, PartialEq)]
 struct BondBlock {
     /// The two elements of each lane's bond.
     ends: [[u32; BLOCK]; 2],
-    /// Body-frame bond direction of end k, component c: `direction[k][c][lane]`.
-    direction: [[[f64; BLOCK]; 3]; 2],
-    /// Body-frame torsion reference of end k, component c.
-    reference: [[[f64; BLOCK]; 3]; 2],
-    /// Whether both ends' body-frame vectors are the same in every lane (bonds made between
-    /// elements of the same orientation, as from a fresh packing): the kernel then reads only
-    /// end 1's, a third less memory traffic per bond.
-    shared_body_vectors: bool,
+    /// End 1's body-frame bond direction, component c: `direction[c][lane]`.
+    direction: [[f64; BLOCK]; 3],
+    /// Where in [`BondArrays::frames`] the block's other body-frame vectors are, if needed.
+    /// They are not when every lane's two ends have the same body-frame vectors and the
+    /// torsion reference is what [`BeamBond::new`] makes from the direction
+    /// (`any_orthonormal_vector`), to the bit: bonds made between elements of the identity
+    /// orientation, as from a fresh packing. The kernel then derives the reference (a
+    /// division and a few products per bond, against 72 bytes streamed).
+    frames: Option<u32>,
     axial: [f64; BLOCK],
     torsion: [f64; BLOCK],
     bending: [[f64; BLOCK]; 3],
     /// Free length at ΔT = 0, what [`BeamBond::free_length`] gives there, exactly.
     rest_length: [f64; BLOCK],
+}
+
+/// A block's body-frame vectors besides end 1's direction, component c.
+#[derive(Clone, Debug, PartialEq)]
+struct FrameBlock {
+    /// End 2's bond direction.
+    direction2: [[f64; BLOCK]; 3],
+    /// Torsion reference of end k: `reference[k][c][lane]`.
+    reference: [[[f64; BLOCK]; 3]; 2],
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -257,18 +273,31 @@ impl BondArrays {
                 twisting: segments(&|b, k| b.sections[k].radius / b.sections[k].polar),
                 inv_strength: segments(&|b, k| 1.0 / b.strength[k]),
             });
+            let bits = |v: DVec3| v.to_array().map(f64::to_bits);
+            let derived = chunk.iter().all(|b| {
+                let [d1, d2] = b.direction_body.map(bits);
+                let [p1, p2] = b.torsion_reference_body.map(bits);
+                let d = b.direction_body[0];
+                let p = derived_reference(V::new(d.x, d.y, d.z));
+                d1 == d2 && p1 == p2 && p1 == [p.x, p.y, p.z].map(f64::to_bits)
+            });
+            let vectors = |f: &dyn Fn(&BeamBond) -> DVec3| -> [[f64; BLOCK]; 3] {
+                std::array::from_fn(|c| lanes(&|b| f(b)[c]))
+            };
+            let frames = (!derived).then(|| {
+                arrays.frames.push(FrameBlock {
+                    direction2: vectors(&|b| b.direction_body[1]),
+                    reference: [
+                        vectors(&|b| b.torsion_reference_body[0]),
+                        vectors(&|b| b.torsion_reference_body[1]),
+                    ],
+                });
+                (arrays.frames.len() - 1) as u32
+            });
             arrays.blocks.push(BondBlock {
                 ends: std::array::from_fn(|k| std::array::from_fn(|l| chunk_ends[last(l)][k])),
-                direction: std::array::from_fn(|k| {
-                    std::array::from_fn(|c| lanes(&|b| b.direction_body[k][c]))
-                }),
-                reference: std::array::from_fn(|k| {
-                    std::array::from_fn(|c| lanes(&|b| b.torsion_reference_body[k][c]))
-                }),
-                shared_body_vectors: chunk.iter().all(|b| {
-                    b.direction_body[0] == b.direction_body[1]
-                        && b.torsion_reference_body[0] == b.torsion_reference_body[1]
-                }),
+                direction: vectors(&|b| b.direction_body[0]),
+                frames,
                 axial: lanes(&|b| b.axial_stiffness),
                 torsion: lanes(&|b| b.torsion_stiffness),
                 bending: std::array::from_fn(|c| lanes(&|b| b.bending_stiffness[c])),
@@ -301,6 +330,14 @@ impl BondArrays {
         } else {
             KernelIsa::Generic
         };
+    }
+
+    /// The two elements of each lane of block `block`, `ends(block)[k][lane]` for end k (the
+    /// last block's padding lanes repeat its last bond): what a solver that adds the loads
+    /// into the elements' sums reads, already streamed by the kernel.
+    #[inline]
+    pub fn ends(&self, block: usize) -> &[[u32; BLOCK]; 2] {
+        &self.blocks[block].ends
     }
 
     /// Number of blocks, ⌈len / BLOCK⌉.
@@ -380,11 +417,10 @@ impl BondArrays {
                 pose.orientation[k][3][l] = q.w;
             }
         }
-        // The same values either way; end 1's are already in cache.
-        let second = usize::from(!data.shared_body_vectors);
+        let frames = data.frames.map(|k| &self.frames[k as usize]);
         let mut outside = [false; BLOCK];
         for at in (0..BLOCK).step_by(WIDTH) {
-            let inp = LaneInput::gather(data, &out.poses, &free_length, second, |a| {
+            let inp = LaneInput::gather(data, frames, &out.poses, &free_length, |a| {
                 Wide::load(a, at)
             });
             let o = lane(&inp, twist_series);
@@ -397,7 +433,7 @@ impl BondArrays {
         }
         for l in 0..n {
             if outside[l] {
-                let inp = LaneInput::gather(data, &out.poses, &free_length, second, |a| a[l]);
+                let inp = LaneInput::gather(data, frames, &out.poses, &free_length, |a| a[l]);
                 let o = lane(&inp, f64::atan2);
                 o.store(&mut |src: f64, dst: &mut [f64; BLOCK]| dst[l] = src, out);
             }
@@ -483,9 +519,9 @@ impl<T: Num> LaneInput<T> {
     #[inline(always)]
     fn gather(
         data: &BondBlock,
+        frames: Option<&FrameBlock>,
         pose: &PoseLanes,
         free_length: &[f64; BLOCK],
-        second: usize,
         get: impl Fn(&[f64; BLOCK]) -> T,
     ) -> Self {
         let v = |a: &[[f64; BLOCK]; 3]| V::new(get(&a[0]), get(&a[1]), get(&a[2]));
@@ -493,11 +529,22 @@ impl<T: Num> LaneInput<T> {
             v: V::new(get(&a[0]), get(&a[1]), get(&a[2])),
             w: get(&a[3]),
         };
+        let d1 = v(&data.direction);
+        let (direction, reference) = match frames {
+            Some(f) => (
+                [d1, v(&f.direction2)],
+                [v(&f.reference[0]), v(&f.reference[1])],
+            ),
+            None => {
+                let p = derived_reference(d1);
+                ([d1, d1], [p, p])
+            }
+        };
         Self {
             position: [v(&pose.position[0]), v(&pose.position[1])],
             orientation: [q(&pose.orientation[0]), q(&pose.orientation[1])],
-            direction: [v(&data.direction[0]), v(&data.direction[second])],
-            reference: [v(&data.reference[0]), v(&data.reference[second])],
+            direction,
+            reference,
             axial: get(&data.axial),
             torsion: get(&data.torsion),
             bending: [
@@ -542,6 +589,16 @@ impl<T: Num> LaneOutput<T> {
         put(self.twist_moment, &mut out.twist_moment);
         put(self.length, &mut out.length);
     }
+}
+
+/// The torsion reference [`BeamBond::new`] makes for the direction `d`,
+/// `DVec3::any_orthonormal_vector` (glam's, after Duff et al. 2017) term for term.
+#[inline(always)]
+fn derived_reference<T: Num>(d: V<T>) -> V<T> {
+    let sign = d.z.signum();
+    let a = T::splat(-1.0) / (sign + d.z);
+    let b = d.x * d.y * a;
+    V::new(b, sign + d.y * d.y * a, -d.y)
 }
 
 /// One bond per lane: `BeamBond::kinematics` then `BeamBond::generalized_forces`, term for
@@ -622,6 +679,38 @@ fn twist_series<T: Num>(s: T, c: T) -> T {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_reference_is_derived_for_bonds_made_at_the_identity_orientation() {
+        let m = crate::BeamMaterial::elastic(100e9, 0.5);
+        let pose = |x: f64, y: f64, z: f64, q: glam::DQuat| ElementPose {
+            position: DVec3::new(x, y, z),
+            orientation: q,
+        };
+        let q = glam::DQuat::from_rotation_y(0.3);
+        let (mut fresh, mut rotated) = (vec![], vec![]);
+        for (k, d) in [
+            (0.8, 0.1, 0.2),
+            (-0.1, 0.9, 0.3),
+            (0.2, -0.3, -0.9),
+            (0.6, -0.8, 0.1),
+        ]
+        .into_iter()
+        .cycle()
+        .take(BLOCK + 3)
+        .enumerate()
+        {
+            // (Directions with no zero component: the derivation need not reproduce the
+            // sign of a zero, and such a block keeps its vectors.)
+            let x = 1.0 + k as f64 * 1e-3;
+            let ends = |q| [pose(0.0, 0.0, 0.0, q), pose(x * d.0, x * d.1, x * d.2, q)];
+            fresh.push(BeamBond::new(ends(glam::DQuat::IDENTITY), [0.5, 0.5], [&m, &m]).unwrap());
+            rotated.push(BeamBond::new(ends(q), [0.5, 0.5], [&m, &m]).unwrap());
+        }
+        let ends = vec![[0, 1]; fresh.len()];
+        assert!(BondArrays::new(&fresh, &ends).frames.is_empty());
+        assert_eq!(BondArrays::new(&rotated, &ends).frames.len(), 2);
+    }
 
     #[test]
     fn twist_series_matches_atan2() {

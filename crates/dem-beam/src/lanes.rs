@@ -20,6 +20,7 @@ pub(crate) trait Num:
 {
     fn splat(v: f64) -> Self;
     fn sqrt(self) -> Self;
+    fn signum(self) -> Self;
 }
 
 impl Num for f64 {
@@ -30,6 +31,10 @@ impl Num for f64 {
     #[inline(always)]
     fn sqrt(self) -> Self {
         f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn signum(self) -> Self {
+        f64::signum(self)
     }
 }
 
@@ -101,6 +106,10 @@ impl Num for Wide {
     #[inline(always)]
     fn sqrt(self) -> Self {
         self.map(f64::sqrt)
+    }
+    #[inline(always)]
+    fn signum(self) -> Self {
+        self.map(f64::signum)
     }
 }
 

@@ -642,12 +642,21 @@ fn block_kernel_matches_the_bond_kernel() {
         };
         let (mut bond, reference, deformed) = random_case(9000 + b as u64, amplitude, materials);
         if b >= 2 * BLOCK {
-            // From the third block on, bonds made between elements of the same orientation
-            // (as in a fresh packing): the kernel's shared body-vector path.
+            // From the third block on, bonds made between elements of the same orientation:
+            // the kernel's shared body-vector path; in the last block the identity one (as
+            // in a fresh packing), where the kernel derives the torsion reference.
+            let orientation = if b >= 3 * BLOCK {
+                DQuat::IDENTITY
+            } else {
+                reference[0].orientation
+            };
             let same = [
-                reference[0],
                 ElementPose {
-                    orientation: reference[0].orientation,
+                    orientation,
+                    ..reference[0]
+                },
+                ElementPose {
+                    orientation,
                     ..reference[1]
                 },
             ];

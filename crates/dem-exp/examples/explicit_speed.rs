@@ -66,6 +66,26 @@ fn main() {
                 "  kernel alone: {:.2} M loads/s",
                 (nb as u64 * steps) as f64 / t / 1e6
             );
+            let mut ratios = [0.0; 16];
+            let t = best_of(5, || {
+                let mut acc = 0.0;
+                for _ in 0..steps {
+                    for k in 0..arrays.blocks() {
+                        arrays.failure_ratios(
+                            k,
+                            &out,
+                            dem_beam::FailureCriterion::MaxNormalStress,
+                            &mut ratios,
+                        );
+                        acc += ratios[3];
+                    }
+                }
+                std::hint::black_box(acc);
+            });
+            println!(
+                "  failure ratios alone: {:.2} ns per bond",
+                t / (nb as u64 * steps) as f64 * 1e9
+            );
             if std::env::var("REPLICATE").is_ok() {
                 // Ten copies of the sample side by side in memory: the bond stream of ten
                 // samples with the gathers of one.

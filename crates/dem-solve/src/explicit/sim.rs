@@ -1519,7 +1519,7 @@ impl ExplicitSim {
     fn scatter_bonds(&mut self, criterion: Option<FailureCriterion>, thermal: bool, measure: bool) {
         self.slots_current = false;
         self.scattered = true;
-        let (arrays, alive, kappa, ends) = (&self.arrays, &self.alive, &self.kappa, &self.ends);
+        let (arrays, alive, kappa) = (&self.arrays, &self.alive, &self.kappa);
         let (force, torque) = (&mut self.internal_force, &mut self.internal_torque);
         let (internal, radii) = (&mut self.bond_internal, &self.radii);
         force.fill(DVec3::ZERO);
@@ -1530,22 +1530,35 @@ impl ExplicitSim {
         let mut out = BlockLoads::default();
         let mut block_ratios = [0.0; BLOCK];
         for (c, partial) in self.bond_partials.iter_mut().enumerate() {
-            let (mut th, mut worst) = (0.0, 0.0f64);
+            let mut th = 0.0;
+            // The largest ratio by lane, then over the lanes: the same maximum, without a
+            // chain of dependent comparisons through the bonds.
+            let mut lane_worst = [0.0f64; BLOCK];
             let first = c * (BOND_CHUNK / BLOCK);
             let last = (first + BOND_CHUNK / BLOCK).min(arrays.blocks());
             for block in first..last {
                 arrays.load_block(block, &self.poses, self.delta_t, &mut out);
+                let base = block * BLOCK;
+                let n = out.len;
                 if let Some(crit) = criterion {
                     arrays.failure_ratios(block, &out, crit, &mut block_ratios);
+                    // A broken bond's ratio is 0 (as `remove_bond` leaves it), like the
+                    // maximum's start.
+                    let ratios = &mut self.ratios[base..base + n];
+                    for l in 0..n {
+                        let r = if alive[base + l] {
+                            block_ratios[l]
+                        } else {
+                            0.0
+                        };
+                        ratios[l] = r;
+                        lane_worst[l] = lane_worst[l].max(r);
+                    }
                 }
-                let base = block * BLOCK;
-                for l in 0..out.len {
+                let ends = arrays.ends(block);
+                for l in 0..n {
                     let b = base + l;
                     let (f2, t) = if alive[b] {
-                        if criterion.is_some() {
-                            self.ratios[b] = block_ratios[l];
-                            worst = worst.max(block_ratios[l]);
-                        }
                         if thermal {
                             th += out.axial_force[l] * kappa[b];
                         }
@@ -1553,8 +1566,8 @@ impl ExplicitSim {
                     } else {
                         (DVec3::ZERO, [DVec3::ZERO; 2])
                     };
-                    for (side, &e) in ends[b].iter().enumerate() {
-                        let e = e as usize;
+                    for side in 0..2 {
+                        let e = ends[side][l] as usize;
                         let (fb, tb) = (f2 * SIDE_SIGN[side], t[side]);
                         force[e] += fb;
                         torque[e] += tb;
@@ -1565,7 +1578,7 @@ impl ExplicitSim {
                     }
                 }
             }
-            *partial = [th, worst];
+            *partial = [th, lane_worst.into_iter().fold(0.0, f64::max)];
         }
     }
 
