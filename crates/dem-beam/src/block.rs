@@ -41,6 +41,8 @@ pub struct BondArrays {
     // pass of an elastic step streams only what it uses.
     thermal: Vec<ThermalBlock>,
     failure: Vec<FailureBlock>,
+    /// Segment 2's factors of the failure blocks where they differ from segment 1's.
+    failure_second: Vec<SegmentFactors>,
     len: usize,
     isa: KernelIsa,
 }
@@ -158,10 +160,21 @@ struct ThermalBlock {
 struct FailureBlock {
     /// l₁ / L₀: where the segments join.
     lambda: [f64; BLOCK],
-    inv_area: [[f64; BLOCK]; 2],
-    bending: [[f64; BLOCK]; 2],
-    twisting: [[f64; BLOCK]; 2],
-    inv_strength: [[f64; BLOCK]; 2],
+    /// Segment 1's factors; segment 2's too unless `second` says where they are.
+    first: SegmentFactors,
+    /// Where in [`BondArrays::failure_second`] segment 2's factors are, if they differ from
+    /// segment 1's in a lane. They do not in a bond inside one phase (the two segments have
+    /// the same section and strength): the test then streams 40 bytes per bond, not 72.
+    second: Option<u32>,
+}
+
+/// One segment's failure-stress factors, by lane.
+#[derive(Clone, Debug, PartialEq)]
+struct SegmentFactors {
+    inv_area: [f64; BLOCK],
+    bending: [f64; BLOCK],
+    twisting: [f64; BLOCK],
+    inv_strength: [f64; BLOCK],
 }
 
 /// The loads of one block of bonds, lane `l` for bond `BLOCK·block + l`.
@@ -266,12 +279,27 @@ impl BondArrays {
                 segment: segments(&|b, k| b.segment_lengths[k]),
                 expansion: segments(&|b, k| b.thermal_expansion[k]),
             });
+            let factors = |k: usize| SegmentFactors {
+                inv_area: lanes(&|b| 1.0 / b.sections[k].area),
+                bending: lanes(&|b| b.sections[k].radius / b.sections[k].inertia),
+                twisting: lanes(&|b| b.sections[k].radius / b.sections[k].polar),
+                inv_strength: lanes(&|b| 1.0 / b.strength[k]),
+            };
+            let (first, second) = (factors(0), factors(1));
+            let same = |a: &[f64; BLOCK], b: &[f64; BLOCK]| {
+                a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+            };
+            let symmetric = same(&first.inv_area, &second.inv_area)
+                && same(&first.bending, &second.bending)
+                && same(&first.twisting, &second.twisting)
+                && same(&first.inv_strength, &second.inv_strength);
             arrays.failure.push(FailureBlock {
                 lambda: lanes(&|b| b.segment_lengths[0] / b.reference_length()),
-                inv_area: segments(&|b, k| 1.0 / b.sections[k].area),
-                bending: segments(&|b, k| b.sections[k].radius / b.sections[k].inertia),
-                twisting: segments(&|b, k| b.sections[k].radius / b.sections[k].polar),
-                inv_strength: segments(&|b, k| 1.0 / b.strength[k]),
+                first,
+                second: (!symmetric).then(|| {
+                    arrays.failure_second.push(second);
+                    (arrays.failure_second.len() - 1) as u32
+                }),
             });
             let bits = |v: DVec3| v.to_array().map(f64::to_bits);
             let derived = chunk.iter().all(|b| {
@@ -473,6 +501,11 @@ impl BondArrays {
         ratios: &mut [f64; BLOCK],
     ) {
         let f = &self.failure[block];
+        let segments = [
+            &f.first,
+            f.second
+                .map_or(&f.first, |k| &self.failure_second[k as usize]),
+        ];
         let v = |a: &[[f64; BLOCK]; 3], l: usize| DVec3::new(a[0][l], a[1][l], a[2][l]);
         let principal = criterion == FailureCriterion::MaxPrincipalStress;
         for l in 0..BLOCK {
@@ -482,16 +515,18 @@ impl BondArrays {
             let joint = (m1 * (1.0 - lambda) - m2 * lambda).length();
             let ends = [m1.length(), m2.length()];
             let stress = |k: usize| {
+                let s = segments[k];
                 let moment = ends[k].max(joint);
-                let sigma = loads.axial_force[l] * f.inv_area[k][l] + moment * f.bending[k][l];
+                let sigma = loads.axial_force[l] * s.inv_area[l] + moment * s.bending[l];
                 if principal {
-                    let tau = loads.twist_moment[l].abs() * f.twisting[k][l];
+                    let tau = loads.twist_moment[l].abs() * s.twisting[l];
                     0.5 * sigma + (0.25 * sigma * sigma + tau * tau).sqrt()
                 } else {
                     sigma
                 }
             };
-            ratios[l] = (stress(0) * f.inv_strength[0][l]).max(stress(1) * f.inv_strength[1][l]);
+            ratios[l] = (stress(0) * segments[0].inv_strength[l])
+                .max(stress(1) * segments[1].inv_strength[l]);
         }
     }
 }
