@@ -208,40 +208,6 @@ impl CellList {
         &self.entries
     }
 
-    /// All point indices sorted by cell, the cells taken in Morton (Z-curve) order of their
-    /// coordinates, ascending index inside a cell: a better memory order than
-    /// [`CellList::order`]'s rows, as the points near one another in space are mostly near one
-    /// another in the order along all three axes, not only along x.
-    pub fn morton_order(&self) -> Vec<u32> {
-        /// The bits of `v` spread to every third bit (21 bits: 2 million cells per axis).
-        fn spread(v: usize) -> u64 {
-            let mut x = (v as u64) & 0x1f_ffff;
-            x = (x | (x << 32)) & 0x001f_0000_0000_ffff;
-            x = (x | (x << 16)) & 0x001f_0000_ff00_00ff;
-            x = (x | (x << 8)) & 0x100f_00f0_0f00_f00f;
-            x = (x | (x << 4)) & 0x10c3_0c30_c30c_30c3;
-            x = (x | (x << 2)) & 0x1249_2492_4924_9249;
-            x
-        }
-        let [nx, ny, _] = self.dims;
-        let mut cells: Vec<(u64, u32)> = (0..self.cell_start.len() - 1)
-            .filter(|&c| self.cell_start[c] < self.cell_start[c + 1])
-            .map(|c| {
-                let (x, y, z) = (c % nx, (c / nx) % ny, c / (nx * ny));
-                (spread(x) | (spread(y) << 1) | (spread(z) << 2), c as u32)
-            })
-            .collect();
-        cells.sort_unstable();
-        let mut order = Vec::with_capacity(self.entries.len());
-        for (_, c) in cells {
-            let c = c as usize;
-            order.extend_from_slice(
-                &self.entries[self.cell_start[c] as usize..self.cell_start[c + 1] as usize],
-            );
-        }
-        order
-    }
-
     /// Calls `f(j)` for every point `j` binned in the 27 cells around `p`: a superset of the
     /// points within `cell_size` of `p`, visited in a fixed order.
     pub fn for_each_candidate(&self, p: DVec3, mut f: impl FnMut(u32)) {

@@ -382,12 +382,10 @@ pub fn pack(params: &PackingParams) -> Result<Sample, DomainError> {
         .map(|&r| random_point(&container, r, &mut rng))
         .collect();
 
-    // Reorder by cell, cells in Morton order, for memory locality (a deterministic
-    // permutation): a bond's two elements, and an element's neighbours, end up close in
-    // memory, which is what the solvers' gathers and scatters read.
+    // Reorder by cell for memory locality (a deterministic permutation).
     let rmax = radii.iter().copied().fold(0.0, f64::max);
     let cl = CellList::build(&positions, 2.0 * rmax);
-    let order = cl.morton_order();
+    let order = cl.order().to_vec();
     positions = order.iter().map(|&i| positions[i as usize]).collect();
     radii = order.iter().map(|&i| radii[i as usize]).collect();
 

@@ -60,10 +60,7 @@ proptest! {
         // Every point is binned exactly once.
         let mut order = cl.order().to_vec();
         order.sort_unstable();
-        prop_assert_eq!(&order, &(0..p.len() as u32).collect::<Vec<_>>());
-        let mut morton = cl.morton_order();
-        morton.sort_unstable();
-        prop_assert_eq!(morton, order);
+        prop_assert_eq!(order, (0..p.len() as u32).collect::<Vec<_>>());
     }
 }
 
