@@ -48,11 +48,18 @@
 //! AVX2, run on it (chosen at run time: the same bits either way); it is tested against
 //! [`dem_beam::BeamBond::load`] to 1e-12. On one thread the pass adds each bond's loads
 //! straight into its two elements' sums, in bond order; on more, it writes per-bond slots
-//! that the gather sums per element in that same order, so both give the same bits. On a
-//! 2-core Xeon (Sapphire Rapids, shared) one thread runs ~30 M bond-updates/s on the
-//! 10k-element lattice of `cargo bench -p dem-solve --bench explicit` (~31 ns per bond, of
-//! which ~19 ns is the kernel) and ~19 M/s on 100k elements, where the bond data and the
-//! elements no longer stay in the caches.
+//! that the gather sums per element in that same order, so both give the same bits. The
+//! elastic pass streams 80 bytes per bond for bonds made at the identity orientation (ends,
+//! one body-frame direction, the torsion reference being derived from it, five stiffnesses
+//! and the rest length); the failure test 40 more for a bond inside one phase. On a 2-core
+//! Xeon (Sapphire Rapids, shared; measured with the other core busy) one thread runs ~31 M
+//! bond-updates/s on the 10k-element lattice of `cargo bench -p dem-solve --bench explicit`
+//! (~32 ns per bond, of which ~19 ns is the kernel) and ~21 M/s on 100k elements, where the
+//! bond data and the poses no longer stay in the L2 cache (the kernel alone drops from ~52 M
+//! to ~34 M loads/s). On the random packings of `dem bench` (`cargo run --release -p dem-exp
+//! --example explicit_speed` for the stage breakdown) a step costs per bond ~4.5 ns of
+//! kick/drift, ~22 ns of bond pass (+4 with the failure test) and ~3.5 ns of gather at 10k
+//! elements, ~5.5, ~36 (+7) and ~4.7 ns at 100k.
 //!
 //! # Post-failure contact
 //!
