@@ -1526,12 +1526,12 @@ impl ExplicitSim {
         }
     }
 
-    /// The shortest wall seconds of kick/drift, the bond pass and the gather over `steps`
-    /// steps (the shortest: on a shared machine the others include time the thread was
-    /// descheduled).
-    #[cfg(test)]
-    pub(super) fn profile_stages(&mut self, steps: usize) -> [f64; 3] {
-        let mut t = [f64::INFINITY; 3];
+    /// The shortest wall seconds of kick/drift, the bond pass, the gather and the bond pass
+    /// with the failure test over `steps` steps (the shortest: on a shared machine the others
+    /// include time the thread was descheduled). For profiling by hand, not a stable API.
+    #[doc(hidden)]
+    pub fn profile_stages(&mut self, steps: usize) -> [f64; 4] {
+        let mut t = [f64::INFINITY; 4];
         for _ in 0..steps {
             let s = Instant::now();
             self.kick_drift(None);
@@ -1546,6 +1546,9 @@ impl ExplicitSim {
             })
             .unwrap();
             t[2] = t[2].min(s.elapsed().as_secs_f64());
+            let s = Instant::now();
+            self.bond_pass(Some(FailureCriterion::MaxNormalStress), false, false);
+            t[3] = t[3].min(s.elapsed().as_secs_f64());
         }
         t
     }
@@ -1758,7 +1761,7 @@ impl ExplicitSim {
     fn scatter_bonds(&mut self, criterion: Option<FailureCriterion>, thermal: bool, measure: bool) {
         self.slots_current = false;
         self.scattered = true;
-        let (arrays, alive, kappa, ends) = (&self.arrays, &self.alive, &self.kappa, &self.ends);
+        let (arrays, alive, kappa) = (&self.arrays, &self.alive, &self.kappa);
         let (force, torque) = (&mut self.internal_force, &mut self.internal_torque);
         let (internal, radii) = (&mut self.bond_internal, &self.radii);
         force.fill(DVec3::ZERO);
@@ -1775,23 +1778,36 @@ impl ExplicitSim {
             .zip(self.bond_virial.iter_mut())
             .enumerate()
         {
-            let (mut th, mut worst) = (0.0, 0.0f64);
+            let mut th = 0.0;
             let mut sum = DMat3::ZERO;
+            // The largest ratio by lane, then over the lanes: the same maximum, without a
+            // chain of dependent comparisons through the bonds.
+            let mut lane_worst = [0.0f64; BLOCK];
             let first = c * (BOND_CHUNK / BLOCK);
             let last = (first + BOND_CHUNK / BLOCK).min(arrays.blocks());
             for block in first..last {
                 arrays.load_block(block, &self.poses, self.delta_t, &mut out);
+                let base = block * BLOCK;
+                let n = out.len;
                 if let Some(crit) = criterion {
                     arrays.failure_ratios(block, &out, crit, &mut block_ratios);
+                    // A broken bond's ratio is 0 (as `remove_bond` leaves it), like the
+                    // maximum's start.
+                    let ratios = &mut self.ratios[base..base + n];
+                    for l in 0..n {
+                        let r = if alive[base + l] {
+                            block_ratios[l]
+                        } else {
+                            0.0
+                        };
+                        ratios[l] = r;
+                        lane_worst[l] = lane_worst[l].max(r);
+                    }
                 }
-                let base = block * BLOCK;
-                for l in 0..out.len {
+                let ends = arrays.ends(block);
+                for l in 0..n {
                     let b = base + l;
                     let (f2, t) = if alive[b] {
-                        if criterion.is_some() {
-                            self.ratios[b] = block_ratios[l];
-                            worst = worst.max(block_ratios[l]);
-                        }
                         if thermal {
                             th += out.axial_force[l] * kappa[b];
                         }
@@ -1802,8 +1818,8 @@ impl ExplicitSim {
                     } else {
                         (DVec3::ZERO, [DVec3::ZERO; 2])
                     };
-                    for (side, &e) in ends[b].iter().enumerate() {
-                        let e = e as usize;
+                    for side in 0..2 {
+                        let e = ends[side][l] as usize;
                         let (fb, tb) = (f2 * SIDE_SIGN[side], t[side]);
                         force[e] += fb;
                         torque[e] += tb;
@@ -1814,7 +1830,7 @@ impl ExplicitSim {
                     }
                 }
             }
-            *partial = [th, worst];
+            *partial = [th, lane_worst.into_iter().fold(0.0, f64::max)];
             *virial = sum;
         }
     }
