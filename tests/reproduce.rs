@@ -62,11 +62,6 @@ fn quick_reproduction_writes_every_promised_file() {
         before,
         "resumed, not recomputed"
     );
-    let drop_wall = |t: &str| {
-        t.lines()
-            .map(|l| l.rsplit_once(',').map_or(l, |x| x.0).to_string())
-            .collect::<Vec<_>>()
-    };
     assert_eq!(
         drop_wall(&std::fs::read_to_string(out.join("fig7.csv")).unwrap()),
         drop_wall(&fig7)
@@ -140,6 +135,13 @@ fn accuracy_study_converges_to_the_exact_static_solution() {
     );
 }
 
+/// A CSV's lines without their last field (the wall time, which a resumed run re-measures).
+fn drop_wall(t: &str) -> Vec<String> {
+    t.lines()
+        .map(|l| l.rsplit_once(',').map_or(l, |x| x.0).to_string())
+        .collect()
+}
+
 /// `cargo xtask sizes` at small sizes: the curves are written, the periodic cell's E is the
 /// same at two sizes (no boundary layer) while the cube's free faces change it, and a second
 /// run resumes from the stored cases.
@@ -149,16 +151,18 @@ fn size_study_writes_both_curves_and_resumes() {
     let out = d.join("sizes");
     let configs = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs"));
     let law = d.join("no_law.toml");
-    dem_exp::sizes::sizes(
-        configs,
-        &out,
-        &[500, 1500],
-        2,
-        &[],
-        dem_exp::sizes::SizeCooling::Sequential,
-        &law,
-    )
-    .expect("size study runs");
+    let run = || {
+        dem_exp::sizes::sizes(
+            configs,
+            &out,
+            &[500, 1500],
+            2,
+            &[],
+            dem_exp::sizes::SizeCooling::Sequential,
+            &law,
+        )
+    };
+    run().expect("size study runs");
     for f in [
         "sizes.md",
         "sizes_moduli.csv",
@@ -185,22 +189,8 @@ fn size_study_writes_both_curves_and_resumes() {
         (c1 / c2 - 1.0).abs() > (p1 / p2 - 1.0).abs(),
         "cube {c1} vs {c2}"
     );
-    dem_exp::sizes::sizes(
-        configs,
-        &out,
-        &[500, 1500],
-        2,
-        &[],
-        dem_exp::sizes::SizeCooling::Sequential,
-        &law,
-    )
-    .unwrap();
+    run().unwrap();
     let again = std::fs::read_to_string(out.join("sizes_moduli.csv")).unwrap();
-    let drop_wall = |t: &str| {
-        t.lines()
-            .map(|l| l.rsplit_once(',').map_or(l, |x| x.0).to_string())
-            .collect::<Vec<_>>()
-    };
     assert_eq!(
         drop_wall(&again),
         drop_wall(&csv),

@@ -2,10 +2,10 @@
 //! simple cubic beam lattice, exact thermal expansion of one phase, tiling invariance, the
 //! affine (Voigt) energy bound, a second linear solver, and isotropy of a random packing.
 
+mod common;
+
 use dem_beam::BeamMaterial;
-use dem_domain::{
-    BondingParams, ContainerShape, PackingParams, PeriodicCell, Sample, bond_to_coordination, pack,
-};
+use dem_domain::{PackingParams, PeriodicCell, Sample, pack};
 use dem_solve::periodic::{VOIGT, Voigt6, isotropic_projection};
 use dem_solve::{CgParams, InterfaceRule, LinearSolver, PeriodicModel, PeriodicTest, SolveError};
 use glam::DVec3;
@@ -146,23 +146,7 @@ fn one_phase_cell_expands_freely_by_alpha_delta_t() {
 }
 
 fn random_sample(n: usize, cn: f64, seed: u64) -> Sample {
-    let mut s = pack(&PackingParams {
-        n_elements: n,
-        container: ContainerShape::periodic_cube(),
-        mean_radius_m: 5e-5,
-        seed,
-        ..Default::default()
-    })
-    .unwrap();
-    bond_to_coordination(
-        &mut s,
-        &BondingParams {
-            target_cn: cn,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    s
+    common::periodic_sample(n, cn, seed, false)
 }
 
 /// The sample tiled twice along x as a periodic sample of its own: the same material, so
@@ -363,14 +347,9 @@ fn periodic_samples_need_the_periodic_model() {
 
 #[test]
 fn a_free_cell_cooled_sequentially_cracks_the_glass_and_stays_stress_free() {
-    use dem_domain::{InclusionParams, place_inclusions};
     use dem_solve::CoolingParams;
-    let alpha = 11.6e-6;
-    let glass = BeamMaterial {
-        thermal_expansion: alpha,
-        strength: 2e9,
-        ..BeamMaterial::elastic(600e9, 0.45)
-    };
+    let alpha = common::ALPHA_GLASS;
+    let glass = common::glass();
     // One phase: stress-free at any ΔT, nothing breaks, the cell shrinks by α ΔT.
     let s = random_sample(600, 6.5, 3);
     let one = PeriodicModel::from_sample(&s, &[glass], InterfaceRule::Series).unwrap();
@@ -392,39 +371,8 @@ fn a_free_cell_cooled_sequentially_cracks_the_glass_and_stays_stress_free() {
     // Alumina inclusions that wrap across the faces: the glass cracks, the alumina does not,
     // and the damaged cell, re-measured by the independent homogenisation path at the strain
     // the cooling ended with, carries no macro stress and is softer.
-    let mut s = pack(&PackingParams {
-        n_elements: 1500,
-        container: ContainerShape::periodic_cube(),
-        mean_radius_m: 5e-5,
-        seed: 5,
-        ..Default::default()
-    })
-    .unwrap();
-    let edge = s.periodic_cell().unwrap().lengths().x;
-    place_inclusions(
-        &mut s,
-        &InclusionParams {
-            diameter_m: 0.4 * edge,
-            volume_fraction: 0.15,
-            tolerance: 0.05,
-            seed: 2,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    bond_to_coordination(
-        &mut s,
-        &BondingParams {
-            target_cn: 6.5,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let alumina = BeamMaterial {
-        thermal_expansion: 7.6e-6,
-        strength: 2e10,
-        ..BeamMaterial::elastic(3500e9, 0.42)
-    };
+    let s = common::periodic_sample(1500, 6.5, 5, true);
+    let alumina = common::alumina();
     let model = PeriodicModel::from_sample(&s, &[glass, alumina], InterfaceRule::Series).unwrap();
     let r = PeriodicTest::default()
         .cool_sequentially(&model, &params)
@@ -446,7 +394,7 @@ fn a_free_cell_cooled_sequentially_cracks_the_glass_and_stays_stress_free() {
         .response(&model, Some(&r.damage.active), r.final_strain, -430.0)
         .unwrap();
     let intact = exact().stiffness(&model).unwrap();
-    let scale = intact.isotropic.young_modulus * (alpha - 7.6e-6) * 430.0;
+    let scale = intact.isotropic.young_modulus * (alpha - common::ALPHA_ALUMINA) * 430.0;
     let residual = check
         .stress
         .iter()

@@ -2,68 +2,18 @@
 //! free expansion of one phase, the static solver's free thermal strain of a composite
 //! cell, energy conservation, and the energy balance with the cell's work.
 
-use dem_beam::BeamMaterial;
-use dem_domain::{
-    BondingParams, ContainerShape, InclusionParams, PackingParams, Sample, bond_to_coordination,
-    pack, place_inclusions,
-};
+mod common;
+
+use common::{ALPHA_GLASS, alumina, glass};
+use dem_domain::Sample;
 use dem_solve::{
     CellControl, CoolingSchedule, Damping, Equilibrium, ExplicitParams, ExplicitSim, Failure,
     InterfaceRule, LinearSolver, PeriodicModel, PeriodicTest, TimeStep,
 };
 use glam::{DMat3, DVec3};
 
-const ALPHA_GLASS: f64 = 11.6e-6;
-const ALPHA_ALUMINA: f64 = 7.6e-6;
-
-fn glass() -> BeamMaterial {
-    BeamMaterial {
-        thermal_expansion: ALPHA_GLASS,
-        strength: 2e9,
-        ..BeamMaterial::elastic(600e9, 0.45)
-    }
-}
-
-fn alumina() -> BeamMaterial {
-    BeamMaterial {
-        thermal_expansion: ALPHA_ALUMINA,
-        strength: 2e10,
-        ..BeamMaterial::elastic(3500e9, 0.42)
-    }
-}
-
 fn cell_sample(n: usize, seed: u64, inclusions: bool) -> Sample {
-    let mut s = pack(&PackingParams {
-        n_elements: n,
-        container: ContainerShape::periodic_cube(),
-        mean_radius_m: 5e-5,
-        seed,
-        ..Default::default()
-    })
-    .unwrap();
-    if inclusions {
-        let edge = s.periodic_cell().unwrap().lengths().x;
-        place_inclusions(
-            &mut s,
-            &InclusionParams {
-                diameter_m: 0.4 * edge,
-                volume_fraction: 0.15,
-                tolerance: 0.05,
-                seed: 2,
-                ..Default::default()
-            },
-        )
-        .unwrap();
-    }
-    bond_to_coordination(
-        &mut s,
-        &BondingParams {
-            target_cn: 6.5,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    s
+    common::periodic_sample(n, 6.5, seed, inclusions)
 }
 
 /// A quasi-static explicit run of `model`: the damping and time step of a cooling run.
