@@ -31,7 +31,7 @@ enum Command {
         #[arg(long)]
         progress: bool,
         /// Also the calibration, Tables 3-4 and Fig. 7 on periodic cells, beside the cubes
-        /// (about 12 more minutes on 2 cores).
+        /// (about 6 more minutes on 2 cores).
         #[arg(long)]
         periodic: bool,
     },
