@@ -107,6 +107,16 @@ pub enum ExpError {
     Calib(#[from] dem_calib::CalibError),
 }
 
+impl ExpError {
+    /// [`ExpError::Io`] on `path` with the message of `e`.
+    pub fn io(path: &std::path::Path, e: impl ToString) -> Self {
+        ExpError::Io {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        }
+    }
+}
+
 impl From<dem_domain::DomainError> for ExpError {
     fn from(source: dem_domain::DomainError) -> Self {
         ExpError::Sample { path: None, source }

@@ -51,21 +51,15 @@ const PAPER_ALUMINA: [(f64, f64, f64, f64, f64); 16] = [
     (13.0, 0.187, 8020.02, 0.239, 345.09),
 ];
 
-fn io(path: &Path, e: impl ToString) -> ExpError {
-    ExpError::Io {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
-}
-
 fn copy(from: &Path, to: &Path) -> Result<(), ExpError> {
-    let bytes = std::fs::read(from).map_err(|e| io(from, e))?;
+    let bytes = std::fs::read(from).map_err(|e| ExpError::io(from, e))?;
     crate::store::write_atomic(to, &bytes)
 }
 
-fn summary(path: &Path) -> Result<Value, ExpError> {
-    let text = std::fs::read_to_string(path).map_err(|e| io(path, e))?;
-    serde_json::from_str(&text).map_err(|e| io(path, e))
+/// A `summary.json` (or any JSON file), read whole.
+pub(crate) fn summary(path: &Path) -> Result<Value, ExpError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ExpError::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| ExpError::io(path, e))
 }
 
 /// A companion study's `summary.json`: run by this reproduction (`out/<dir>`), or beside
@@ -100,7 +94,7 @@ pub fn reproduce(
     periodic: bool,
 ) -> Result<Vec<(String, f64)>, ExpError> {
     if fresh && out.exists() {
-        std::fs::remove_dir_all(out).map_err(|e| io(out, e))?;
+        std::fs::remove_dir_all(out).map_err(|e| ExpError::io(out, e))?;
     }
     let options = |stage: &str| RunOptions {
         resume: true,

@@ -25,7 +25,6 @@ use std::time::Instant;
 use dem_beam::BeamMaterial;
 use dem_solve::{BondedModel, InterfaceRule, PeriodicModel, PeriodicTest, TensileTest, face_sets};
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 
 use crate::ExpError;
 use crate::config::SampleConfig;
@@ -46,13 +45,6 @@ struct ModuliCase {
     /// ‖C − C_iso‖/‖C‖ (periodic cells only).
     anisotropy: Option<f64>,
     wall_s: f64,
-}
-
-fn io(path: &Path, e: impl ToString) -> ExpError {
-    ExpError::Io {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
 }
 
 fn moduli_case(n: usize, k: u64, periodic: bool) -> Result<ModuliCase, ExpError> {
@@ -120,7 +112,7 @@ pub fn sizes(
     cooling: SizeCooling,
     law: &Path,
 ) -> Result<(), ExpError> {
-    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    std::fs::create_dir_all(out).map_err(|e| ExpError::io(out, e))?;
     let store = CaseStore::new(out);
     let mut md = String::from("# Size dependence\n\nMade by `cargo xtask sizes`.\n\n");
 
@@ -260,8 +252,8 @@ fn fig7_part(
     md: &mut String,
 ) -> Result<(), ExpError> {
     let base_path = configs.join("fig7_periodic.toml");
-    let base = std::fs::read_to_string(&base_path).map_err(|e| io(&base_path, e))?;
-    let base: toml::Table = toml::from_str(&base).map_err(|e| io(&base_path, e))?;
+    let base = std::fs::read_to_string(&base_path).map_err(|e| ExpError::io(&base_path, e))?;
+    let base: toml::Table = toml::from_str(&base).map_err(|e| ExpError::io(&base_path, e))?;
     let _ = writeln!(
         md,
         "## Fig. 7 on periodic cells against the element count\n\n`configs/fig7_periodic.toml` (3 samples per fraction, 1 from 50k elements up; the periodic law `{}`; {}) with `[sample] elements` and `element_radius_mm` changed and the halving check off. Same radius: a larger cell (more inclusions); smaller radius at ~the same cell: a finer resolution (more elements across a 500 µm inclusion).\n\n| elements | radius (mm) | elements across an inclusion | inclusions per cell | fraction | E undamaged (GPa) | E damaged (GPa) | loss (%) | broken bonds (%) | wall (s) |\n|---|---|---|---|---|---|---|---|---|---|",
@@ -278,7 +270,7 @@ fn fig7_part(
         let sample = cfg
             .get_mut("sample")
             .and_then(|v| v.as_table_mut())
-            .ok_or_else(|| io(&base_path, "no [sample] table"))?;
+            .ok_or_else(|| ExpError::io(&base_path, "no [sample] table"))?;
         sample.insert("elements".into(), toml::Value::Integer(elements as i64));
         sample.insert("element_radius_mm".into(), toml::Value::Float(radius_mm));
         if let Some(c) = cfg.get_mut("cooling").and_then(|v| v.as_table_mut()) {
@@ -297,7 +289,7 @@ fn fig7_part(
         };
         let name = format!("fig7_periodic_{elements}_r{radius_mm}_{solver}");
         let file = out.join(format!("{name}.toml"));
-        let text = toml::to_string(&cfg).map_err(|e| io(&file, e))?;
+        let text = toml::to_string(&cfg).map_err(|e| ExpError::io(&file, e))?;
         write_atomic(&file, text.as_bytes())?;
         let dir = out.join(&name);
         let t = Instant::now();
@@ -310,9 +302,7 @@ fn fig7_part(
             Some(law),
         )?;
         let wall = t.elapsed().as_secs_f64();
-        let summary_path = dir.join("summary.json");
-        let text = std::fs::read_to_string(&summary_path).map_err(|e| io(&summary_path, e))?;
-        let summary: Value = serde_json::from_str(&text).map_err(|e| io(&summary_path, e))?;
+        let summary = crate::reproduce::summary(&dir.join("summary.json"))?;
         let result = &summary["result"];
         let across = 0.5 / (2.0 * radius_mm);
         let cases = result["cases"].as_array().cloned().unwrap_or_default();
