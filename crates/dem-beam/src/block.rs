@@ -400,6 +400,18 @@ impl BondArrays {
         }
     }
 
+    /// The world offset on end 2 of bond `b` ([`BondArrays::set_image_offsets`]; zero when
+    /// none was set).
+    pub fn image_offset(&self, b: usize) -> DVec3 {
+        self.images.get(b / BLOCK).map_or(DVec3::ZERO, |image| {
+            DVec3::new(
+                image[0][b % BLOCK],
+                image[1][b % BLOCK],
+                image[2][b % BLOCK],
+            )
+        })
+    }
+
     /// The two elements of each lane of block `block`, `ends(block)[k][lane]` for end k (the
     /// last block's padding lanes repeat its last bond): what a solver that adds the loads
     /// into the elements' sums reads, already streamed by the kernel.

@@ -94,12 +94,16 @@ impl CellState {
         self.map - DMat3::IDENTITY
     }
 
+    /// σ symmetrised (the antisymmetric part is round-off at equilibrium), Pa.
+    pub(crate) fn symmetric_stress(&self) -> DMat3 {
+        (self.stress + self.stress.transpose()) * 0.5
+    }
+
     /// The servo's strain increment for a step that changes ΔT by `d_delta_t` (module doc).
     pub(crate) fn increment(&self, d_delta_t: f64) -> DMat3 {
         let mut de = DMat3::from_diagonal(DVec3::splat(self.expansion * d_delta_t));
         if let CellControl::FreeStress { gain } = self.control {
-            let sym = (self.stress + self.stress.transpose()) * 0.5;
-            de -= sym * (gain / self.modulus);
+            de -= self.symmetric_stress() * (gain / self.modulus);
         }
         de
     }

@@ -468,8 +468,6 @@ pub struct ExplicitSim {
     partials: Vec<Partial>,
     /// The periodic cell, if the sample is one.
     cell: Option<Box<CellState>>,
-    /// Per bond, the current world offset F·(s_b∘L₀) of its second end; empty in a box.
-    images: Vec<DVec3>,
     // Bonds.
     ends: Vec<[u32; 2]>,
     beams: Vec<BeamBond>,
@@ -631,11 +629,22 @@ impl ExplicitSim {
             .map(|&p| ElementPose::at(p))
             .collect();
         let nb = model.ends.len();
-        let images: Vec<DVec3> = match model.cell {
-            Some((cell, shifts)) => shifts.iter().map(|&s| cell.offset(s)).collect(),
+        // Bonds that cross a face, with their reference offset s_b∘L₀ (the world offset of
+        // their second end while the cell is undeformed).
+        let crossing: Vec<(u32, DVec3)> = match model.cell {
+            Some((cell, shifts)) => shifts
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| **s != [0; 3])
+                .map(|(b, &s)| (b as u32, cell.offset(s)))
+                .collect(),
             None => vec![],
         };
-        let pair = |b: usize| pair_poses(&poses, &images, model.ends, b);
+        let mut arrays = BondArrays::new(model.beams, model.ends);
+        if model.cell.is_some() {
+            arrays.set_image_offsets(crossing.iter().map(|&(b, o)| (b as usize, o)));
+        }
+        let pair = |b: usize| pair_poses(&poses, &arrays, model.ends, b);
         // CSR incidence, bond order within each element.
         let mut inc_start = vec![0u32; n + 1];
         for &[i, j] in model.ends {
@@ -731,20 +740,13 @@ impl ExplicitSim {
                 .map(|b| (b.axial_stiffness * b.reference_length()).powi(2))
                 .sum::<f64>()
                 .max(f64::MIN_POSITIVE);
-        let mut arrays = BondArrays::new(model.beams, model.ends);
         let cell = model.cell.map(|(cell, _)| {
-            let crossing: Vec<(u32, DVec3)> = images
-                .iter()
-                .enumerate()
-                .filter(|(_, o)| **o != DVec3::ZERO)
-                .map(|(b, &o)| (b as u32, o))
-                .collect();
-            arrays.set_image_offsets(crossing.iter().map(|&(b, o)| (b as usize, o)));
             // The affine network's modulus and expansion (the `cell` module doc).
             let (mut modulus, mut weighted, mut weights) = (0.0, 0.0, 0.0);
             for (b, beam) in model.beams.iter().enumerate() {
                 let [i, j] = model.ends[b];
-                let d = model.positions[j as usize] + images[b] - model.positions[i as usize];
+                let d = model.positions[j as usize] + arrays.image_offset(b)
+                    - model.positions[i as usize];
                 let w = beam.axial_stiffness * d.length_squared();
                 let [l1, l2] = beam.segment_lengths;
                 let [a1, a2] = beam.thermal_expansion;
@@ -791,7 +793,6 @@ impl ExplicitSim {
             anchor: vec![DVec3::ZERO; n],
             partials: vec![Partial::default(); n.div_ceil(ELEMENT_CHUNK)],
             cell,
-            images,
             ends: model.ends.to_vec(),
             beams: model.beams.to_vec(),
             arrays,
@@ -869,9 +870,7 @@ impl ExplicitSim {
     /// the current state (`None` for a box).
     pub fn macro_stress(&mut self) -> Option<DMat3> {
         self.ensure_forces();
-        self.cell
-            .as_ref()
-            .map(|c| (c.stress + c.stress.transpose()) * 0.5)
+        self.cell.as_ref().map(|c| c.symmetric_stress())
     }
 
     /// The cell servo's feed-forward expansion coefficient ᾱ, 1/K, and its modulus M, Pa
@@ -1388,7 +1387,7 @@ impl ExplicitSim {
             self.scratch.resize(chunks, 0.0);
         }
         let (poses, beams, ends, alive) = (&self.poses, &self.beams, &self.ends, &self.alive);
-        let images = &self.images;
+        let arrays = &self.arrays;
         let dt = self.delta_t;
         self.scratch[..chunks]
             .par_iter_mut()
@@ -1397,7 +1396,7 @@ impl ExplicitSim {
                 let mut s = 0.0;
                 for b in c * BOND_CHUNK..((c + 1) * BOND_CHUNK).min(beams.len()) {
                     if alive[b] {
-                        s += beams[b].energy(pair_poses(poses, images, ends, b), dt);
+                        s += beams[b].energy(pair_poses(poses, arrays, ends, b), dt);
                     }
                 }
                 *out = s;
@@ -1557,7 +1556,7 @@ impl ExplicitSim {
     // Stages.
 
     /// Moves a periodic cell by the servo's increment for a step that changes ΔT by
-    /// `d_delta_t` (the `cell` module doc): updates F and the bonds' image offsets, counts the
+    /// `d_delta_t` (module documentation, "Periodic cells"): updates F and the bonds' image offsets, counts the
     /// work of the change of shape, and returns the map F′F⁻¹ that carries the positions
     /// along (`None` when nothing moves).
     fn deform_cell(&mut self, d_delta_t: f64) -> Option<DMat3> {
@@ -1571,14 +1570,10 @@ impl ExplicitSim {
         self.energy.external_work +=
             cell.volume() * double_dot(&cell.stress, &(step_map - DMat3::IDENTITY));
         cell.map = map;
-        for &(b, reference) in &cell.crossing {
-            self.images[b as usize] = map * reference;
-        }
-        let images = &self.images;
         self.arrays.set_image_offsets(
             cell.crossing
                 .iter()
-                .map(|&(b, _)| (b as usize, images[b as usize])),
+                .map(|&(b, reference)| (b as usize, map * reference)),
         );
         Some(step_map)
     }
@@ -1869,7 +1864,7 @@ impl ExplicitSim {
     fn remove_bond(&mut self, b: u32, ratio: f64) {
         let bu = b as usize;
         let energy = self.beams[bu].energy(
-            pair_poses(&self.poses, &self.images, &self.ends, bu),
+            pair_poses(&self.poses, &self.arrays, &self.ends, bu),
             self.delta_t,
         );
         self.alive[bu] = false;
@@ -2288,7 +2283,7 @@ impl ExplicitSim {
         };
         for (b, &[i, j]) in self.ends.iter().enumerate() {
             if self.alive[b] {
-                let [p1, p2] = pair_poses(&self.poses, &self.images, &self.ends, b);
+                let [p1, p2] = pair_poses(&self.poses, &self.arrays, &self.ends, b);
                 add(
                     i as usize,
                     j as usize,
@@ -2317,19 +2312,18 @@ impl ExplicitSim {
     }
 }
 
-/// Bond b's two poses, its second end at the image the bond joins (`images` empty in a box).
+/// Bond b's two poses, its second end at the image the bond joins (the offset `arrays`
+/// hold for it; none in a box).
 #[inline]
 fn pair_poses(
     poses: &[ElementPose],
-    images: &[DVec3],
+    arrays: &BondArrays,
     ends: &[[u32; 2]],
     b: usize,
 ) -> [ElementPose; 2] {
     let [i, j] = ends[b];
     let mut far = poses[j as usize];
-    if let Some(o) = images.get(b) {
-        far.position += *o;
-    }
+    far.position += arrays.image_offset(b);
     [poses[i as usize], far]
 }
 
