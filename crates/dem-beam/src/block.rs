@@ -3,17 +3,28 @@
 //!
 //! Why a second implementation: [`BeamBond::load`] is written once over a generic scalar so
 //! that the tangent stiffness comes from dual numbers, and one bond at a time it leaves the
-//! vector units idle. Here the same formulas, in the same order, run lane-wise over
-//! fixed-size arrays that the compiler vectorises, reading only the data the force law needs,
-//! struct-of-arrays ([`BondArrays`]). The one difference is the twist angle: atan2 is an
-//! opaque library call that no compiler vectorises, so it is replaced by its series, exact to
-//! round-off in the range of a stable run; a lane outside that range is recomputed with
-//! atan2. The tests hold the two implementations to each other at 1e-12.
+//! vector units idle. Here the same law runs lane-wise over fixed-size arrays that the
+//! compiler vectorises, reading only the data the force law needs, struct-of-arrays
+//! ([`BondArrays`]), and arranged for fewer multiplications, which bound its speed:
+//! - products summed by fused multiply-adds (one rounding each, the same on every machine);
+//! - the twist's gradients with their scalar factors gathered, T ∂φ = (T c ∂s − T s ∂c) /
+//!   (s² + c²) with T c / (s² + c²) and T s / (s² + c²) formed once;
+//! - end 2's torque from the balance of moments about end 1, t₂ = −t₁ − (x₂ − x₁) × f₂,
+//!   exact because the energy does not change under a rigid rotation (a cross product
+//!   instead of the bending and twisting terms of end 2);
+//! - the twist angle by its series: atan2 is an opaque library call that no compiler
+//!   vectorises, and the series is exact to round-off in the range of a stable run; a lane
+//!   outside that range is recomputed with atan2.
 //!
-//! The kernel is compiled twice, for the build's target and for x86-64-v3 (AVX2, twice the
-//! lanes per instruction of the SSE2 a generic x86-64 build has), and [`BondArrays`] picks
-//! one per machine ([`KernelIsa`]) through pulp, whose dispatch is the safe form of
-//! `#[target_feature]`. Neither uses fused multiply-add, so both give the same bits.
+//! The tests hold the two implementations to each other to the round-off of the terms that
+//! cancel (a few ulps of k_n·L in a force).
+//!
+//! The kernel is compiled twice, for the build's target and for x86-64-v3 (AVX2 and FMA,
+//! twice the lanes per instruction of the SSE2 a generic x86-64 build has), and
+//! [`BondArrays`] picks one per machine ([`KernelIsa`]) through pulp, whose dispatch is the
+//! safe form of `#[target_feature]`. Both give the same bits: lane-wise IEEE operations in
+//! the same order, the fused multiply-adds by `f64::mul_add` on both (a processor without
+//! FMA computes them in software, exactly and slowly).
 
 use glam::DVec3;
 
@@ -54,8 +65,8 @@ pub struct BondArrays {
 /// arrays are built ([`KernelIsa::detect`]).
 ///
 /// Both give the same bits: the kernel is the same code compiled twice, lane-wise IEEE
-/// operations in the same order and no fused multiply-add, so a result does not depend on
-/// the machine it was computed on.
+/// operations (fused multiply-adds included) in the same order, so a result does not depend
+/// on the machine it was computed on.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum KernelIsa {
     /// Whatever the build targets (SSE2 on a generic x86-64 build).
@@ -714,35 +725,42 @@ fn lane<T: Num>(inp: &LaneInput<T>, angle: impl Fn(T, T) -> T) -> LaneOutput<T> 
     let [k11, k12, k22] = inp.bending;
     let theta1 = x.cross(t1);
     let theta2 = x.cross(t2);
-    let m1 = theta1.scale(k11) + theta2.scale(k12);
-    let m2 = theta1.scale(k12) + theta2.scale(k22);
+    let m1 = theta1.mul_add(k11, theta2.scale(k12));
+    let m2 = theta1.mul_add(k12, theta2.scale(k22));
 
     let xa1 = x.dot(a1);
     let xa2 = x.dot(a2);
     let a1a2 = a1.dot(a2);
     let a1xa2 = a1.cross(a2);
     let s = x.dot(a1xa2);
-    let c = a1a2 - xa1 * xa2;
+    let c = xa1.mul_add(-xa2, a1a2);
     let phi = angle(s, c);
     let twist = phi * inp.torsion;
-    let scale = twist / (s * s + c * c);
-    let twist_grad = |ds: V<T>, dc: V<T>| (ds.scale(c) - dc.scale(s)).scale(scale);
-    let twist_x = twist_grad(a1xa2, -(a1.scale(xa2) + a2.scale(xa1)));
-    let twist_w1 = twist_grad(
-        a2.scale(xa1) - x.scale(a1a2),
-        a1xa2 - a1.cross(x).scale(xa2),
-    );
-    let twist_w2 = twist_grad(
-        x.scale(a1a2) - a1.scale(xa2),
-        -a1xa2 - a2.cross(x).scale(xa1),
+    // The twist's gradients times its moment, T ∂φ = T (c ∂s − s ∂c) / (s² + c²), with
+    // the factors of each vector gathered: with respect to x (as if x were free) and to
+    // end 1's rotation.
+    let k = twist / s.mul_add(s, c * c);
+    let (kc, ks) = (k * c, k * s);
+    let twist_x = a1xa2.mul_add(kc, a1.mul_add(ks * xa2, a2.scale(ks * xa1)));
+    let twist_w1 = a2.mul_add(
+        kc * xa1,
+        x.mul_add(
+            -(kc * a1a2),
+            a1.cross(x).mul_add(ks * xa2, a1xa2.scale(-ks)),
+        ),
     );
 
     let g = t1.cross(m1) + t2.cross(m2) + twist_x;
-    let g_perp = g - x.scale(x.dot(g));
+    let g_perp = x.mul_add(-x.dot(g), g);
+    let force2 = -x.mul_add(axial, g_perp.scale(inv_length));
+    let torque1 = -(t1.cross(m1.cross(x)) + twist_w1);
+    // End 2's torque from the balance of moments about end 1, which the energy's invariance
+    // under rotation makes exact: t₁ + t₂ + (x₂ − x₁) × f₂ = 0.
+    let torque2 = -(torque1 + chord.cross(force2));
     LaneOutput {
-        force2: -(x.scale(axial) + g_perp.scale(inv_length)),
-        torque1: -(t1.cross(m1.cross(x)) + twist_w1),
-        torque2: -(t2.cross(m2.cross(x)) + twist_w2),
+        force2,
+        torque1,
+        torque2,
         moment1: m1,
         moment2: m2,
         axial_force: axial,

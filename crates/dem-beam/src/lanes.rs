@@ -2,7 +2,8 @@
 //! f64 or [`Wide`], [`WIDTH`] f64 operated on lane by lane, and 3-vectors and quaternions
 //! over it. Written as plain per-lane loops so that any x86-64 target vectorises them (two
 //! lanes per SSE2 instruction, four per AVX2 one) and so that each lane computes exactly
-//! what the one-f64 code computes: IEEE operations in the same order, no fused multiply-add.
+//! what the one-f64 code computes: IEEE operations in the same order, the fused
+//! multiply-adds by `f64::mul_add` (exact on every machine).
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -21,6 +22,8 @@ pub(crate) trait Num:
     fn splat(v: f64) -> Self;
     fn sqrt(self) -> Self;
     fn signum(self) -> Self;
+    /// `self · a + b`, rounded once (IEEE fused multiply-add).
+    fn mul_add(self, a: Self, b: Self) -> Self;
 }
 
 impl Num for f64 {
@@ -35,6 +38,10 @@ impl Num for f64 {
     #[inline(always)]
     fn signum(self) -> Self {
         f64::signum(self)
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        f64::mul_add(self, a, b)
     }
 }
 
@@ -111,9 +118,17 @@ impl Num for Wide {
     fn signum(self) -> Self {
         self.map(f64::signum)
     }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        let mut r = self.0;
+        for i in 0..WIDTH {
+            r[i] = f64::mul_add(r[i], a.0[i], b.0[i]);
+        }
+        Wide(r)
+    }
 }
 
-/// A 3-vector over [`Num`], with glam's `DVec3` formulas term for term.
+/// A 3-vector over [`Num`]; dot and cross products by fused multiply-adds.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct V<T> {
     pub(crate) x: T,
@@ -128,14 +143,14 @@ impl<T: Num> V<T> {
     }
     #[inline(always)]
     pub(crate) fn dot(self, o: Self) -> T {
-        self.x * o.x + self.y * o.y + self.z * o.z
+        self.x.mul_add(o.x, self.y.mul_add(o.y, self.z * o.z))
     }
     #[inline(always)]
     pub(crate) fn cross(self, o: Self) -> Self {
         Self::new(
-            self.y * o.z - o.y * self.z,
-            self.z * o.x - o.z * self.x,
-            self.x * o.y - o.x * self.y,
+            self.y.mul_add(o.z, -(o.y * self.z)),
+            self.z.mul_add(o.x, -(o.z * self.x)),
+            self.x.mul_add(o.y, -(o.x * self.y)),
         )
     }
     #[inline(always)]
@@ -145,6 +160,15 @@ impl<T: Num> V<T> {
     #[inline(always)]
     pub(crate) fn scale(self, s: T) -> Self {
         Self::new(self.x * s, self.y * s, self.z * s)
+    }
+    /// `self · s + o`, each component rounded once.
+    #[inline(always)]
+    pub(crate) fn mul_add(self, s: T, o: Self) -> Self {
+        Self::new(
+            self.x.mul_add(s, o.x),
+            self.y.mul_add(s, o.y),
+            self.z.mul_add(s, o.z),
+        )
     }
 }
 
@@ -180,11 +204,16 @@ pub(crate) struct Q<T> {
 }
 
 impl<T: Num> Q<T> {
-    /// `q v q*`, as `crate::bond::rotate` computes it.
+    /// `q v q*`, by the formula of `crate::bond::rotate` (with fused multiply-adds).
     #[inline(always)]
     pub(crate) fn rotate(self, v: V<T>) -> V<T> {
         let t = self.v.cross(v);
         let t = t + t;
-        v + t.scale(self.w) + self.v.cross(t)
+        let c = self.v.cross(t);
+        V::new(
+            t.x.mul_add(self.w, v.x) + c.x,
+            t.y.mul_add(self.w, v.y) + c.y,
+            t.z.mul_add(self.w, v.z) + c.z,
+        )
     }
 }

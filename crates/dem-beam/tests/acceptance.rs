@@ -2,7 +2,8 @@
 //! beam theory, rigid-motion invariance, finite differences and conservation laws.
 
 use dem_beam::{
-    BLOCK, BeamBond, BeamMaterial, BlockLoads, BondArrays, ElementPose, FailureCriterion, KernelIsa,
+    BLOCK, BeamBond, BeamMaterial, BlockLoads, BondArrays, BondLoad, ElementPose, FailureCriterion,
+    KernelIsa,
 };
 use glam::{DQuat, DVec3};
 use proptest::prelude::*;
@@ -617,6 +618,12 @@ fn bad_parameters_are_rejected() {
 /// one- and two-phase bonds, with and without a temperature change, with equal and different
 /// body-frame vectors at the two ends, and a last block that is not full. On this machine's
 /// instruction set and on the generic path, which agree to the bit.
+///
+/// The two evaluate the same law in different orders (the block kernel fuses multiply-adds,
+/// gathers the twist's factors and takes end 2's torque from the balance of moments), so
+/// they agree to the round-off of the terms that cancel in a load: a few ulps of k_n·L for
+/// a force and k_n·L² for a moment, not of the load itself, which at a strain of 1e-6 is a
+/// millionth of those.
 #[test]
 fn block_kernel_matches_the_bond_kernel() {
     let (soft, stiff) = (
@@ -680,10 +687,19 @@ fn block_kernel_matches_the_bond_kernel() {
         FailureCriterion::MaxNormalStress,
         FailureCriterion::MaxPrincipalStress,
     ];
-    let close = |got: DVec3, want: DVec3, what: &str, b: usize| {
+    let round_off = 8.0 * f64::EPSILON;
+    // The force and moment scales of bond b, k_n·L and k_n·L².
+    let scale = |b: usize| {
+        let length = bonds[b].reference_length();
+        let force = bonds[b].axial_stiffness * length;
+        (force, force * length)
+    };
+    let close = |got: DVec3, want: DVec3, scale: f64, what: &str, b: usize| {
+        let error = (got - want).length();
         assert!(
-            (got - want).length() <= 1e-12 * want.length(),
-            "bond {b} {what}: {got} vs {want}"
+            error <= 1e-12 * want.length() + round_off * scale,
+            "bond {b} {what}: {got} vs {want} ({:.1} of the round-off bound)",
+            error / (1e-12 * want.length() + round_off * scale)
         );
     };
     for dt in [0.0, -300.0] {
@@ -707,28 +723,44 @@ fn block_kernel_matches_the_bond_kernel() {
                 let [i, j] = ends[b];
                 let want = bonds[b].load([poses[i as usize], poses[j as usize]], dt);
                 let got = out.load(l);
+                let (force, moment) = scale(b);
                 for k in 0..2 {
-                    close(got.force[k], want.force[k], "force", b);
-                    close(got.torque[k], want.torque[k], "torque", b);
-                    close(got.end_moments[k], want.end_moments[k], "end moment", b);
+                    close(got.force[k], want.force[k], force, "force", b);
+                    close(got.torque[k], want.torque[k], moment, "torque", b);
+                    close(
+                        got.end_moments[k],
+                        want.end_moments[k],
+                        moment,
+                        "end moment",
+                        b,
+                    );
                 }
-                for (g, w, what) in [
-                    (got.axial_force, want.axial_force, "axial force"),
-                    (got.twist_moment, want.twist_moment, "twist"),
-                    (got.length, want.length, "length"),
+                // A ratio's scale: the ratio of a load of the scales.
+                let scaled = BondLoad {
+                    axial_force: force,
+                    end_moments: [DVec3::new(0.0, moment, 0.0); 2],
+                    twist_moment: moment,
+                    ..want
+                };
+                for (g, w, s, what) in [
+                    (got.axial_force, want.axial_force, force, "axial force"),
+                    (got.twist_moment, want.twist_moment, moment, "twist"),
+                    (got.length, want.length, 0.0, "length"),
                     (
                         ratios[0][l],
                         bonds[b].failure_ratio(&want, criteria[0]),
+                        bonds[b].failure_ratio(&scaled, criteria[0]),
                         "normal-stress ratio",
                     ),
                     (
                         ratios[1][l],
                         bonds[b].failure_ratio(&want, criteria[1]),
+                        bonds[b].failure_ratio(&scaled, criteria[1]),
                         "principal-stress ratio",
                     ),
                 ] {
                     assert!(
-                        (g - w).abs() <= 1e-12 * w.abs(),
+                        (g - w).abs() <= 1e-12 * w.abs() + round_off * s,
                         "bond {b} {what}: {g} vs {w}"
                     );
                 }

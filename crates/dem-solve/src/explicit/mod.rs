@@ -46,7 +46,7 @@
 //! The bond pass evaluates the force law (and the failure ratios) 16 bonds at a time with
 //! dem-beam's block kernel ([`dem_beam::BondArrays`]), vectorised and, on a machine with
 //! AVX2, run on it (chosen at run time: the same bits either way); it is tested against
-//! [`dem_beam::BeamBond::load`] to 1e-12. On one thread the pass adds each bond's loads
+//! [`dem_beam::BeamBond::load`] to round-off. On one thread the pass adds each bond's loads
 //! straight into its two elements' sums, in bond order; on more, it writes per-bond slots
 //! that the gather sums per element in that same order, so both give the same bits. The
 //! elastic pass streams 80 bytes per bond for bonds made at the identity orientation (ends,
