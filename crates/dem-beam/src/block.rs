@@ -578,6 +578,26 @@ impl BondArrays {
         ];
         let v = |a: &[[f64; BLOCK]; 3], l: usize| DVec3::new(a[0][l], a[1][l], a[2][l]);
         let principal = criterion == FailureCriterion::MaxPrincipalStress;
+        if f.second.is_none() && !principal {
+            // Both segments have the same factors, and the normal stress N/S + M r/I grows
+            // with M in floating point too (correctly rounded operations are monotonic): the
+            // larger of the two ratios is the one of the largest moment, to the bit. One
+            // square root instead of three (sqrt is monotonic as well).
+            let s = &f.first;
+            for l in 0..BLOCK {
+                let (m1, m2) = (v(&loads.moment1, l), v(&loads.moment2, l));
+                let lambda = f.lambda[l];
+                let joint = (m1 * (1.0 - lambda) - m2 * lambda).length_squared();
+                let moment = m1
+                    .length_squared()
+                    .max(m2.length_squared())
+                    .max(joint)
+                    .sqrt();
+                let sigma = loads.axial_force[l] * s.inv_area[l] + moment * s.bending[l];
+                ratios[l] = sigma * s.inv_strength[l];
+            }
+            return;
+        }
         for l in 0..BLOCK {
             // BeamBond::failure_stress, term for term but for the factors.
             let (m1, m2) = (v(&loads.moment1, l), v(&loads.moment2, l));
