@@ -1620,7 +1620,7 @@ impl ExplicitSim {
                         }
                     }
                     poses[k].position = x;
-                    poses[k].orientation = (exp_map(w * dt) * poses[k].orientation).normalize();
+                    poses[k].orientation = renormalize(exp_map(w * dt) * poses[k].orientation);
                     vel[k] = v;
                     spin[k] = w;
                 }
@@ -2094,7 +2094,11 @@ impl ExplicitSim {
                         let e = base + k;
                         let (mut f, mut t) = (DVec3::ZERO, DVec3::ZERO);
                         let mut internal = 0.0;
-                        let r2 = 1.0 / (radii[e] * radii[e]);
+                        let r2 = if stages.measure {
+                            1.0 / (radii[e] * radii[e])
+                        } else {
+                            0.0
+                        };
                         if scattered {
                             (f, t) = (fint[k], tint[k]);
                             if stages.measure {
@@ -2343,13 +2347,32 @@ fn contact_chord(poses: &[ElementPose], map: Option<DMat3>, c: &ContactPair) -> 
 /// exact to round-off (the next terms are < 1e-22) and free of sqrt and trigonometry.
 #[inline(always)]
 pub(super) fn exp_map(theta: DVec3) -> DQuat {
+    // Products by the reciprocals of the series' denominators: divisions, even by a
+    // constant, would make the divider the bottleneck of the element pass.
+    const SIXTH: f64 = 1.0 / 6.0;
+    const TWENTIETH: f64 = 1.0 / 20.0;
+    const TWELFTH: f64 = 1.0 / 12.0;
+    const THIRTIETH: f64 = 1.0 / 30.0;
     let h2 = 0.25 * theta.length_squared();
     if h2 < 1e-6 {
-        let s = 0.5 * (1.0 - h2 / 6.0 * (1.0 - h2 / 20.0));
-        let c = 1.0 - 0.5 * h2 * (1.0 - h2 / 12.0 * (1.0 - h2 / 30.0));
+        let s = 0.5 * (1.0 - h2 * SIXTH * (1.0 - h2 * TWENTIETH));
+        let c = 1.0 - 0.5 * h2 * (1.0 - h2 * TWELFTH * (1.0 - h2 * THIRTIETH));
         DQuat::from_xyzw(theta.x * s, theta.y * s, theta.z * s, c)
     } else {
         DQuat::from_scaled_axis(theta)
+    }
+}
+
+/// `q / |q|`. A product of unit quaternions is unit to an ulp or two, |q|² = 1 + ε, and
+/// then one Newton step for 1/√(1 + ε), (3 − |q|²)/2, is exact to round-off (its error is
+/// 3ε²/8) and needs neither square root nor division; otherwise glam's normalisation.
+#[inline(always)]
+pub(super) fn renormalize(q: DQuat) -> DQuat {
+    let n2 = q.length_squared();
+    if (n2 - 1.0).abs() < 1e-8 {
+        q * (0.5 * (3.0 - n2))
+    } else {
+        q.normalize()
     }
 }
 
