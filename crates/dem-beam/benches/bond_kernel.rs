@@ -4,7 +4,9 @@
 //! struct-of-arrays, as a solver keeps them, and visited in bond order.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use dem_beam::{BeamBond, BeamMaterial, BlockLoads, BondArrays, ElementPose, FailureCriterion};
+use dem_beam::{
+    BeamBond, BeamMaterial, BlockLoads, BondArrays, ElementPose, FailureCriterion, KernelIsa,
+};
 use glam::{DQuat, DVec3};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -69,19 +71,25 @@ fn kernel(c: &mut Criterion) {
             black_box(acc)
         })
     });
-    let arrays = BondArrays::new(&s.bonds, &s.ends);
     let poses: Vec<ElementPose> = (0..s.positions.len() as u32).map(pose).collect();
-    group.bench_function("load_block", |b| {
-        let mut out = BlockLoads::default();
-        b.iter(|| {
-            let mut acc = 0.0;
-            for block in 0..arrays.blocks() {
-                arrays.load_block(block, &poses, 0.0, &mut out);
-                acc += out.force2[0][0] + out.torque1[1][out.len - 1];
-            }
-            black_box(acc)
-        })
-    });
+    for isa in [KernelIsa::Generic, KernelIsa::X86V3, KernelIsa::X86V4] {
+        if !isa.is_available() {
+            continue;
+        }
+        let mut arrays = BondArrays::new(&s.bonds, &s.ends);
+        arrays.set_isa(isa);
+        group.bench_function(format!("load_block/{isa:?}"), |b| {
+            let mut out = BlockLoads::default();
+            b.iter(|| {
+                let mut acc = 0.0;
+                for block in 0..arrays.blocks() {
+                    arrays.load_block(block, &poses, 0.0, &mut out);
+                    acc += out.force2[0][0] + out.torque1[1][out.len - 1];
+                }
+                black_box(acc)
+            })
+        });
+    }
     group.bench_function("load_and_failure_check", |b| {
         b.iter(|| {
             let mut broken = 0usize;

@@ -3,9 +3,9 @@
 //!
 //! Why a second implementation: [`BeamBond::load`] is written once over a generic scalar so
 //! that the tangent stiffness comes from dual numbers, and one bond at a time it leaves the
-//! vector units idle. Here the same law runs lane-wise over fixed-size arrays that the
-//! compiler vectorises, reading only the data the force law needs, struct-of-arrays
-//! ([`BondArrays`]), and arranged for fewer multiplications, which bound its speed:
+//! vector units idle. Here the same law runs lane-wise, several bonds per instruction,
+//! reading only the data the force law needs, struct-of-arrays ([`BondArrays`]), and
+//! arranged for fewer multiplications, which bound its speed:
 //! - products summed by fused multiply-adds (one rounding each, the same on every machine);
 //! - the twist's gradients with their scalar factors gathered, T ∂φ = (T c ∂s − T s ∂c) /
 //!   (s² + c²) with T c / (s² + c²) and T s / (s² + c²) formed once;
@@ -19,16 +19,22 @@
 //! The tests hold the two implementations to each other to the round-off of the terms that
 //! cancel (a few ulps of k_n·L in a force).
 //!
-//! The kernel is compiled twice, for the build's target and for x86-64-v3 (AVX2 and FMA,
-//! twice the lanes per instruction of the SSE2 a generic x86-64 build has), and
-//! [`BondArrays`] picks one per machine ([`KernelIsa`]) through pulp, whose dispatch is the
-//! safe form of `#[target_feature]`. Both give the same bits: lane-wise IEEE operations in
-//! the same order, the fused multiply-adds by `f64::mul_add` on both (a processor without
-//! FMA computes them in software, exactly and slowly).
+//! The kernel is compiled three times and [`BondArrays`] picks one per machine
+//! ([`KernelIsa`]) through pulp, whose dispatch is the safe form of `#[target_feature]`:
+//! - for the build's target, on `Wide` packs that the compiler vectorises (SSE2 on a
+//!   generic x86-64 build);
+//! - for x86-64-v3, on one AVX2 register of four f64 (pulp's intrinsics, `SimdPack`);
+//! - for x86-64-v4, on one AVX-512 register of eight: measured 84 M against 54 M loads/s
+//!   for AVX2 on a Sapphire Rapids core (`cargo bench -p dem-beam --bench bond_kernel`), as
+//!   the 32 registers also hold the force law's forty live values that spill from AVX2's 16.
+//!
+//! All give the same bits: lane-wise IEEE operations in the same order, the fused
+//! multiply-adds rounded once on each (`f64::mul_add` on the generic path; a processor
+//! without FMA computes them in software, exactly and slowly).
 
 use glam::DVec3;
 
-use crate::lanes::{Num, Q, V, WIDTH, Wide};
+use crate::lanes::{Num, Pack, Q, SimdPack, V, WIDTH, Wide};
 use crate::{BeamBond, BondLoad, ElementPose, FailureCriterion};
 
 /// Bonds per block: enough lanes for any vector width, small enough that a block's inputs,
@@ -64,7 +70,7 @@ pub struct BondArrays {
 /// The instructions [`BondArrays::load_block`] runs on, chosen once per machine when the
 /// arrays are built ([`KernelIsa::detect`]).
 ///
-/// Both give the same bits: the kernel is the same code compiled twice, lane-wise IEEE
+/// All give the same bits: the kernel is the same code compiled for each, lane-wise IEEE
 /// operations (fused multiply-adds included) in the same order, so a result does not depend
 /// on the machine it was computed on.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -72,39 +78,61 @@ pub enum KernelIsa {
     /// Whatever the build targets (SSE2 on a generic x86-64 build).
     #[default]
     Generic,
-    /// x86-64-v3 (AVX2, four f64 per instruction), on a machine that has it.
+    /// x86-64-v3 (AVX2 and FMA, four f64 per instruction), on a machine that has it.
     X86V3,
+    /// x86-64-v4 (AVX-512, eight f64 per instruction), on a machine that has it.
+    X86V4,
 }
 
 impl KernelIsa {
     /// The best this machine runs.
     pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
-        if pulp::x86::V3::is_available() {
-            return Self::X86V3;
+        {
+            if pulp::x86::V4::is_available() {
+                return Self::X86V4;
+            }
+            if pulp::x86::V3::is_available() {
+                return Self::X86V3;
+            }
         }
         Self::Generic
+    }
+
+    /// Whether this machine runs these instructions.
+    pub fn is_available(self) -> bool {
+        match self {
+            Self::Generic => true,
+            #[cfg(target_arch = "x86_64")]
+            Self::X86V3 => pulp::x86::V3::is_available(),
+            #[cfg(target_arch = "x86_64")]
+            Self::X86V4 => pulp::x86::V4::is_available(),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
     }
 }
 
 /// [`BondArrays::kernel`] as pulp runs it, inside a function compiled for the detected
 /// instructions; everything it calls is inlined into it, so compiled for them too.
 #[cfg(target_arch = "x86_64")]
-struct Kernel<'a> {
+struct Kernel<'a, T> {
     arrays: &'a BondArrays,
     block: usize,
     poses: &'a [ElementPose],
     delta_t: f64,
     out: &'a mut BlockLoads,
+    /// The pack the force law runs on (zero; it carries the instruction-set token).
+    zero: T,
 }
 
 #[cfg(target_arch = "x86_64")]
-impl pulp::NullaryFnOnce for Kernel<'_> {
+impl<T: Pack> pulp::NullaryFnOnce for Kernel<'_, T> {
     type Output = ();
     #[inline(always)]
     fn call(self) {
         self.arrays
-            .kernel(self.block, self.poses, self.delta_t, self.out)
+            .kernel(self.block, self.poses, self.delta_t, self.out, self.zero)
     }
 }
 
@@ -378,7 +406,7 @@ impl BondArrays {
     /// Runs the kernel on `isa` (if this machine has it; on the generic path otherwise): for
     /// tests and benchmarks, as the result is the same.
     pub fn set_isa(&mut self, isa: KernelIsa) {
-        self.isa = if isa == KernelIsa::detect() {
+        self.isa = if isa.is_available() {
             isa
         } else {
             KernelIsa::Generic
@@ -452,22 +480,45 @@ impl BondArrays {
         out: &mut BlockLoads,
     ) {
         #[cfg(target_arch = "x86_64")]
-        if self.isa == KernelIsa::X86V3
-            && let Some(simd) = pulp::x86::V3::try_new()
-        {
-            return simd.vectorize(Kernel {
-                arrays: self,
-                block,
-                poses,
-                delta_t,
-                out,
-            });
+        match self.isa {
+            KernelIsa::X86V4 => {
+                if let Some(simd) = pulp::x86::V4::try_new() {
+                    return simd.vectorize(Kernel {
+                        arrays: self,
+                        block,
+                        poses,
+                        delta_t,
+                        out,
+                        zero: SimdPack::zero(simd),
+                    });
+                }
+            }
+            KernelIsa::X86V3 => {
+                if let Some(simd) = pulp::x86::V3::try_new() {
+                    return simd.vectorize(Kernel {
+                        arrays: self,
+                        block,
+                        poses,
+                        delta_t,
+                        out,
+                        zero: SimdPack::zero(simd),
+                    });
+                }
+            }
+            KernelIsa::Generic => {}
         }
-        self.kernel(block, poses, delta_t, out)
+        self.kernel(block, poses, delta_t, out, Wide([0.0; WIDTH]))
     }
 
     #[inline(always)]
-    fn kernel(&self, block: usize, poses: &[ElementPose], delta_t: f64, out: &mut BlockLoads) {
+    fn kernel<T: Pack>(
+        &self,
+        block: usize,
+        poses: &[ElementPose],
+        delta_t: f64,
+        out: &mut BlockLoads,
+        zero: T,
+    ) {
         let data = &self.blocks[block];
         let first = block * BLOCK;
         let n = BLOCK.min(self.len - first);
@@ -517,15 +568,14 @@ impl BondArrays {
         }
         let frames = data.frames.map(|k| &self.frames[k as usize]);
         let mut outside = [false; BLOCK];
-        for at in (0..BLOCK).step_by(WIDTH) {
-            let inp = LaneInput::gather(data, frames, &out.poses, &free_length, |a| {
-                Wide::load(a, at)
-            });
+        for at in (0..BLOCK).step_by(T::LANES) {
+            let inp =
+                LaneInput::gather(data, frames, &out.poses, &free_length, |a| zero.load(a, at));
             let o = lane(&inp, twist_series);
-            let mut st = |src: Wide, dst: &mut [f64; BLOCK]| src.store(dst, at);
+            let mut st = |src: T, dst: &mut [f64; BLOCK]| src.store(dst, at);
             o.store(&mut st, out);
-            for i in 0..WIDTH {
-                let (s, c) = (o.sin.0[i], o.cos.0[i]);
+            for i in 0..T::LANES {
+                let (s, c) = (o.sin.lane(i), o.cos.lane(i));
                 outside[at + i] = !((c > 0.0) & (s.abs() <= SERIES_LIMIT * c));
             }
         }
@@ -548,7 +598,7 @@ impl BondArrays {
         ratios: &mut [f64; BLOCK],
     ) {
         #[cfg(target_arch = "x86_64")]
-        if self.isa == KernelIsa::X86V3
+        if self.isa != KernelIsa::Generic
             && let Some(simd) = pulp::x86::V3::try_new()
         {
             return simd.vectorize(Ratios {
@@ -721,7 +771,7 @@ impl<T: Num> LaneOutput<T> {
 #[inline(always)]
 fn derived_reference<T: Num>(d: V<T>) -> V<T> {
     let sign = d.z.signum();
-    let a = T::splat(-1.0) / (sign + d.z);
+    let a = d.z.splat(-1.0) / (sign + d.z);
     let b = d.x * d.y * a;
     V::new(b, sign + d.y * d.y * a, -d.y)
 }
@@ -738,7 +788,7 @@ fn lane<T: Num>(inp: &LaneInput<T>, angle: impl Fn(T, T) -> T) -> LaneOutput<T> 
     let chord = inp.position[1] - inp.position[0];
 
     let length = chord.length();
-    let inv_length = T::splat(1.0) / length;
+    let inv_length = length.splat(1.0) / length;
     let x = chord.scale(inv_length);
     let axial = (length - inp.free_length) * inp.axial;
 
@@ -797,7 +847,7 @@ fn lane<T: Num>(inp: &LaneInput<T>, angle: impl Fn(T, T) -> T) -> LaneOutput<T> 
 /// Horner's rule: half the dependency chain in the middle of the kernel.
 #[inline(always)]
 fn twist_series<T: Num>(s: T, c: T) -> T {
-    let k = T::splat;
+    let k = |v: f64| s.splat(v);
     let z = s / c;
     let z2 = z * z;
     let z4 = z2 * z2;

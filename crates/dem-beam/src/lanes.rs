@@ -1,11 +1,19 @@
-//! The arithmetic the block kernel is written in: a scalar type [`Num`] that is either one
-//! f64 or [`Wide`], [`WIDTH`] f64 operated on lane by lane, and 3-vectors and quaternions
-//! over it. Written as plain per-lane loops so that any x86-64 target vectorises them (two
-//! lanes per SSE2 instruction, four per AVX2 one) and so that each lane computes exactly
-//! what the one-f64 code computes: IEEE operations in the same order, the fused
-//! multiply-adds by `f64::mul_add` (exact on every machine).
+//! The arithmetic the block kernel is written in: a scalar type [`Num`] that is one f64, or
+//! a [`Pack`] of lanes operated on together, and 3-vectors and quaternions over it. Each
+//! lane computes exactly what the one-f64 code computes: IEEE operations in the same order,
+//! the fused multiply-adds rounded once (`f64::mul_add`, exact on every machine).
+//!
+//! Two packs: [`Wide`], [`WIDTH`] f64 as plain per-lane loops that any target vectorises
+//! (two lanes per SSE2 instruction), and [`SimdPack`], one register of the instruction set
+//! pulp detected, through its intrinsics: the compiler's own vectorisation stops at 256-bit
+//! registers on AVX-512 (its tuning prefers them), and the force law's forty live values
+//! spill from the 16 registers of AVX2 but fit the 32 of AVX-512.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use pulp::{Simd, bytemuck};
+
+use crate::block::BLOCK;
 
 /// Lanes per [`Wide`]: one AVX2 register, two SSE2 ones. Wider values spill: the force law
 /// keeps about forty of them live.
@@ -19,7 +27,8 @@ pub(crate) trait Num:
     + Div<Output = Self>
     + Neg<Output = Self>
 {
-    fn splat(v: f64) -> Self;
+    /// `v` in every lane (a method, so that a pack can carry its instruction-set token).
+    fn splat(self, v: f64) -> Self;
     fn sqrt(self) -> Self;
     fn signum(self) -> Self;
     /// `self · a + b`, rounded once (IEEE fused multiply-add).
@@ -28,7 +37,7 @@ pub(crate) trait Num:
 
 impl Num for f64 {
     #[inline(always)]
-    fn splat(v: f64) -> Self {
+    fn splat(self, v: f64) -> Self {
         v
     }
     #[inline(always)]
@@ -107,7 +116,7 @@ impl Neg for Wide {
 
 impl Num for Wide {
     #[inline(always)]
-    fn splat(v: f64) -> Self {
+    fn splat(self, v: f64) -> Self {
         Wide([v; WIDTH])
     }
     #[inline(always)]
@@ -125,6 +134,127 @@ impl Num for Wide {
             r[i] = f64::mul_add(r[i], a.0[i], b.0[i]);
         }
         Wide(r)
+    }
+}
+
+/// A [`Num`] of several lanes, loaded from and stored to a block's arrays over the lanes.
+pub(crate) trait Pack: Num {
+    /// Lanes per value.
+    const LANES: usize;
+    /// Lanes `at .. at + LANES` of `a` (`self` only lends its instruction-set token).
+    fn load(self, a: &[f64; BLOCK], at: usize) -> Self;
+    /// Into lanes `at .. at + LANES` of `a`.
+    fn store(self, a: &mut [f64; BLOCK], at: usize);
+    /// Lane `i`.
+    fn lane(self, i: usize) -> f64;
+}
+
+impl Pack for Wide {
+    const LANES: usize = WIDTH;
+    #[inline(always)]
+    fn load(self, a: &[f64; BLOCK], at: usize) -> Self {
+        Wide::load(a, at)
+    }
+    #[inline(always)]
+    fn store(self, a: &mut [f64; BLOCK], at: usize) {
+        Wide::store(self, a, at)
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f64 {
+        self.0[i]
+    }
+}
+
+/// One register of pulp's instruction set `S`, with its token (a zero-sized proof that the
+/// machine has `S`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SimdPack<S: Simd> {
+    v: S::f64s,
+    simd: S,
+}
+
+impl<S: Simd> SimdPack<S> {
+    /// Zero in every lane: the value the kernel takes its token from.
+    #[inline(always)]
+    pub(crate) fn zero(simd: S) -> Self {
+        Self {
+            v: simd.splat_f64s(0.0),
+            simd,
+        }
+    }
+
+    #[inline(always)]
+    fn with(self, v: S::f64s) -> Self {
+        Self { v, simd: self.simd }
+    }
+
+    #[inline(always)]
+    fn lanes(&self) -> &[f64] {
+        bytemuck::cast_slice(std::slice::from_ref(&self.v))
+    }
+}
+
+macro_rules! simd_op {
+    ($trait:ident, $method:ident, $op:ident) => {
+        impl<S: Simd> $trait for SimdPack<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, o: Self) -> Self {
+                self.with(self.simd.$op(self.v, o.v))
+            }
+        }
+    };
+}
+simd_op!(Add, add, add_f64s);
+simd_op!(Sub, sub, sub_f64s);
+simd_op!(Mul, mul, mul_f64s);
+simd_op!(Div, div, div_f64s);
+
+impl<S: Simd> Neg for SimdPack<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        // The sign bit flipped, as f64's negation does (0 − x would give +0 for +0).
+        self.with(self.simd.xor_f64s(self.v, self.simd.splat_f64s(-0.0)))
+    }
+}
+
+impl<S: Simd> Num for SimdPack<S> {
+    #[inline(always)]
+    fn splat(self, v: f64) -> Self {
+        self.with(self.simd.splat_f64s(v))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.with(self.simd.sqrt_f64s(self.v))
+    }
+    /// ±1 with the sign bit of each lane: `f64::signum` but for NaN.
+    #[inline(always)]
+    fn signum(self) -> Self {
+        let s = &self.simd;
+        let sign = s.and_f64s(self.v, s.splat_f64s(-0.0));
+        self.with(s.or_f64s(sign, s.splat_f64s(1.0)))
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        self.with(self.simd.mul_add_e_f64s(self.v, a.v, b.v))
+    }
+}
+
+impl<S: Simd> Pack for SimdPack<S> {
+    const LANES: usize = std::mem::size_of::<S::f64s>() / std::mem::size_of::<f64>();
+    #[inline(always)]
+    fn load(self, a: &[f64; BLOCK], at: usize) -> Self {
+        let bytes: &[u8] = bytemuck::cast_slice(&a[at..at + Self::LANES]);
+        self.with(bytemuck::pod_read_unaligned(bytes))
+    }
+    #[inline(always)]
+    fn store(self, a: &mut [f64; BLOCK], at: usize) {
+        a[at..at + Self::LANES].copy_from_slice(self.lanes());
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f64 {
+        self.lanes()[i]
     }
 }
 

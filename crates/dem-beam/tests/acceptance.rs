@@ -616,8 +616,8 @@ fn bad_parameters_are_rejected() {
 /// The block kernel is the same force law and failure test as `BeamBond::load` and
 /// `failure_ratio`: over small and large deformations (large twists take its atan2 path),
 /// one- and two-phase bonds, with and without a temperature change, with equal and different
-/// body-frame vectors at the two ends, and a last block that is not full. On this machine's
-/// instruction set and on the generic path, which agree to the bit.
+/// body-frame vectors at the two ends, and a last block that is not full. On every
+/// instruction set this machine runs, which agree to the bit.
 ///
 /// The two evaluate the same law in different orders (the block kernel fuses multiply-adds,
 /// gathers the twist's factors and takes end 2's torque from the balance of moments), so
@@ -677,11 +677,19 @@ fn block_kernel_matches_the_bond_kernel() {
     let arrays = BondArrays::new(&bonds, &ends);
     assert_eq!(arrays.blocks(), count.div_ceil(BLOCK));
     assert_eq!(arrays.isa(), KernelIsa::detect());
-    let mut generic = arrays.clone();
-    generic.set_isa(KernelIsa::Generic);
-    assert_eq!(generic.isa(), KernelIsa::Generic);
+    // Every instruction set this machine runs, to be compared with the detected one.
+    let others: Vec<BondArrays> = [KernelIsa::Generic, KernelIsa::X86V3, KernelIsa::X86V4]
+        .into_iter()
+        .filter(|&isa| isa.is_available() && isa != arrays.isa())
+        .map(|isa| {
+            let mut other = arrays.clone();
+            other.set_isa(isa);
+            assert_eq!(other.isa(), isa);
+            other
+        })
+        .collect();
     let mut out = BlockLoads::default();
-    let mut generic_out = BlockLoads::default();
+    let mut other_out = BlockLoads::default();
     let mut ratios = [[0.0; BLOCK]; 2];
     let criteria = [
         FailureCriterion::MaxNormalStress,
@@ -706,14 +714,18 @@ fn block_kernel_matches_the_bond_kernel() {
         for block in 0..arrays.blocks() {
             arrays.load_block(block, &poses, dt, &mut out);
             assert_eq!(out.len, BLOCK.min(count - block * BLOCK));
-            generic.load_block(block, &poses, dt, &mut generic_out);
-            for l in 0..out.len {
-                let (a, b) = (out.load(l), generic_out.load(l));
-                assert_eq!(
-                    format!("{a:?}"),
-                    format!("{b:?}"),
-                    "bond {l} of block {block}"
-                );
+            for other in &others {
+                other.load_block(block, &poses, dt, &mut other_out);
+                for l in 0..out.len {
+                    let (a, b) = (out.load(l), other_out.load(l));
+                    assert_eq!(
+                        format!("{a:?}"),
+                        format!("{b:?}"),
+                        "bond {l} of block {block}, {:?} against {:?}",
+                        arrays.isa(),
+                        other.isa()
+                    );
+                }
             }
             for (c, r) in criteria.into_iter().zip(&mut ratios) {
                 arrays.failure_ratios(block, &out, c, r);
