@@ -116,7 +116,7 @@ impl KernelIsa {
 /// [`BondArrays::kernel`] as pulp runs it, inside a function compiled for the detected
 /// instructions; everything it calls is inlined into it, so compiled for them too.
 #[cfg(target_arch = "x86_64")]
-struct Kernel<'a, T> {
+struct Kernel<'a, T, const ENERGY: bool> {
     arrays: &'a BondArrays,
     block: usize,
     poses: &'a [ElementPose],
@@ -127,12 +127,12 @@ struct Kernel<'a, T> {
 }
 
 #[cfg(target_arch = "x86_64")]
-impl<T: Pack> pulp::NullaryFnOnce for Kernel<'_, T> {
+impl<T: Pack, const ENERGY: bool> pulp::NullaryFnOnce for Kernel<'_, T, ENERGY> {
     type Output = ();
     #[inline(always)]
     fn call(self) {
         self.arrays
-            .kernel(self.block, self.poses, self.delta_t, self.out, self.zero)
+            .kernel::<T, ENERGY>(self.block, self.poses, self.delta_t, self.out, self.zero)
     }
 }
 
@@ -240,6 +240,10 @@ pub struct BlockLoads {
     pub twist_moment: [f64; BLOCK],
     /// Chord length, m.
     pub length: [f64; BLOCK],
+    /// Elastic energy, J (only from [`BondArrays::load_block_with_energy`]): what
+    /// [`BeamBond::energy`] gives, as ½ (δ N + θ₁·m₁ + θ₂·m₂ + φ T) from the loads already
+    /// formed (δ the stretch, θ the end rotations, φ the twist).
+    pub energy: [f64; BLOCK],
     /// The kernel's own scratch, here so that a caller's one `BlockLoads` per thread spares
     /// it a 2 KB clear per block.
     poses: PoseLanes,
@@ -257,6 +261,7 @@ impl Default for BlockLoads {
             moment2: [[0.0; BLOCK]; 3],
             twist_moment: [0.0; BLOCK],
             length: [0.0; BLOCK],
+            energy: [0.0; BLOCK],
             poses: PoseLanes::default(),
         }
     }
@@ -479,11 +484,35 @@ impl BondArrays {
         delta_t: f64,
         out: &mut BlockLoads,
     ) {
+        self.dispatch::<false>(block, poses, delta_t, out)
+    }
+
+    /// [`BondArrays::load_block`], and the bonds' elastic energies into
+    /// [`BlockLoads::energy`] (apart, as keeping the energy's terms live to the end costs the
+    /// kernel a seventh of its speed: for the steps that measure).
+    pub fn load_block_with_energy(
+        &self,
+        block: usize,
+        poses: &[ElementPose],
+        delta_t: f64,
+        out: &mut BlockLoads,
+    ) {
+        self.dispatch::<true>(block, poses, delta_t, out)
+    }
+
+    #[inline(always)]
+    fn dispatch<const ENERGY: bool>(
+        &self,
+        block: usize,
+        poses: &[ElementPose],
+        delta_t: f64,
+        out: &mut BlockLoads,
+    ) {
         #[cfg(target_arch = "x86_64")]
         match self.isa {
             KernelIsa::X86V4 => {
                 if let Some(simd) = pulp::x86::V4::try_new() {
-                    return simd.vectorize(Kernel {
+                    return simd.vectorize(Kernel::<_, ENERGY> {
                         arrays: self,
                         block,
                         poses,
@@ -495,7 +524,7 @@ impl BondArrays {
             }
             KernelIsa::X86V3 => {
                 if let Some(simd) = pulp::x86::V3::try_new() {
-                    return simd.vectorize(Kernel {
+                    return simd.vectorize(Kernel::<_, ENERGY> {
                         arrays: self,
                         block,
                         poses,
@@ -507,11 +536,11 @@ impl BondArrays {
             }
             KernelIsa::Generic => {}
         }
-        self.kernel(block, poses, delta_t, out, Wide([0.0; WIDTH]))
+        self.kernel::<_, ENERGY>(block, poses, delta_t, out, Wide([0.0; WIDTH]))
     }
 
     #[inline(always)]
-    fn kernel<T: Pack>(
+    fn kernel<T: Pack, const ENERGY: bool>(
         &self,
         block: usize,
         poses: &[ElementPose],
@@ -571,7 +600,7 @@ impl BondArrays {
         for at in (0..BLOCK).step_by(T::LANES) {
             let inp =
                 LaneInput::gather(data, frames, &out.poses, &free_length, |a| zero.load(a, at));
-            let o = lane(&inp, twist_series);
+            let o = lane::<_, ENERGY>(&inp);
             let mut st = |src: T, dst: &mut [f64; BLOCK]| src.store(dst, at);
             o.store(&mut st, out);
             for i in 0..T::LANES {
@@ -582,7 +611,7 @@ impl BondArrays {
         for l in 0..n {
             if outside[l] {
                 let inp = LaneInput::gather(data, frames, &out.poses, &free_length, |a| a[l]);
-                let o = lane(&inp, f64::atan2);
+                let o = lane::<_, ENERGY>(&inp);
                 o.store(&mut |src: f64, dst: &mut [f64; BLOCK]| dst[l] = src, out);
             }
         }
@@ -741,6 +770,8 @@ struct LaneOutput<T> {
     axial_force: T,
     twist_moment: T,
     length: T,
+    /// When asked for.
+    energy: Option<T>,
     /// The twist's sine and cosine (times the projected lengths), for the series' range.
     sin: T,
     cos: T,
@@ -763,6 +794,9 @@ impl<T: Num> LaneOutput<T> {
         put(self.axial_force, &mut out.axial_force);
         put(self.twist_moment, &mut out.twist_moment);
         put(self.length, &mut out.length);
+        if let Some(energy) = self.energy {
+            put(energy, &mut out.energy);
+        }
     }
 }
 
@@ -777,9 +811,9 @@ fn derived_reference<T: Num>(d: V<T>) -> V<T> {
 }
 
 /// One bond per lane: `BeamBond::kinematics` then `BeamBond::generalized_forces`, term for
-/// term, with the twist angle `atan2`-like `angle(s, c)`.
+/// term, with the twist angle by [`Num::twist_angle`].
 #[inline(always)]
-fn lane<T: Num>(inp: &LaneInput<T>, angle: impl Fn(T, T) -> T) -> LaneOutput<T> {
+fn lane<T: Num, const ENERGY: bool>(inp: &LaneInput<T>) -> LaneOutput<T> {
     let [q1, q2] = inp.orientation;
     let t1 = q1.rotate(inp.direction[0]);
     let t2 = q2.rotate(inp.direction[1]);
@@ -790,7 +824,8 @@ fn lane<T: Num>(inp: &LaneInput<T>, angle: impl Fn(T, T) -> T) -> LaneOutput<T> 
     let length = chord.length();
     let inv_length = length.splat(1.0) / length;
     let x = chord.scale(inv_length);
-    let axial = (length - inp.free_length) * inp.axial;
+    let stretch = length - inp.free_length;
+    let axial = stretch * inp.axial;
 
     let [k11, k12, k22] = inp.bending;
     let theta1 = x.cross(t1);
@@ -804,7 +839,7 @@ fn lane<T: Num>(inp: &LaneInput<T>, angle: impl Fn(T, T) -> T) -> LaneOutput<T> 
     let a1xa2 = a1.cross(a2);
     let s = x.dot(a1xa2);
     let c = xa1.mul_add(-xa2, a1a2);
-    let phi = angle(s, c);
+    let phi = s.twist_angle(c);
     let twist = phi * inp.torsion;
     // The twist's gradients times its moment, T ∂φ = T (c ∂s − s ∂c) / (s² + c²), with
     // the factors of each vector gathered: with respect to x (as if x were free) and to
@@ -827,6 +862,9 @@ fn lane<T: Num>(inp: &LaneInput<T>, angle: impl Fn(T, T) -> T) -> LaneOutput<T> 
     // End 2's torque from the balance of moments about end 1, which the energy's invariance
     // under rotation makes exact: t₁ + t₂ + (x₂ − x₁) × f₂ = 0.
     let torque2 = -(torque1 + chord.cross(force2));
+    let energy = ENERGY.then(|| {
+        length.splat(0.5) * (theta1.dot(m1) + stretch.mul_add(axial, theta2.dot(m2) + phi * twist))
+    });
     LaneOutput {
         force2,
         torque1,
@@ -836,6 +874,7 @@ fn lane<T: Num>(inp: &LaneInput<T>, angle: impl Fn(T, T) -> T) -> LaneOutput<T> 
         axial_force: axial,
         twist_moment: twist,
         length,
+        energy,
         sin: s,
         cos: c,
     }
@@ -846,7 +885,7 @@ fn lane<T: Num>(inp: &LaneInput<T>, angle: impl Fn(T, T) -> T) -> LaneOutput<T> 
 /// that range (the caller tests it). Evaluated in powers of z⁴ (Estrin) rather than by
 /// Horner's rule: half the dependency chain in the middle of the kernel.
 #[inline(always)]
-fn twist_series<T: Num>(s: T, c: T) -> T {
+pub(crate) fn twist_series<T: Num>(s: T, c: T) -> T {
     let k = |v: f64| s.splat(v);
     let z = s / c;
     let z2 = z * z;

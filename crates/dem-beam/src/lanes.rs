@@ -33,6 +33,10 @@ pub(crate) trait Num:
     fn signum(self) -> Self;
     /// `self · a + b`, rounded once (IEEE fused multiply-add).
     fn mul_add(self, a: Self, b: Self) -> Self;
+    /// The twist angle atan2(self, c): by `f64::atan2` for one f64, by the series for a
+    /// pack ([`crate::block::twist_series`]; its range is the kernel's to check). A method
+    /// rather than a function handed to the kernel, which the compiler need not inline.
+    fn twist_angle(self, c: Self) -> Self;
 }
 
 impl Num for f64 {
@@ -51,6 +55,10 @@ impl Num for f64 {
     #[inline(always)]
     fn mul_add(self, a: Self, b: Self) -> Self {
         f64::mul_add(self, a, b)
+    }
+    #[inline(always)]
+    fn twist_angle(self, c: Self) -> Self {
+        self.atan2(c)
     }
 }
 
@@ -134,6 +142,10 @@ impl Num for Wide {
             r[i] = f64::mul_add(r[i], a.0[i], b.0[i]);
         }
         Wide(r)
+    }
+    #[inline(always)]
+    fn twist_angle(self, c: Self) -> Self {
+        crate::block::twist_series(self, c)
     }
 }
 
@@ -238,6 +250,10 @@ impl<S: Simd> Num for SimdPack<S> {
     #[inline(always)]
     fn mul_add(self, a: Self, b: Self) -> Self {
         self.with(self.simd.mul_add_e_f64s(self.v, a.v, b.v))
+    }
+    #[inline(always)]
+    fn twist_angle(self, c: Self) -> Self {
+        crate::block::twist_series(self, c)
     }
 }
 

@@ -712,7 +712,7 @@ fn block_kernel_matches_the_bond_kernel() {
     };
     for dt in [0.0, -300.0] {
         for block in 0..arrays.blocks() {
-            arrays.load_block(block, &poses, dt, &mut out);
+            arrays.load_block_with_energy(block, &poses, dt, &mut out);
             assert_eq!(out.len, BLOCK.min(count - block * BLOCK));
             for other in &others {
                 other.load_block(block, &poses, dt, &mut other_out);
@@ -758,6 +758,12 @@ fn block_kernel_matches_the_bond_kernel() {
                     (got.axial_force, want.axial_force, force, "axial force"),
                     (got.twist_moment, want.twist_moment, moment, "twist"),
                     (got.length, want.length, 0.0, "length"),
+                    (
+                        out.energy[l],
+                        bonds[b].energy([poses[i as usize], poses[j as usize]], dt),
+                        force * bonds[b].reference_length(),
+                        "energy",
+                    ),
                     (
                         ratios[0][l],
                         bonds[b].failure_ratio(&want, criteria[0]),

@@ -484,8 +484,12 @@ pub struct ExplicitSim {
     /// Per element: Σ |f|² + |t|²/R² over its bonds, on a measured step of a serial pass.
     bond_internal: Vec<f64>,
     ratios: Vec<f64>,
-    /// Per bond chunk: the thermal sum Σ N κ and the largest failure ratio of its live bonds.
-    bond_partials: Vec<[f64; 2]>,
+    /// Per bond chunk: the thermal sum Σ N κ, the largest failure ratio and (on a measured
+    /// step) the elastic energy of its live bonds.
+    bond_partials: Vec<[f64; 3]>,
+    /// The bonds' elastic energy the last bond pass of a measured step summed, for the
+    /// energy check that follows it (taken by it; `None` when bonds broke since).
+    pass_bond_energy: Option<f64>,
     /// Per bond chunk, Σ F₁ ⊗ d of its live bonds: filled in a periodic cell only.
     bond_virial: Vec<DMat3>,
     /// Per contact chunk, the same for the contacts.
@@ -802,7 +806,8 @@ impl ExplicitSim {
             scattered: false,
             bond_internal: vec![0.0; n],
             ratios: vec![0.0; nb],
-            bond_partials: vec![[0.0; 2]; nb.div_ceil(BOND_CHUNK)],
+            bond_partials: vec![[0.0; 3]; nb.div_ceil(BOND_CHUNK)],
+            pass_bond_energy: None,
             bond_virial: vec![DMat3::ZERO; nb.div_ceil(BOND_CHUNK)],
             contact_virial: Vec::new(),
             contact_thermal: Vec::new(),
@@ -1454,7 +1459,11 @@ impl ExplicitSim {
         }
         self.energy.kinetic_translational = kt;
         self.energy.kinetic_rotational = kr;
-        self.energy.bonds = self.bond_energy();
+        // The bond pass of a measured step summed it already; otherwise one more pass.
+        self.energy.bonds = match self.pass_bond_energy.take() {
+            Some(e) => e,
+            None => self.bond_energy(),
+        };
         self.energy.contacts = if self.contacts_on {
             self.contact_energy()
         } else {
@@ -1634,16 +1643,22 @@ impl ExplicitSim {
             _ => None,
         };
         let thermal = self.schedule.is_some();
-        self.bond_pass(criterion, thermal, stages.measure && stages.kick);
+        let measure = stages.measure && stages.kick;
+        self.bond_pass(criterion, thermal, measure);
         let bond_thermal: f64 = if thermal {
             self.bond_partials.iter().map(|p| p[0]).sum()
         } else {
             0.0
         };
-        if criterion.is_some() && self.break_over_one() && self.scattered {
-            // The sums include the bonds that just broke: the gather starts over from the
-            // slots of the live ones, as a parallel step would.
-            self.refresh_slots();
+        self.pass_bond_energy = measure.then(|| self.bond_partials.iter().map(|p| p[2]).sum());
+        if criterion.is_some() && self.break_over_one() {
+            // The energy includes the bonds that just broke (released now).
+            self.pass_bond_energy = None;
+            if self.scattered {
+                // So do the sums: the gather starts over from the slots of the live ones, as
+                // a parallel step would.
+                self.refresh_slots();
+            }
         }
         if self.contacts_on {
             if self.contact_refresh {
@@ -1683,18 +1698,18 @@ impl ExplicitSim {
         if rayon::current_num_threads() == 1 {
             self.scatter_bonds(criterion, thermal, measure);
         } else {
-            self.fill_slots(criterion, thermal);
+            self.fill_slots(criterion, thermal, measure);
         }
     }
 
     /// The slots of the current state, if a serial pass left them stale.
     fn refresh_slots(&mut self) {
         if !self.slots_current {
-            self.fill_slots(None, false);
+            self.fill_slots(None, false, false);
         }
     }
 
-    fn fill_slots(&mut self, criterion: Option<FailureCriterion>, thermal: bool) {
+    fn fill_slots(&mut self, criterion: Option<FailureCriterion>, thermal: bool, measure: bool) {
         self.slots_current = true;
         self.scattered = false;
         let poses = &self.poses;
@@ -1710,7 +1725,7 @@ impl ExplicitSim {
             .for_each(|(c, (((slots, ratios), partial), virial))| {
                 let mut out = BlockLoads::default();
                 let mut block_ratios = [0.0; BLOCK];
-                let (mut th, mut worst) = (0.0, 0.0f64);
+                let (mut th, mut worst, mut energy) = (0.0, 0.0f64, 0.0);
                 let mut sum = DMat3::ZERO;
                 for (k, (slots, ratios)) in slots
                     .chunks_mut(BLOCK)
@@ -1718,7 +1733,11 @@ impl ExplicitSim {
                     .enumerate()
                 {
                     let block = c * (BOND_CHUNK / BLOCK) + k;
-                    arrays.load_block(block, poses, dt, &mut out);
+                    if measure {
+                        arrays.load_block_with_energy(block, poses, dt, &mut out);
+                    } else {
+                        arrays.load_block(block, poses, dt, &mut out);
+                    }
                     if let Some(crit) = criterion {
                         arrays.failure_ratios(block, &out, crit, &mut block_ratios);
                     }
@@ -1739,12 +1758,15 @@ impl ExplicitSim {
                         if thermal {
                             th += out.axial_force[l] * kappa[b];
                         }
+                        if measure {
+                            energy += out.energy[l];
+                        }
                         if periodic {
                             sum += outer(-out.force2(l), out.chord(l));
                         }
                     }
                 }
-                *partial = [th, worst];
+                *partial = [th, worst, energy];
                 *virial = sum;
             });
     }
@@ -1773,7 +1795,7 @@ impl ExplicitSim {
             .zip(self.bond_virial.iter_mut())
             .enumerate()
         {
-            let mut th = 0.0;
+            let (mut th, mut energy) = (0.0, 0.0);
             let mut sum = DMat3::ZERO;
             // The largest ratio by lane, then over the lanes: the same maximum, without a
             // chain of dependent comparisons through the bonds.
@@ -1781,7 +1803,11 @@ impl ExplicitSim {
             let first = c * (BOND_CHUNK / BLOCK);
             let last = (first + BOND_CHUNK / BLOCK).min(arrays.blocks());
             for block in first..last {
-                arrays.load_block(block, &self.poses, self.delta_t, &mut out);
+                if measure {
+                    arrays.load_block_with_energy(block, &self.poses, self.delta_t, &mut out);
+                } else {
+                    arrays.load_block(block, &self.poses, self.delta_t, &mut out);
+                }
                 let base = block * BLOCK;
                 let n = out.len;
                 if let Some(crit) = criterion {
@@ -1806,6 +1832,9 @@ impl ExplicitSim {
                         if thermal {
                             th += out.axial_force[l] * kappa[b];
                         }
+                        if measure {
+                            energy += out.energy[l];
+                        }
                         if periodic {
                             sum += outer(-out.force2(l), out.chord(l));
                         }
@@ -1825,7 +1854,7 @@ impl ExplicitSim {
                     }
                 }
             }
-            *partial = [th, lane_worst.into_iter().fold(0.0, f64::max)];
+            *partial = [th, lane_worst.into_iter().fold(0.0, f64::max), energy];
             *virial = sum;
         }
     }
@@ -2136,8 +2165,11 @@ impl ExplicitSim {
                         if !(f.is_finite() && t.is_finite()) && p.bad.is_none() {
                             p.bad = Some(e as u32);
                         }
-                        fint[k] = f;
-                        tint[k] = t;
+                        if !scattered {
+                            // (The serial pass left the sums there already.)
+                            fint[k] = f;
+                            tint[k] = t;
+                        }
                         let m = mask[e];
                         // Damping on free components, with the mid-step velocity.
                         let (fd, td) = match damping {
