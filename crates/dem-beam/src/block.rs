@@ -138,21 +138,27 @@ impl<T: Pack, const ENERGY: bool> pulp::NullaryFnOnce for Kernel<'_, T, ENERGY> 
 
 /// [`BondArrays::ratios`] as pulp runs it, like [`Kernel`].
 #[cfg(target_arch = "x86_64")]
-struct Ratios<'a> {
+struct Ratios<'a, T> {
     arrays: &'a BondArrays,
     block: usize,
     loads: &'a BlockLoads,
     criterion: FailureCriterion,
     ratios: &'a mut [f64; BLOCK],
+    zero: T,
 }
 
 #[cfg(target_arch = "x86_64")]
-impl pulp::NullaryFnOnce for Ratios<'_> {
+impl<T: Pack> pulp::NullaryFnOnce for Ratios<'_, T> {
     type Output = ();
     #[inline(always)]
     fn call(self) {
-        self.arrays
-            .ratios(self.block, self.loads, self.criterion, self.ratios)
+        self.arrays.ratios(
+            self.block,
+            self.loads,
+            self.criterion,
+            self.ratios,
+            self.zero,
+        )
     }
 }
 
@@ -627,27 +633,46 @@ impl BondArrays {
         ratios: &mut [f64; BLOCK],
     ) {
         #[cfg(target_arch = "x86_64")]
-        if self.isa != KernelIsa::Generic
-            && let Some(simd) = pulp::x86::V3::try_new()
-        {
-            return simd.vectorize(Ratios {
-                arrays: self,
-                block,
-                loads,
-                criterion,
-                ratios,
-            });
+        match self.isa {
+            KernelIsa::X86V4 => {
+                if let Some(simd) = pulp::x86::V4::try_new() {
+                    return simd.vectorize(Ratios {
+                        arrays: self,
+                        block,
+                        loads,
+                        criterion,
+                        ratios,
+                        zero: SimdPack::zero(simd),
+                    });
+                }
+            }
+            KernelIsa::X86V3 => {
+                if let Some(simd) = pulp::x86::V3::try_new() {
+                    return simd.vectorize(Ratios {
+                        arrays: self,
+                        block,
+                        loads,
+                        criterion,
+                        ratios,
+                        zero: SimdPack::zero(simd),
+                    });
+                }
+            }
+            KernelIsa::Generic => {}
         }
-        self.ratios(block, loads, criterion, ratios)
+        self.ratios(block, loads, criterion, ratios, Wide([0.0; WIDTH]))
     }
 
+    /// `BeamBond::failure_stress`, term for term but for the factors (and without fused
+    /// multiply-adds: the same bits as the one-bond code), lane-wise.
     #[inline(always)]
-    fn ratios(
+    fn ratios<T: Pack>(
         &self,
         block: usize,
         loads: &BlockLoads,
         criterion: FailureCriterion,
         ratios: &mut [f64; BLOCK],
+        zero: T,
     ) {
         let f = &self.failure[block];
         let segments = [
@@ -655,47 +680,50 @@ impl BondArrays {
             f.second
                 .map_or(&f.first, |k| &self.failure_second[k as usize]),
         ];
-        let v = |a: &[[f64; BLOCK]; 3], l: usize| DVec3::new(a[0][l], a[1][l], a[2][l]);
         let principal = criterion == FailureCriterion::MaxPrincipalStress;
-        if f.second.is_none() && !principal {
-            // Both segments have the same factors, and the normal stress N/S + M r/I grows
-            // with M in floating point too (correctly rounded operations are monotonic): the
-            // larger of the two ratios is the one of the largest moment, to the bit. One
-            // square root instead of three (sqrt is monotonic as well).
-            let s = &f.first;
-            for l in 0..BLOCK {
-                let (m1, m2) = (v(&loads.moment1, l), v(&loads.moment2, l));
-                let lambda = f.lambda[l];
-                let joint = (m1 * (1.0 - lambda) - m2 * lambda).length_squared();
-                let moment = m1
-                    .length_squared()
-                    .max(m2.length_squared())
-                    .max(joint)
-                    .sqrt();
-                let sigma = loads.axial_force[l] * s.inv_area[l] + moment * s.bending[l];
-                ratios[l] = sigma * s.inv_strength[l];
-            }
-            return;
-        }
-        for l in 0..BLOCK {
-            // BeamBond::failure_stress, term for term but for the factors.
-            let (m1, m2) = (v(&loads.moment1, l), v(&loads.moment2, l));
-            let lambda = f.lambda[l];
-            let joint = (m1 * (1.0 - lambda) - m2 * lambda).length();
-            let ends = [m1.length(), m2.length()];
-            let stress = |k: usize| {
-                let s = segments[k];
-                let moment = ends[k].max(joint);
-                let sigma = loads.axial_force[l] * s.inv_area[l] + moment * s.bending[l];
-                if principal {
-                    let tau = loads.twist_moment[l].abs() * s.twisting[l];
-                    0.5 * sigma + (0.25 * sigma * sigma + tau * tau).sqrt()
-                } else {
-                    sigma
-                }
+        // Both segments have the same factors when `second` is none, and the normal stress
+        // N/S + M r/I grows with M in floating point too (correctly rounded operations are
+        // monotonic): the larger of the two ratios is then the one of the largest moment, to
+        // the bit, from one square root instead of three (sqrt is monotonic as well).
+        let symmetric = f.second.is_none() && !principal;
+        for at in (0..BLOCK).step_by(T::LANES) {
+            let get = |a: &[f64; BLOCK]| zero.load(a, at);
+            let v = |a: &[[f64; BLOCK]; 3]| V::new(get(&a[0]), get(&a[1]), get(&a[2]));
+            let squared = |m: V<T>| m.x * m.x + m.y * m.y + m.z * m.z;
+            let (m1, m2) = (v(&loads.moment1), v(&loads.moment2));
+            let lambda = get(&f.lambda);
+            let rest = zero.splat(1.0) - lambda;
+            let joint = V::new(
+                m1.x * rest - m2.x * lambda,
+                m1.y * rest - m2.y * lambda,
+                m1.z * rest - m2.z * lambda,
+            );
+            let axial = get(&loads.axial_force);
+            let ratio = if symmetric {
+                let s = segments[0];
+                let moment = squared(m1).max(squared(m2)).max(squared(joint)).sqrt();
+                let sigma = axial * get(&s.inv_area) + moment * get(&s.bending);
+                sigma * get(&s.inv_strength)
+            } else {
+                let joint = squared(joint).sqrt();
+                let ends = [squared(m1).sqrt(), squared(m2).sqrt()];
+                let twist = get(&loads.twist_moment).abs();
+                let stress = |k: usize| {
+                    let s = segments[k];
+                    let moment = ends[k].max(joint);
+                    let sigma = axial * get(&s.inv_area) + moment * get(&s.bending);
+                    let sigma = if principal {
+                        let tau = twist * get(&s.twisting);
+                        zero.splat(0.5) * sigma
+                            + (zero.splat(0.25) * sigma * sigma + tau * tau).sqrt()
+                    } else {
+                        sigma
+                    };
+                    sigma * get(&s.inv_strength)
+                };
+                stress(0).max(stress(1))
             };
-            ratios[l] = (stress(0) * segments[0].inv_strength[l])
-                .max(stress(1) * segments[1].inv_strength[l]);
+            ratio.store(ratios, at);
         }
     }
 }

@@ -37,6 +37,9 @@ pub(crate) trait Num:
     /// pack ([`crate::block::twist_series`]; its range is the kernel's to check). A method
     /// rather than a function handed to the kernel, which the compiler need not inline.
     fn twist_angle(self, c: Self) -> Self;
+    /// The larger of the two (either, if they are equal; meaningless for NaN).
+    fn max(self, o: Self) -> Self;
+    fn abs(self) -> Self;
 }
 
 impl Num for f64 {
@@ -59,6 +62,14 @@ impl Num for f64 {
     #[inline(always)]
     fn twist_angle(self, c: Self) -> Self {
         self.atan2(c)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        f64::max(self, o)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
     }
 }
 
@@ -146,6 +157,14 @@ impl Num for Wide {
     #[inline(always)]
     fn twist_angle(self, c: Self) -> Self {
         crate::block::twist_series(self, c)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        self.zip(o, f64::max)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        self.map(f64::abs)
     }
 }
 
@@ -254,6 +273,14 @@ impl<S: Simd> Num for SimdPack<S> {
     #[inline(always)]
     fn twist_angle(self, c: Self) -> Self {
         crate::block::twist_series(self, c)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        self.with(self.simd.max_f64s(self.v, o.v))
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        self.with(self.simd.abs_f64s(self.v))
     }
 }
 

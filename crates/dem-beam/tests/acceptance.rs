@@ -716,6 +716,12 @@ fn block_kernel_matches_the_bond_kernel() {
             assert_eq!(out.len, BLOCK.min(count - block * BLOCK));
             for other in &others {
                 other.load_block(block, &poses, dt, &mut other_out);
+                for c in criteria {
+                    let (mut a, mut b) = ([0.0; BLOCK], [0.0; BLOCK]);
+                    arrays.failure_ratios(block, &out, c, &mut a);
+                    other.failure_ratios(block, &out, c, &mut b);
+                    assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{c:?} ratios");
+                }
                 for l in 0..out.len {
                     let (a, b) = (out.load(l), other_out.load(l));
                     assert_eq!(
