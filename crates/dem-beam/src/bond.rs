@@ -47,7 +47,11 @@ use crate::real::{Dual, Real, V3};
 use crate::{BeamError, BeamMaterial, Section};
 
 /// The position and orientation of one element, as the kernel reads them.
+///
+/// Aligned to a cache line: the block kernel reads a bond end's 56 bytes at random, and
+/// unaligned seven in eight of them would straddle two lines.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(align(64))]
 pub struct ElementPose {
     /// Centre, m.
     pub position: DVec3,
