@@ -577,22 +577,11 @@ impl BondArrays {
         );
         assert!(!poses.is_empty(), "bonds need elements");
         let last = poses.len() - 1;
-        // The poses first, lane by lane, into arrays over the lanes: the indexed loads have
-        // no vector form on a generic x86-64, and in the same loop as the force law they
-        // keep the compiler from vectorising that across the lanes.
+        // The poses first, into arrays over the lanes: in the same loop as the force law the
+        // indexed loads keep the compiler from vectorising that across the lanes.
         let pose = &mut out.poses;
-        for l in 0..BLOCK {
-            for k in 0..2 {
-                let p = &poses[(data.ends[k][l] as usize).min(last)];
-                for c in 0..3 {
-                    pose.position[k][c][l] = p.position[c];
-                }
-                let q = p.orientation;
-                pose.orientation[k][0][l] = q.x;
-                pose.orientation[k][1][l] = q.y;
-                pose.orientation[k][2][l] = q.z;
-                pose.orientation[k][3][l] = q.w;
-            }
+        for at in (0..BLOCK).step_by(T::LANES) {
+            zero.gather_poses(poses, &data.ends, last, at, pose);
         }
         if let Some(image) = self.images.get(block) {
             for c in 0..3 {
@@ -730,9 +719,9 @@ impl BondArrays {
 
 /// Both ends' poses of a block's lanes: `position[k][c][lane]`, `orientation[k][xyzw][lane]`.
 #[derive(Clone, Debug, Default)]
-struct PoseLanes {
-    position: [[[f64; BLOCK]; 3]; 2],
-    orientation: [[[f64; BLOCK]; 4]; 2],
+pub(crate) struct PoseLanes {
+    pub(crate) position: [[[f64; BLOCK]; 3]; 2],
+    pub(crate) orientation: [[[f64; BLOCK]; 4]; 2],
 }
 
 struct LaneInput<T> {

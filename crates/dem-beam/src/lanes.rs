@@ -13,7 +13,8 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use pulp::{Simd, bytemuck};
 
-use crate::block::BLOCK;
+use crate::ElementPose;
+use crate::block::{BLOCK, PoseLanes};
 
 /// Lanes per [`Wide`]: one AVX2 register, two SSE2 ones. Wider values spill: the force law
 /// keeps about forty of them live.
@@ -178,6 +179,16 @@ pub(crate) trait Pack: Num {
     fn store(self, a: &mut [f64; BLOCK], at: usize);
     /// Lane `i`.
     fn lane(self, i: usize) -> f64;
+    /// Lanes `at .. at + LANES` of `pose`: the poses of both ends' elements `ends[k][..]`
+    /// (clamped to `last`, so that the loads need no bounds check).
+    fn gather_poses(
+        self,
+        poses: &[ElementPose],
+        ends: &[[u32; BLOCK]; 2],
+        last: usize,
+        at: usize,
+        pose: &mut PoseLanes,
+    );
 }
 
 impl Pack for Wide {
@@ -193,6 +204,30 @@ impl Pack for Wide {
     #[inline(always)]
     fn lane(self, i: usize) -> f64 {
         self.0[i]
+    }
+    /// Lane by lane: the indexed loads have no vector form on a generic x86-64.
+    #[inline(always)]
+    fn gather_poses(
+        self,
+        poses: &[ElementPose],
+        ends: &[[u32; BLOCK]; 2],
+        last: usize,
+        at: usize,
+        pose: &mut PoseLanes,
+    ) {
+        for l in at..at + WIDTH {
+            for k in 0..2 {
+                let p = &poses[(ends[k][l] as usize).min(last)];
+                for c in 0..3 {
+                    pose.position[k][c][l] = p.position[c];
+                }
+                let q = p.orientation;
+                pose.orientation[k][0][l] = q.x;
+                pose.orientation[k][1][l] = q.y;
+                pose.orientation[k][2][l] = q.z;
+                pose.orientation[k][3][l] = q.w;
+            }
+        }
     }
 }
 
@@ -298,6 +333,51 @@ impl<S: Simd> Pack for SimdPack<S> {
     #[inline(always)]
     fn lane(self, i: usize) -> f64 {
         self.lanes()[i]
+    }
+    /// Each pose as two records of four (x y z of the position and x of the orientation;
+    /// y z w and a zero), then turned into one pack per component by pulp's in-register
+    /// transpose: two wide loads per end instead of seven scalar loads and stores.
+    #[inline(always)]
+    fn gather_poses(
+        self,
+        poses: &[ElementPose],
+        ends: &[[u32; BLOCK]; 2],
+        last: usize,
+        at: usize,
+        pose: &mut PoseLanes,
+    ) {
+        const { assert!(Self::LANES == 4 || Self::LANES == 8) };
+        let n = Self::LANES;
+        for k in 0..2 {
+            let mut records = [[[0.0f64; 4]; 8]; 2];
+            for j in 0..n {
+                let p = &poses[(ends[k][at + j] as usize).min(last)];
+                let (x, q) = (p.position, p.orientation);
+                // Where the transpose takes lane j's record from: in order for four lanes;
+                // for eight (two records per register) it swaps the middle ones of each half.
+                let slot = if n == 8 {
+                    [0, 2, 1, 3, 4, 6, 5, 7][j]
+                } else {
+                    j
+                };
+                records[0][slot] = [x.x, x.y, x.z, q.x];
+                records[1][slot] = [q.y, q.z, q.w, 0.0];
+            }
+            let packs = |r: &[[f64; 4]; 8]| -> [S::f64s; 4] {
+                let flat = r.as_flattened();
+                std::array::from_fn(|m| {
+                    bytemuck::pod_read_unaligned(bytemuck::cast_slice(&flat[m * n..(m + 1) * n]))
+                })
+            };
+            let [px, py, pz, qx] = self.simd.deinterleave_shfl_f64s(packs(&records[0]));
+            let [qy, qz, qw, _] = self.simd.deinterleave_shfl_f64s(packs(&records[1]));
+            for (c, v) in [px, py, pz].into_iter().enumerate() {
+                self.with(v).store(&mut pose.position[k][c], at);
+            }
+            for (c, v) in [qx, qy, qz, qw].into_iter().enumerate() {
+                self.with(v).store(&mut pose.orientation[k][c], at);
+            }
+        }
     }
 }
 
