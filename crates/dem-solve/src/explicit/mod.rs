@@ -44,23 +44,25 @@
 //! moved half the search margin) and the damage log do.
 //!
 //! The bond pass evaluates the force law (and the failure ratios) 16 bonds at a time with
-//! dem-beam's block kernel ([`dem_beam::BondArrays`]), vectorised and, on a machine with
-//! AVX2, run on it (chosen at run time: the same bits either way); it is tested against
-//! [`dem_beam::BeamBond::load`] to round-off. On one thread the pass adds each bond's loads
-//! straight into its two elements' sums, in bond order; on more, it writes per-bond slots
-//! that the gather sums per element in that same order, so both give the same bits. The
-//! elastic pass streams 80 bytes per bond for bonds made at the identity orientation (ends,
-//! one body-frame direction, the torsion reference being derived from it, five stiffnesses
-//! and the rest length); the failure test 40 more for a bond inside one phase. On a 2-core
-//! Xeon (Sapphire Rapids, shared; measured with the other core busy) one thread runs ~31 M
-//! bond-updates/s on the 10k-element lattice of `cargo bench -p dem-solve --bench explicit`
-//! (~32 ns per bond, of which ~19 ns is the kernel) and ~21 M/s on 100k elements, where the
-//! bond data and the poses no longer stay in the L2 cache (the kernel alone drops from ~52 M
-//! to ~34 M loads/s). On the random packings of `dem bench` (`cargo run --release -p dem-exp
-//! --example explicit_speed` for the stage breakdown) a step costs per bond ~4.5 ns of
-//! kick/drift, ~22 ns of bond pass (+4 with the failure test) and ~3.5 ns of gather at 10k
-//! elements, ~5.5, ~36 (+7) and ~4.7 ns at 100k.
+//! dem-beam's block kernel ([`dem_beam::BondArrays`]), on one AVX-512 or AVX2 register of
+//! eight or four bonds where the machine has it (chosen at run time: the same bits on every
+//! instruction set); it is tested against [`dem_beam::BeamBond::load`] to round-off. On one
+//! thread the pass adds each bond's loads straight into its two elements' sums, in bond
+//! order; on more, it writes per-bond slots that the gather sums per element in that same
+//! order, so both give the same bits. A measured step (every `check_interval`) takes the
+//! bonds' elastic energy from the same pass. The elastic pass streams 80 bytes per bond for
+//! bonds made at the identity orientation (ends, one body-frame direction, the torsion
+//! reference being derived from it, five stiffnesses and the rest length); the failure test
+//! 40 more for a bond inside one phase.
 //!
+//! Speed on a 2-core Xeon (Sapphire Rapids, AVX-512, shared with other machines), on the
+//! random packings of `dem bench` (cn 6.5; `cargo run --release -p dem-exp --example
+//! explicit_speed` for the stage breakdown): one thread ~33 M bond-updates/s with the
+//! failure test and ~36 M frozen at 10k elements, ~22 M and ~24 M at 100k, where the bond
+//! data and the poses stream from memory; the kernel alone does ~80 M loads/s. At 10k a step
+//! costs per bond ~4.4 ns of kick/drift (bound by the cache traffic of the element arrays),
+//! ~17.6 ns of bond pass (+2.5 with the failure test) and ~3.4 ns of gather.
+
 //! # Periodic cells
 //!
 //! [`ExplicitSim::periodic`] runs a [`crate::PeriodicModel`]: bond b joins element i to the
