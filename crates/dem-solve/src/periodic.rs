@@ -829,8 +829,9 @@ impl PeriodicTest {
         model: &PeriodicModel,
         params: &crate::CoolingParams,
     ) -> Result<PeriodicCooling, SolveError> {
-        let start = Instant::now();
-        let (sign, target) = params.direction_and_size()?;
+        let mut state = crate::sequential::Breaking::new(model.ends.len(), params)?;
+        let sign = state.sign();
+        let target = params.direction_and_size()?.1;
         let mut shifted = model.clone();
         let alpha_ref = crate::sequential::shift_thermal_expansion(&mut shifted.beams);
         let model = &shifted;
@@ -861,29 +862,26 @@ impl PeriodicTest {
         for (b, k) in stiffness.iter().enumerate() {
             matrix.add_pair(b, k);
         }
-        let mut active = vec![true; nb];
-        let mut broken = vec![];
         let mut u = vec![0.0; 6 * n];
-        let (mut lambda, mut solves, mut iterations, mut cascade_solves) = (0.0f64, 0, 0, 0);
         let mut worst_macro_stress = 0.0f64;
         let cg_params = CgParams {
             preconditioner: cg::Preconditioning::BlockJacobi,
             ..params.cg
         };
         loop {
-            let fixed = periodic_supports(model, &active);
+            let fixed = periodic_supports(model, &state.active);
             let jacobi = cg::BlockJacobi::new(&matrix, &fixed)?;
             let mut corrections = 0;
             loop {
-                let f = fluctuation_load(model, &active, &stiffness, &strain, &thermal);
+                let f = fluctuation_load(model, &state.active, &stiffness, &strain, &thermal);
                 for (x, &fx) in u.iter_mut().zip(&fixed) {
                     if fx {
                         *x = 0.0;
                     }
                 }
                 let report = cg::solve_with(&matrix, &fixed, &f, &mut u, &cg_params, &jacobi)?;
-                iterations += report.iterations;
-                let sigma = macro_stress(model, &active, &stiffness, &u, &strain, &thermal);
+                state.iterations += report.iterations;
+                let sigma = macro_stress(model, &state.active, &stiffness, &u, &strain, &thermal);
                 let sigma = symmetrised(&sigma);
                 let size = sigma.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
                 if size <= 1e-4 * stress_scale || corrections >= 20 {
@@ -902,11 +900,11 @@ impl PeriodicTest {
                 }
                 corrections += 1;
             }
-            solves += 1;
+            state.solves += 1;
             let failure_at: Vec<f64> = (0..nb)
                 .into_par_iter()
                 .map(|b| {
-                    if !active[b] {
+                    if !state.active[b] {
                         return f64::INFINITY;
                     }
                     let q = bond_displacement(model, b, &u, &strain);
@@ -925,8 +923,9 @@ impl PeriodicTest {
                     }
                 })
                 .collect();
-            let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
-            if next > target {
+            if let Some(damage) =
+                state.next_event(&failure_at, params, &stiffness, &mut matrix, 0)?
+            {
                 let mut final_strain = strain;
                 for (a, row) in final_strain.iter_mut().enumerate() {
                     for v in row.iter_mut() {
@@ -935,36 +934,11 @@ impl PeriodicTest {
                     row[a] += alpha_ref * sign * target;
                 }
                 return Ok(PeriodicCooling {
-                    damage: crate::CoolingResult {
-                        active,
-                        broken,
-                        solves,
-                        cascade_solves,
-                        loose_cascade_solves: 0,
-                        iterations,
-                        multigrid_builds: 0,
-                        final_max_ratio: lambda.max(target) / next,
-                        wall_seconds: start.elapsed().as_secs_f64(),
-                    },
+                    damage,
                     final_strain,
                     worst_macro_stress,
                 });
             }
-            crate::sequential::check_event_budget(solves, params, sign * lambda)?;
-            if next <= lambda {
-                cascade_solves += 1;
-            }
-            lambda = lambda.max(next);
-            crate::sequential::break_bonds(
-                &failure_at,
-                lambda * (1.0 + params.window),
-                sign * lambda,
-                solves - 1,
-                &stiffness,
-                &mut active,
-                &mut broken,
-                &mut matrix,
-            );
         }
     }
 }

@@ -380,12 +380,10 @@ pub fn cool_sequentially(
     model: &BondedModel,
     params: &CoolingParams,
 ) -> Result<CoolingResult, SolveError> {
-    let start = Instant::now();
-    let (sign, target) = params.direction_and_size()?;
+    let mut state = Breaking::new(model.ends.len(), params)?;
+    let sign = state.sign();
     let shifted = mismatch_model(model);
     let model = &shifted;
-    let nb = model.ends.len();
-    let mut active = vec![true; nb];
     let pattern = BlockPattern::new(model.len(), &model.ends);
     let stiffness = model.reference_stiffnesses();
     let base = reference_loads(model, sign);
@@ -394,9 +392,6 @@ pub fn cool_sequentially(
         matrix.add_pair(b, k);
     }
     let mut u = vec![];
-    let mut broken = vec![];
-    let mut lambda: f64 = 0.0;
-    let (mut solves, mut iterations, mut cascade_solves, mut loose_cascade_solves) = (0, 0, 0, 0);
     let multigrid = params.cg.preconditioner.uses_multigrid(model.len());
     let mut hierarchy: Option<Amg> = None;
     let mut rebuilds = 0;
@@ -416,7 +411,7 @@ pub fn cool_sequentially(
             hierarchy = None;
             stale = false;
         }
-        let fixed = free_supports(model, Some(&active));
+        let fixed = free_supports(model, Some(&state.active));
         let jacobi;
         let precond: &dyn cg::Preconditioner = match multigrid {
             Some(amg_params) => {
@@ -432,8 +427,9 @@ pub fn cool_sequentially(
             }
         };
         // The thermal load of the surviving bonds, from their loads at the reference.
-        let f = assemble_loads(model, &base, Some(&active));
-        let mut solve = |tolerance: f64, u: &mut Vec<f64>| -> Result<(), SolveError> {
+        let f = assemble_loads(model, &base, Some(&state.active));
+        // The CG iterations of a solve to `tolerance`.
+        let mut solve = |tolerance: f64, u: &mut Vec<f64>| -> Result<usize, SolveError> {
             let report = free_thermal_response_with(
                 model,
                 &matrix,
@@ -446,109 +442,179 @@ pub fn cool_sequentially(
                 },
                 precond,
             )?;
-            iterations += report.iterations;
             stale |= report.iterations > params.rebuild_iterations;
-            Ok(())
+            Ok(report.iterations)
         };
-        solves += 1;
+        state.solves += 1;
         let cascade_check = after_break && params.cascade_tolerance > params.cg.tolerance;
         if cascade_check {
-            solve(params.cascade_tolerance, &mut u)?;
-            let failure_at = failure_loads(model, &stiffness, &base, &active, &u, params.criterion);
-            let certain = lambda * (1.0 - params.cascade_margin);
+            state.iterations += solve(params.cascade_tolerance, &mut u)?;
+            let failure_at = failure_loads(
+                model,
+                &stiffness,
+                &base,
+                &state.active,
+                &u,
+                params.criterion,
+            );
+            let certain = state.lambda * (1.0 - params.cascade_margin);
             if failure_at.iter().any(|&at| at <= certain) {
-                cascade_solves += 1;
-                loose_cascade_solves += 1;
-                break_bonds(
-                    &failure_at,
-                    certain,
-                    sign * lambda,
-                    solves - 1,
-                    &stiffness,
-                    &mut active,
-                    &mut broken,
-                    &mut matrix,
-                );
+                state.break_cascade(&failure_at, certain, &stiffness, &mut matrix);
                 continue;
             }
         }
-        solve(params.cg.tolerance, &mut u)?;
+        state.iterations += solve(params.cg.tolerance, &mut u)?;
         // Failure load of each surviving bond, in |ΔT|.
-        let failure_at = failure_loads(model, &stiffness, &base, &active, &u, params.criterion);
-        let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
-        if next > target {
-            let final_max_ratio = lambda.max(target) / next;
-            return Ok(CoolingResult {
-                active,
-                broken,
-                solves,
-                cascade_solves,
-                loose_cascade_solves,
-                iterations,
-                multigrid_builds: rebuilds,
-                final_max_ratio,
-                wall_seconds: start.elapsed().as_secs_f64(),
-            });
-        }
-        check_event_budget(solves, params, sign * lambda)?;
-        if next <= lambda {
-            cascade_solves += 1;
-        }
-        lambda = lambda.max(next);
-        break_bonds(
-            &failure_at,
-            lambda * (1.0 + params.window),
-            sign * lambda,
-            solves - 1,
+        let failure_at = failure_loads(
+            model,
             &stiffness,
-            &mut active,
-            &mut broken,
-            &mut matrix,
+            &base,
+            &state.active,
+            &u,
+            params.criterion,
         );
+        if let Some(result) =
+            state.next_event(&failure_at, params, &stiffness, &mut matrix, rebuilds)?
+        {
+            return Ok(result);
+        }
         after_break = true;
     }
 }
 
-/// Breaks every surviving bond whose failure load is at most `limit`, recording it at the
-/// current ΔT `delta_t` (or its own failure load, if that lies beyond: inside the window),
-/// and takes its stiffness out of `matrix`.
-pub(crate) fn break_bonds(
-    failure_at: &[f64],
-    limit: f64,
-    delta_t: f64,
-    event: usize,
-    stiffness: &[[[f64; 12]; 12]],
-    active: &mut [bool],
-    broken: &mut Vec<BrokenBond>,
-    matrix: &mut BlockMatrix,
-) {
-    for (b, &at) in failure_at.iter().enumerate() {
-        if at <= limit {
-            active[b] = false;
-            broken.push(BrokenBond {
-                bond: b,
-                delta_t: delta_t.signum() * delta_t.abs().max(at),
-                event,
-            });
-            let mut minus = stiffness[b];
-            minus.iter_mut().flatten().for_each(|v| *v = -*v);
-            matrix.add_pair(b, &minus);
-        }
-    }
+/// The state of a sequentially linear cooling between events, and the one rule that moves
+/// it on, shared by the box ([`cool_sequentially`]) and the periodic
+/// ([`crate::PeriodicTest::cool_sequentially`]) solvers: which bonds survive, which broke at
+/// which ΔT, the load factor λ = |ΔT| reached, and the counts the result reports.
+pub(crate) struct Breaking {
+    pub(crate) active: Vec<bool>,
+    broken: Vec<BrokenBond>,
+    /// The largest |ΔT| reached so far, K.
+    pub(crate) lambda: f64,
+    /// Solves begun (each event is one, however many CG runs it takes).
+    pub(crate) solves: usize,
+    /// CG iterations over all solves.
+    pub(crate) iterations: usize,
+    cascade_solves: usize,
+    loose_cascade_solves: usize,
+    /// The sign of ΔT and its size |ΔT| at the end.
+    sign: f64,
+    target: f64,
+    start: Instant,
 }
 
-/// The error once a cooling has used `params.max_events` solves.
-pub(crate) fn check_event_budget(
-    solves: usize,
-    params: &CoolingParams,
-    delta_t: f64,
-) -> Result<(), SolveError> {
-    if solves >= params.max_events {
-        return Err(SolveError::InvalidSetup(format!(
-            "sequentially linear cooling stopped after {solves} events at ΔT = {delta_t} K with bonds still failing: raise max_events or the window"
-        )));
+impl Breaking {
+    /// Nothing broken yet, for `bonds` bonds and the schedule of `params`.
+    pub(crate) fn new(bonds: usize, params: &CoolingParams) -> Result<Self, SolveError> {
+        let (sign, target) = params.direction_and_size()?;
+        Ok(Self {
+            active: vec![true; bonds],
+            broken: vec![],
+            lambda: 0.0,
+            solves: 0,
+            iterations: 0,
+            cascade_solves: 0,
+            loose_cascade_solves: 0,
+            sign,
+            target,
+            start: Instant::now(),
+        })
     }
-    Ok(())
+
+    /// The sign of ΔT (−1 for a cooling).
+    pub(crate) fn sign(&self) -> f64 {
+        self.sign
+    }
+
+    /// After the tight solve of the current event, with the failure load (in |ΔT|) of every
+    /// bond: the result if no survivor fails before the end of the schedule; otherwise it
+    /// breaks the bonds within `params.window` of the first failure, at its load (or at the
+    /// current one, in a cascade), and takes them out of `matrix`.
+    ///
+    /// # Errors
+    ///
+    /// [`SolveError::InvalidSetup`] once `params.max_events` solves are used.
+    pub(crate) fn next_event(
+        &mut self,
+        failure_at: &[f64],
+        params: &CoolingParams,
+        stiffness: &[[[f64; 12]; 12]],
+        matrix: &mut BlockMatrix,
+        multigrid_builds: usize,
+    ) -> Result<Option<CoolingResult>, SolveError> {
+        let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
+        if next > self.target {
+            return Ok(Some(CoolingResult {
+                active: std::mem::take(&mut self.active),
+                broken: std::mem::take(&mut self.broken),
+                solves: self.solves,
+                cascade_solves: self.cascade_solves,
+                loose_cascade_solves: self.loose_cascade_solves,
+                iterations: self.iterations,
+                multigrid_builds,
+                final_max_ratio: self.lambda.max(self.target) / next,
+                wall_seconds: self.start.elapsed().as_secs_f64(),
+            }));
+        }
+        if self.solves >= params.max_events {
+            return Err(SolveError::InvalidSetup(format!(
+                "sequentially linear cooling stopped after {} events at ΔT = {} K with bonds still failing: raise max_events or the window",
+                self.solves,
+                self.sign * self.lambda
+            )));
+        }
+        if next <= self.lambda {
+            self.cascade_solves += 1;
+        }
+        self.lambda = self.lambda.max(next);
+        self.break_up_to(
+            failure_at,
+            self.lambda * (1.0 + params.window),
+            stiffness,
+            matrix,
+        );
+        Ok(None)
+    }
+
+    /// After the loose solve of a cascade step that showed bonds failing below `certain`
+    /// (beyond any doubt the loose solve leaves) at the current λ: breaks them.
+    pub(crate) fn break_cascade(
+        &mut self,
+        failure_at: &[f64],
+        certain: f64,
+        stiffness: &[[[f64; 12]; 12]],
+        matrix: &mut BlockMatrix,
+    ) {
+        self.cascade_solves += 1;
+        self.loose_cascade_solves += 1;
+        self.break_up_to(failure_at, certain, stiffness, matrix);
+    }
+
+    /// Breaks every surviving bond whose failure load is at most `limit`, recording it at
+    /// the current ΔT (or at its own failure load, if that lies beyond: inside the window),
+    /// and takes its stiffness out of `matrix`.
+    fn break_up_to(
+        &mut self,
+        failure_at: &[f64],
+        limit: f64,
+        stiffness: &[[[f64; 12]; 12]],
+        matrix: &mut BlockMatrix,
+    ) {
+        let delta_t = self.sign * self.lambda;
+        for (b, &at) in failure_at.iter().enumerate() {
+            if at <= limit {
+                self.active[b] = false;
+                self.broken.push(BrokenBond {
+                    bond: b,
+                    delta_t: delta_t.signum() * delta_t.abs().max(at),
+                    event: self.solves - 1,
+                });
+                let mut minus = stiffness[b];
+                minus.iter_mut().flatten().for_each(|v| *v = -*v);
+                matrix.add_pair(b, &minus);
+            }
+        }
+    }
 }
 
 /// The peak of a sequentially linear tensile test to failure.

@@ -368,6 +368,24 @@ fn a_misfitting_inclusion_puts_the_matrix_in_hoop_tension_and_cracks_it_there() 
     )
     .unwrap();
     assert!(h.final_max_ratio <= 1.0 + 1e-9);
+    // An event budget too small for the damage stops with an error that says so.
+    let short = cool_sequentially(
+        &model,
+        &CoolingParams {
+            delta_t: -430.0,
+            max_events: 3,
+            ..Default::default()
+        },
+    );
+    match short {
+        Err(dem_solve::SolveError::InvalidSetup(m)) => {
+            assert!(
+                m.contains("after 3 events") && m.contains("max_events"),
+                "{m}"
+            )
+        }
+        other => panic!("{other:?}"),
+    }
 }
 
 #[test]
