@@ -99,6 +99,27 @@ impl KernelIsa {
         Self::Generic
     }
 
+    /// `op` compiled for these instructions and run on them, or `op` back on the generic
+    /// path (or on a machine without them).
+    #[inline(always)]
+    fn run<Op: pulp::WithSimd>(self, op: Op) -> Result<Op::Output, Op> {
+        #[cfg(target_arch = "x86_64")]
+        match self {
+            Self::X86V4 => {
+                if let Some(simd) = pulp::x86::V4::try_new() {
+                    return Ok(pulp::Simd::vectorize(simd, op));
+                }
+            }
+            Self::X86V3 => {
+                if let Some(simd) = pulp::x86::V3::try_new() {
+                    return Ok(pulp::Simd::vectorize(simd, op));
+                }
+            }
+            Self::Generic => {}
+        }
+        Err(op)
+    }
+
     /// Whether this machine runs these instructions.
     pub fn is_available(self) -> bool {
         match self {
@@ -113,52 +134,41 @@ impl KernelIsa {
     }
 }
 
-/// [`BondArrays::kernel`] as pulp runs it, inside a function compiled for the detected
-/// instructions; everything it calls is inlined into it, so compiled for them too.
-#[cfg(target_arch = "x86_64")]
-struct Kernel<'a, T, const ENERGY: bool> {
+/// [`BondArrays::kernel`] as pulp runs it: inside a function compiled for the detected
+/// instructions, on one register of them ([`SimdPack`]); everything it calls is inlined into
+/// it, so compiled for them too.
+struct Kernel<'a, const ENERGY: bool> {
     arrays: &'a BondArrays,
     block: usize,
     poses: &'a [ElementPose],
     delta_t: f64,
     out: &'a mut BlockLoads,
-    /// The pack the force law runs on (zero; it carries the instruction-set token).
-    zero: T,
 }
 
-#[cfg(target_arch = "x86_64")]
-impl<T: Pack, const ENERGY: bool> pulp::NullaryFnOnce for Kernel<'_, T, ENERGY> {
+impl<const ENERGY: bool> pulp::WithSimd for Kernel<'_, ENERGY> {
     type Output = ();
     #[inline(always)]
-    fn call(self) {
-        self.arrays
-            .kernel::<T, ENERGY>(self.block, self.poses, self.delta_t, self.out, self.zero)
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
+        let zero = SimdPack::zero(simd);
+        (self.arrays).kernel::<_, ENERGY>(self.block, self.poses, self.delta_t, self.out, zero)
     }
 }
 
 /// [`BondArrays::ratios`] as pulp runs it, like [`Kernel`].
-#[cfg(target_arch = "x86_64")]
-struct Ratios<'a, T> {
+struct Ratios<'a> {
     arrays: &'a BondArrays,
     block: usize,
     loads: &'a BlockLoads,
     criterion: FailureCriterion,
     ratios: &'a mut [f64; BLOCK],
-    zero: T,
 }
 
-#[cfg(target_arch = "x86_64")]
-impl<T: Pack> pulp::NullaryFnOnce for Ratios<'_, T> {
+impl pulp::WithSimd for Ratios<'_> {
     type Output = ();
     #[inline(always)]
-    fn call(self) {
-        self.arrays.ratios(
-            self.block,
-            self.loads,
-            self.criterion,
-            self.ratios,
-            self.zero,
-        )
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
+        let zero = SimdPack::zero(simd);
+        (self.arrays).ratios(self.block, self.loads, self.criterion, self.ratios, zero)
     }
 }
 
@@ -514,35 +524,16 @@ impl BondArrays {
         delta_t: f64,
         out: &mut BlockLoads,
     ) {
-        #[cfg(target_arch = "x86_64")]
-        match self.isa {
-            KernelIsa::X86V4 => {
-                if let Some(simd) = pulp::x86::V4::try_new() {
-                    return simd.vectorize(Kernel::<_, ENERGY> {
-                        arrays: self,
-                        block,
-                        poses,
-                        delta_t,
-                        out,
-                        zero: SimdPack::zero(simd),
-                    });
-                }
-            }
-            KernelIsa::X86V3 => {
-                if let Some(simd) = pulp::x86::V3::try_new() {
-                    return simd.vectorize(Kernel::<_, ENERGY> {
-                        arrays: self,
-                        block,
-                        poses,
-                        delta_t,
-                        out,
-                        zero: SimdPack::zero(simd),
-                    });
-                }
-            }
-            KernelIsa::Generic => {}
+        let op = Kernel::<ENERGY> {
+            arrays: self,
+            block,
+            poses,
+            delta_t,
+            out,
+        };
+        if let Err(k) = self.isa.run(op) {
+            self.kernel::<_, ENERGY>(k.block, k.poses, k.delta_t, k.out, Wide([0.0; WIDTH]))
         }
-        self.kernel::<_, ENERGY>(block, poses, delta_t, out, Wide([0.0; WIDTH]))
     }
 
     #[inline(always)]
@@ -621,35 +612,16 @@ impl BondArrays {
         criterion: FailureCriterion,
         ratios: &mut [f64; BLOCK],
     ) {
-        #[cfg(target_arch = "x86_64")]
-        match self.isa {
-            KernelIsa::X86V4 => {
-                if let Some(simd) = pulp::x86::V4::try_new() {
-                    return simd.vectorize(Ratios {
-                        arrays: self,
-                        block,
-                        loads,
-                        criterion,
-                        ratios,
-                        zero: SimdPack::zero(simd),
-                    });
-                }
-            }
-            KernelIsa::X86V3 => {
-                if let Some(simd) = pulp::x86::V3::try_new() {
-                    return simd.vectorize(Ratios {
-                        arrays: self,
-                        block,
-                        loads,
-                        criterion,
-                        ratios,
-                        zero: SimdPack::zero(simd),
-                    });
-                }
-            }
-            KernelIsa::Generic => {}
+        let op = Ratios {
+            arrays: self,
+            block,
+            loads,
+            criterion,
+            ratios,
+        };
+        if let Err(r) = self.isa.run(op) {
+            self.ratios(block, loads, criterion, r.ratios, Wide([0.0; WIDTH]))
         }
-        self.ratios(block, loads, criterion, ratios, Wide([0.0; WIDTH]))
     }
 
     /// `BeamBond::failure_stress`, term for term but for the factors (and without fused

@@ -392,6 +392,10 @@ pub fn cool_sequentially(
         matrix.add_pair(b, k);
     }
     let mut u = vec![];
+    // Failure load of each surviving bond, in |ΔT|.
+    let failure_at = |active: &[bool], u: &[f64]| {
+        failure_loads(model, &stiffness, &base, active, u, params.criterion)
+    };
     let multigrid = params.cg.preconditioner.uses_multigrid(model.len());
     let mut hierarchy: Option<Amg> = None;
     let mut rebuilds = 0;
@@ -449,14 +453,7 @@ pub fn cool_sequentially(
         let cascade_check = after_break && params.cascade_tolerance > params.cg.tolerance;
         if cascade_check {
             state.iterations += solve(params.cascade_tolerance, &mut u)?;
-            let failure_at = failure_loads(
-                model,
-                &stiffness,
-                &base,
-                &state.active,
-                &u,
-                params.criterion,
-            );
+            let failure_at = failure_at(&state.active, &u);
             let certain = state.lambda * (1.0 - params.cascade_margin);
             if failure_at.iter().any(|&at| at <= certain) {
                 state.break_cascade(&failure_at, certain, &stiffness, &mut matrix);
@@ -464,15 +461,7 @@ pub fn cool_sequentially(
             }
         }
         state.iterations += solve(params.cg.tolerance, &mut u)?;
-        // Failure load of each surviving bond, in |ΔT|.
-        let failure_at = failure_loads(
-            model,
-            &stiffness,
-            &base,
-            &state.active,
-            &u,
-            params.criterion,
-        );
+        let failure_at = failure_at(&state.active, &u);
         if let Some(result) =
             state.next_event(&failure_at, params, &stiffness, &mut matrix, rebuilds)?
         {
