@@ -35,6 +35,9 @@ pub struct BenchReport {
     pub explicit_steps: u64,
     /// Explicit bond-updates per second (elastic-only scene).
     pub explicit_bond_updates_per_s: f64,
+    /// The instructions the bond kernel ran on (`X86V4` = AVX-512, `X86V3` = AVX2,
+    /// `Generic`): the same numbers on each, at different speeds.
+    pub kernel_isa: String,
     /// E_M of the static test, GPa (a sanity value).
     pub young_modulus_gpa: f64,
 }
@@ -84,6 +87,7 @@ pub fn bench(
         static_cholesky_s,
         explicit_steps,
         explicit_bond_updates_per_s: run.bond_updates_per_second,
+        kernel_isa: format!("{:?}", dem_beam::KernelIsa::detect()),
         young_modulus_gpa: r.young_modulus / 1e9,
     })
 }
