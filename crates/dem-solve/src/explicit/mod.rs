@@ -92,7 +92,7 @@
 //! radius-weighted CTE of the pair (each element's from its bonds' segments): crack faces
 //! shrink with their elements, so a uniform cooling loads no contact. Without this the
 //! contacts resisted the shrinkage: a 3000-element 30 % periodic cell cooled 450 → 20 °C broke
-//! 1548–1642 bonds instead of the sequentially linear cooling's 1253; it now breaks 1247–1257
+//! 1548–1642 bonds instead of the sequentially linear cooling's 1253; it now breaks 1208–1282
 //! (`docs/model.md`). The contacts' share of the thermal work is counted like the bonds'. k_c is
 //! the axial stiffness k_n of the broken bond for a broken pair, and otherwise the mean of
 //! the two elements' mean bond k_n (the stiffness of a bond in those elements' materials),
