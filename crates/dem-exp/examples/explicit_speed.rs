@@ -6,7 +6,7 @@
 
 use std::time::Instant;
 
-use dem_beam::{BeamMaterial, BlockLoads, BondArrays};
+use dem_beam::{BeamMaterial, BlockLoads, BondArrays, ElementPose};
 use dem_exp::config::SampleConfig;
 use dem_solve::{BondedModel, ExplicitParams, ExplicitSim, Failure, InterfaceRule};
 
@@ -18,6 +18,21 @@ fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
             s.elapsed().as_secs_f64()
         })
         .fold(f64::INFINITY, f64::min)
+}
+
+/// The kernel alone over every block of `arrays`, `reps` times: loads per second.
+fn kernel_rate(arrays: &BondArrays, poses: &[ElementPose], reps: u64, out: &mut BlockLoads) -> f64 {
+    let t = best_of(5, || {
+        let mut acc = 0.0;
+        for _ in 0..reps {
+            for k in 0..arrays.blocks() {
+                arrays.load_block(k, poses, 0.0, out);
+                acc += out.force2[0][0];
+            }
+        }
+        std::hint::black_box(acc);
+    });
+    (arrays.len() as u64 * reps) as f64 / t
 }
 
 fn main() {
@@ -52,19 +67,9 @@ fn main() {
             let arrays = BondArrays::new(&model.beams, &model.ends);
             let mut out = BlockLoads::default();
             let poses = sim.poses();
-            let t = best_of(5, || {
-                let mut acc = 0.0;
-                for _ in 0..steps {
-                    for k in 0..arrays.blocks() {
-                        arrays.load_block(k, poses, 0.0, &mut out);
-                        acc += out.force2[0][0];
-                    }
-                }
-                std::hint::black_box(acc);
-            });
             println!(
                 "  kernel alone: {:.2} M loads/s",
-                (nb as u64 * steps) as f64 / t / 1e6
+                kernel_rate(&arrays, poses, steps, &mut out) / 1e6
             );
             let mut ratios = [0.0; 16];
             let t = best_of(5, || {
@@ -101,36 +106,16 @@ fn main() {
                     .collect();
                 let big: Vec<_> = (0..10).flat_map(|_| poses.iter().copied()).collect();
                 let arrays = BondArrays::new(&beams, &ends);
-                let t = best_of(5, || {
-                    let mut acc = 0.0;
-                    for _ in 0..steps.div_ceil(10) {
-                        for k in 0..arrays.blocks() {
-                            arrays.load_block(k, &big, 0.0, &mut out);
-                            acc += out.force2[0][0];
-                        }
-                    }
-                    std::hint::black_box(acc);
-                });
                 println!(
                     "  kernel alone on ten copies: {:.2} M loads/s",
-                    (10 * nb as u64 * steps.div_ceil(10)) as f64 / t / 1e6
+                    kernel_rate(&arrays, &big, steps.div_ceil(10), &mut out) / 1e6
                 );
                 // The same bond stream on one copy of the poses.
                 let ends: Vec<_> = (0..10).flat_map(|_| model.ends.iter().copied()).collect();
                 let arrays = BondArrays::new(&beams, &ends);
-                let t = best_of(5, || {
-                    let mut acc = 0.0;
-                    for _ in 0..steps.div_ceil(10) {
-                        for k in 0..arrays.blocks() {
-                            arrays.load_block(k, poses, 0.0, &mut out);
-                            acc += out.force2[0][0];
-                        }
-                    }
-                    std::hint::black_box(acc);
-                });
                 println!(
                     "  kernel alone, ten copies of the bonds on one of the poses: {:.2} M loads/s",
-                    (10 * nb as u64 * steps.div_ceil(10)) as f64 / t / 1e6
+                    kernel_rate(&arrays, poses, steps.div_ceil(10), &mut out) / 1e6
                 );
             }
         }
