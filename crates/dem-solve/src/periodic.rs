@@ -831,7 +831,7 @@ impl PeriodicTest {
     ) -> Result<PeriodicCooling, SolveError> {
         let mut state = crate::sequential::Breaking::new(model.ends.len(), params)?;
         let sign = state.sign();
-        let target = params.direction_and_size()?.1;
+        let target = state.target();
         let mut shifted = model.clone();
         let alpha_ref = crate::sequential::shift_thermal_expansion(&mut shifted.beams);
         let model = &shifted;

@@ -393,7 +393,7 @@ pub fn cool_sequentially(
     }
     let mut u = vec![];
     // Failure load of each surviving bond, in |ΔT|.
-    let failure_at = |active: &[bool], u: &[f64]| {
+    let failure_loads_at = |active: &[bool], u: &[f64]| {
         failure_loads(model, &stiffness, &base, active, u, params.criterion)
     };
     let multigrid = params.cg.preconditioner.uses_multigrid(model.len());
@@ -453,7 +453,7 @@ pub fn cool_sequentially(
         let cascade_check = after_break && params.cascade_tolerance > params.cg.tolerance;
         if cascade_check {
             state.iterations += solve(params.cascade_tolerance, &mut u)?;
-            let failure_at = failure_at(&state.active, &u);
+            let failure_at = failure_loads_at(&state.active, &u);
             let certain = state.lambda * (1.0 - params.cascade_margin);
             if failure_at.iter().any(|&at| at <= certain) {
                 state.break_cascade(&failure_at, certain, &stiffness, &mut matrix);
@@ -461,7 +461,7 @@ pub fn cool_sequentially(
             }
         }
         state.iterations += solve(params.cg.tolerance, &mut u)?;
-        let failure_at = failure_at(&state.active, &u);
+        let failure_at = failure_loads_at(&state.active, &u);
         if let Some(result) =
             state.next_event(&failure_at, params, &stiffness, &mut matrix, rebuilds)?
         {
@@ -513,6 +513,11 @@ impl Breaking {
     /// The sign of ΔT (−1 for a cooling).
     pub(crate) fn sign(&self) -> f64 {
         self.sign
+    }
+
+    /// |ΔT| at the end of the schedule, K.
+    pub(crate) fn target(&self) -> f64 {
+        self.target
     }
 
     /// After the tight solve of the current event, with the failure load (in |ΔT|) of every

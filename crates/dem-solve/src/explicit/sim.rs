@@ -1565,9 +1565,9 @@ impl ExplicitSim {
     // Stages.
 
     /// Moves a periodic cell by the servo's increment for a step that changes ΔT by
-    /// `d_delta_t` (module documentation, "Periodic cells"): updates F and the bonds' image offsets, counts the
-    /// work of the change of shape, and returns the map F′F⁻¹ that carries the positions
-    /// along (`None` when nothing moves).
+    /// `d_delta_t` (module documentation, "Periodic cells"): updates F and the bonds' image
+    /// offsets, counts the work of the change of shape, and returns the map F′F⁻¹ that
+    /// carries the positions along (`None` when nothing moves).
     fn deform_cell(&mut self, d_delta_t: f64) -> Option<DMat3> {
         let cell = self.cell.as_mut()?;
         let increment = cell.increment(d_delta_t);
@@ -1733,11 +1733,7 @@ impl ExplicitSim {
                     .enumerate()
                 {
                     let block = c * (BOND_CHUNK / BLOCK) + k;
-                    if measure {
-                        arrays.load_block_with_energy(block, poses, dt, &mut out);
-                    } else {
-                        arrays.load_block(block, poses, dt, &mut out);
-                    }
+                    load_block(arrays, block, poses, dt, measure, &mut out);
                     if let Some(crit) = criterion {
                         arrays.failure_ratios(block, &out, crit, &mut block_ratios);
                     }
@@ -1803,11 +1799,7 @@ impl ExplicitSim {
             let first = c * (BOND_CHUNK / BLOCK);
             let last = (first + BOND_CHUNK / BLOCK).min(arrays.blocks());
             for block in first..last {
-                if measure {
-                    arrays.load_block_with_energy(block, &self.poses, self.delta_t, &mut out);
-                } else {
-                    arrays.load_block(block, &self.poses, self.delta_t, &mut out);
-                }
+                load_block(arrays, block, &self.poses, self.delta_t, measure, &mut out);
                 let base = block * BLOCK;
                 let n = out.len;
                 if let Some(crit) = criterion {
@@ -2345,6 +2337,24 @@ impl ExplicitSim {
             *s *= 1.0 / v;
         }
         sigma
+    }
+}
+
+/// Block `block`'s loads, with the bonds' energies on a measured step (the kernel is faster
+/// without them).
+#[inline]
+fn load_block(
+    arrays: &BondArrays,
+    block: usize,
+    poses: &[ElementPose],
+    delta_t: f64,
+    measure: bool,
+    out: &mut BlockLoads,
+) {
+    if measure {
+        arrays.load_block_with_energy(block, poses, delta_t, out);
+    } else {
+        arrays.load_block(block, poses, delta_t, out);
     }
 }
 
