@@ -624,8 +624,8 @@ impl BondArrays {
         }
     }
 
-    /// `BeamBond::failure_stress`, term for term but for the factors (and without fused
-    /// multiply-adds: the same bits as the one-bond code), lane-wise.
+    /// `BeamBond::failure_stress`, lane-wise, term for term but for the factors (products
+    /// and sums rounded one by one, as the one-bond code rounds them: no fused multiply-add).
     #[inline(always)]
     fn ratios<T: Pack>(
         &self,
@@ -799,8 +799,8 @@ fn derived_reference<T: Num>(d: V<T>) -> V<T> {
     V::new(b, sign + d.y * d.y * a, -d.y)
 }
 
-/// One bond per lane: `BeamBond::kinematics` then `BeamBond::generalized_forces`, term for
-/// term, with the twist angle by [`Num::twist_angle`].
+/// One bond per lane: the law of `BeamBond::kinematics` then `BeamBond::generalized_forces`,
+/// arranged as the module documentation says, with the twist angle by [`Num::twist_angle`].
 #[inline(always)]
 fn lane<T: Num, const ENERGY: bool>(inp: &LaneInput<T>) -> LaneOutput<T> {
     let [q1, q2] = inp.orientation;
