@@ -1,4 +1,5 @@
-//! The bond kernel alone: forces and torques of many deformed bonds, one core.
+//! The bond kernel alone: forces and torques of many deformed bonds, one core; and the
+//! elements' rotation update ([`KernelIsa::rotate_poses`]) against one pose at a time.
 //!
 //! Reports bond-updates per second (criterion's element throughput). The states are stored
 //! struct-of-arrays, as a solver keeps them, and visited in bond order.
@@ -114,5 +115,43 @@ fn kernel(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, kernel);
+/// One element chunk of the explicit solver (512 poses, in cache), turned by a step's
+/// rotation vectors.
+fn rotation(c: &mut Criterion) {
+    let n = 512;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    let mut unit = || DVec3::new(rng.random(), rng.random(), rng.random()) - 0.5;
+    let mut poses: Vec<ElementPose> = (0..n)
+        .map(|_| ElementPose {
+            position: DVec3::ZERO,
+            orientation: DQuat::from_scaled_axis(unit() * 6.0),
+        })
+        .collect();
+    let spins: Vec<DVec3> = (0..n).map(|_| unit() * 100.0).collect();
+    let dt = 1e-6;
+    let mut group = c.benchmark_group("rotate_poses");
+    group.throughput(Throughput::Elements(n as u64));
+    group.bench_function("one_at_a_time", |b| {
+        b.iter(|| {
+            for (p, w) in poses.iter_mut().zip(&spins) {
+                p.orientation = dem_beam::rotation::rotate(p.orientation, *w * dt);
+            }
+            black_box(&poses);
+        })
+    });
+    for isa in [KernelIsa::Generic, KernelIsa::X86V3, KernelIsa::X86V4] {
+        if !isa.is_available() {
+            continue;
+        }
+        group.bench_function(format!("{isa:?}"), |b| {
+            b.iter(|| {
+                isa.rotate_poses(&mut poses, &spins, dt);
+                black_box(&poses);
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, kernel, rotation);
 criterion_main!(benches);

@@ -102,7 +102,7 @@ impl KernelIsa {
     /// `op` compiled for these instructions and run on them, or `op` back on the generic
     /// path (or on a machine without them).
     #[inline(always)]
-    fn run<Op: pulp::WithSimd>(self, op: Op) -> Result<Op::Output, Op> {
+    pub(crate) fn run<Op: pulp::WithSimd>(self, op: Op) -> Result<Op::Output, Op> {
         #[cfg(target_arch = "x86_64")]
         match self {
             Self::X86V4 => {

@@ -8,7 +8,9 @@
 //! energy, forces and torques ([`BeamBond::load`]), tangent stiffness
 //! ([`BeamBond::stiffness`]), thermal free length and failure stress
 //! ([`BeamBond::failure_stress`]). The model and its sign conventions are stated in the
-//! [`bond`] module.
+//! [`bond`] module. Beside it, the same law for many bonds at once ([`block`]), and the
+//! poses' rotation by rotation vectors, one or many at once ([`rotation`]): kinematics, with
+//! no notion of time or mass.
 //!
 //! # Architecture invariant
 //!
@@ -40,6 +42,7 @@ pub mod bond;
 mod lanes;
 mod material;
 mod real;
+pub mod rotation;
 
 pub use block::{BLOCK, BlockLoads, BondArrays, KernelIsa};
 pub use bond::{BeamBond, BondLoad, ElementPose, FailureCriterion};

@@ -8,6 +8,8 @@
 //! - Rotation: world-frame spins ω, orientation by the exponential map on unit quaternions,
 //!   `q ← normalise(exp(ω dt) q)`; spheres have the isotropic inertia I = 2/5 m R², so there is
 //!   no gyroscopic term and the half kicks are the same as for translation.
+//!   The rotation update runs in SIMD lanes over each chunk of elements
+//!   ([`dem_beam::KernelIsa::rotate_poses`], the scalar code's bits).
 //! - Mass m = s·ρ·4/3 π R³ from per-element densities ρ (kg/m³) and a mass-scaling factor s
 //!   (quasi-static runs: s only changes the time scale, not the equilibrium).
 //! - Velocity-dependent damping is evaluated with the mid-step velocity v_{n+1/2}.

@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use dem_beam::{BLOCK, BeamBond, BlockLoads, BondArrays, ElementPose, FailureCriterion};
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
 use super::cell::{CellControl, CellState, double_dot, outer};
@@ -1599,6 +1599,7 @@ impl ExplicitSim {
             &self.anchor,
         );
         let (force, torque) = (&self.force, &self.torque);
+        let isa = self.arrays.isa();
         self.poses
             .par_chunks_mut(ELEMENT_CHUNK)
             .zip(self.velocity.par_chunks_mut(ELEMENT_CHUNK))
@@ -1629,10 +1630,11 @@ impl ExplicitSim {
                         }
                     }
                     poses[k].position = x;
-                    poses[k].orientation = renormalize(exp_map(w * dt) * poses[k].orientation);
                     vel[k] = v;
                     spin[k] = w;
                 }
+                // The orientations by the new spins, in lanes (a chunk is in cache).
+                isa.rotate_poses(poses, spin, dt);
             });
     }
 
@@ -2381,40 +2383,6 @@ fn contact_chord(poses: &[ElementPose], map: Option<DMat3>, c: &ContactPair) -> 
     match map {
         Some(f) => d + f * c.image,
         None => d,
-    }
-}
-
-/// exp(θ) as a unit quaternion, `DQuat::from_scaled_axis(θ)`: for a half angle h = |θ|/2
-/// below 1e-3 (every step of a stable run) by its series, sin(h)/h and cos(h) to h⁶ and h⁸,
-/// exact to round-off (the next terms are < 1e-22) and free of sqrt and trigonometry.
-#[inline(always)]
-pub(super) fn exp_map(theta: DVec3) -> DQuat {
-    // Products by the reciprocals of the series' denominators: divisions, even by a
-    // constant, would make the divider the bottleneck of the element pass.
-    const SIXTH: f64 = 1.0 / 6.0;
-    const TWENTIETH: f64 = 1.0 / 20.0;
-    const TWELFTH: f64 = 1.0 / 12.0;
-    const THIRTIETH: f64 = 1.0 / 30.0;
-    let h2 = 0.25 * theta.length_squared();
-    if h2 < 1e-6 {
-        let s = 0.5 * (1.0 - h2 * SIXTH * (1.0 - h2 * TWENTIETH));
-        let c = 1.0 - 0.5 * h2 * (1.0 - h2 * TWELFTH * (1.0 - h2 * THIRTIETH));
-        DQuat::from_xyzw(theta.x * s, theta.y * s, theta.z * s, c)
-    } else {
-        DQuat::from_scaled_axis(theta)
-    }
-}
-
-/// `q / |q|`. A product of unit quaternions is unit to an ulp or two, |q|² = 1 + ε, and
-/// then one Newton step for 1/√(1 + ε), (3 − |q|²)/2, is exact to round-off (its error is
-/// 3ε²/8) and needs neither square root nor division; otherwise glam's normalisation.
-#[inline(always)]
-pub(super) fn renormalize(q: DQuat) -> DQuat {
-    let n2 = q.length_squared();
-    if (n2 - 1.0).abs() < 1e-8 {
-        q * (0.5 * (3.0 - n2))
-    } else {
-        q.normalize()
     }
 }
 

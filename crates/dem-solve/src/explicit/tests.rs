@@ -806,33 +806,6 @@ fn prescribed_rotation_gives_the_torsion_reaction() {
 }
 
 #[test]
-fn the_exponential_map_series_matches_glam() {
-    let mut rng = Lcg(4);
-    for scale in [1e-9, 1e-6, 1e-4, 1.9e-3, 2.1e-3, 0.5] {
-        for _ in 0..100 {
-            let t = DVec3::new(rng.next(), rng.next(), rng.next()) * scale;
-            let (a, b) = (super::sim::exp_map(t), DQuat::from_scaled_axis(t));
-            assert!((a - b).length() < 4e-16, "{t:?}: {a:?} vs {b:?}");
-        }
-    }
-}
-
-#[test]
-fn the_newton_renormalisation_matches_glam() {
-    let mut rng = Lcg(5);
-    // Near unit (the products of a run) and far from it (the fallback).
-    for off in [0.0, 1e-16, 1e-12, 1e-9, 1e-3, 0.5] {
-        for _ in 0..100 {
-            let q = DQuat::from_scaled_axis(DVec3::new(rng.next(), rng.next(), rng.next()));
-            let q = q * (1.0 + off * rng.next());
-            let (a, b) = (super::sim::renormalize(q), q.normalize());
-            assert!((a - b).length() < 4e-16, "{q:?}: {a:?} vs {b:?}");
-            assert!((a.length() - 1.0).abs() < 4e-16);
-        }
-    }
-}
-
-#[test]
 #[ignore = "timing breakdown, run by hand"]
 fn profile_step_stages() {
     // PROFILE_LATTICE=47 for ~100k elements.
