@@ -447,16 +447,41 @@ impl BondArrays {
         }
         for (b, o) in offsets {
             assert!(b < self.len, "bond {b} of {}", self.len);
+            let lanes = self.lanes_of(b);
             let image = &mut self.images[b / BLOCK];
-            // The padding lanes copy the last bond, image included.
-            let lanes = if b + 1 == self.len {
-                b % BLOCK..BLOCK
-            } else {
-                b % BLOCK..b % BLOCK + 1
-            };
             for c in 0..3 {
                 image[c][lanes.clone()].fill(o[c]);
             }
+        }
+    }
+
+    /// The lanes that hold bond `b`: its own, and the padding lanes after the last bond,
+    /// which copy it.
+    fn lanes_of(&self, b: usize) -> std::ops::Range<usize> {
+        if b + 1 == self.len {
+            b % BLOCK..BLOCK
+        } else {
+            b % BLOCK..b % BLOCK + 1
+        }
+    }
+
+    /// Takes bond `b` out of the force law (a broken bond): its stiffnesses become zero, so
+    /// that the kernel gives it zero loads and energy and a zero failure ratio, and a solver
+    /// need not test which bonds are alive in its hot loop. The zeros may be negative; added
+    /// to a sum that starts at +0 they leave it as it was, to the bit (round to nearest never
+    /// gives −0 from +0 and anything else).
+    ///
+    /// # Panics
+    ///
+    /// If `b` is out of range.
+    pub fn cut(&mut self, b: usize) {
+        assert!(b < self.len, "bond {b} of {}", self.len);
+        let lanes = self.lanes_of(b);
+        let block = &mut self.blocks[b / BLOCK];
+        block.axial[lanes.clone()].fill(0.0);
+        block.torsion[lanes.clone()].fill(0.0);
+        for c in 0..3 {
+            block.bending[c][lanes.clone()].fill(0.0);
         }
     }
 

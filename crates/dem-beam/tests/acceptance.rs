@@ -833,6 +833,79 @@ fn block_kernel_adds_the_image_offset_to_end_two() {
     }
 }
 
+#[test]
+fn a_cut_bond_carries_nothing_and_the_others_are_unchanged() {
+    // Two-phase bonds, deformed, heated, in one and a half blocks; the last one cut too
+    // (its padding lanes copy it).
+    let count = BLOCK + BLOCK / 2;
+    let stiff = BeamMaterial {
+        thermal_expansion: 4e-6,
+        ..BeamMaterial::elastic(3400e9, 0.8)
+    };
+    let soft = BeamMaterial {
+        thermal_expansion: 1e-5,
+        ..glass()
+    };
+    let (mut bonds, mut poses, mut ends) = (vec![], vec![], vec![]);
+    for b in 0..count {
+        let (bond, _, deformed) = random_case(5000 + b as u64, 2e-2, [&soft, &stiff]);
+        bonds.push(bond);
+        ends.push([poses.len() as u32, poses.len() as u32 + 1]);
+        poses.extend(deformed);
+    }
+    let whole = BondArrays::new(&bonds, &ends);
+    let mut cut = whole.clone();
+    let gone = [3, BLOCK + 1, count - 1];
+    for b in gone {
+        cut.cut(b);
+    }
+    let (mut a, mut c) = (BlockLoads::default(), BlockLoads::default());
+    let mut ratios = [[0.0; BLOCK]; 2];
+    for block in 0..whole.blocks() {
+        whole.load_block_with_energy(block, &poses, -80.0, &mut a);
+        cut.load_block_with_energy(block, &poses, -80.0, &mut c);
+        for criterion in [
+            FailureCriterion::MaxNormalStress,
+            FailureCriterion::MaxPrincipalStress,
+        ] {
+            whole.failure_ratios(block, &a, criterion, &mut ratios[0]);
+            cut.failure_ratios(block, &c, criterion, &mut ratios[1]);
+            for l in 0..BLOCK {
+                let b = (block * BLOCK + l).min(count - 1);
+                if gone.contains(&b) {
+                    assert_eq!(ratios[1][l], 0.0, "bond {b}");
+                } else {
+                    assert_eq!(ratios[0][l].to_bits(), ratios[1][l].to_bits(), "bond {b}");
+                }
+            }
+        }
+        for l in 0..BLOCK {
+            let b = (block * BLOCK + l).min(count - 1);
+            let (got, was) = (c.load(l), a.load(l));
+            let values = |x: &BondLoad, e: f64| {
+                let mut v = vec![x.axial_force, x.twist_moment, e];
+                for k in 0..2 {
+                    v.extend(x.force[k].to_array());
+                    v.extend(x.torque[k].to_array());
+                    v.extend(x.end_moments[k].to_array());
+                }
+                v
+            };
+            let (got, was) = (values(&got, c.energy[l]), values(&was, a.energy[l]));
+            if gone.contains(&b) {
+                assert!(got.iter().all(|&x| x == 0.0), "bond {b}: {got:?}");
+                assert!(was.iter().any(|&x| x != 0.0));
+            } else {
+                assert_eq!(
+                    got.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                    was.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                    "bond {b}"
+                );
+            }
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
     #[test]

@@ -1715,7 +1715,7 @@ impl ExplicitSim {
         self.slots_current = true;
         self.scattered = false;
         let poses = &self.poses;
-        let (arrays, alive, kappa) = (&self.arrays, &self.alive, &self.kappa);
+        let (arrays, kappa) = (&self.arrays, &self.kappa);
         let dt = self.delta_t;
         let periodic = self.cell.is_some();
         self.slots
@@ -1740,11 +1740,9 @@ impl ExplicitSim {
                         arrays.failure_ratios(block, &out, crit, &mut block_ratios);
                     }
                     let base = block * BLOCK;
+                    // A broken bond's slot gets its zero loads ([`BondArrays::cut`]).
                     for l in 0..slots.len() {
                         let b = base + l;
-                        if !alive[b] {
-                            continue;
-                        }
                         slots[l] = BondSlot {
                             f2: out.force2(l),
                             t: [out.torque1(l), out.torque2(l)],
@@ -1776,7 +1774,7 @@ impl ExplicitSim {
     fn scatter_bonds(&mut self, criterion: Option<FailureCriterion>, thermal: bool, measure: bool) {
         self.slots_current = false;
         self.scattered = true;
-        let (arrays, alive, kappa) = (&self.arrays, &self.alive, &self.kappa);
+        let (arrays, kappa) = (&self.arrays, &self.kappa);
         let (force, torque) = (&mut self.internal_force, &mut self.internal_torque);
         let (internal, radii) = (&mut self.bond_internal, &self.radii);
         force.fill(DVec3::ZERO);
@@ -1806,36 +1804,28 @@ impl ExplicitSim {
                 let n = out.len;
                 if let Some(crit) = criterion {
                     arrays.failure_ratios(block, &out, crit, &mut block_ratios);
-                    // A broken bond's ratio is 0 (as `remove_bond` leaves it), like the
-                    // maximum's start.
-                    let ratios = &mut self.ratios[base..base + n];
-                    for l in 0..n {
-                        let r = if alive[base + l] {
-                            block_ratios[l]
-                        } else {
-                            0.0
-                        };
-                        ratios[l] = r;
-                        lane_worst[l] = lane_worst[l].max(r);
+                    // (A broken bond's ratio is zero, and the padding lanes copy the last
+                    // bond: the maximum over all lanes is the one over the bonds.)
+                    self.ratios[base..base + n].copy_from_slice(&block_ratios[..n]);
+                    for (worst, r) in lane_worst.iter_mut().zip(&block_ratios) {
+                        *worst = worst.max(*r);
                     }
                 }
                 let ends = arrays.ends(block);
                 for l in 0..n {
                     let b = base + l;
-                    let (f2, t) = if alive[b] {
-                        if thermal {
-                            th += out.axial_force[l] * kappa[b];
-                        }
-                        if measure {
-                            energy += out.energy[l];
-                        }
-                        if periodic {
-                            sum += outer(-out.force2(l), out.chord(l));
-                        }
-                        (out.force2(l), [out.torque1(l), out.torque2(l)])
-                    } else {
-                        (DVec3::ZERO, [DVec3::ZERO; 2])
-                    };
+                    // A broken bond's loads, energy and thermal term are zeros that leave the
+                    // sums as they were ([`BondArrays::cut`]).
+                    if thermal {
+                        th += out.axial_force[l] * kappa[b];
+                    }
+                    if measure {
+                        energy += out.energy[l];
+                    }
+                    if periodic {
+                        sum += outer(-out.force2(l), out.chord(l));
+                    }
+                    let (f2, t) = (out.force2(l), [out.torque1(l), out.torque2(l)]);
                     for side in 0..2 {
                         let e = ends[side][l] as usize;
                         let (fb, tb) = (f2 * SIDE_SIGN[side], t[side]);
@@ -1891,6 +1881,9 @@ impl ExplicitSim {
             self.delta_t,
         );
         self.alive[bu] = false;
+        // From now on the kernel gives it zero loads and ratio: the bond passes add them
+        // without asking which bonds are alive.
+        self.arrays.cut(bu);
         self.slots[bu] = BondSlot::default();
         self.ratios[bu] = 0.0;
         self.live_bonds -= 1;
