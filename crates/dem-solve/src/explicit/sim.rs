@@ -2153,9 +2153,12 @@ impl ExplicitSim {
                             p.bad = Some(e as u32);
                         }
                         if !scattered {
-                            // (The serial pass left the sums there already.)
                             fint[k] = f;
                             tint[k] = t;
+                        } else if contacts_on {
+                            // The serial pass left the bond sums there; the contacts' are
+                            // added here.
+                            fint[k] = f;
                         }
                         let m = mask[e];
                         // Damping on free components, with the mid-step velocity.

@@ -462,7 +462,14 @@ fn one_inclusion(
 /// A two-phase sample cooled with failure on, then pulled: the whole pipeline.
 /// The state after a pull and cooling that break bonds, and the element stresses (which read
 /// the bond slots that a one-thread step does not write).
-fn damage_scene() -> (Vec<DVec3>, Vec<DQuat>, usize, Energies, Vec<DMat3>) {
+fn damage_scene() -> (
+    Vec<DVec3>,
+    Vec<DQuat>,
+    usize,
+    Energies,
+    Vec<DMat3>,
+    Vec<(DVec3, DVec3)>,
+) {
     let s = lattice(10, 1e-3, 0.1, 0.2, 1.3, 21);
     let n = s.n;
     let centre = DVec3::splat((n - 1) as f64 * 1e-3);
@@ -502,12 +509,17 @@ fn damage_scene() -> (Vec<DVec3>, Vec<DQuat>, usize, Energies, Vec<DMat3>) {
     let broken = sim.broken_bonds().len();
     let e = sim.energies();
     let stress = sim.element_stress();
+    // What reactions are made of: each element's bond and contact sums.
+    let internal = (0..model.len() as u32)
+        .map(|e| sim.internal_load(&[e]))
+        .collect();
     (
         sim.poses().iter().map(|p| p.position).collect(),
         sim.poses().iter().map(|p| p.orientation).collect(),
         broken,
         e,
         stress,
+        internal,
     )
 }
 
@@ -533,6 +545,10 @@ fn same_bits_on_one_and_two_threads() {
     assert!(
         one.4 == two.4,
         "element stresses differ between 1 and 2 threads"
+    );
+    assert!(
+        one.5 == two.5,
+        "internal forces (with the contacts') differ between 1 and 2 threads"
     );
 }
 
