@@ -2074,25 +2074,38 @@ impl ExplicitSim {
     }
 
     fn gather(&mut self, stages: Stages) -> Result<(), SolveError> {
-        let h = 0.5 * self.dt;
-        let dt = self.dt;
-        let damping = self.params.damping;
-        let sets = &self.sets;
-        let (slots, inc, inc_start) = (&self.slots, &self.incidence, &self.inc_start);
-        let (scattered, bond_internal) = (self.scattered, &self.bond_internal);
-        let contacts_on = self.contacts_on;
-        let (cforce, cinc, cinc_start) = (&self.contact_force, &self.cinc, &self.cinc_start);
-        let (inv_m, inv_i, mass, inertia, mask, set_of, radii) = (
-            &self.inv_mass,
-            &self.inv_inertia,
-            &self.mass,
-            &self.inertia,
-            &self.mask,
-            &self.set_of,
-            &self.radii,
-        );
-        let refresh_pos = &self.refresh_pos;
-        let poses = &self.poses;
+        let inputs = GatherInputs {
+            stages,
+            h: 0.5 * self.dt,
+            dt: self.dt,
+            damping: self.params.damping,
+            sets: &self.sets,
+            slots: &self.slots,
+            inc: &self.incidence,
+            inc_start: &self.inc_start,
+            scattered: self.scattered,
+            bond_internal: &self.bond_internal,
+            contacts_on: self.contacts_on,
+            cforce: &self.contact_force,
+            cinc: &self.cinc,
+            cinc_start: &self.cinc_start,
+            inv_m: &self.inv_mass,
+            inv_i: &self.inv_inertia,
+            mass: &self.mass,
+            inertia: &self.inertia,
+            mask: &self.mask,
+            set_of: &self.set_of,
+            radii: &self.radii,
+            refresh_pos: &self.refresh_pos,
+            poses: &self.poses,
+        };
+        // The common step of a run: the bond sums scattered by the serial pass, no contacts,
+        // no damping, nothing measured. Compiled apart, without the other stages' tests.
+        let common = inputs.scattered
+            && !inputs.contacts_on
+            && inputs.damping == Damping::None
+            && stages.kick
+            && !stages.measure;
         self.force
             .par_chunks_mut(ELEMENT_CHUNK)
             .zip(self.torque.par_chunks_mut(ELEMENT_CHUNK))
@@ -2104,122 +2117,19 @@ impl ExplicitSim {
             .enumerate()
             .for_each(
                 |(c, ((((((force, torque), fint), tint), vel), spin), partial))| {
-                    let base = c * ELEMENT_CHUNK;
-                    let mut p = Partial::default();
-                    for k in 0..force.len() {
-                        let e = base + k;
-                        let (mut f, mut t) = (DVec3::ZERO, DVec3::ZERO);
-                        let mut internal = 0.0;
-                        let r2 = if stages.measure {
-                            1.0 / (radii[e] * radii[e])
-                        } else {
-                            0.0
-                        };
-                        if scattered {
-                            (f, t) = (fint[k], tint[k]);
-                            if stages.measure {
-                                internal = bond_internal[e];
-                            }
-                        }
-                        let row = if scattered {
-                            &[][..]
-                        } else {
-                            &inc[inc_start[e] as usize..inc_start[e + 1] as usize]
-                        };
-                        for &code in row {
-                            let s = &slots[(code >> 1) as usize];
-                            // The side alternates unpredictably: no branch on it.
-                            let side = (code & 1) as usize;
-                            let (fb, tb) = (s.f2 * SIDE_SIGN[side], s.t[side]);
-                            f += fb;
-                            t += tb;
-                            if stages.measure {
-                                internal += fb.length_squared() + tb.length_squared() * r2;
-                            }
-                        }
-                        if contacts_on {
-                            for &code in &cinc[cinc_start[e] as usize..cinc_start[e + 1] as usize] {
-                                let fc =
-                                    cforce[(code >> 1) as usize] * SIDE_SIGN[(code & 1) as usize];
-                                f += fc;
-                                if stages.measure {
-                                    internal += fc.length_squared();
-                                }
-                            }
-                            let moved = poses[e].position.distance_squared(refresh_pos[e]);
-                            p.moved = p.moved.max(moved);
-                        }
-                        if !(f.is_finite() && t.is_finite()) && p.bad.is_none() {
-                            p.bad = Some(e as u32);
-                        }
-                        if !scattered {
-                            fint[k] = f;
-                            tint[k] = t;
-                        } else if contacts_on {
-                            // The serial pass left the bond sums there; the contacts' are
-                            // added here.
-                            fint[k] = f;
-                        }
-                        let m = mask[e];
-                        // Damping on free components, with the mid-step velocity.
-                        let (fd, td) = match damping {
-                            Damping::None => (DVec3::ZERO, DVec3::ZERO),
-                            Damping::Local { alpha } => (
-                                -alpha * f.abs() * sign(vel[k]),
-                                -alpha * t.abs() * sign(spin[k]),
-                            ),
-                            Damping::Viscous { coefficient } => (
-                                -coefficient * mass[e] * vel[k],
-                                -coefficient * inertia[e] * spin[k],
-                            ),
-                            Damping::Combined { alpha, coefficient } => (
-                                -alpha * f.abs() * sign(vel[k]) - coefficient * mass[e] * vel[k],
-                                -alpha * t.abs() * sign(spin[k])
-                                    - coefficient * inertia[e] * spin[k],
-                            ),
-                        };
-                        let (mut fd, mut td) = (fd, td);
-                        if m != 0 {
-                            for d in 0..3 {
-                                if m & (1 << d) != 0 {
-                                    fd[d] = 0.0;
-                                }
-                                if m & (8 << d) != 0 {
-                                    td[d] = 0.0;
-                                }
-                            }
-                        }
-                        let ft = f + fd;
-                        let tt = t + td;
-                        force[k] = ft;
-                        torque[k] = tt;
-                        if stages.kick {
-                            let mut v = vel[k] + ft * (h * inv_m[e]);
-                            let mut w = spin[k] + tt * (h * inv_i[e]);
-                            let (mut fu, mut tu) = (f, t);
-                            if m != 0 {
-                                let s = &sets[set_of[e] as usize];
-                                for d in 0..3 {
-                                    if m & (1 << d) != 0 {
-                                        v[d] = s.now[1][d];
-                                        fu[d] = 0.0;
-                                    }
-                                    if m & (8 << d) != 0 {
-                                        w[d] = s.now[1][3 + d];
-                                        tu[d] = 0.0;
-                                    }
-                                }
-                            }
-                            vel[k] = v;
-                            spin[k] = w;
-                            p.dissipated -= dt * (fd.dot(v) + td.dot(w));
-                            if stages.measure {
-                                p.unbalanced += fu.length_squared() + tu.length_squared() * r2;
-                                p.internal += internal;
-                            }
-                        }
-                    }
-                    *partial = p;
+                    let chunk = ElementChunk {
+                        force,
+                        torque,
+                        fint,
+                        tint,
+                        vel,
+                        spin,
+                    };
+                    *partial = if common {
+                        gather_chunk::<true>(&inputs, c * ELEMENT_CHUNK, chunk)
+                    } else {
+                        gather_chunk::<false>(&inputs, c * ELEMENT_CHUNK, chunk)
+                    };
                 },
             );
         let mut total = Partial::default();
@@ -2251,7 +2161,7 @@ impl ExplicitSim {
         if stages.kick {
             self.energy.dissipated += total.dissipated;
         }
-        if contacts_on {
+        if self.contacts_on {
             let margin = self.params.contact.margin
                 * self.radii.iter().copied().fold(f64::INFINITY, f64::min);
             if total.moved > 0.25 * margin * margin {
@@ -2336,6 +2246,203 @@ impl ExplicitSim {
         }
         sigma
     }
+}
+
+/// What the gather reads (all but the element chunk it writes).
+struct GatherInputs<'a> {
+    stages: Stages,
+    h: f64,
+    dt: f64,
+    damping: Damping,
+    sets: &'a [SetState],
+    slots: &'a [BondSlot],
+    inc: &'a [u32],
+    inc_start: &'a [u32],
+    scattered: bool,
+    bond_internal: &'a [f64],
+    contacts_on: bool,
+    cforce: &'a [DVec3],
+    cinc: &'a [u32],
+    cinc_start: &'a [u32],
+    inv_m: &'a [f64],
+    inv_i: &'a [f64],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    mask: &'a [u8],
+    set_of: &'a [u32],
+    radii: &'a [f64],
+    refresh_pos: &'a [DVec3],
+    poses: &'a [ElementPose],
+}
+
+/// The element arrays of one chunk the gather writes.
+struct ElementChunk<'a> {
+    force: &'a mut [DVec3],
+    torque: &'a mut [DVec3],
+    fint: &'a mut [DVec3],
+    tint: &'a mut [DVec3],
+    vel: &'a mut [DVec3],
+    spin: &'a mut [DVec3],
+}
+
+/// The gather of the elements from `base` on: their loads summed, damped, and the second
+/// half kick. `COMMON` is the common step ([`ExplicitSim::gather`]): the stages it lacks are
+/// constants false, and the compiler leaves them out.
+#[inline(always)]
+fn gather_chunk<const COMMON: bool>(g: &GatherInputs, base: usize, chunk: ElementChunk) -> Partial {
+    let ElementChunk {
+        force,
+        torque,
+        fint,
+        tint,
+        vel,
+        spin,
+    } = chunk;
+    let GatherInputs {
+        h,
+        dt,
+        sets,
+        slots,
+        inc,
+        inc_start,
+        bond_internal,
+        cforce,
+        cinc,
+        cinc_start,
+        inv_m,
+        inv_i,
+        mass,
+        inertia,
+        mask,
+        set_of,
+        radii,
+        refresh_pos,
+        poses,
+        ..
+    } = *g;
+    let scattered = COMMON || g.scattered;
+    let contacts_on = !COMMON && g.contacts_on;
+    let damping = if COMMON { Damping::None } else { g.damping };
+    let stages = Stages {
+        measure: !COMMON && g.stages.measure,
+        kick: COMMON || g.stages.kick,
+    };
+    let mut p = Partial::default();
+    for k in 0..force.len() {
+        let e = base + k;
+        let (mut f, mut t) = (DVec3::ZERO, DVec3::ZERO);
+        let mut internal = 0.0;
+        let r2 = if stages.measure {
+            1.0 / (radii[e] * radii[e])
+        } else {
+            0.0
+        };
+        if scattered {
+            (f, t) = (fint[k], tint[k]);
+            if stages.measure {
+                internal = bond_internal[e];
+            }
+        }
+        let row = if scattered {
+            &[][..]
+        } else {
+            &inc[inc_start[e] as usize..inc_start[e + 1] as usize]
+        };
+        for &code in row {
+            let s = &slots[(code >> 1) as usize];
+            // The side alternates unpredictably: no branch on it.
+            let side = (code & 1) as usize;
+            let (fb, tb) = (s.f2 * SIDE_SIGN[side], s.t[side]);
+            f += fb;
+            t += tb;
+            if stages.measure {
+                internal += fb.length_squared() + tb.length_squared() * r2;
+            }
+        }
+        if contacts_on {
+            for &code in &cinc[cinc_start[e] as usize..cinc_start[e + 1] as usize] {
+                let fc = cforce[(code >> 1) as usize] * SIDE_SIGN[(code & 1) as usize];
+                f += fc;
+                if stages.measure {
+                    internal += fc.length_squared();
+                }
+            }
+            let moved = poses[e].position.distance_squared(refresh_pos[e]);
+            p.moved = p.moved.max(moved);
+        }
+        if !(f.is_finite() && t.is_finite()) && p.bad.is_none() {
+            p.bad = Some(e as u32);
+        }
+        if !scattered {
+            fint[k] = f;
+            tint[k] = t;
+        } else if contacts_on {
+            // The serial pass left the bond sums there; the contacts' are
+            // added here.
+            fint[k] = f;
+        }
+        let m = mask[e];
+        // Damping on free components, with the mid-step velocity.
+        let (fd, td) = match damping {
+            Damping::None => (DVec3::ZERO, DVec3::ZERO),
+            Damping::Local { alpha } => (
+                -alpha * f.abs() * sign(vel[k]),
+                -alpha * t.abs() * sign(spin[k]),
+            ),
+            Damping::Viscous { coefficient } => (
+                -coefficient * mass[e] * vel[k],
+                -coefficient * inertia[e] * spin[k],
+            ),
+            Damping::Combined { alpha, coefficient } => (
+                -alpha * f.abs() * sign(vel[k]) - coefficient * mass[e] * vel[k],
+                -alpha * t.abs() * sign(spin[k]) - coefficient * inertia[e] * spin[k],
+            ),
+        };
+        let (mut fd, mut td) = (fd, td);
+        if m != 0 {
+            for d in 0..3 {
+                if m & (1 << d) != 0 {
+                    fd[d] = 0.0;
+                }
+                if m & (8 << d) != 0 {
+                    td[d] = 0.0;
+                }
+            }
+        }
+        let ft = f + fd;
+        let tt = t + td;
+        force[k] = ft;
+        torque[k] = tt;
+        if stages.kick {
+            let mut v = vel[k] + ft * (h * inv_m[e]);
+            let mut w = spin[k] + tt * (h * inv_i[e]);
+            let (mut fu, mut tu) = (f, t);
+            if m != 0 {
+                let s = &sets[set_of[e] as usize];
+                for d in 0..3 {
+                    if m & (1 << d) != 0 {
+                        v[d] = s.now[1][d];
+                        fu[d] = 0.0;
+                    }
+                    if m & (8 << d) != 0 {
+                        w[d] = s.now[1][3 + d];
+                        tu[d] = 0.0;
+                    }
+                }
+            }
+            vel[k] = v;
+            spin[k] = w;
+            if damping != Damping::None {
+                // (Undamped, the term is a zero that leaves the sum as it was.)
+                p.dissipated -= dt * (fd.dot(v) + td.dot(w));
+            }
+            if stages.measure {
+                p.unbalanced += fu.length_squared() + tu.length_squared() * r2;
+                p.internal += internal;
+            }
+        }
+    }
+    p
 }
 
 /// Block `block`'s loads, with the bonds' energies on a measured step (the kernel is faster

@@ -462,14 +462,7 @@ fn one_inclusion(
 /// A two-phase sample cooled with failure on, then pulled: the whole pipeline.
 /// The state after a pull and cooling that break bonds, and the element stresses (which read
 /// the bond slots that a one-thread step does not write).
-fn damage_scene() -> (
-    Vec<DVec3>,
-    Vec<DQuat>,
-    usize,
-    Energies,
-    Vec<DMat3>,
-    Vec<(DVec3, DVec3)>,
-) {
+fn damage_scene() -> DamageState {
     let s = lattice(10, 1e-3, 0.1, 0.2, 1.3, 21);
     let n = s.n;
     let centre = DVec3::splat((n - 1) as f64 * 1e-3);
@@ -509,18 +502,29 @@ fn damage_scene() -> (
     let broken = sim.broken_bonds().len();
     let e = sim.energies();
     let stress = sim.element_stress();
-    // What reactions are made of: each element's bond and contact sums.
     let internal = (0..model.len() as u32)
         .map(|e| sim.internal_load(&[e]))
         .collect();
-    (
-        sim.poses().iter().map(|p| p.position).collect(),
-        sim.poses().iter().map(|p| p.orientation).collect(),
+    DamageState {
+        positions: sim.poses().iter().map(|p| p.position).collect(),
+        orientations: sim.poses().iter().map(|p| p.orientation).collect(),
         broken,
-        e,
+        energies: e,
         stress,
         internal,
-    )
+    }
+}
+
+/// What [`damage_scene`] leaves, to be compared bit for bit between thread counts.
+#[derive(Debug, PartialEq)]
+struct DamageState {
+    positions: Vec<DVec3>,
+    orientations: Vec<DQuat>,
+    broken: usize,
+    energies: Energies,
+    stress: Vec<DMat3>,
+    /// Each element's internal load (bonds and contacts): what reactions are made of.
+    internal: Vec<(DVec3, DVec3)>,
 }
 
 #[test]
@@ -534,20 +538,23 @@ fn same_bits_on_one_and_two_threads() {
     };
     let one = run(1);
     let two = run(2);
-    println!("thread test: {} bonds broke while cooling", one.2);
-    assert!(one.2 > 0, "the scene must exercise failure and contacts");
-    assert_eq!(one.2, two.2);
+    println!("thread test: {} bonds broke while cooling", one.broken);
     assert!(
-        one.0 == two.0 && one.1 == two.1,
+        one.broken > 0,
+        "the scene must exercise failure and contacts"
+    );
+    assert_eq!(one.broken, two.broken);
+    assert!(
+        one.positions == two.positions && one.orientations == two.orientations,
         "states differ between 1 and 2 threads"
     );
-    assert_eq!(one.3, two.3);
+    assert_eq!(one.energies, two.energies);
     assert!(
-        one.4 == two.4,
+        one.stress == two.stress,
         "element stresses differ between 1 and 2 threads"
     );
     assert!(
-        one.5 == two.5,
+        one.internal == two.internal,
         "internal forces (with the contacts') differ between 1 and 2 threads"
     );
 }
