@@ -835,8 +835,11 @@ fn lane<T: Num, const ENERGY: bool>(inp: &LaneInput<T>) -> LaneOutput<T> {
     let a2 = q2.rotate(inp.reference[1]);
     let chord = inp.position[1] - inp.position[0];
 
-    let length = chord.length();
-    let inv_length = length.splat(1.0) / length;
+    // 1/L as L/L², the square root and the division side by side rather than one after
+    // the other: both start from L², off the kernel's longest chain of dependent operations.
+    let length2 = chord.dot(chord);
+    let length = length2.sqrt();
+    let inv_length = length * (length2.splat(1.0) / length2);
     let x = chord.scale(inv_length);
     let stretch = length - inp.free_length;
     let axial = stretch * inp.axial;
@@ -858,7 +861,8 @@ fn lane<T: Num, const ENERGY: bool>(inp: &LaneInput<T>) -> LaneOutput<T> {
     // The twist's gradients times its moment, T ∂φ = T (c ∂s − s ∂c) / (s² + c²), with
     // the factors of each vector gathered: with respect to x (as if x were free) and to
     // end 1's rotation.
-    let k = twist / s.mul_add(s, c * c);
+    // (By a reciprocal that does not wait for the twist angle's series.)
+    let k = twist * (s.splat(1.0) / s.mul_add(s, c * c));
     let (kc, ks) = (k * c, k * s);
     let twist_x = a1xa2.mul_add(kc, a1.mul_add(ks * xa2, a2.scale(ks * xa1)));
     let twist_w1 = a2.mul_add(

@@ -407,10 +407,6 @@ impl<T: Num> V<T> {
         )
     }
     #[inline(always)]
-    pub(crate) fn length(self) -> T {
-        self.dot(self).sqrt()
-    }
-    #[inline(always)]
     pub(crate) fn scale(self, s: T) -> Self {
         Self::new(self.x * s, self.y * s, self.z * s)
     }
