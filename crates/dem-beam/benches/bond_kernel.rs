@@ -6,7 +6,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use dem_beam::{
-    BeamBond, BeamMaterial, BlockLoads, BondArrays, ElementPose, FailureCriterion, KernelIsa,
+    BLOCK, BeamBond, BeamMaterial, BlockLoads, BondArrays, ElementPose, FailureCriterion, KernelIsa,
 };
 use glam::{DQuat, DVec3};
 use rand::{RngExt, SeedableRng};
@@ -86,6 +86,25 @@ fn kernel(c: &mut Criterion) {
                 for block in 0..arrays.blocks() {
                     arrays.load_block(block, &poses, 0.0, &mut out);
                     acc += out.force2[0][0] + out.torque1[1][out.len - 1];
+                }
+                black_box(acc)
+            })
+        });
+    }
+    let arrays = BondArrays::new(&s.bonds, &s.ends);
+    for criterion in [
+        FailureCriterion::MaxNormalStress,
+        FailureCriterion::MaxPrincipalStress,
+    ] {
+        group.bench_function(format!("failure_ratios/{criterion:?}"), |b| {
+            let mut out = BlockLoads::default();
+            arrays.load_block(0, &poses, -100.0, &mut out);
+            let mut ratios = [0.0; BLOCK];
+            b.iter(|| {
+                let mut acc = 0.0;
+                for block in 0..arrays.blocks() {
+                    arrays.failure_ratios(block, &out, criterion, &mut ratios);
+                    acc += ratios[3];
                 }
                 black_box(acc)
             })

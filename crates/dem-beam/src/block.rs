@@ -694,24 +694,39 @@ impl BondArrays {
                 let joint = squared(joint).sqrt();
                 let ends = [squared(m1).sqrt(), squared(m2).sqrt()];
                 let twist = get(&loads.twist_moment).abs();
-                let stress = |k: usize| {
-                    let s = segments[k];
-                    let moment = ends[k].max(joint);
-                    let sigma = axial * get(&s.inv_area) + moment * get(&s.bending);
-                    let sigma = if principal {
-                        let tau = twist * get(&s.twisting);
-                        zero.splat(0.5) * sigma
-                            + (zero.splat(0.25) * sigma * sigma + tau * tau).sqrt()
-                    } else {
-                        sigma
-                    };
-                    sigma * get(&s.inv_strength)
-                };
-                stress(0).max(stress(1))
+                // (A function, not a closure: the compiler did not inline the closure, which
+                // then ran outside the instruction set's features, a call per segment.)
+                let r1 =
+                    segment_ratio(segments[0], at, axial, ends[0].max(joint), twist, principal);
+                let r2 =
+                    segment_ratio(segments[1], at, axial, ends[1].max(joint), twist, principal);
+                r1.max(r2)
             };
             ratio.store(ratios, at);
         }
     }
+}
+
+/// One segment's failure ratio from its factors `s` (lanes `at ..`), the axial force, the
+/// larger bending moment and the twisting moment: `BeamBond::failure_stress` over the
+/// strength.
+#[inline(always)]
+fn segment_ratio<T: Pack>(
+    s: &SegmentFactors,
+    at: usize,
+    axial: T,
+    moment: T,
+    twist: T,
+    principal: bool,
+) -> T {
+    let sigma = axial * axial.load(&s.inv_area, at) + moment * axial.load(&s.bending, at);
+    let sigma = if principal {
+        let tau = twist * axial.load(&s.twisting, at);
+        axial.splat(0.5) * sigma + (axial.splat(0.25) * sigma * sigma + tau * tau).sqrt()
+    } else {
+        sigma
+    };
+    sigma * axial.load(&s.inv_strength, at)
 }
 
 /// Both ends' poses of a block's lanes: `position[k][c][lane]`, `orientation[k][xyzw][lane]`.
