@@ -2100,12 +2100,8 @@ impl ExplicitSim {
             poses: &self.poses,
         };
         // The common step of a run: the bond sums scattered by the serial pass, no contacts,
-        // no damping, nothing measured. Compiled apart, without the other stages' tests.
-        let common = inputs.scattered
-            && !inputs.contacts_on
-            && inputs.damping == Damping::None
-            && stages.kick
-            && !stages.measure;
+        // nothing measured. Compiled apart, without the other stages' tests.
+        let common = inputs.scattered && !inputs.contacts_on && stages.kick && !stages.measure;
         self.force
             .par_chunks_mut(ELEMENT_CHUNK)
             .zip(self.torque.par_chunks_mut(ELEMENT_CHUNK))
@@ -2322,7 +2318,7 @@ fn gather_chunk<const COMMON: bool>(g: &GatherInputs, base: usize, chunk: Elemen
     } = *g;
     let scattered = COMMON || g.scattered;
     let contacts_on = !COMMON && g.contacts_on;
-    let damping = if COMMON { Damping::None } else { g.damping };
+    let damping = g.damping;
     let stages = Stages {
         measure: !COMMON && g.stages.measure,
         kick: COMMON || g.stages.kick,
