@@ -79,7 +79,16 @@ impl KernelIsa {
             rates,
             scale,
         };
-        if let Err(op) = self.run(op) {
+        // AVX2 registers even where AVX-512 is available: the lanes are filled by scalar
+        // stores into arrays, and the wider loads from them made the rotation slower
+        // (`cargo bench -p dem-beam --bench bond_kernel -- rotate_poses`: 251 against 241 M
+        // poses/s; in the explicit step 2.75 against 3.1 ns per bond at 10k elements). The
+        // bits are the same.
+        let isa = match self {
+            KernelIsa::X86V4 => KernelIsa::X86V3,
+            other => other,
+        };
+        if let Err(op) = isa.run(op) {
             rotate_lanes(op.poses, op.rates, op.scale, Wide([0.0; WIDTH]));
         }
     }
