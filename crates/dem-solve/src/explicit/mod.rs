@@ -59,11 +59,13 @@
 //!
 //! Speed on a 2-core Xeon (Sapphire Rapids, AVX-512, shared with other machines), on the
 //! random packings of `dem bench` (cn 6.5; `cargo run --release -p dem-exp --example
-//! explicit_speed` for the stage breakdown): one thread ~33 M bond-updates/s with the
-//! failure test and ~36 M frozen at 10k elements, ~22 M and ~24 M at 100k, where the bond
+//! explicit_speed` for the stage breakdown): one thread ~40 M bond-updates/s with the
+//! failure test and ~43 M frozen at 10k elements, ~26 M and ~30 M at 100k, where the bond
 //! data and the poses stream from memory; the kernel alone does ~80 M loads/s. At 10k a step
-//! costs per bond ~4.4 ns of kick/drift (bound by the cache traffic of the element arrays),
-//! ~17.6 ns of bond pass (+2.5 with the failure test) and ~3.4 ns of gather.
+//! costs per bond ~2.8 ns of kick/drift (the rotation update in SIMD lanes), ~16.5 ns of bond
+//! pass (+1.5 with the failure test) and ~2.8 ns of gather (damped; ~1.5 undamped). A broken
+//! bond stays in the bond pass with zero stiffnesses ([`dem_beam::BondArrays::cut`]): its
+//! zero loads leave the sums as they were, and the pass tests no bond for being alive.
 
 //! # Periodic cells
 //!
