@@ -6,9 +6,8 @@
 
 use std::time::Instant;
 
-use dem_beam::{BeamMaterial, BlockLoads, BondArrays, ElementPose};
-use dem_exp::config::SampleConfig;
-use dem_solve::{BondedModel, ExplicitParams, ExplicitSim, Failure, InterfaceRule};
+use dem_beam::{BlockLoads, BondArrays, ElementPose};
+use dem_solve::{ExplicitParams, ExplicitSim, Failure};
 
 fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
     (0..reps)
@@ -40,15 +39,7 @@ fn main() {
         .nth(1)
         .unwrap_or_else(|| "10000,100000".into());
     for n in sizes.split(',').filter_map(|s| s.trim().parse().ok()) {
-        let cfg = SampleConfig {
-            elements: n,
-            coordination: Some(6.5),
-            ..Default::default()
-        };
-        let mut sample = dem_exp::samples::pack(&cfg, 0).unwrap();
-        dem_exp::samples::bond(&mut sample, 6.5, cfg.seed).unwrap();
-        let m = BeamMaterial::elastic(600e9, 0.5);
-        let model = BondedModel::from_sample(&sample, &[m], InterfaceRule::Series).unwrap();
+        let (_, model) = dem_exp::bench::bench_sample(n).unwrap();
         let nb = model.ends.len();
         let gap = model
             .ends

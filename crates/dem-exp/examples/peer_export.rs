@@ -3,27 +3,32 @@
 //! stiffnesses), for the peer timing in `docs/peers/lammps_bpm.in`. The project does not
 //! depend on LAMMPS: this only writes a text file.
 //!
-//! `cargo run --release -p dem-exp --example peer_export -- 10000 /tmp/peer10k`
+//! `cargo run --release -p dem-exp --example peer_export -- 10000 /tmp/peer10k`; with
+//! `cubic` as the first argument, a simple cubic lattice of N = n × n × 2n elements (the
+//! peers' other test), timed here with our explicit solver too (one thread, best of 5).
 
 use std::fmt::Write as _;
 
 use dem_beam::BeamMaterial;
-use dem_exp::config::SampleConfig;
-use dem_solve::{BondedModel, ExplicitParams, ExplicitSim, InterfaceRule};
+use dem_solve::{BondedModel, ExplicitParams, ExplicitSim, Failure};
 
 fn main() {
-    let mut args = std::env::args().skip(1);
-    let n: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(10_000);
-    let out = args.next().unwrap_or_else(|| format!("/tmp/peer{n}"));
-    let cfg = SampleConfig {
-        elements: n,
-        coordination: Some(6.5),
-        ..Default::default()
-    };
-    let mut sample = dem_exp::samples::pack(&cfg, 0).unwrap();
-    dem_exp::samples::bond(&mut sample, 6.5, cfg.seed).unwrap();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let cubic = args.first().is_some_and(|a| a == "cubic");
+    if cubic {
+        args.remove(0);
+    }
+    let n: usize = args.first().and_then(|s| s.parse().ok()).unwrap_or(10_000);
+    let out = args
+        .get(1)
+        .cloned()
+        .unwrap_or_else(|| format!("/tmp/peer{n}"));
     let m = BeamMaterial::elastic(600e9, 0.5);
-    let model = BondedModel::from_sample(&sample, &[m], InterfaceRule::Series).unwrap();
+    let model = if cubic {
+        cubic_lattice(n, m)
+    } else {
+        dem_exp::bench::bench_sample(n).unwrap().1
+    };
     let density = 2500.0;
     let sim = ExplicitSim::new(
         &model,
@@ -96,4 +101,64 @@ fn main() {
         model.ends.len(),
         sim.time_step()
     );
+    if cubic {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        for (name, failure) in [
+            ("failure test", Failure::default()),
+            ("frozen", Failure::Frozen),
+        ] {
+            let rate = pool.install(|| {
+                let params = ExplicitParams {
+                    failure,
+                    ..Default::default()
+                };
+                let mut sim =
+                    ExplicitSim::new(&model, &vec![density; model.len()], params).unwrap();
+                sim.run_steps(5).unwrap();
+                let steps = (4_000_000 / model.ends.len()).clamp(10, 2000) as u64;
+                let best = (0..5)
+                    .map(|_| {
+                        let t = std::time::Instant::now();
+                        sim.run_steps(steps).unwrap();
+                        t.elapsed().as_secs_f64()
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                (sim.live_bonds() as u64 * steps) as f64 / best
+            });
+            println!(
+                "  dem explicit, 1 thread, {name}: {:.2} M bond-updates/s",
+                rate / 1e6
+            );
+        }
+    }
+}
+
+/// n × n × 2n elements of radius 0.5 mm, 1 mm apart, each bonded to its six neighbours.
+fn cubic_lattice(elements: usize, m: BeamMaterial) -> BondedModel {
+    let side = ((elements as f64 / 2.0).cbrt().round() as usize).max(2);
+    let (nx, ny, nz) = (side, side, 2 * side);
+    let id = |x: usize, y: usize, z: usize| (x + nx * (y + ny * z)) as u32;
+    let (mut positions, mut ends) = (vec![], vec![]);
+    for z in 0..nz {
+        for y in 0..ny {
+            for x in 0..nx {
+                positions.push(glam::DVec3::new(x as f64, y as f64, z as f64) * 1e-3);
+                if x + 1 < nx {
+                    ends.push([id(x, y, z), id(x + 1, y, z)]);
+                }
+                if y + 1 < ny {
+                    ends.push([id(x, y, z), id(x, y + 1, z)]);
+                }
+                if z + 1 < nz {
+                    ends.push([id(x, y, z), id(x, y, z + 1)]);
+                }
+            }
+        }
+    }
+    ends.sort_unstable();
+    let radii = vec![0.5e-3; positions.len()];
+    BondedModel::build(positions, radii, ends, |_| [m, m]).unwrap()
 }

@@ -6,6 +6,7 @@
 use std::time::Instant;
 
 use dem_beam::BeamMaterial;
+use dem_domain::Sample;
 use dem_solve::{
     BondedModel, ExplicitParams, ExplicitSim, InterfaceRule, LinearSolver, TensileTest, face_sets,
 };
@@ -42,13 +43,10 @@ pub struct BenchReport {
     pub young_modulus_gpa: f64,
 }
 
-/// Builds an `elements`-element cube at cn 6.5 and times the stages.
-pub fn bench(
-    elements: usize,
-    cholesky: bool,
-    explicit_steps: u64,
-) -> Result<BenchReport, ExpError> {
-    let t = Instant::now();
+/// The sample `dem bench` times (and the speed examples and peer runs use): an
+/// `elements`-element random packing in a cube, bonded to cn 6.5, one phase (E_μ 600 GPa,
+/// r_μ 0.5); the packing and its model.
+pub fn bench_sample(elements: usize) -> Result<(Sample, BondedModel), ExpError> {
     let cfg = SampleConfig {
         elements,
         coordination: Some(6.5),
@@ -56,9 +54,20 @@ pub fn bench(
     };
     let mut sample = crate::samples::pack(&cfg, 0)?;
     crate::samples::bond(&mut sample, 6.5, cfg.seed)?;
-    let build_s = t.elapsed().as_secs_f64();
     let m = BeamMaterial::elastic(600e9, 0.5);
     let model = BondedModel::from_sample(&sample, &[m], InterfaceRule::Series)?;
+    Ok((sample, model))
+}
+
+/// Builds an `elements`-element cube at cn 6.5 and times the stages.
+pub fn bench(
+    elements: usize,
+    cholesky: bool,
+    explicit_steps: u64,
+) -> Result<BenchReport, ExpError> {
+    let t = Instant::now();
+    let (sample, model) = bench_sample(elements)?;
+    let build_s = t.elapsed().as_secs_f64();
     let faces = face_sets(&sample);
     let t = Instant::now();
     let r = TensileTest::default().run(&model, &faces)?;

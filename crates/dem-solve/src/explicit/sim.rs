@@ -1717,7 +1717,11 @@ impl ExplicitSim {
         let poses = &self.poses;
         let (arrays, kappa) = (&self.arrays, &self.kappa);
         let dt = self.delta_t;
-        let periodic = self.cell.is_some();
+        let wanted = SumsWanted {
+            thermal,
+            measure,
+            periodic: self.cell.is_some(),
+        };
         self.slots
             .par_chunks_mut(BOND_CHUNK)
             .zip(self.ratios.par_chunks_mut(BOND_CHUNK))
@@ -1727,8 +1731,8 @@ impl ExplicitSim {
             .for_each(|(c, (((slots, ratios), partial), virial))| {
                 let mut out = BlockLoads::default();
                 let mut block_ratios = [0.0; BLOCK];
-                let (mut th, mut worst, mut energy) = (0.0, 0.0f64, 0.0);
-                let mut sum = DMat3::ZERO;
+                let mut worst = 0.0f64;
+                let mut sums = ChunkSums::default();
                 for (k, (slots, ratios)) in slots
                     .chunks_mut(BLOCK)
                     .zip(ratios.chunks_mut(BLOCK))
@@ -1751,19 +1755,11 @@ impl ExplicitSim {
                             ratios[l] = block_ratios[l];
                             worst = worst.max(block_ratios[l]);
                         }
-                        if thermal {
-                            th += out.axial_force[l] * kappa[b];
-                        }
-                        if measure {
-                            energy += out.energy[l];
-                        }
-                        if periodic {
-                            sum += outer(-out.force2(l), out.chord(l));
-                        }
+                        sums.add(&out, l, kappa[b], wanted);
                     }
                 }
-                *partial = [th, worst, energy];
-                *virial = sum;
+                *partial = [sums.thermal, worst, sums.energy];
+                *virial = sums.virial;
             });
     }
 
@@ -1784,15 +1780,18 @@ impl ExplicitSim {
         }
         let mut out = BlockLoads::default();
         let mut block_ratios = [0.0; BLOCK];
-        let periodic = self.cell.is_some();
+        let wanted = SumsWanted {
+            thermal,
+            measure,
+            periodic: self.cell.is_some(),
+        };
         for (c, (partial, virial)) in self
             .bond_partials
             .iter_mut()
             .zip(self.bond_virial.iter_mut())
             .enumerate()
         {
-            let (mut th, mut energy) = (0.0, 0.0);
-            let mut sum = DMat3::ZERO;
+            let mut sums = ChunkSums::default();
             // The largest ratio by lane, then over the lanes: the same maximum, without a
             // chain of dependent comparisons through the bonds.
             let mut lane_worst = [0.0f64; BLOCK];
@@ -1816,15 +1815,7 @@ impl ExplicitSim {
                     let b = base + l;
                     // A broken bond's loads, energy and thermal term are zeros that leave the
                     // sums as they were ([`BondArrays::cut`]).
-                    if thermal {
-                        th += out.axial_force[l] * kappa[b];
-                    }
-                    if measure {
-                        energy += out.energy[l];
-                    }
-                    if periodic {
-                        sum += outer(-out.force2(l), out.chord(l));
-                    }
+                    sums.add(&out, l, kappa[b], wanted);
                     let (f2, t) = (out.force2(l), [out.torque1(l), out.torque2(l)]);
                     for side in 0..2 {
                         let e = ends[side][l] as usize;
@@ -1838,8 +1829,12 @@ impl ExplicitSim {
                     }
                 }
             }
-            *partial = [th, lane_worst.into_iter().fold(0.0, f64::max), energy];
-            *virial = sum;
+            *partial = [
+                sums.thermal,
+                lane_worst.into_iter().fold(0.0, f64::max),
+                sums.energy,
+            ];
+            *virial = sums.virial;
         }
     }
 
@@ -2439,6 +2434,49 @@ fn gather_chunk<const COMMON: bool>(g: &GatherInputs, base: usize, chunk: Elemen
         }
     }
     p
+}
+
+/// Which of [`ChunkSums`] a bond pass keeps.
+#[derive(Clone, Copy)]
+struct SumsWanted {
+    thermal: bool,
+    measure: bool,
+    periodic: bool,
+}
+
+/// What a bond pass sums over a chunk's bonds besides their loads: the thermal term Σ N κ,
+/// the elastic energy (on a measured step) and the virial Σ F₁ ⊗ d (in a periodic cell).
+struct ChunkSums {
+    thermal: f64,
+    energy: f64,
+    virial: DMat3,
+}
+
+impl Default for ChunkSums {
+    /// Zeros (not derived: glam's default matrix is the identity).
+    fn default() -> Self {
+        Self {
+            thermal: 0.0,
+            energy: 0.0,
+            virial: DMat3::ZERO,
+        }
+    }
+}
+
+impl ChunkSums {
+    /// Lane `l` of `out`, bond thermal factor `kappa`.
+    #[inline(always)]
+    fn add(&mut self, out: &BlockLoads, l: usize, kappa: f64, wanted: SumsWanted) {
+        if wanted.thermal {
+            self.thermal += out.axial_force[l] * kappa;
+        }
+        if wanted.measure {
+            self.energy += out.energy[l];
+        }
+        if wanted.periodic {
+            self.virial += outer(-out.force2(l), out.chord(l));
+        }
+    }
 }
 
 /// Block `block`'s loads, with the bonds' energies on a measured step (the kernel is faster
