@@ -2277,8 +2277,9 @@ struct ElementChunk<'a> {
 }
 
 /// The gather of the elements from `base` on: their loads summed, damped, and the second
-/// half kick. `COMMON` is the common step ([`ExplicitSim::gather`]): the stages it lacks are
-/// constants false, and the compiler leaves them out.
+/// half kick. `COMMON` is the common step ([`ExplicitSim::gather`]): which stages run is then
+/// a constant (sums scattered, kick on, no contacts, nothing measured), and the compiler
+/// leaves the others out.
 #[inline(always)]
 fn gather_chunk<const COMMON: bool>(g: &GatherInputs, base: usize, chunk: ElementChunk) -> Partial {
     let ElementChunk {
