@@ -1,0 +1,60 @@
+# ESyS-Particle 2.3.5 (RotSphere, RotBondPrms) on a packing written by
+# `cargo run --release -p dem-exp --example peer_export -- N DIR`: the same spheres and
+# bonds (connections made by hand), the sample's mean beam stiffnesses, strengths out of
+# reach, no other interaction, one face pulled.
+# Run from DIR:  mpirun --allow-run-as-root -np 2 esysparticle esys_rotbond.py
+# (one master and one worker: one core computes). Prints bond-updates per second.
+import time
+from esys.lsm import *
+from esys.lsm.util import *
+from esys.lsm.geometry import TaggedIdConnection
+
+params = {}
+for line in open('params.in'):
+    _, name, _, value = line.split()
+    params[name] = float(value)
+lines = open('data.lmp').read().split('\n')
+atoms_at = next(i for i, l in enumerate(lines) if l.startswith('Atoms'))
+bonds_at = next(i for i, l in enumerate(lines) if l.startswith('Bonds'))
+atoms = [l.split() for l in lines[atoms_at + 2:bonds_at] if l.strip()]
+bonds = [l.split() for l in lines[bonds_at + 2:] if l.strip()]
+xs = [float(a[4]) for a in atoms]
+ys = [float(a[5]) for a in atoms]
+zs = [float(a[6]) for a in atoms]
+pad = 4.0 * params['rmax']
+
+sim = LsmMpi(numWorkerProcesses=1, mpiDimList=[1, 1, 1])
+sim.initNeighbourSearch(particleType="RotSphere", gridSpacing=4.0 * params['rmax'],
+                        verletDist=0.2 * params['rmax'])
+sim.setTimeStepSize(params['dt'])
+sim.setSpatialDomain(BoundingBox(Vec3(min(xs) - pad, min(ys) - pad, min(zs) - pad),
+                                 Vec3(max(xs) + pad, max(ys) + pad, max(zs) + pad)))
+zhi = params['zhi'] - 2.0 * params['rmax']
+for i, a in enumerate(atoms):
+    r = 0.5 * float(a[3])
+    mass = 2500.0 * 4.0 / 3.0 * 3.141592653589793 * r ** 3
+    p = RotSphere(i, Vec3(xs[i], ys[i], zs[i]), r, mass)
+    p.setTag(2 if zs[i] > zhi else 0)
+    sim.createParticle(p)
+
+
+sim.createConnections([TaggedIdConnection(int(b[2]) - 1, int(b[3]) - 1, 1) for b in bonds])
+huge = 1e30
+sim.createInteractionGroup(RotBondPrms(
+    name="bonds", normalK=params['kr'], shearK=params['ks'], torsionK=params['kt'],
+    bendingK=2.0 * params['kb'], normalBrkForce=huge, shearBrkForce=huge,
+    torsionBrkForce=huge, bendingBrkForce=huge, tag=1, scaling=False))
+v = 1e-4 * (params['zhi'] - params['zlo']) / (1000 * params['dt'])
+sim.setTaggedParticleVelocity(2, Vec3(0.0, 0.0, v))
+n = len(bonds)
+steps = max(20, int(4e6 / n))
+sim.setNumTimeSteps(20 + steps)
+for _ in range(20):
+    sim.runTimeStep()
+t = time.time()
+for _ in range(steps):
+    sim.runTimeStep()
+t = time.time() - t
+print('esys: %d particles, %d bonds, %d steps in %.3f s: %.3f M bond-updates/s'
+      % (len(atoms), n, steps, t, n * steps / t / 1e6))
+sim.exit()
