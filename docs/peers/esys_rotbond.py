@@ -2,25 +2,22 @@
 # `cargo run --release -p dem-exp --example peer_export -- N DIR`: the same spheres and
 # bonds (connections made by hand), the sample's mean beam stiffnesses, strengths out of
 # reach, no other interaction, one face pulled.
-# Run from DIR:  mpirun --allow-run-as-root -np 2 esysparticle esys_rotbond.py
+# Run from DIR:  mpirun --allow-run-as-root -np 2 esysparticle PATH/TO/docs/peers/esys_rotbond.py
 # (one master and one worker: one core computes). Prints bond-updates per second.
+import os
+import sys
 import time
+
 from esys.lsm import *
 from esys.lsm.util import *
 from esys.lsm.geometry import TaggedIdConnection
 
-params = {}
-for line in open('params.in'):
-    _, name, _, value = line.split()
-    params[name] = float(value)
-lines = open('data.lmp').read().split('\n')
-atoms_at = next(i for i, l in enumerate(lines) if l.startswith('Atoms'))
-bonds_at = next(i for i, l in enumerate(lines) if l.startswith('Bonds'))
-atoms = [l.split() for l in lines[atoms_at + 2:bonds_at] if l.strip()]
-bonds = [l.split() for l in lines[bonds_at + 2:] if l.strip()]
-xs = [float(a[4]) for a in atoms]
-ys = [float(a[5]) for a in atoms]
-zs = [float(a[6]) for a in atoms]
+# peer_sample.py sits beside this script.
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
+import peer_sample
+
+params, spheres, bonds = peer_sample.read()
+xs, ys, zs = ([s[c] for s in spheres] for c in range(3))
 pad = 4.0 * params['rmax']
 
 sim = LsmMpi(numWorkerProcesses=1, mpiDimList=[1, 1, 1])
@@ -30,15 +27,12 @@ sim.setTimeStepSize(params['dt'])
 sim.setSpatialDomain(BoundingBox(Vec3(min(xs) - pad, min(ys) - pad, min(zs) - pad),
                                  Vec3(max(xs) + pad, max(ys) + pad, max(zs) + pad)))
 zhi = params['zhi'] - 2.0 * params['rmax']
-for i, a in enumerate(atoms):
-    r = 0.5 * float(a[3])
+for i, (x, y, z, r) in enumerate(spheres):
     mass = 2500.0 * 4.0 / 3.0 * 3.141592653589793 * r ** 3
-    p = RotSphere(i, Vec3(xs[i], ys[i], zs[i]), r, mass)
-    p.setTag(2 if zs[i] > zhi else 0)
+    p = RotSphere(i, Vec3(x, y, z), r, mass)
+    p.setTag(2 if z > zhi else 0)
     sim.createParticle(p)
-
-
-sim.createConnections([TaggedIdConnection(int(b[2]) - 1, int(b[3]) - 1, 1) for b in bonds])
+sim.createConnections([TaggedIdConnection(i, j, 1) for i, j in bonds])
 huge = 1e30
 sim.createInteractionGroup(RotBondPrms(
     name="bonds", normalK=params['kr'], shearK=params['ks'], torsionK=params['kt'],
@@ -56,5 +50,5 @@ for _ in range(steps):
     sim.runTimeStep()
 t = time.time() - t
 print('esys: %d particles, %d bonds, %d steps in %.3f s: %.3f M bond-updates/s'
-      % (len(atoms), n, steps, t, n * steps / t / 1e6))
+      % (len(spheres), n, steps, t, n * steps / t / 1e6))
 sim.exit()

@@ -2,26 +2,24 @@
 # `cargo run --release -p dem-exp --example peer_export -- N DIR`: the same spheres and the
 # same bonds (created by hand, no collider afterwards, so no other interaction appears),
 # cohesion and moments on, strengths out of reach, one face pulled.
-# Run from DIR:  yade -n -x yade_cohesive.py   (prints bond-updates per second)
+# Run from DIR:  yade -n -x PATH/TO/docs/peers/yade_cohesive.py   (prints bond-updates
+# per second)
+import os
+import sys
 import time
 
-params = {}
-for line in open('params.in'):
-    _, name, _, value = line.split()
-    params[name] = float(value)
-lines = open('data.lmp').read().split('\n')
-atoms_at = next(i for i, l in enumerate(lines) if l.startswith('Atoms'))
-bonds_at = next(i for i, l in enumerate(lines) if l.startswith('Bonds'))
-atoms = [l.split() for l in lines[atoms_at + 2:bonds_at] if l.strip()]
-bonds = [l.split() for l in lines[bonds_at + 2:] if l.strip()]
+# peer_sample.py sits beside this script.
+sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
+import peer_sample
+
+params, spheres, bonds = peer_sample.read()
 
 mat = O.materials.append(CohFrictMat(young=600e9, poisson=0.25, density=2500.0,
                                      frictionAngle=0.0, isCohesive=True,
                                      normalCohesion=1e30, shearCohesion=1e30,
                                      momentRotationLaw=True, alphaKr=2.0, alphaKtw=2.0))
-for a in atoms:
-    O.bodies.append(sphere((float(a[4]), float(a[5]), float(a[6])), 0.5 * float(a[3]),
-                           material=mat))
+for x, y, z, r in spheres:
+    O.bodies.append(sphere((x, y, z), r, material=mat))
 O.engines = [
     ForceResetter(),
     InteractionLoop([Ig2_Sphere_Sphere_ScGeom6D(interactionDetectionFactor=2.0)],
@@ -29,8 +27,8 @@ O.engines = [
                     [Law2_ScGeom6D_CohFrictPhys_CohesionMoment(always_use_moment_law=True)]),
     NewtonIntegrator(damping=0.2),
 ]
-for b in bonds:
-    createInteraction(int(b[2]) - 1, int(b[3]) - 1)
+for i, j in bonds:
+    createInteraction(i, j)
 zhi = params['zhi'] - 2.0 * params['rmax']
 for b in O.bodies:
     if b.state.pos[2] > zhi:

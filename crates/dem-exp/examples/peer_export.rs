@@ -38,12 +38,13 @@ fn main() {
     .unwrap();
     let nb = model.ends.len() as f64;
     let mean = |f: &dyn Fn(&dem_beam::BeamBond) -> f64| model.beams.iter().map(f).sum::<f64>() / nb;
-    // Cohesive beam onto bpm/rotational (stack notes): Kr = k_n, Ks = 12 E I / L³ (the end
-    // displacement stiffness), Kt = k_t, Kb = K₁₁ − K₁₂ (the end-rotation stiffness of a
-    // bending moment at both ends).
+    // Cohesive beam onto bpm/rotational (stack notes): Kr = k_n = E S / L, Ks = 12 E I / L³,
+    // Kt = k_t = G J / L, Kb = E I / L. From the end-rotation stiffnesses of a uniform beam,
+    // K₁₁ = 4 E I / L and K₁₂ = 2 E I / L: E I / L = (K₁₁ − K₁₂) / 2 and 12 E I / L³ =
+    // 2 (K₁₁ + K₁₂) / L².
     let kr = mean(&|b| b.axial_stiffness);
     let kt = mean(&|b| b.torsion_stiffness);
-    let kb = mean(&|b| b.bending_stiffness[0] - b.bending_stiffness[1]);
+    let kb = mean(&|b| 0.5 * (b.bending_stiffness[0] - b.bending_stiffness[1]));
     let ks = mean(&|b| {
         let l = b.reference_length();
         (b.bending_stiffness[0] + b.bending_stiffness[1]) * 2.0 / (l * l)
@@ -52,7 +53,7 @@ fn main() {
     let mut data = String::new();
     writeln!(
         data,
-        "dem random packing, {} elements, {} bonds\n",
+        "dem sample, {} elements, {} bonds\n",
         model.len(),
         model.ends.len()
     )
