@@ -1755,7 +1755,7 @@ impl ExplicitSim {
                             ratios[l] = block_ratios[l];
                             worst = worst.max(block_ratios[l]);
                         }
-                        sums.add(&out, l, kappa[b], wanted);
+                        sums.add(&out, l, kappa, b, wanted);
                     }
                 }
                 *partial = [sums.thermal, worst, sums.energy];
@@ -1815,7 +1815,7 @@ impl ExplicitSim {
                     let b = base + l;
                     // A broken bond's loads, energy and thermal term are zeros that leave the
                     // sums as they were ([`BondArrays::cut`]).
-                    sums.add(&out, l, kappa[b], wanted);
+                    sums.add(&out, l, kappa, b, wanted);
                     let (f2, t) = (out.force2(l), [out.torque1(l), out.torque2(l)]);
                     for side in 0..2 {
                         let e = ends[side][l] as usize;
@@ -2465,11 +2465,12 @@ impl Default for ChunkSums {
 }
 
 impl ChunkSums {
-    /// Lane `l` of `out`, bond thermal factor `kappa`.
+    /// Lane `l` of `out`, bond `b` (`kappa`: the bonds' thermal factors, read only when the
+    /// thermal sum is wanted: an elastic step does not stream them).
     #[inline(always)]
-    fn add(&mut self, out: &BlockLoads, l: usize, kappa: f64, wanted: SumsWanted) {
+    fn add(&mut self, out: &BlockLoads, l: usize, kappa: &[f64], b: usize, wanted: SumsWanted) {
         if wanted.thermal {
-            self.thermal += out.axial_force[l] * kappa;
+            self.thermal += out.axial_force[l] * kappa[b];
         }
         if wanted.measure {
             self.energy += out.energy[l];
