@@ -10,7 +10,6 @@ import time
 
 from esys.lsm import *
 from esys.lsm.util import *
-from esys.lsm.geometry import TaggedIdConnection
 
 # peer_sample.py sits beside this script.
 sys.path.insert(0, os.path.dirname(os.path.abspath(sys.argv[0])))
@@ -24,15 +23,24 @@ sim = LsmMpi(numWorkerProcesses=1, mpiDimList=[1, 1, 1])
 sim.initNeighbourSearch(particleType="RotSphere", gridSpacing=4.0 * params['rmax'],
                         verletDist=0.2 * params['rmax'])
 sim.setTimeStepSize(params['dt'])
-sim.setSpatialDomain(BoundingBox(Vec3(min(xs) - pad, min(ys) - pad, min(zs) - pad),
-                                 Vec3(max(xs) + pad, max(ys) + pad, max(zs) + pad)))
+lo = (min(xs) - pad, min(ys) - pad, min(zs) - pad)
+hi = (max(xs) + pad, max(ys) + pad, max(zs) + pad)
+sim.setSpatialDomain(BoundingBox(Vec3(*lo), Vec3(*hi)))
+# The spheres (tag 2 on the pulled face) and the bonds (tag 1) as an LSMGeometry file, read
+# in C++: made one by one from Python, a 100k sample took longer than 400 s to set up.
 zhi = params['zhi'] - 2.0 * params['rmax']
-for i, (x, y, z, r) in enumerate(spheres):
-    mass = 2500.0 * 4.0 / 3.0 * 3.141592653589793 * r ** 3
-    p = RotSphere(i, Vec3(x, y, z), r, mass)
-    p.setTag(2 if z > zhi else 0)
-    sim.createParticle(p)
-sim.createConnections([TaggedIdConnection(i, j, 1) for i, j in bonds])
+with open('sample.geo', 'w') as geo:
+    geo.write('LSMGeometry 1.2\nBoundingBox %r %r %r %r %r %r\n' % (lo + hi))
+    geo.write('PeriodicBoundaries 0 0 0\nDimension 3D\nBeginParticles\nSimple\n%d\n' % len(spheres))
+    for i, (x, y, z, r) in enumerate(spheres):
+        geo.write('%r %r %r %r %d %d\n' % (x, y, z, r, i, 2 if z > zhi else 0))
+    geo.write('EndParticles\nBeginConnect\n%d\n' % len(bonds))
+    for i, j in bonds:
+        geo.write('%d %d 1\n' % (i, j))
+    geo.write('EndConnect\n')
+sim.readGeometry('sample.geo')
+for tag in (0, 2):
+    sim.setParticleDensity(tag, -1, 2500.0)
 huge = 1e30
 sim.createInteractionGroup(RotBondPrms(
     name="bonds", normalK=params['kr'], shearK=params['ks'], torsionK=params['kt'],
