@@ -3,6 +3,10 @@
 //! and how far apart in memory a bond's two elements are.
 //!
 //! `cargo run --release -p dem-exp --example explicit_speed -- 10000,100000`
+//!
+//! `ONE_THREAD=1` skips the two-thread figures: then two builds can run side by side, one
+//! pinned to each core (`taskset -c 0 …` and `taskset -c 1 …`, swapped from run to run), so
+//! that a before/after comparison sees the same load from the machine's other tenants.
 
 use std::time::Instant;
 
@@ -130,7 +134,12 @@ fn main() {
                 ns(t[2])
             );
         }
-        for threads in [1, 2] {
+        let counts: &[usize] = if std::env::var("ONE_THREAD").is_ok() {
+            &[1]
+        } else {
+            &[1, 2]
+        };
+        for &threads in counts {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()

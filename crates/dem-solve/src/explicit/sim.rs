@@ -483,7 +483,6 @@ pub struct ExplicitSim {
     scattered: bool,
     /// Per element: Σ |f|² + |t|²/R² over its bonds, on a measured step of a serial pass.
     bond_internal: Vec<f64>,
-    ratios: Vec<f64>,
     /// Per bond chunk: the thermal sum Σ N κ, the largest failure ratio and (on a measured
     /// step) the elastic energy of its live bonds.
     bond_partials: Vec<[f64; 3]>,
@@ -805,7 +804,6 @@ impl ExplicitSim {
             slots_current: false,
             scattered: false,
             bond_internal: vec![0.0; n],
-            ratios: vec![0.0; nb],
             bond_partials: vec![[0.0; 3]; nb.div_ceil(BOND_CHUNK)],
             pass_bond_energy: None,
             bond_virial: vec![DMat3::ZERO; nb.div_ceil(BOND_CHUNK)],
@@ -1724,20 +1722,15 @@ impl ExplicitSim {
         };
         self.slots
             .par_chunks_mut(BOND_CHUNK)
-            .zip(self.ratios.par_chunks_mut(BOND_CHUNK))
             .zip(self.bond_partials.par_iter_mut())
             .zip(self.bond_virial.par_iter_mut())
             .enumerate()
-            .for_each(|(c, (((slots, ratios), partial), virial))| {
+            .for_each(|(c, ((slots, partial), virial))| {
                 let mut out = BlockLoads::default();
                 let mut block_ratios = [0.0; BLOCK];
                 let mut worst = 0.0f64;
                 let mut sums = ChunkSums::default();
-                for (k, (slots, ratios)) in slots
-                    .chunks_mut(BLOCK)
-                    .zip(ratios.chunks_mut(BLOCK))
-                    .enumerate()
-                {
+                for (k, slots) in slots.chunks_mut(BLOCK).enumerate() {
                     let block = c * (BOND_CHUNK / BLOCK) + k;
                     load_block(arrays, block, poses, dt, measure, &mut out);
                     if let Some(crit) = criterion {
@@ -1752,7 +1745,6 @@ impl ExplicitSim {
                             t: [out.torque1(l), out.torque2(l)],
                         };
                         if criterion.is_some() {
-                            ratios[l] = block_ratios[l];
                             worst = worst.max(block_ratios[l]);
                         }
                         sums.add(&out, l, kappa, b, wanted);
@@ -1805,7 +1797,6 @@ impl ExplicitSim {
                     arrays.failure_ratios(block, &out, crit, &mut block_ratios);
                     // (A broken bond's ratio is zero, and the padding lanes copy the last
                     // bond: the maximum over all lanes is the one over the bonds.)
-                    self.ratios[base..base + n].copy_from_slice(&block_ratios[..n]);
                     for (worst, r) in lane_worst.iter_mut().zip(&block_ratios) {
                         *worst = worst.max(*r);
                     }
@@ -1840,18 +1831,32 @@ impl ExplicitSim {
 
     /// Whether a bond broke.
     fn break_over_one(&mut self) -> bool {
-        let Failure::Brittle { max_per_step, .. } = self.params.failure else {
+        let Failure::Brittle {
+            max_per_step,
+            criterion,
+        } = self.params.failure
+        else {
             return false;
         };
         self.break_buf.clear();
-        // Only the chunks with a live bond over 1 (usually none) are scanned.
+        // Only the chunks with a live bond over 1 (usually none) are scanned, their ratios
+        // evaluated again from the same poses (the same bits): the bond pass keeps only
+        // each chunk's largest, sparing a ratio written and read per bond and step.
+        let (mut out, mut ratios) = (BlockLoads::default(), [0.0; BLOCK]);
         for (c, p) in self.bond_partials.iter().enumerate() {
             if p[1] > 1.0 {
-                let first = c * BOND_CHUNK;
-                let end = (first + BOND_CHUNK).min(self.ratios.len());
-                for b in first..end {
-                    if self.ratios[b] > 1.0 && self.alive[b] {
-                        self.break_buf.push((self.ratios[b], b as u32));
+                let first = c * (BOND_CHUNK / BLOCK);
+                let last = (first + BOND_CHUNK / BLOCK).min(self.arrays.blocks());
+                for block in first..last {
+                    self.arrays
+                        .load_block(block, &self.poses, self.delta_t, &mut out);
+                    self.arrays
+                        .failure_ratios(block, &out, criterion, &mut ratios);
+                    for (l, &r) in ratios[..out.len].iter().enumerate() {
+                        let b = block * BLOCK + l;
+                        if r > 1.0 && self.alive[b] {
+                            self.break_buf.push((r, b as u32));
+                        }
                     }
                 }
             }
@@ -1880,7 +1885,6 @@ impl ExplicitSim {
         // without asking which bonds are alive.
         self.arrays.cut(bu);
         self.slots[bu] = BondSlot::default();
-        self.ratios[bu] = 0.0;
         self.live_bonds -= 1;
         self.energy.released += energy;
         self.broken.push(BrokenBond {
