@@ -4,7 +4,8 @@
 //!
 //! `cargo run --release -p dem-exp --example explicit_speed -- 10000,100000`
 //!
-//! `ONE_THREAD=1` skips the two-thread figures: then two builds can run side by side, one
+//! `RUN_STEPS=N` times one run of N steps for the run figures instead of the best of five
+//! short ones, as the peers' scripts do. `ONE_THREAD=1` skips the two-thread figures: then two builds can run side by side, one
 //! pinned to each core (`taskset -c 0 …` and `taskset -c 1 …`, swapped from run to run), so
 //! that a before/after comparison sees the same load from the machine's other tenants.
 
@@ -134,6 +135,12 @@ fn main() {
                 ns(t[2])
             );
         }
+        // The run figures: best of five runs of `steps`, or one timed run of RUN_STEPS (the
+        // peers' scripts time one run).
+        let (run, reps) = match std::env::var("RUN_STEPS").ok().and_then(|s| s.parse().ok()) {
+            Some(n) => (n, 1),
+            None => (steps, 5),
+        };
         let counts: &[usize] = if std::env::var("ONE_THREAD").is_ok() {
             &[1]
         } else {
@@ -155,10 +162,10 @@ fn main() {
                 let rate = pool.install(|| {
                     let mut sim = ExplicitSim::new(&model, &density, params).unwrap();
                     sim.run_steps(5).unwrap();
-                    let t = best_of(5, || {
-                        sim.run_steps(steps).unwrap();
+                    let t = best_of(reps, || {
+                        sim.run_steps(run).unwrap();
                     });
-                    (sim.live_bonds() as u64 * steps) as f64 / t
+                    (sim.live_bonds() as u64 * run) as f64 / t
                 });
                 println!(
                     "  {threads} thread(s), {name:<22}: {:.2} M bond-updates/s",

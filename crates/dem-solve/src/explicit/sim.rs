@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use dem_beam::{BLOCK, BeamBond, BlockLoads, BondArrays, ElementPose, FailureCriterion};
+use dem_beam::{BLOCK, BeamBond, BlockLoads, BondArrays, ElementPose, FailureCriterion, KernelIsa};
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
@@ -398,6 +398,9 @@ struct SetState {
     now: [[f64; 6]; 3],
     /// Mean rate over the current step, (u(t_new) − u(t_old))/dt.
     half_rate: [f64; 6],
+    /// The next step's u(t_new) and mean rate, for a bond pass that runs its kick and
+    /// drift ([`Stages::carry`]).
+    ahead: [[f64; 6]; 2],
     reaction: [f64; 6],
     prev_u: [f64; 6],
     prev_reaction: [f64; 6],
@@ -422,6 +425,12 @@ struct ContactPair {
 struct Stages {
     measure: bool,
     kick: bool,
+    /// Whether the step may end with the next step's first half kick and drift, run as
+    /// each element is complete ([`ExplicitSim::scatter_bonds`]): for a step that a run loop
+    /// knows another step follows (not measured, in a box). The same operations in the same
+    /// order as [`ExplicitSim::kick_drift`] at the next step, which then skips them: the
+    /// same bits.
+    carry: bool,
 }
 
 /// What [`ExplicitSim::assemble`] builds a simulation from: a box model's arrays, or a
@@ -462,6 +471,15 @@ pub struct ExplicitSim {
     torque: Vec<DVec3>,
     internal_force: Vec<DVec3>,
     internal_torque: Vec<DVec3>,
+    /// The next state a sweeping bond pass writes ([`ExplicitSim::scatter_bonds`]), swapped
+    /// in when it completes (so that a step it cannot finish starts over from the old one).
+    poses_next: Vec<ElementPose>,
+    vel_next: Vec<DVec3>,
+    spin_next: Vec<DVec3>,
+    /// Whether every bond's first end is below its second and the first ends do not
+    /// decrease: an element's sums are then complete once a bond pass has gone past the
+    /// bonds it is the first end of.
+    sweep_order: bool,
     mask: Vec<u8>,
     set_of: Vec<u32>,
     anchor: Vec<DVec3>,
@@ -534,6 +552,9 @@ pub struct ExplicitSim {
     scratch: Vec<f64>,
     scratch_pairs: Vec<[f64; 2]>,
     last_ratios: (f64, f64),
+    /// Whether the last step ran the next one's kick and drift ([`Stages::carry`]): only
+    /// between two steps of one run loop.
+    carried: bool,
 }
 
 impl ExplicitSim {
@@ -791,6 +812,11 @@ impl ExplicitSim {
             torque: vec![DVec3::ZERO; n],
             internal_force: vec![DVec3::ZERO; n],
             internal_torque: vec![DVec3::ZERO; n],
+            poses_next: vec![ElementPose::at(DVec3::ZERO); n],
+            vel_next: vec![DVec3::ZERO; n],
+            spin_next: vec![DVec3::ZERO; n],
+            sweep_order: model.ends.iter().all(|&[i, j]| i < j)
+                && model.ends.windows(2).all(|w| w[0][0] <= w[1][0]),
             mask: vec![0; n],
             set_of: vec![u32::MAX; n],
             anchor: vec![DVec3::ZERO; n],
@@ -856,6 +882,7 @@ impl ExplicitSim {
             scratch: Vec::new(),
             scratch_pairs: Vec::new(),
             last_ratios: (f64::INFINITY, f64::INFINITY),
+            carried: false,
         };
         sim.rebase_energy();
         Ok(sim)
@@ -1135,6 +1162,7 @@ impl ExplicitSim {
             t0: self.time,
             now,
             half_rate: now[1],
+            ahead: [now[0], now[1]],
             reaction: [0.0; 6],
             prev_u: now[0],
             prev_reaction: [0.0; 6],
@@ -1231,9 +1259,9 @@ impl ExplicitSim {
         let start = Instant::now();
         let (s0, b0) = (self.step, self.broken.len());
         let mut updates = 0u64;
-        for _ in 0..steps {
+        for k in 0..steps {
             updates += self.live_bonds as u64;
-            self.advance()?;
+            self.step_once(k + 1 < steps)?;
         }
         Ok(self.report(start, s0, b0, updates))
     }
@@ -1248,7 +1276,9 @@ impl ExplicitSim {
                 return Err(self.no_equilibrium(s0));
             }
             updates += self.live_bonds as u64;
-            self.advance()?;
+            // Another step follows unless the steps run out: here, or in the first
+            // iteration of `run_to_equilibrium`, which checks no equilibrium.
+            self.step_once(self.step + 1 - s0 < stop.max_steps)?;
         }
         let rest = self.run_to_equilibrium(&Equilibrium {
             max_steps: stop.max_steps - (self.step - s0),
@@ -1276,7 +1306,10 @@ impl ExplicitSim {
                 return Err(self.no_equilibrium(s0));
             }
             updates += self.live_bonds as u64;
-            self.advance()?;
+            let next = self.step + 1;
+            self.step_once(
+                !next.is_multiple_of(self.params.check_interval) && next - s0 < stop.max_steps,
+            )?;
         }
         Ok(self.report(start, s0, b0, updates))
     }
@@ -1308,6 +1341,13 @@ impl ExplicitSim {
 
     /// One velocity-Verlet step.
     pub fn advance(&mut self) -> Result<(), SolveError> {
+        self.step_once(false)
+    }
+
+    /// One step; `more` says that the caller runs another one right after, with nothing
+    /// in between: this step may then run the next one's kick and drift
+    /// ([`Stages::carry`]).
+    fn step_once(&mut self, more: bool) -> Result<(), SolveError> {
         self.ensure_forces();
         if self.rebase_pending {
             self.rebase_energy();
@@ -1329,7 +1369,12 @@ impl ExplicitSim {
             None => old_delta_t,
         };
         let step_map = self.deform_cell(new_delta_t - old_delta_t);
-        self.kick_drift(step_map);
+        if self.carried {
+            // The last step ran this kick and drift (in a box, so no map).
+            self.carried = false;
+        } else {
+            self.kick_drift(step_map);
+        }
         self.time = t_new;
         self.step += 1;
         let measure = self.step.is_multiple_of(self.params.check_interval);
@@ -1338,6 +1383,7 @@ impl ExplicitSim {
             Stages {
                 measure,
                 kick: true,
+                carry: more && !measure && self.cell.is_none(),
             },
             old_delta_t,
         )?;
@@ -1364,6 +1410,7 @@ impl ExplicitSim {
                 Stages {
                     measure: false,
                     kick: false,
+                    carry: false,
                 },
                 dt0,
             );
@@ -1543,17 +1590,18 @@ impl ExplicitSim {
             self.kick_drift(None);
             t[0] = t[0].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
-            self.bond_pass(None, false, false);
+            self.bond_pass(None, false, false, false);
             t[1] = t[1].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
             self.gather(Stages {
                 measure: false,
                 kick: true,
+                carry: false,
             })
             .unwrap();
             t[2] = t[2].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
-            self.bond_pass(Some(FailureCriterion::MaxNormalStress), false, false);
+            self.bond_pass(Some(FailureCriterion::MaxNormalStress), false, false, false);
             t[3] = t[3].min(s.elapsed().as_secs_f64());
         }
         t
@@ -1586,18 +1634,8 @@ impl ExplicitSim {
     }
 
     fn kick_drift(&mut self, step_map: Option<DMat3>) {
-        let dt = self.dt;
-        let h = 0.5 * dt;
-        let sets = &self.sets;
-        let (inv_m, inv_i, mask, set_of, anchor) = (
-            &self.inv_mass,
-            &self.inv_inertia,
-            &self.mask,
-            &self.set_of,
-            &self.anchor,
-        );
+        let drift = drift!(self, step_map, false);
         let (force, torque) = (&self.force, &self.torque);
-        let isa = self.arrays.isa();
         self.poses
             .par_chunks_mut(ELEMENT_CHUNK)
             .zip(self.velocity.par_chunks_mut(ELEMENT_CHUNK))
@@ -1607,32 +1645,10 @@ impl ExplicitSim {
                 let base = c * ELEMENT_CHUNK;
                 for k in 0..poses.len() {
                     let e = base + k;
-                    let m = mask[e];
-                    let mut v = vel[k] + force[e] * (h * inv_m[e]);
-                    let mut w = spin[k] + torque[e] * (h * inv_i[e]);
-                    let mut x = poses[k].position + v * dt;
-                    if let Some(g) = step_map {
-                        x = g * x;
-                    }
-                    if m != 0 {
-                        let s = &sets[set_of[e] as usize];
-                        for d in 0..3 {
-                            if m & (1 << d) != 0 {
-                                let target = anchor[e][d] + s.now[0][d];
-                                v[d] = (target - poses[k].position[d]) / dt;
-                                x[d] = target;
-                            }
-                            if m & (8 << d) != 0 {
-                                w[d] = s.half_rate[3 + d];
-                            }
-                        }
-                    }
-                    poses[k].position = x;
-                    vel[k] = v;
-                    spin[k] = w;
+                    (vel[k], spin[k]) =
+                        drift.kick_drift(e, &mut poses[k], vel[k], spin[k], force[e], torque[e]);
                 }
-                // The orientations by the new spins, in lanes (a chunk is in cache).
-                isa.rotate_poses(poses, spin, dt);
+                drift.rotate(poses, spin);
             });
     }
 
@@ -1644,7 +1660,12 @@ impl ExplicitSim {
         };
         let thermal = self.schedule.is_some();
         let measure = stages.measure && stages.kick;
-        self.bond_pass(criterion, thermal, measure);
+        // (Contacts add loads after the bond pass: no sweep with them.)
+        let sweep = stages.carry && stages.kick && !measure && !self.contacts_on;
+        if sweep {
+            self.look_ahead();
+        }
+        let swept = self.bond_pass(criterion, thermal, measure, sweep);
         let bond_thermal: f64 = if thermal {
             self.bond_partials.iter().map(|p| p[0]).sum()
         } else {
@@ -1687,6 +1708,11 @@ impl ExplicitSim {
             }
             cell.stress = sum * (1.0 / cell.volume());
         }
+        if swept {
+            // The bond pass updated the elements and ran the next kick and drift.
+            self.carried = true;
+            return self.settle(stages);
+        }
         self.gather(stages)
     }
 
@@ -1694,11 +1720,21 @@ impl ExplicitSim {
     /// into the elements' sums in bond order ([`ExplicitSim::scatter_bonds`]); otherwise into
     /// the slots, which the gather sums per element in the same order: the same additions,
     /// so the same bits either way.
-    fn bond_pass(&mut self, criterion: Option<FailureCriterion>, thermal: bool, measure: bool) {
+    ///
+    /// With `sweep` (a step that carries the next one's kick, [`Stages::carry`]), a serial
+    /// pass may also update the elements as it goes; it returns whether it did.
+    fn bond_pass(
+        &mut self,
+        criterion: Option<FailureCriterion>,
+        thermal: bool,
+        measure: bool,
+        sweep: bool,
+    ) -> bool {
         if rayon::current_num_threads() == 1 {
-            self.scatter_bonds(criterion, thermal, measure);
+            self.scatter_bonds(criterion, thermal, measure, sweep)
         } else {
             self.fill_slots(criterion, thermal, measure);
+            false
         }
     }
 
@@ -1759,9 +1795,40 @@ impl ExplicitSim {
     /// evaluated, in bond order, which is each element's incidence order. Spares writing
     /// the slots and the gather's scattered reads of them; a broken bond adds zeros, as its
     /// zeroed slot does in the gather.
-    fn scatter_bonds(&mut self, criterion: Option<FailureCriterion>, thermal: bool, measure: bool) {
+    ///
+    /// With `sweep`, the pass is also the gather of the step and the next step's kick and
+    /// drift: bonds run by first end, so an element's sums are complete once the pass has
+    /// gone past the bonds it is the first end of, and it is updated then, while its data
+    /// are in cache, rather than in two more passes over all elements. The new state goes
+    /// to the `_next` arrays and replaces the old one only if the pass completes without a
+    /// bond over its strength (whose step breaks bonds and starts the gather over) or a
+    /// non-finite load (which the gather reports): otherwise the step goes on from the old
+    /// state as without `sweep`. Same operations, same order: the same bits.
+    fn scatter_bonds(
+        &mut self,
+        criterion: Option<FailureCriterion>,
+        thermal: bool,
+        measure: bool,
+        sweep: bool,
+    ) -> bool {
         self.slots_current = false;
         self.scattered = true;
+        let sweep = sweep && self.sweep_order;
+        if sweep {
+            self.partials.fill(Partial::default());
+        }
+        let mut settle = sweep.then(|| Settle {
+            kick: kick!(self),
+            drift: drift!(self, None, true),
+            vel: &self.velocity,
+            spin: &self.spin,
+            poses_next: &mut self.poses_next,
+            vel_next: &mut self.vel_next,
+            spin_next: &mut self.spin_next,
+            partials: &mut self.partials,
+            done: 0,
+            ok: true,
+        });
         let (arrays, kappa) = (&self.arrays, &self.kappa);
         let (force, torque) = (&mut self.internal_force, &mut self.internal_torque);
         let (internal, radii) = (&mut self.bond_internal, &self.radii);
@@ -1800,6 +1867,11 @@ impl ExplicitSim {
                     for (worst, r) in lane_worst.iter_mut().zip(&block_ratios) {
                         *worst = worst.max(*r);
                     }
+                    if let Some(s) = settle.as_mut()
+                        && block_ratios.iter().any(|&r| r > 1.0)
+                    {
+                        s.ok = false;
+                    }
                 }
                 let ends = arrays.ends(block);
                 for l in 0..n {
@@ -1819,6 +1891,14 @@ impl ExplicitSim {
                         }
                     }
                 }
+                if let Some(s) = settle.as_mut() {
+                    // The elements below this block's last first end are complete; they
+                    // are updated in batches, for the rotations' lanes.
+                    let complete = ends[0][n - 1] as usize;
+                    if complete >= s.done + SETTLE_BATCH {
+                        s.advance_to(complete, &self.poses, force, torque);
+                    }
+                }
             }
             *partial = [
                 sums.thermal,
@@ -1827,6 +1907,17 @@ impl ExplicitSim {
             ];
             *virial = sums.virial;
         }
+        let Some(mut s) = settle else {
+            return false;
+        };
+        s.advance_to(self.poses.len(), &self.poses, force, torque);
+        if !s.ok {
+            return false;
+        }
+        std::mem::swap(&mut self.poses, &mut self.poses_next);
+        std::mem::swap(&mut self.velocity, &mut self.vel_next);
+        std::mem::swap(&mut self.spin, &mut self.spin_next);
+        true
     }
 
     /// Whether a bond broke.
@@ -2075,10 +2166,7 @@ impl ExplicitSim {
     fn gather(&mut self, stages: Stages) -> Result<(), SolveError> {
         let inputs = GatherInputs {
             stages,
-            h: 0.5 * self.dt,
-            dt: self.dt,
-            damping: self.params.damping,
-            sets: &self.sets,
+            kick: kick!(self),
             slots: &self.slots,
             inc: &self.incidence,
             inc_start: &self.inc_start,
@@ -2088,12 +2176,6 @@ impl ExplicitSim {
             cforce: &self.contact_force,
             cinc: &self.cinc,
             cinc_start: &self.cinc_start,
-            inv_m: &self.inv_mass,
-            inv_i: &self.inv_inertia,
-            mass: &self.mass,
-            inertia: &self.inertia,
-            mask: &self.mask,
-            set_of: &self.set_of,
             radii: &self.radii,
             refresh_pos: &self.refresh_pos,
             poses: &self.poses,
@@ -2127,6 +2209,23 @@ impl ExplicitSim {
                     };
                 },
             );
+        self.settle(stages)
+    }
+
+    /// The next step's prescribed motions, as its `step_once` will evaluate them, for a
+    /// kick and drift carried into this step ([`Stages::carry`]).
+    fn look_ahead(&mut self) {
+        let (t_next, dt) = (self.time + self.dt, self.dt);
+        for s in &mut self.sets {
+            let u = s.boundary.motion.eval(t_next - s.t0)[0];
+            s.ahead = [u, std::array::from_fn(|d| (u[d] - s.now[0][d]) / dt)];
+        }
+    }
+
+    /// What follows the elements' update of a step, from their partial sums: the energy
+    /// dissipated, the contact refresh test, the unbalanced-force ratio of a measured step,
+    /// the reactions; or the error of a non-finite load.
+    fn settle(&mut self, stages: Stages) -> Result<(), SolveError> {
         let mut total = Partial::default();
         for p in &self.partials {
             total.dissipated += p.dissipated;
@@ -2243,13 +2342,282 @@ impl ExplicitSim {
     }
 }
 
-/// What the gather reads (all but the element chunk it writes).
-struct GatherInputs<'a> {
-    stages: Stages,
+/// What an element's damping and second half kick read ([`Kick`]) from `$sim`, an
+/// [`ExplicitSim`]. A macro, so that it borrows only these fields.
+macro_rules! kick {
+    ($sim:ident) => {
+        Kick {
+            h: 0.5 * $sim.dt,
+            dt: $sim.dt,
+            damping: $sim.params.damping,
+            sets: &$sim.sets,
+            inv_m: &$sim.inv_mass,
+            inv_i: &$sim.inv_inertia,
+            mass: &$sim.mass,
+            inertia: &$sim.inertia,
+            mask: &$sim.mask,
+            set_of: &$sim.set_of,
+        }
+    };
+}
+use kick;
+
+/// An element's damping and second half kick, for the gather and for a bond pass that
+/// updates each element as soon as its sums are complete ([`ExplicitSim::scatter_bonds`]).
+#[derive(Clone, Copy)]
+struct Kick<'a> {
     h: f64,
     dt: f64,
     damping: Damping,
     sets: &'a [SetState],
+    inv_m: &'a [f64],
+    inv_i: &'a [f64],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    mask: &'a [u8],
+    set_of: &'a [u32],
+}
+
+/// What [`Kick::damp_and_kick`] gives.
+struct Kicked {
+    /// The damped loads.
+    ft: DVec3,
+    tt: DVec3,
+    /// The step's end velocity and spin (with `kick`).
+    v: DVec3,
+    w: DVec3,
+    /// The loads on the free components, for the unbalanced-force ratio.
+    fu: DVec3,
+    tu: DVec3,
+    /// The work of the damping over the step, dt (f_d·v + t_d·w).
+    work: f64,
+}
+
+impl Kick<'_> {
+    /// Element `e`'s damped loads from its sums `(f, t)` and mid-step velocity and spin
+    /// `(v, w)`, and with `kick` the second half kick.
+    #[inline(always)]
+    fn damp_and_kick(
+        &self,
+        e: usize,
+        f: DVec3,
+        t: DVec3,
+        v: DVec3,
+        w: DVec3,
+        kick: bool,
+    ) -> Kicked {
+        let m = self.mask[e];
+        // Damping on free components, with the mid-step velocity.
+        let (mut fd, mut td) = match self.damping {
+            Damping::None => (DVec3::ZERO, DVec3::ZERO),
+            Damping::Local { alpha } => (-alpha * f.abs() * sign(v), -alpha * t.abs() * sign(w)),
+            Damping::Viscous { coefficient } => (
+                -coefficient * self.mass[e] * v,
+                -coefficient * self.inertia[e] * w,
+            ),
+            Damping::Combined { alpha, coefficient } => (
+                -alpha * f.abs() * sign(v) - coefficient * self.mass[e] * v,
+                -alpha * t.abs() * sign(w) - coefficient * self.inertia[e] * w,
+            ),
+        };
+        if m != 0 {
+            for d in 0..3 {
+                if m & (1 << d) != 0 {
+                    fd[d] = 0.0;
+                }
+                if m & (8 << d) != 0 {
+                    td[d] = 0.0;
+                }
+            }
+        }
+        let ft = f + fd;
+        let tt = t + td;
+        let mut out = Kicked {
+            ft,
+            tt,
+            v,
+            w,
+            fu: f,
+            tu: t,
+            work: 0.0,
+        };
+        if kick {
+            let h = self.h;
+            out.v = v + ft * (h * self.inv_m[e]);
+            out.w = w + tt * (h * self.inv_i[e]);
+            if m != 0 {
+                let s = &self.sets[self.set_of[e] as usize];
+                for d in 0..3 {
+                    if m & (1 << d) != 0 {
+                        out.v[d] = s.now[1][d];
+                        out.fu[d] = 0.0;
+                    }
+                    if m & (8 << d) != 0 {
+                        out.w[d] = s.now[1][3 + d];
+                        out.tu[d] = 0.0;
+                    }
+                }
+            }
+            out.work = self.dt * (fd.dot(out.v) + td.dot(out.w));
+        }
+        out
+    }
+}
+
+/// What a step's first half kick and drift of `$sim` (an [`ExplicitSim`]) read; `ahead`:
+/// the sets' motions of the step after the current one ([`Stages::carry`]). A macro, so that
+/// it borrows only these fields, beside the element arrays the caller writes.
+macro_rules! drift {
+    ($sim:ident, $step_map:expr, $ahead:expr) => {
+        Drift {
+            dt: $sim.dt,
+            h: 0.5 * $sim.dt,
+            step_map: $step_map,
+            ahead: $ahead,
+            sets: &$sim.sets,
+            inv_m: &$sim.inv_mass,
+            inv_i: &$sim.inv_inertia,
+            mask: &$sim.mask,
+            set_of: &$sim.set_of,
+            anchor: &$sim.anchor,
+            isa: $sim.arrays.isa(),
+        }
+    };
+}
+use drift;
+
+/// A step's first half kick and drift of one element, for [`ExplicitSim::kick_drift`] and
+/// for a bond pass that runs them for the next step ([`Stages::carry`]): one code, so the same
+/// bits either way.
+struct Drift<'a> {
+    dt: f64,
+    h: f64,
+    step_map: Option<DMat3>,
+    /// Whether the prescribed motions are the sets' `ahead` (the next step's) rather than
+    /// the current step's.
+    ahead: bool,
+    sets: &'a [SetState],
+    inv_m: &'a [f64],
+    inv_i: &'a [f64],
+    mask: &'a [u8],
+    set_of: &'a [u32],
+    anchor: &'a [DVec3],
+    isa: KernelIsa,
+}
+
+impl Drift<'_> {
+    /// Element `e`'s mid-step velocity and spin from `(v, w)` and its loads `(f, t)`, and its
+    /// new position in `pose` (the orientation follows in [`Drift::rotate`]).
+    #[inline(always)]
+    fn kick_drift(
+        &self,
+        e: usize,
+        pose: &mut ElementPose,
+        v: DVec3,
+        w: DVec3,
+        f: DVec3,
+        t: DVec3,
+    ) -> (DVec3, DVec3) {
+        let (dt, h) = (self.dt, self.h);
+        let m = self.mask[e];
+        let mut v = v + f * (h * self.inv_m[e]);
+        let mut w = w + t * (h * self.inv_i[e]);
+        let mut x = pose.position + v * dt;
+        if let Some(g) = self.step_map {
+            x = g * x;
+        }
+        if m != 0 {
+            let s = &self.sets[self.set_of[e] as usize];
+            let (u, rate) = if self.ahead {
+                (&s.ahead[0], &s.ahead[1])
+            } else {
+                (&s.now[0], &s.half_rate)
+            };
+            for d in 0..3 {
+                if m & (1 << d) != 0 {
+                    let target = self.anchor[e][d] + u[d];
+                    v[d] = (target - pose.position[d]) / dt;
+                    x[d] = target;
+                }
+                if m & (8 << d) != 0 {
+                    w[d] = rate[3 + d];
+                }
+            }
+        }
+        pose.position = x;
+        (v, w)
+    }
+
+    /// The orientations of a chunk by its new spins, in lanes (the chunk is in cache).
+    #[inline(always)]
+    fn rotate(&self, poses: &mut [ElementPose], spins: &[DVec3]) {
+        self.isa.rotate_poses(poses, spins, self.dt);
+    }
+}
+
+/// Elements a sweeping bond pass updates at a time ([`ExplicitSim::scatter_bonds`]): enough
+/// for the rotations' lanes, few enough to stay in cache.
+const SETTLE_BATCH: usize = 64;
+
+/// The update of the elements a sweeping bond pass has completed: the gather's damping and
+/// second half kick, then the next step's kick and drift, into the `_next` arrays.
+struct Settle<'a> {
+    kick: Kick<'a>,
+    drift: Drift<'a>,
+    vel: &'a [DVec3],
+    spin: &'a [DVec3],
+    poses_next: &'a mut [ElementPose],
+    vel_next: &'a mut [DVec3],
+    spin_next: &'a mut [DVec3],
+    partials: &'a mut [Partial],
+    /// The elements below this are updated.
+    done: usize,
+    /// Whether the update is still wanted (no bond over its strength, no non-finite load).
+    ok: bool,
+}
+
+impl Settle<'_> {
+    /// Updates the elements from `done` to `upto` from their complete bond sums.
+    fn advance_to(
+        &mut self,
+        upto: usize,
+        poses: &[ElementPose],
+        force: &[DVec3],
+        torque: &[DVec3],
+    ) {
+        if !self.ok {
+            return;
+        }
+        let (a, damped) = (self.done, self.kick.damping != Damping::None);
+        for e in a..upto {
+            let (f, t) = (force[e], torque[e]);
+            if !(f.is_finite() && t.is_finite()) {
+                self.ok = false;
+                return;
+            }
+            let out = self
+                .kick
+                .damp_and_kick(e, f, t, self.vel[e], self.spin[e], true);
+            let mut pose = poses[e];
+            (self.vel_next[e], self.spin_next[e]) = self
+                .drift
+                .kick_drift(e, &mut pose, out.v, out.w, out.ft, out.tt);
+            self.poses_next[e] = pose;
+            if damped {
+                // In the gather's chunks, so that the sums are the same.
+                self.partials[e / ELEMENT_CHUNK].dissipated -= out.work;
+            }
+        }
+        self.drift
+            .rotate(&mut self.poses_next[a..upto], &self.spin_next[a..upto]);
+        self.done = upto;
+    }
+}
+
+/// What the gather reads (all but the element chunk it writes).
+struct GatherInputs<'a> {
+    stages: Stages,
+    kick: Kick<'a>,
     slots: &'a [BondSlot],
     inc: &'a [u32],
     inc_start: &'a [u32],
@@ -2259,12 +2627,6 @@ struct GatherInputs<'a> {
     cforce: &'a [DVec3],
     cinc: &'a [u32],
     cinc_start: &'a [u32],
-    inv_m: &'a [f64],
-    inv_i: &'a [f64],
-    mass: &'a [f64],
-    inertia: &'a [f64],
-    mask: &'a [u8],
-    set_of: &'a [u32],
     radii: &'a [f64],
     refresh_pos: &'a [DVec3],
     poses: &'a [ElementPose],
@@ -2295,9 +2657,6 @@ fn gather_chunk<const COMMON: bool>(g: &GatherInputs, base: usize, chunk: Elemen
         spin,
     } = chunk;
     let GatherInputs {
-        h,
-        dt,
-        sets,
         slots,
         inc,
         inc_start,
@@ -2305,12 +2664,6 @@ fn gather_chunk<const COMMON: bool>(g: &GatherInputs, base: usize, chunk: Elemen
         cforce,
         cinc,
         cinc_start,
-        inv_m,
-        inv_i,
-        mass,
-        inertia,
-        mask,
-        set_of,
         radii,
         refresh_pos,
         poses,
@@ -2318,10 +2671,11 @@ fn gather_chunk<const COMMON: bool>(g: &GatherInputs, base: usize, chunk: Elemen
     } = *g;
     let scattered = COMMON || g.scattered;
     let contacts_on = !COMMON && g.contacts_on;
-    let damping = g.damping;
+    let damping = g.kick.damping;
     let stages = Stages {
         measure: !COMMON && g.stages.measure,
         kick: COMMON || g.stages.kick,
+        carry: false,
     };
     let mut p = Partial::default();
     for k in 0..force.len() {
@@ -2377,63 +2731,17 @@ fn gather_chunk<const COMMON: bool>(g: &GatherInputs, base: usize, chunk: Elemen
             // added here.
             fint[k] = f;
         }
-        let m = mask[e];
-        // Damping on free components, with the mid-step velocity.
-        let (fd, td) = match damping {
-            Damping::None => (DVec3::ZERO, DVec3::ZERO),
-            Damping::Local { alpha } => (
-                -alpha * f.abs() * sign(vel[k]),
-                -alpha * t.abs() * sign(spin[k]),
-            ),
-            Damping::Viscous { coefficient } => (
-                -coefficient * mass[e] * vel[k],
-                -coefficient * inertia[e] * spin[k],
-            ),
-            Damping::Combined { alpha, coefficient } => (
-                -alpha * f.abs() * sign(vel[k]) - coefficient * mass[e] * vel[k],
-                -alpha * t.abs() * sign(spin[k]) - coefficient * inertia[e] * spin[k],
-            ),
-        };
-        let (mut fd, mut td) = (fd, td);
-        if m != 0 {
-            for d in 0..3 {
-                if m & (1 << d) != 0 {
-                    fd[d] = 0.0;
-                }
-                if m & (8 << d) != 0 {
-                    td[d] = 0.0;
-                }
-            }
-        }
-        let ft = f + fd;
-        let tt = t + td;
-        force[k] = ft;
-        torque[k] = tt;
+        let out = g.kick.damp_and_kick(e, f, t, vel[k], spin[k], stages.kick);
+        force[k] = out.ft;
+        torque[k] = out.tt;
         if stages.kick {
-            let mut v = vel[k] + ft * (h * inv_m[e]);
-            let mut w = spin[k] + tt * (h * inv_i[e]);
-            let (mut fu, mut tu) = (f, t);
-            if m != 0 {
-                let s = &sets[set_of[e] as usize];
-                for d in 0..3 {
-                    if m & (1 << d) != 0 {
-                        v[d] = s.now[1][d];
-                        fu[d] = 0.0;
-                    }
-                    if m & (8 << d) != 0 {
-                        w[d] = s.now[1][3 + d];
-                        tu[d] = 0.0;
-                    }
-                }
-            }
-            vel[k] = v;
-            spin[k] = w;
+            (vel[k], spin[k]) = (out.v, out.w);
             if damping != Damping::None {
                 // (Undamped, the term is a zero that leaves the sum as it was.)
-                p.dissipated -= dt * (fd.dot(v) + td.dot(w));
+                p.dissipated -= out.work;
             }
             if stages.measure {
-                p.unbalanced += fu.length_squared() + tu.length_squared() * r2;
+                p.unbalanced += out.fu.length_squared() + out.tu.length_squared() * r2;
                 p.internal += internal;
             }
         }

@@ -461,8 +461,8 @@ fn one_inclusion(
 
 /// A two-phase sample cooled with failure on, then pulled: the whole pipeline.
 /// The state after a pull and cooling that break bonds, and the element stresses (which read
-/// the bond slots that a one-thread step does not write).
-fn damage_scene() -> DamageState {
+/// the bond slots that a one-thread step does not write); `steps` runs the 800 steps.
+fn damage_scene(steps: fn(&mut ExplicitSim, u64)) -> DamageState {
     let s = lattice(10, 1e-3, 0.1, 0.2, 1.3, 21);
     let n = s.n;
     let centre = DVec3::splat((n - 1) as f64 * 1e-3);
@@ -496,7 +496,7 @@ fn damage_scene() -> DamageState {
             motion: Motion::Velocity([1e-3 * 2e-2 / (800.0 * dt), 0.0, 0.0, 0.0, 0.0, 0.0]),
         })
         .unwrap();
-    sim.run_steps(800).unwrap();
+    steps(&mut sim, 800);
     assert!(sim.reaction(pull)[0].is_finite());
     assert!(sim.broken_bonds().iter().all(|b| b.strain.is_some()));
     let broken = sim.broken_bonds().len();
@@ -508,6 +508,8 @@ fn damage_scene() -> DamageState {
     DamageState {
         positions: sim.poses().iter().map(|p| p.position).collect(),
         orientations: sim.poses().iter().map(|p| p.orientation).collect(),
+        velocities: sim.velocities().to_vec(),
+        spins: sim.spins().to_vec(),
         broken,
         energies: e,
         stress,
@@ -520,6 +522,8 @@ fn damage_scene() -> DamageState {
 struct DamageState {
     positions: Vec<DVec3>,
     orientations: Vec<DQuat>,
+    velocities: Vec<DVec3>,
+    spins: Vec<DVec3>,
     broken: usize,
     energies: Energies,
     stress: Vec<DMat3>,
@@ -534,7 +538,7 @@ fn same_bits_on_one_and_two_threads() {
             .num_threads(k)
             .build()
             .unwrap()
-            .install(damage_scene)
+            .install(|| damage_scene(in_one_run))
     };
     let one = run(1);
     let two = run(2);
@@ -557,6 +561,44 @@ fn same_bits_on_one_and_two_threads() {
         one.internal == two.internal,
         "internal forces (with the contacts') differ between 1 and 2 threads"
     );
+    assert!(
+        one == two,
+        "velocities or spins differ between 1 and 2 threads"
+    );
+}
+
+fn in_one_run(sim: &mut ExplicitSim, steps: u64) {
+    sim.run_steps(steps).unwrap();
+}
+
+fn step_by_step(sim: &mut ExplicitSim, steps: u64) {
+    for _ in 0..steps {
+        sim.advance().unwrap();
+    }
+}
+
+/// Inside a run, a one-thread step may end with the next step's kick and drift (the bond
+/// pass sweeping the elements); `advance` alone never does: the two must give the same bits,
+/// with prescribed motions, cooling, failure and contacts, on one thread and on two.
+#[test]
+fn a_run_gives_the_bits_of_single_steps() {
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let run = pool.install(|| damage_scene(in_one_run));
+        let single = pool.install(|| damage_scene(step_by_step));
+        assert!(
+            run.broken > 0,
+            "the scene must exercise failure and contacts"
+        );
+        assert_eq!(run.broken, single.broken, "{threads} thread(s)");
+        assert!(
+            run == single,
+            "a run and single steps differ on {threads} thread(s)"
+        );
+    }
 }
 
 #[test]
