@@ -52,16 +52,26 @@
 //! thread the pass adds each bond's loads straight into its two elements' sums, in bond
 //! order; on more, it writes per-bond slots that the gather sums per element in that same
 //! order, so both give the same bits. A measured step (every `check_interval`) takes the
-//! bonds' elastic energy from the same pass. The elastic pass streams 80 bytes per bond for
+//! bonds' elastic energy from the same pass. Inside a run (`run_steps`, the run loops), a
+//! one-thread step in a box without contacts also finishes each element in the bond pass
+//! itself: bonds run by first end, so an element's sums are complete once the pass is past
+//! the bonds it is the first end of; its gather and the next step's kick and drift then run
+//! while its data are in cache, into double buffers that replace the state only if no bond
+//! went over its strength (such a step breaks bonds and starts its gather over, as without
+//! it). The same operations in the same order: `run_steps` gives the bits of as many
+//! `advance` calls (tested). The elastic pass streams 80 bytes per bond for
 //! bonds made at the identity orientation (ends, one body-frame direction, the torsion
 //! reference being derived from it, five stiffnesses and the rest length); the failure test
 //! 40 more for a bond inside one phase.
 //!
 //! Speed on a 2-core Xeon (Sapphire Rapids, AVX-512, shared with other machines), on the
 //! random packings of `dem bench` (cn 6.5; `cargo run --release -p dem-exp --example
-//! explicit_speed` for the stage breakdown): one thread ~40 M bond-updates/s with the
-//! failure test and ~43 M frozen at 10k elements, ~26 M and ~30 M at 100k, where the bond
-//! data and the poses stream from memory; the kernel alone does ~80 M loads/s. At 10k a step
+//! explicit_speed` for the stage breakdown): one thread ~39 M bond-updates/s with the
+//! failure test and ~42 M frozen at 10k elements, 20–27 M and 23–35 M at 100k, where the
+//! step's ~60 MB exceed this machine's share of its cache and the figure follows what the
+//! other tenants do (the kernel alone, whose bond and pose streams prefetch well, keeps its
+//! ~77 M loads/s at both sizes; the loads' scatter into the elements' sums is what slows
+//! down). At 10k a step
 //! costs per bond ~2.8 ns of kick/drift (the rotation update in SIMD lanes), ~16.5 ns of bond
 //! pass (+1.5 with the failure test) and ~2.8 ns of gather (damped; ~1.5 undamped). A broken
 //! bond stays in the bond pass with zero stiffnesses ([`dem_beam::BondArrays::cut`]): its
