@@ -1634,7 +1634,7 @@ impl ExplicitSim {
     }
 
     fn kick_drift(&mut self, step_map: Option<DMat3>) {
-        let drift = drift!(self, step_map, false);
+        let drift = element_update!(self, step_map, false);
         let (force, torque) = (&self.force, &self.torque);
         self.poses
             .par_chunks_mut(ELEMENT_CHUNK)
@@ -1818,8 +1818,7 @@ impl ExplicitSim {
             self.partials.fill(Partial::default());
         }
         let mut settle = sweep.then(|| Settle {
-            kick: kick!(self),
-            drift: drift!(self, None, true),
+            update: element_update!(self, None, true),
             vel: &self.velocity,
             spin: &self.spin,
             poses_next: &mut self.poses_next,
@@ -2166,7 +2165,7 @@ impl ExplicitSim {
     fn gather(&mut self, stages: Stages) -> Result<(), SolveError> {
         let inputs = GatherInputs {
             stages,
-            kick: kick!(self),
+            update: element_update!(self, None, false),
             slots: &self.slots,
             inc: &self.incidence,
             inc_start: &self.inc_start,
@@ -2342,14 +2341,18 @@ impl ExplicitSim {
     }
 }
 
-/// What an element's damping and second half kick read ([`Kick`]) from `$sim`, an
-/// [`ExplicitSim`]. A macro, so that it borrows only these fields.
-macro_rules! kick {
-    ($sim:ident) => {
-        Kick {
-            h: 0.5 * $sim.dt,
+/// What an element's update reads from `$sim` (an [`ExplicitSim`]): `$step_map` the
+/// periodic cell's map of the step, `$ahead` whether a drift is the next step's
+/// ([`Stages::carry`]). A macro, so that it borrows only these fields, beside the element
+/// arrays the caller writes.
+macro_rules! element_update {
+    ($sim:ident, $step_map:expr, $ahead:expr) => {
+        ElementUpdate {
             dt: $sim.dt,
+            h: 0.5 * $sim.dt,
             damping: $sim.params.damping,
+            step_map: $step_map,
+            ahead: $ahead,
             sets: &$sim.sets,
             inv_m: &$sim.inv_mass,
             inv_i: &$sim.inv_inertia,
@@ -2357,18 +2360,25 @@ macro_rules! kick {
             inertia: &$sim.inertia,
             mask: &$sim.mask,
             set_of: &$sim.set_of,
+            anchor: &$sim.anchor,
+            isa: $sim.arrays.isa(),
         }
     };
 }
-use kick;
+use element_update;
 
-/// An element's damping and second half kick, for the gather and for a bond pass that
-/// updates each element as soon as its sums are complete ([`ExplicitSim::scatter_bonds`]).
+/// One element's damping and half kicks and drift, for [`ExplicitSim::kick_drift`], the
+/// gather, and a bond pass that runs them as it completes the elements
+/// ([`ExplicitSim::scatter_bonds`]): one code, so the same bits either way.
 #[derive(Clone, Copy)]
-struct Kick<'a> {
-    h: f64,
+struct ElementUpdate<'a> {
     dt: f64,
+    h: f64,
     damping: Damping,
+    step_map: Option<DMat3>,
+    /// Whether the drift's prescribed motions are the sets' `ahead` (the next step's)
+    /// rather than the current step's.
+    ahead: bool,
     sets: &'a [SetState],
     inv_m: &'a [f64],
     inv_i: &'a [f64],
@@ -2376,9 +2386,11 @@ struct Kick<'a> {
     inertia: &'a [f64],
     mask: &'a [u8],
     set_of: &'a [u32],
+    anchor: &'a [DVec3],
+    isa: KernelIsa,
 }
 
-/// What [`Kick::damp_and_kick`] gives.
+/// What [`ElementUpdate::damp_and_kick`] gives.
 struct Kicked {
     /// The damped loads.
     ft: DVec3,
@@ -2393,7 +2405,7 @@ struct Kicked {
     work: f64,
 }
 
-impl Kick<'_> {
+impl ElementUpdate<'_> {
     /// Element `e`'s damped loads from its sums `(f, t)` and mid-step velocity and spin
     /// `(v, w)`, and with `kick` the second half kick.
     #[inline(always)]
@@ -2462,52 +2474,9 @@ impl Kick<'_> {
         }
         out
     }
-}
 
-/// What a step's first half kick and drift of `$sim` (an [`ExplicitSim`]) read; `ahead`:
-/// the sets' motions of the step after the current one ([`Stages::carry`]). A macro, so that
-/// it borrows only these fields, beside the element arrays the caller writes.
-macro_rules! drift {
-    ($sim:ident, $step_map:expr, $ahead:expr) => {
-        Drift {
-            dt: $sim.dt,
-            h: 0.5 * $sim.dt,
-            step_map: $step_map,
-            ahead: $ahead,
-            sets: &$sim.sets,
-            inv_m: &$sim.inv_mass,
-            inv_i: &$sim.inv_inertia,
-            mask: &$sim.mask,
-            set_of: &$sim.set_of,
-            anchor: &$sim.anchor,
-            isa: $sim.arrays.isa(),
-        }
-    };
-}
-use drift;
-
-/// A step's first half kick and drift of one element, for [`ExplicitSim::kick_drift`] and
-/// for a bond pass that runs them for the next step ([`Stages::carry`]): one code, so the same
-/// bits either way.
-struct Drift<'a> {
-    dt: f64,
-    h: f64,
-    step_map: Option<DMat3>,
-    /// Whether the prescribed motions are the sets' `ahead` (the next step's) rather than
-    /// the current step's.
-    ahead: bool,
-    sets: &'a [SetState],
-    inv_m: &'a [f64],
-    inv_i: &'a [f64],
-    mask: &'a [u8],
-    set_of: &'a [u32],
-    anchor: &'a [DVec3],
-    isa: KernelIsa,
-}
-
-impl Drift<'_> {
     /// Element `e`'s mid-step velocity and spin from `(v, w)` and its loads `(f, t)`, and its
-    /// new position in `pose` (the orientation follows in [`Drift::rotate`]).
+    /// new position in `pose` (the orientation follows in [`ElementUpdate::rotate`]).
     #[inline(always)]
     fn kick_drift(
         &self,
@@ -2562,8 +2531,7 @@ const SETTLE_BATCH: usize = 64;
 /// The update of the elements a sweeping bond pass has completed: the gather's damping and
 /// second half kick, then the next step's kick and drift, into the `_next` arrays.
 struct Settle<'a> {
-    kick: Kick<'a>,
-    drift: Drift<'a>,
+    update: ElementUpdate<'a>,
     vel: &'a [DVec3],
     spin: &'a [DVec3],
     poses_next: &'a mut [ElementPose],
@@ -2588,7 +2556,7 @@ impl Settle<'_> {
         if !self.ok {
             return;
         }
-        let (a, damped) = (self.done, self.kick.damping != Damping::None);
+        let (a, damped) = (self.done, self.update.damping != Damping::None);
         for e in a..upto {
             let (f, t) = (force[e], torque[e]);
             if !(f.is_finite() && t.is_finite()) {
@@ -2596,11 +2564,11 @@ impl Settle<'_> {
                 return;
             }
             let out = self
-                .kick
+                .update
                 .damp_and_kick(e, f, t, self.vel[e], self.spin[e], true);
             let mut pose = poses[e];
             (self.vel_next[e], self.spin_next[e]) = self
-                .drift
+                .update
                 .kick_drift(e, &mut pose, out.v, out.w, out.ft, out.tt);
             self.poses_next[e] = pose;
             if damped {
@@ -2608,7 +2576,7 @@ impl Settle<'_> {
                 self.partials[e / ELEMENT_CHUNK].dissipated -= out.work;
             }
         }
-        self.drift
+        self.update
             .rotate(&mut self.poses_next[a..upto], &self.spin_next[a..upto]);
         self.done = upto;
     }
@@ -2617,7 +2585,7 @@ impl Settle<'_> {
 /// What the gather reads (all but the element chunk it writes).
 struct GatherInputs<'a> {
     stages: Stages,
-    kick: Kick<'a>,
+    update: ElementUpdate<'a>,
     slots: &'a [BondSlot],
     inc: &'a [u32],
     inc_start: &'a [u32],
@@ -2671,7 +2639,7 @@ fn gather_chunk<const COMMON: bool>(g: &GatherInputs, base: usize, chunk: Elemen
     } = *g;
     let scattered = COMMON || g.scattered;
     let contacts_on = !COMMON && g.contacts_on;
-    let damping = g.kick.damping;
+    let damping = g.update.damping;
     let stages = Stages {
         measure: !COMMON && g.stages.measure,
         kick: COMMON || g.stages.kick,
@@ -2731,7 +2699,9 @@ fn gather_chunk<const COMMON: bool>(g: &GatherInputs, base: usize, chunk: Elemen
             // added here.
             fint[k] = f;
         }
-        let out = g.kick.damp_and_kick(e, f, t, vel[k], spin[k], stages.kick);
+        let out = g
+            .update
+            .damp_and_kick(e, f, t, vel[k], spin[k], stages.kick);
         force[k] = out.ft;
         torque[k] = out.tt;
         if stages.kick {
