@@ -250,10 +250,13 @@ fn thread_report(model: &BondedModel) {
 fn bench(c: &mut Criterion) {
     let model = packing(22);
     let mut group = c.benchmark_group("explicit_step");
+    // Ten steps a sample: steps inside a run may run the next one's kick and drift in their
+    // bond pass (one thread), which single `advance` calls never do.
+    const STEPS: u64 = 10;
     for kind in Scene::ALL {
         let mut sim = scene(&model, kind);
-        group.throughput(Throughput::Elements(sim.live_bonds() as u64));
-        group.bench_function(kind.name(), |b| b.iter(|| sim.advance().unwrap()));
+        group.throughput(Throughput::Elements(sim.live_bonds() as u64 * STEPS));
+        group.bench_function(kind.name(), |b| b.iter(|| sim.run_steps(STEPS).unwrap()));
     }
     group.finish();
 }
