@@ -67,7 +67,7 @@
 //! Speed on a 2-core Xeon (Sapphire Rapids, AVX-512, shared with other machines), on the
 //! random packings of `dem bench` (cn 6.5; `cargo run --release -p dem-exp --example
 //! explicit_speed` for the stage breakdown): one thread ~39 M bond-updates/s with the
-//! failure test and ~42 M frozen at 10k elements, 20–27 M and 23–35 M at 100k, where the
+//! failure test and ~42 M frozen at 10k elements, 20–32 M and 23–39 M at 100k, where the
 //! step's ~60 MB exceed this machine's share of its cache and the figure follows what the
 //! other tenants do (the kernel alone, whose bond and pose streams prefetch well, keeps its
 //! ~77 M loads/s at both sizes; the loads' scatter into the elements' sums is what slows
