@@ -5,9 +5,10 @@
 //! `cargo run --release -p dem-exp --example explicit_speed -- 10000,100000`
 //!
 //! `RUN_STEPS=N` times one run of N steps for the run figures instead of the best of five
-//! short ones, as the peers' scripts do. `ONE_THREAD=1` skips the two-thread figures: then two builds can run side by side, one
-//! pinned to each core (`taskset -c 0 …` and `taskset -c 1 …`, swapped from run to run), so
-//! that a before/after comparison sees the same load from the machine's other tenants.
+//! short ones, as the peers' scripts do. `ONE_THREAD=1` skips the two-thread figures: then
+//! two builds can run side by side, one pinned to each core (`taskset -c 0 …` and
+//! `taskset -c 1 …`, swapped from run to run), so that a before/after comparison sees the
+//! same load from the machine's other tenants.
 
 use std::time::Instant;
 

@@ -1660,8 +1660,9 @@ impl ExplicitSim {
         };
         let thermal = self.schedule.is_some();
         let measure = stages.measure && stages.kick;
-        // (Contacts add loads after the bond pass: no sweep with them.)
-        let sweep = stages.carry && stages.kick && !measure && !self.contacts_on;
+        // (`carry` comes with a kick and no measure; contacts add loads after the bond
+        // pass: no sweep with them.)
+        let sweep = stages.carry && !self.contacts_on;
         if sweep {
             self.look_ahead();
         }
@@ -1866,11 +1867,6 @@ impl ExplicitSim {
                     for (worst, r) in lane_worst.iter_mut().zip(&block_ratios) {
                         *worst = worst.max(*r);
                     }
-                    if let Some(s) = settle.as_mut()
-                        && block_ratios.iter().any(|&r| r > 1.0)
-                    {
-                        s.ok = false;
-                    }
                 }
                 let ends = arrays.ends(block);
                 for l in 0..n {
@@ -1905,6 +1901,12 @@ impl ExplicitSim {
                 sums.energy,
             ];
             *virial = sums.virial;
+            if let Some(s) = settle.as_mut()
+                && partial[1] > 1.0
+            {
+                // The test `break_over_one` makes: this step breaks bonds.
+                s.ok = false;
+            }
         }
         let Some(mut s) = settle else {
             return false;
