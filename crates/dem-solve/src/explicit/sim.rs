@@ -394,6 +394,16 @@ struct SetState {
     boundary: Boundary,
     mask: u8,
     t0: f64,
+    reaction: [f64; 6],
+    prev_u: [f64; 6],
+    prev_reaction: [f64; 6],
+}
+
+/// A set's prescribed motion as the element updates of one step read it; apart from
+/// [`SetState`] so that a bond pass running two steps ([`StepAhead`]) holds the second
+/// step's beside the first's.
+#[derive(Clone, Copy, Debug, Default)]
+struct SetMotion {
     /// (u, u̇, ü) at the last evaluated time.
     now: [[f64; 6]; 3],
     /// Mean rate over the current step, (u(t_new) − u(t_old))/dt.
@@ -401,9 +411,28 @@ struct SetState {
     /// The next step's u(t_new) and mean rate, for a bond pass that runs its kick and
     /// drift ([`Stages::carry`]).
     ahead: [[f64; 6]; 2],
-    reaction: [f64; 6],
-    prev_u: [f64; 6],
-    prev_reaction: [f64; 6],
+}
+
+impl SetMotion {
+    /// The motion at `t` (time since the set's start) after `prev` (the last evaluated
+    /// one), for steps of `dt`.
+    fn after(prev: &[f64; 6], boundary: &Boundary, t: f64, dt: f64) -> Self {
+        let now = boundary.motion.eval(t);
+        Self {
+            now,
+            // The mid-step rate as the increment over the step: prescribed rotations then
+            // accumulate exactly (about a fixed axis), like the prescribed positions.
+            half_rate: std::array::from_fn(|d| (now[0][d] - prev[d]) / dt),
+            ahead: [now[0], now[1]],
+        }
+    }
+
+    /// With the next step's u and mean rate, from u at `t_next` (time since the set's
+    /// start).
+    fn look_ahead(&mut self, boundary: &Boundary, t_next: f64, dt: f64) {
+        let u = boundary.motion.eval(t_next)[0];
+        self.ahead = [u, std::array::from_fn(|d| (u[d] - self.now[0][d]) / dt)];
+    }
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -431,6 +460,10 @@ struct Stages {
     /// order as [`ExplicitSim::kick_drift`] at the next step, which then skips them: the
     /// same bits.
     carry: bool,
+    /// With `carry`: whether the bond pass may run the next step too, a window of elements
+    /// behind ([`Sweep::Two`]): for a step that a run loop knows two steps follow, the
+    /// next one not measured either.
+    two: bool,
 }
 
 /// What [`ExplicitSim::assemble`] builds a simulation from: a box model's arrays, or a
@@ -533,6 +566,8 @@ pub struct ExplicitSim {
     refresh_pos: Vec<DVec3>,
     // Loads.
     sets: Vec<SetState>,
+    /// Each set's motion at the current step.
+    motions: Vec<SetMotion>,
     schedule: Option<(CoolingSchedule, f64)>,
     delta_t: f64,
     thermal_sum: f64,
@@ -555,6 +590,8 @@ pub struct ExplicitSim {
     /// Whether the last step ran the next one's kick and drift ([`Stages::carry`]): only
     /// between two steps of one run loop.
     carried: bool,
+    /// The next step, when the last bond pass ran it too ([`Sweep::Two`]).
+    next_step: NextStep,
 }
 
 impl ExplicitSim {
@@ -855,6 +892,7 @@ impl ExplicitSim {
             cinc: Vec::new(),
             refresh_pos: Vec::new(),
             sets: Vec::new(),
+            motions: Vec::new(),
             schedule: None,
             delta_t: 0.0,
             thermal_sum: 0.0,
@@ -883,6 +921,7 @@ impl ExplicitSim {
             scratch_pairs: Vec::new(),
             last_ratios: (f64::INFINITY, f64::INFINITY),
             carried: false,
+            next_step: NextStep::default(),
         };
         sim.rebase_energy();
         Ok(sim)
@@ -1160,12 +1199,14 @@ impl ExplicitSim {
             boundary,
             mask,
             t0: self.time,
-            now,
-            half_rate: now[1],
-            ahead: [now[0], now[1]],
             reaction: [0.0; 6],
             prev_u: now[0],
             prev_reaction: [0.0; 6],
+        });
+        self.motions.push(SetMotion {
+            now,
+            half_rate: now[1],
+            ahead: [now[0], now[1]],
         });
         self.rebase_pending = true;
         self.stale = true;
@@ -1175,6 +1216,7 @@ impl ExplicitSim {
     /// Releases all boundary sets (their elements become free).
     pub fn clear_boundaries(&mut self) {
         self.sets.clear();
+        self.motions.clear();
         self.mask.fill(0);
         self.set_of.fill(u32::MAX);
     }
@@ -1261,7 +1303,7 @@ impl ExplicitSim {
         let mut updates = 0u64;
         for k in 0..steps {
             updates += self.live_bonds as u64;
-            self.step_once(k + 1 < steps)?;
+            self.step_once(steps - k - 1)?;
         }
         Ok(self.report(start, s0, b0, updates))
     }
@@ -1276,9 +1318,9 @@ impl ExplicitSim {
                 return Err(self.no_equilibrium(s0));
             }
             updates += self.live_bonds as u64;
-            // Another step follows unless the steps run out: here, or in the first
-            // iteration of `run_to_equilibrium`, which checks no equilibrium.
-            self.step_once(self.step + 1 - s0 < stop.max_steps)?;
+            // Steps follow until they run out, here or in `run_to_equilibrium`, which checks
+            // its equilibrium only after measured steps (none in its first iteration).
+            self.step_once(stop.max_steps - (self.step + 1 - s0))?;
         }
         let rest = self.run_to_equilibrium(&Equilibrium {
             max_steps: stop.max_steps - (self.step - s0),
@@ -1306,10 +1348,9 @@ impl ExplicitSim {
                 return Err(self.no_equilibrium(s0));
             }
             updates += self.live_bonds as u64;
-            let next = self.step + 1;
-            self.step_once(
-                !next.is_multiple_of(self.params.check_interval) && next - s0 < stop.max_steps,
-            )?;
+            // Steps follow until they run out or a measured one checks the equilibrium
+            // (`step_once` carries nothing past a measured step).
+            self.step_once(stop.max_steps - (self.step + 1 - s0))?;
         }
         Ok(self.report(start, s0, b0, updates))
     }
@@ -1341,13 +1382,13 @@ impl ExplicitSim {
 
     /// One velocity-Verlet step.
     pub fn advance(&mut self) -> Result<(), SolveError> {
-        self.step_once(false)
+        self.step_once(0)
     }
 
-    /// One step; `more` says that the caller runs another one right after, with nothing
-    /// in between: this step may then run the next one's kick and drift
-    /// ([`Stages::carry`]).
-    fn step_once(&mut self, more: bool) -> Result<(), SolveError> {
+    /// One step; `follow` says how many steps the caller runs right after, with nothing in
+    /// between (unless a measured step stops it): this step may then run the next one's
+    /// kick and drift ([`Stages::carry`]), or the whole next one ([`Stages::two`]).
+    fn step_once(&mut self, follow: u64) -> Result<(), SolveError> {
         self.ensure_forces();
         if self.rebase_pending {
             self.rebase_energy();
@@ -1355,13 +1396,10 @@ impl ExplicitSim {
         let dt = self.dt;
         let t_new = self.time + dt;
         // Prescribed motions: u(t_new), and the rate over the step; u(t_old) for the work.
-        for s in &mut self.sets {
-            s.prev_u = s.now[0];
+        for (s, m) in self.sets.iter_mut().zip(&mut self.motions) {
+            s.prev_u = m.now[0];
             s.prev_reaction = s.reaction;
-            s.now = s.boundary.motion.eval(t_new - s.t0);
-            // The mid-step rate as the increment over the step: prescribed rotations then
-            // accumulate exactly (about a fixed axis), like the prescribed positions.
-            s.half_rate = std::array::from_fn(|d| (s.now[0][d] - s.prev_u[d]) / dt);
+            *m = SetMotion::after(&s.prev_u, &s.boundary, t_new - s.t0, dt);
         }
         let old_delta_t = self.delta_t;
         let new_delta_t = match self.schedule {
@@ -1379,20 +1417,24 @@ impl ExplicitSim {
         self.step += 1;
         let measure = self.step.is_multiple_of(self.params.check_interval);
         self.delta_t = new_delta_t;
+        let carry = follow >= 1 && !measure && self.cell.is_none();
         self.compute_forces(
             Stages {
                 measure,
                 kick: true,
-                carry: more && !measure && self.cell.is_none(),
+                carry,
+                two: carry
+                    && follow >= 2
+                    && !(self.step + 1).is_multiple_of(self.params.check_interval),
             },
             old_delta_t,
         )?;
         // External work: trapezoid on each set's DOF displacement.
-        for s in &self.sets {
+        for (s, m) in self.sets.iter().zip(&self.motions) {
             for d in 0..6 {
                 if s.mask & (1 << d) != 0 {
                     self.energy.external_work +=
-                        0.5 * (s.prev_reaction[d] + s.reaction[d]) * (s.now[0][d] - s.prev_u[d]);
+                        0.5 * (s.prev_reaction[d] + s.reaction[d]) * (m.now[0][d] - s.prev_u[d]);
                 }
             }
         }
@@ -1411,6 +1453,7 @@ impl ExplicitSim {
                     measure: false,
                     kick: false,
                     carry: false,
+                    two: false,
                 },
                 dt0,
             );
@@ -1590,18 +1633,22 @@ impl ExplicitSim {
             self.kick_drift(None);
             t[0] = t[0].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
-            self.bond_pass(None, false, false, false);
+            self.bond_pass(PassWants::LOADS);
             t[1] = t[1].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
             self.gather(Stages {
                 measure: false,
                 kick: true,
                 carry: false,
+                two: false,
             })
             .unwrap();
             t[2] = t[2].min(s.elapsed().as_secs_f64());
             let s = Instant::now();
-            self.bond_pass(Some(FailureCriterion::MaxNormalStress), false, false, false);
+            self.bond_pass(PassWants {
+                criterion: Some(FailureCriterion::MaxNormalStress),
+                ..PassWants::LOADS
+            });
             t[3] = t[3].min(s.elapsed().as_secs_f64());
         }
         t
@@ -1662,11 +1709,27 @@ impl ExplicitSim {
         let measure = stages.measure && stages.kick;
         // (`carry` comes with a kick and no measure; contacts add loads after the bond
         // pass: no sweep with them.)
-        let sweep = stages.carry && !self.contacts_on;
-        if sweep {
+        let sweep = match (stages.carry && !self.contacts_on, stages.two) {
+            (false, _) => Sweep::No,
+            (true, false) => Sweep::One,
+            (true, true) => Sweep::Two,
+        };
+        if sweep != Sweep::No {
             self.look_ahead();
         }
-        let swept = self.bond_pass(criterion, thermal, measure, sweep);
+        let swept = if self.next_step.ready_for.take() == Some(self.step) {
+            // The last step's pass ran this one ([`Sweep::Two`]).
+            debug_assert!(sweep != Sweep::No);
+            self.take_next_step();
+            true
+        } else {
+            self.bond_pass(PassWants {
+                criterion,
+                thermal,
+                measure,
+                sweep,
+            })
+        };
         let bond_thermal: f64 = if thermal {
             self.bond_partials.iter().map(|p| p[0]).sum()
         } else {
@@ -1722,19 +1785,13 @@ impl ExplicitSim {
     /// the slots, which the gather sums per element in the same order: the same additions,
     /// so the same bits either way.
     ///
-    /// With `sweep` (a step that carries the next one's kick, [`Stages::carry`]), a serial
-    /// pass may also update the elements as it goes; it returns whether it did.
-    fn bond_pass(
-        &mut self,
-        criterion: Option<FailureCriterion>,
-        thermal: bool,
-        measure: bool,
-        sweep: bool,
-    ) -> bool {
+    /// With `wants.sweep` (a step that carries the next one's kick, [`Stages::carry`]), a
+    /// serial pass may also update the elements as it goes; it returns whether it did.
+    fn bond_pass(&mut self, wants: PassWants) -> bool {
         if rayon::current_num_threads() == 1 {
-            self.scatter_bonds(criterion, thermal, measure, sweep)
+            self.scatter_bonds(wants)
         } else {
-            self.fill_slots(criterion, thermal, measure);
+            self.fill_slots(wants);
             false
         }
     }
@@ -1742,16 +1799,22 @@ impl ExplicitSim {
     /// The slots of the current state, if a serial pass left them stale.
     fn refresh_slots(&mut self) {
         if !self.slots_current {
-            self.fill_slots(None, false, false);
+            self.fill_slots(PassWants::LOADS);
         }
     }
 
-    fn fill_slots(&mut self, criterion: Option<FailureCriterion>, thermal: bool, measure: bool) {
+    fn fill_slots(&mut self, wants: PassWants) {
         self.slots_current = true;
         self.scattered = false;
         let poses = &self.poses;
         let (arrays, kappa) = (&self.arrays, &self.kappa);
         let dt = self.delta_t;
+        let PassWants {
+            criterion,
+            thermal,
+            measure,
+            ..
+        } = wants;
         let wanted = SumsWanted {
             thermal,
             measure,
@@ -1797,128 +1860,208 @@ impl ExplicitSim {
     /// the slots and the gather's scattered reads of them; a broken bond adds zeros, as its
     /// zeroed slot does in the gather.
     ///
-    /// With `sweep`, the pass is also the gather of the step and the next step's kick and
+    /// With a sweep, the pass is also the gather of the step and the next step's kick and
     /// drift: bonds run by first end, so an element's sums are complete once the pass has
     /// gone past the bonds it is the first end of, and it is updated then, while its data
     /// are in cache, rather than in two more passes over all elements. The new state goes
     /// to the `_next` arrays and replaces the old one only if the pass completes without a
     /// bond over its strength (whose step breaks bonds and starts the gather over) or a
     /// non-finite load (which the gather reports): otherwise the step goes on from the old
-    /// state as without `sweep`. Same operations, same order: the same bits.
-    fn scatter_bonds(
-        &mut self,
-        criterion: Option<FailureCriterion>,
-        thermal: bool,
-        measure: bool,
-        sweep: bool,
-    ) -> bool {
+    /// state as without a sweep. Same operations, same order: the same bits.
+    ///
+    /// With [`Sweep::Two`], a second pass runs the next step the same way, a window of
+    /// elements behind the first: a block of bonds as soon as the first has updated all its
+    /// elements, from the first's new state into [`NextStep`]. The bond data are then read
+    /// from memory once for two steps (the second pass finds them in cache), which is what
+    /// bounds a step once a sample outgrows the cache. The next `step_once` takes the second
+    /// step's results in place of its bond pass ([`ExplicitSim::take_next_step`]) if it
+    /// completed; if it met a bond over its strength or a non-finite load, that step runs
+    /// its own pass as usual.
+    fn scatter_bonds(&mut self, wants: PassWants) -> bool {
         self.slots_current = false;
         self.scattered = true;
-        let sweep = sweep && self.sweep_order;
-        if sweep {
+        self.next_step.ready_for = None;
+        let sweep = if self.sweep_order {
+            wants.sweep
+        } else {
+            Sweep::No
+        };
+        if sweep != Sweep::No {
             self.partials.fill(Partial::default());
         }
-        let mut settle = sweep.then(|| Settle {
-            update: element_update!(self, None, true),
+        if sweep == Sweep::Two {
+            self.prepare_next_step();
+        }
+        let wanted = SumsWanted {
+            thermal: wants.thermal,
+            measure: wants.measure,
+            periodic: self.cell.is_some(),
+        };
+        let n = self.poses.len();
+        let (arrays, kappa, radii) = (&self.arrays, &self.kappa, &self.radii);
+        self.internal_force.fill(DVec3::ZERO);
+        self.internal_torque.fill(DVec3::ZERO);
+        if wants.measure {
+            self.bond_internal.fill(0.0);
+        }
+        let mut first = ScatterPass::new(
+            self.delta_t,
+            wants.criterion,
+            wanted,
+            BondSums {
+                force: &mut self.internal_force,
+                torque: &mut self.internal_torque,
+                internal: &mut self.bond_internal,
+                partials: &mut self.bond_partials,
+                virial: &mut self.bond_virial,
+            },
+        );
+        let here = Elements {
+            poses: &self.poses,
             vel: &self.velocity,
             spin: &self.spin,
-            poses_next: &mut self.poses_next,
-            vel_next: &mut self.vel_next,
-            spin_next: &mut self.spin_next,
+        };
+        let mut next = ElementsMut {
+            poses: &mut self.poses_next,
+            vel: &mut self.vel_next,
+            spin: &mut self.spin_next,
+        };
+        let mut settle = (sweep != Sweep::No).then(|| Settle {
+            update: element_update!(self, None, true),
             partials: &mut self.partials,
             done: 0,
             ok: true,
         });
-        let (arrays, kappa) = (&self.arrays, &self.kappa);
-        let (force, torque) = (&mut self.internal_force, &mut self.internal_torque);
-        let (internal, radii) = (&mut self.bond_internal, &self.radii);
-        force.fill(DVec3::ZERO);
-        torque.fill(DVec3::ZERO);
-        if measure {
-            internal.fill(0.0);
-        }
-        let mut out = BlockLoads::default();
-        let mut block_ratios = [0.0; BLOCK];
-        let wanted = SumsWanted {
-            thermal,
-            measure,
-            periodic: self.cell.is_some(),
-        };
-        for (c, (partial, virial)) in self
-            .bond_partials
-            .iter_mut()
-            .zip(self.bond_virial.iter_mut())
-            .enumerate()
-        {
-            let mut sums = ChunkSums::default();
-            // The largest ratio by lane, then over the lanes: the same maximum, without a
-            // chain of dependent comparisons through the bonds.
-            let mut lane_worst = [0.0f64; BLOCK];
-            let first = c * (BOND_CHUNK / BLOCK);
-            let last = (first + BOND_CHUNK / BLOCK).min(arrays.blocks());
-            for block in first..last {
-                load_block(arrays, block, &self.poses, self.delta_t, measure, &mut out);
-                let base = block * BLOCK;
-                let n = out.len;
-                if let Some(crit) = criterion {
-                    arrays.failure_ratios(block, &out, crit, &mut block_ratios);
-                    // (A broken bond's ratio is zero, and the padding lanes copy the last
-                    // bond: the maximum over all lanes is the one over the bonds.)
-                    for (worst, r) in lane_worst.iter_mut().zip(&block_ratios) {
-                        *worst = worst.max(*r);
-                    }
-                }
-                let ends = arrays.ends(block);
-                for l in 0..n {
-                    let b = base + l;
-                    // A broken bond's loads, energy and thermal term are zeros that leave the
-                    // sums as they were ([`BondArrays::cut`]).
-                    sums.add(&out, l, kappa, b, wanted);
-                    let (f2, t) = (out.force2(l), [out.torque1(l), out.torque2(l)]);
-                    for side in 0..2 {
-                        let e = ends[side][l] as usize;
-                        let (fb, tb) = (f2 * SIDE_SIGN[side], t[side]);
-                        force[e] += fb;
-                        torque[e] += tb;
-                        if measure {
-                            let r2 = 1.0 / (radii[e] * radii[e]);
-                            internal[e] += fb.length_squared() + tb.length_squared() * r2;
-                        }
-                    }
-                }
-                if let Some(s) = settle.as_mut() {
-                    // The elements below this block's last first end are complete; they
-                    // are updated in batches, for the rotations' lanes.
-                    let complete = ends[0][n - 1] as usize;
-                    if complete >= s.done + SETTLE_BATCH {
-                        s.advance_to(complete, &self.poses, force, torque);
-                    }
-                }
+        let ahead = &mut self.next_step;
+        let mut second = (sweep == Sweep::Two).then(|| {
+            let pass = ScatterPass::new(
+                ahead.delta_t,
+                wants.criterion,
+                wanted,
+                BondSums {
+                    force: &mut ahead.force,
+                    torque: &mut ahead.torque,
+                    internal: &mut [],
+                    partials: &mut ahead.bond_partials,
+                    virial: &mut ahead.bond_virial,
+                },
+            );
+            let settle = Settle {
+                update: ElementUpdate {
+                    motions: &ahead.motions,
+                    ..element_update!(self, None, true)
+                },
+                partials: &mut ahead.partials,
+                done: 0,
+                ok: true,
+            };
+            let after = ElementsMut {
+                poses: &mut ahead.poses,
+                vel: &mut ahead.velocity,
+                spin: &mut ahead.spin,
+            };
+            (pass, settle, after)
+        });
+        let blocks = arrays.blocks();
+        while first.next < blocks {
+            let complete = first.block(arrays, kappa, radii, here.poses);
+            let Some(s) = settle.as_mut() else {
+                continue;
+            };
+            // (`over_one`: the test `break_over_one` makes, so this step breaks bonds.)
+            s.ok &= !first.over_one;
+            // The elements below this block's last first end are complete; they are
+            // updated in batches, for the rotations' lanes.
+            if complete >= s.done + SETTLE_BATCH {
+                s.advance_to(complete, here, &mut next, first.sums.force, first.sums.torque);
             }
-            *partial = [
-                sums.thermal,
-                lane_worst.into_iter().fold(0.0, f64::max),
-                sums.energy,
-            ];
-            *virial = sums.virial;
-            if let Some(s) = settle.as_mut()
-                && partial[1] > 1.0
-            {
-                // The test `break_over_one` makes: this step breaks bonds.
-                s.ok = false;
+            if let Some((pass, s2, after)) = second.as_mut() {
+                // The next step's bonds whose elements this step has updated.
+                while s.ok
+                    && s2.ok
+                    && pass.next < blocks
+                    && block_reach(arrays, pass.next) < s.done
+                {
+                    let complete = pass.block(arrays, kappa, radii, next.poses);
+                    s2.ok &= !pass.over_one;
+                    if complete >= s2.done + SETTLE_BATCH {
+                        let from = next.view();
+                        s2.advance_to(complete, from, after, pass.sums.force, pass.sums.torque);
+                    }
+                }
             }
         }
         let Some(mut s) = settle else {
             return false;
         };
-        s.advance_to(self.poses.len(), &self.poses, force, torque);
+        s.advance_to(n, here, &mut next, first.sums.force, first.sums.torque);
         if !s.ok {
             return false;
+        }
+        if let Some((mut pass, mut s2, mut after)) = second {
+            while s2.ok && pass.next < blocks {
+                pass.block(arrays, kappa, radii, next.poses);
+                s2.ok &= !pass.over_one;
+            }
+            s2.advance_to(n, next.view(), &mut after, pass.sums.force, pass.sums.torque);
+            if s2.ok {
+                self.next_step.ready_for = Some(self.step + 1);
+            }
         }
         std::mem::swap(&mut self.poses, &mut self.poses_next);
         std::mem::swap(&mut self.velocity, &mut self.vel_next);
         std::mem::swap(&mut self.spin, &mut self.spin_next);
         true
+    }
+
+    /// The next step's time, temperature and prescribed motions, as its `step_once` will
+    /// evaluate them, and its buffers, for a pass that runs it too ([`Sweep::Two`]).
+    fn prepare_next_step(&mut self) {
+        let dt = self.dt;
+        // The same additions as the next steps' `step_once` and `look_ahead`.
+        let t_new = self.time + dt;
+        let t_next = t_new + dt;
+        let s = &mut self.next_step;
+        s.delta_t = match self.schedule {
+            Some((schedule, t0)) => schedule.delta_t(t_new - t0),
+            None => self.delta_t,
+        };
+        s.motions.clear();
+        for (set, m) in self.sets.iter().zip(&self.motions) {
+            let mut next = SetMotion::after(&m.now[0], &set.boundary, t_new - set.t0, dt);
+            next.look_ahead(&set.boundary, t_next - set.t0, dt);
+            s.motions.push(next);
+        }
+        let n = self.poses.len();
+        s.poses.resize(n, ElementPose::at(DVec3::ZERO));
+        s.velocity.resize(n, DVec3::ZERO);
+        s.spin.resize(n, DVec3::ZERO);
+        s.force.clear();
+        s.force.resize(n, DVec3::ZERO);
+        s.torque.clear();
+        s.torque.resize(n, DVec3::ZERO);
+        s.partials.clear();
+        s.partials.resize(self.partials.len(), Partial::default());
+        s.bond_partials.resize(self.bond_partials.len(), [0.0; 3]);
+        s.bond_virial.resize(self.bond_virial.len(), DMat3::ZERO);
+    }
+
+    /// The results of this step that the last one's pass computed ([`Sweep::Two`]), in
+    /// place of its own bond pass: its bond sums and chunk sums, its elements' update and
+    /// the next kick and drift.
+    fn take_next_step(&mut self) {
+        let s = &mut self.next_step;
+        debug_assert_eq!(s.delta_t.to_bits(), self.delta_t.to_bits());
+        std::mem::swap(&mut self.internal_force, &mut s.force);
+        std::mem::swap(&mut self.internal_torque, &mut s.torque);
+        std::mem::swap(&mut self.bond_partials, &mut s.bond_partials);
+        std::mem::swap(&mut self.bond_virial, &mut s.bond_virial);
+        std::mem::swap(&mut self.partials, &mut s.partials);
+        std::mem::swap(&mut self.poses, &mut s.poses);
+        std::mem::swap(&mut self.velocity, &mut s.velocity);
+        std::mem::swap(&mut self.spin, &mut s.spin);
+        self.slots_current = false;
+        self.scattered = true;
     }
 
     /// Whether a bond broke.
@@ -2217,9 +2360,8 @@ impl ExplicitSim {
     /// kick and drift carried into this step ([`Stages::carry`]).
     fn look_ahead(&mut self) {
         let (t_next, dt) = (self.time + self.dt, self.dt);
-        for s in &mut self.sets {
-            let u = s.boundary.motion.eval(t_next - s.t0)[0];
-            s.ahead = [u, std::array::from_fn(|d| (u[d] - s.now[0][d]) / dt)];
+        for (s, m) in self.sets.iter().zip(&mut self.motions) {
+            m.look_ahead(&s.boundary, t_next - s.t0, dt);
         }
     }
 
@@ -2270,16 +2412,16 @@ impl ExplicitSim {
             self.last_ratios.1 = force_ratio;
         }
         // Reactions R = m ü − F_int on the prescribed DOFs.
-        for s in &mut self.sets {
+        for (s, m) in self.sets.iter_mut().zip(&self.motions) {
             let mut r = [0.0; 6];
             for &e in &s.boundary.elements {
                 let e = e as usize;
                 for d in 0..3 {
                     if s.mask & (1 << d) != 0 {
-                        r[d] += self.mass[e] * s.now[2][d] - self.internal_force[e][d];
+                        r[d] += self.mass[e] * m.now[2][d] - self.internal_force[e][d];
                     }
                     if s.mask & (8 << d) != 0 {
-                        r[3 + d] += self.inertia[e] * s.now[2][3 + d] - self.internal_torque[e][d];
+                        r[3 + d] += self.inertia[e] * m.now[2][3 + d] - self.internal_torque[e][d];
                     }
                 }
             }
@@ -2355,7 +2497,7 @@ macro_rules! element_update {
             damping: $sim.params.damping,
             step_map: $step_map,
             ahead: $ahead,
-            sets: &$sim.sets,
+            motions: &$sim.motions,
             inv_m: &$sim.inv_mass,
             inv_i: &$sim.inv_inertia,
             mass: &$sim.mass,
@@ -2381,7 +2523,7 @@ struct ElementUpdate<'a> {
     /// Whether the drift's prescribed motions are the sets' `ahead` (the next step's)
     /// rather than the current step's.
     ahead: bool,
-    sets: &'a [SetState],
+    motions: &'a [SetMotion],
     inv_m: &'a [f64],
     inv_i: &'a [f64],
     mass: &'a [f64],
@@ -2460,7 +2602,7 @@ impl ElementUpdate<'_> {
             out.v = v + ft * (h * self.inv_m[e]);
             out.w = w + tt * (h * self.inv_i[e]);
             if m != 0 {
-                let s = &self.sets[self.set_of[e] as usize];
+                let s = &self.motions[self.set_of[e] as usize];
                 for d in 0..3 {
                     if m & (1 << d) != 0 {
                         out.v[d] = s.now[1][d];
@@ -2498,7 +2640,7 @@ impl ElementUpdate<'_> {
             x = g * x;
         }
         if m != 0 {
-            let s = &self.sets[self.set_of[e] as usize];
+            let s = &self.motions[self.set_of[e] as usize];
             let (u, rate) = if self.ahead {
                 (&s.ahead[0], &s.ahead[1])
             } else {
@@ -2530,15 +2672,213 @@ impl ElementUpdate<'_> {
 /// for the rotations' lanes, few enough to stay in cache.
 const SETTLE_BATCH: usize = 64;
 
-/// The update of the elements a sweeping bond pass has completed: the gather's damping and
-/// second half kick, then the next step's kick and drift, into the `_next` arrays.
-struct Settle<'a> {
-    update: ElementUpdate<'a>,
+/// What a bond pass computes besides the loads.
+#[derive(Clone, Copy)]
+struct PassWants {
+    /// The failure test, if any.
+    criterion: Option<FailureCriterion>,
+    /// The thermal sum Σ N κ.
+    thermal: bool,
+    /// The energies and Σ |f|² + |t|²/R² of a measured step.
+    measure: bool,
+    /// How far a serial pass may run on.
+    sweep: Sweep,
+}
+
+impl PassWants {
+    /// The loads alone.
+    const LOADS: Self = Self {
+        criterion: None,
+        thermal: false,
+        measure: false,
+        sweep: Sweep::No,
+    };
+}
+
+/// How far a serial bond pass runs on past the loads ([`ExplicitSim::scatter_bonds`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Sweep {
+    /// Not at all: the gather follows.
+    No,
+    /// The elements' update and the next step's kick and drift ([`Stages::carry`]).
+    One,
+    /// That, and the whole next step the same way, a window of elements behind
+    /// ([`Stages::two`]).
+    Two,
+}
+
+/// The largest element of block `block` of `arrays`: the pass that runs the next step may
+/// evaluate the block once the first has updated every element below it and this one.
+#[inline]
+fn block_reach(arrays: &BondArrays, block: usize) -> usize {
+    // (Second ends are above first ends in a sweep order.)
+    arrays.ends(block)[1].iter().copied().max().unwrap_or(0) as usize
+}
+
+/// The second step of a bond pass that runs two ([`Sweep::Two`]): its inputs, and the
+/// results the next `step_once` takes in place of its own pass
+/// ([`ExplicitSim::take_next_step`]). Allocated on first use.
+#[derive(Debug, Default)]
+struct NextStep {
+    /// The step these results are for, once complete.
+    ready_for: Option<u64>,
+    /// Its ΔT, K.
+    delta_t: f64,
+    /// Its sets' motions.
+    motions: Vec<SetMotion>,
+    /// The state it ends with (after the kick and drift of the step after it).
+    poses: Vec<ElementPose>,
+    velocity: Vec<DVec3>,
+    spin: Vec<DVec3>,
+    /// Its bond sums, per element and per chunk, and its elements' partial sums.
+    force: Vec<DVec3>,
+    torque: Vec<DVec3>,
+    bond_partials: Vec<[f64; 3]>,
+    bond_virial: Vec<DMat3>,
+    partials: Vec<Partial>,
+}
+
+/// Where a serial bond pass adds its sums.
+struct BondSums<'a> {
+    force: &'a mut [DVec3],
+    torque: &'a mut [DVec3],
+    /// Σ |f|² + |t|²/R² per element, on a measured step (else unused).
+    internal: &'a mut [f64],
+    /// Per chunk: the thermal sum, the largest failure ratio, the elastic energy.
+    partials: &'a mut [[f64; 3]],
+    virial: &'a mut [DMat3],
+}
+
+/// A serial bond pass under way ([`ExplicitSim::scatter_bonds`]), a block at a time in
+/// bond order.
+struct ScatterPass<'a> {
+    delta_t: f64,
+    criterion: Option<FailureCriterion>,
+    wanted: SumsWanted,
+    sums: BondSums<'a>,
+    /// The next block to evaluate.
+    next: usize,
+    /// The current chunk's sums, and its largest ratio by lane (then over the lanes: the
+    /// same maximum, without a chain of dependent comparisons through the bonds).
+    chunk: ChunkSums,
+    lane_worst: [f64; BLOCK],
+    out: BlockLoads,
+    ratios: [f64; BLOCK],
+    /// Whether a chunk so far had a bond over its strength.
+    over_one: bool,
+}
+
+impl<'a> ScatterPass<'a> {
+    fn new(
+        delta_t: f64,
+        criterion: Option<FailureCriterion>,
+        wanted: SumsWanted,
+        sums: BondSums<'a>,
+    ) -> Self {
+        Self {
+            delta_t,
+            criterion,
+            wanted,
+            sums,
+            next: 0,
+            chunk: ChunkSums::default(),
+            lane_worst: [0.0; BLOCK],
+            out: BlockLoads::default(),
+            ratios: [0.0; BLOCK],
+            over_one: false,
+        }
+    }
+
+    /// Evaluates the next block at `poses` and adds its loads to the sums (and, if it ends
+    /// a chunk, the chunk's); returns its last first end, below which the elements are
+    /// complete.
+    #[inline]
+    fn block(
+        &mut self,
+        arrays: &BondArrays,
+        kappa: &[f64],
+        radii: &[f64],
+        poses: &[ElementPose],
+    ) -> usize {
+        let block = self.next;
+        let (wanted, out) = (self.wanted, &mut self.out);
+        load_block(arrays, block, poses, self.delta_t, wanted.measure, out);
+        let base = block * BLOCK;
+        let n = out.len;
+        if let Some(crit) = self.criterion {
+            arrays.failure_ratios(block, out, crit, &mut self.ratios);
+            // (A broken bond's ratio is zero, and the padding lanes copy the last bond: the
+            // maximum over all lanes is the one over the bonds.)
+            for (worst, r) in self.lane_worst.iter_mut().zip(&self.ratios) {
+                *worst = worst.max(*r);
+            }
+        }
+        let ends = arrays.ends(block);
+        let s = &mut self.sums;
+        for l in 0..n {
+            let b = base + l;
+            // A broken bond's loads, energy and thermal term are zeros that leave the sums
+            // as they were ([`BondArrays::cut`]).
+            self.chunk.add(out, l, kappa, b, wanted);
+            let (f2, t) = (out.force2(l), [out.torque1(l), out.torque2(l)]);
+            for side in 0..2 {
+                let e = ends[side][l] as usize;
+                let (fb, tb) = (f2 * SIDE_SIGN[side], t[side]);
+                s.force[e] += fb;
+                s.torque[e] += tb;
+                if wanted.measure {
+                    let r2 = 1.0 / (radii[e] * radii[e]);
+                    s.internal[e] += fb.length_squared() + tb.length_squared() * r2;
+                }
+            }
+        }
+        self.next += 1;
+        let per_chunk = BOND_CHUNK / BLOCK;
+        if self.next.is_multiple_of(per_chunk) || self.next == arrays.blocks() {
+            let c = block / per_chunk;
+            let chunk = std::mem::take(&mut self.chunk);
+            let worst = std::mem::replace(&mut self.lane_worst, [0.0; BLOCK]);
+            s.partials[c] = [
+                chunk.thermal,
+                worst.into_iter().fold(0.0, f64::max),
+                chunk.energy,
+            ];
+            s.virial[c] = chunk.virial;
+            self.over_one |= s.partials[c][1] > 1.0;
+        }
+        ends[0][n - 1] as usize
+    }
+}
+
+/// An element state a sweep reads.
+#[derive(Clone, Copy)]
+struct Elements<'a> {
+    poses: &'a [ElementPose],
     vel: &'a [DVec3],
     spin: &'a [DVec3],
-    poses_next: &'a mut [ElementPose],
-    vel_next: &'a mut [DVec3],
-    spin_next: &'a mut [DVec3],
+}
+
+/// An element state a sweep writes.
+struct ElementsMut<'a> {
+    poses: &'a mut [ElementPose],
+    vel: &'a mut [DVec3],
+    spin: &'a mut [DVec3],
+}
+
+impl ElementsMut<'_> {
+    fn view(&self) -> Elements<'_> {
+        Elements {
+            poses: self.poses,
+            vel: self.vel,
+            spin: self.spin,
+        }
+    }
+}
+
+/// The update of the elements a sweeping bond pass has completed: the gather's damping and
+/// second half kick, then the next step's kick and drift.
+struct Settle<'a> {
+    update: ElementUpdate<'a>,
     partials: &'a mut [Partial],
     /// The elements below this are updated.
     done: usize,
@@ -2547,11 +2887,13 @@ struct Settle<'a> {
 }
 
 impl Settle<'_> {
-    /// Updates the elements from `done` to `upto` from their complete bond sums.
+    /// Updates the elements from `done` to `upto`, from their state in `from` and their
+    /// complete bond sums, into `to`.
     fn advance_to(
         &mut self,
         upto: usize,
-        poses: &[ElementPose],
+        from: Elements,
+        to: &mut ElementsMut,
         force: &[DVec3],
         torque: &[DVec3],
     ) {
@@ -2567,19 +2909,19 @@ impl Settle<'_> {
             }
             let out = self
                 .update
-                .damp_and_kick(e, f, t, self.vel[e], self.spin[e], true);
-            let mut pose = poses[e];
-            (self.vel_next[e], self.spin_next[e]) = self
+                .damp_and_kick(e, f, t, from.vel[e], from.spin[e], true);
+            let mut pose = from.poses[e];
+            (to.vel[e], to.spin[e]) = self
                 .update
                 .kick_drift(e, &mut pose, out.v, out.w, out.ft, out.tt);
-            self.poses_next[e] = pose;
+            to.poses[e] = pose;
             if damped {
                 // In the gather's chunks, so that the sums are the same.
                 self.partials[e / ELEMENT_CHUNK].dissipated -= out.work;
             }
         }
         self.update
-            .rotate(&mut self.poses_next[a..upto], &self.spin_next[a..upto]);
+            .rotate(&mut to.poses[a..upto], &to.spin[a..upto]);
         self.done = upto;
     }
 }
@@ -2646,6 +2988,7 @@ fn gather_chunk<const COMMON: bool>(g: &GatherInputs, base: usize, chunk: Elemen
         measure: !COMMON && g.stages.measure,
         kick: COMMON || g.stages.kick,
         carry: false,
+        two: false,
     };
     let mut p = Partial::default();
     for k in 0..force.len() {

@@ -463,10 +463,15 @@ fn one_inclusion(
 /// The state after a pull and cooling that break bonds, and the element stresses (which read
 /// the bond slots that a one-thread step does not write); `steps` runs the 800 steps.
 fn damage_scene(steps: fn(&mut ExplicitSim, u64)) -> DamageState {
+    damage_scene_with(steps, [3e8, 3e9])
+}
+
+/// [`damage_scene`] with the strengths of its matrix and inclusion bonds, Pa.
+fn damage_scene_with(steps: fn(&mut ExplicitSim, u64), strengths: [f64; 2]) -> DamageState {
     let s = lattice(10, 1e-3, 0.1, 0.2, 1.3, 21);
     let n = s.n;
     let centre = DVec3::splat((n - 1) as f64 * 1e-3);
-    let (model, _) = one_inclusion(&s, centre, 3.5e-3, [3e8, 3e9]);
+    let (model, _) = one_inclusion(&s, centre, 3.5e-3, strengths);
     let mut sim = ExplicitSim::new(
         &model,
         &vec![2500.0; model.len()],
@@ -578,26 +583,31 @@ fn step_by_step(sim: &mut ExplicitSim, steps: u64) {
 }
 
 /// Inside a run, a one-thread step may end with the next step's kick and drift (the bond
-/// pass sweeping the elements); `advance` alone never does: the two must give the same bits,
-/// with prescribed motions, cooling, failure and contacts, on one thread and on two.
+/// pass sweeping the elements), or run the whole next step behind it; `advance` alone never
+/// does: the two must give the same bits, with prescribed motions, cooling, failure and
+/// contacts, on one thread and on two. The stronger scenes first break bonds after 192 and
+/// 467 steps: a step that breaks them is met by the pass that runs two steps, in its first
+/// step or in its second, and must start over as a single step would.
 #[test]
 fn a_run_gives_the_bits_of_single_steps() {
-    for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let run = pool.install(|| damage_scene(in_one_run));
-        let single = pool.install(|| damage_scene(step_by_step));
-        assert!(
-            run.broken > 0,
-            "the scene must exercise failure and contacts"
-        );
-        assert_eq!(run.broken, single.broken, "{threads} thread(s)");
-        assert!(
-            run == single,
-            "a run and single steps differ on {threads} thread(s)"
-        );
+    for strengths in [[3e8, 3e9], [4e9, 4e10], [8e9, 8e10]] {
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let run = pool.install(|| damage_scene_with(in_one_run, strengths));
+            let single = pool.install(|| damage_scene_with(step_by_step, strengths));
+            assert!(
+                run.broken > 0,
+                "the scene must exercise failure and contacts"
+            );
+            assert_eq!(run.broken, single.broken, "{threads} thread(s)");
+            assert!(
+                run == single,
+                "a run and single steps differ on {threads} thread(s), strengths {strengths:?}"
+            );
+        }
     }
 }
 
