@@ -399,9 +399,7 @@ struct SetState {
     prev_reaction: [f64; 6],
 }
 
-/// A set's prescribed motion as the element updates of one step read it; apart from
-/// [`SetState`] so that a bond pass running two steps ([`StepAhead`]) holds the second
-/// step's beside the first's.
+/// A set's prescribed motion as the element updates of a step read it ([`ElementUpdate`]).
 #[derive(Clone, Copy, Debug, Default)]
 struct SetMotion {
     /// (u, u̇, ü) at the last evaluated time.
@@ -460,10 +458,6 @@ struct Stages {
     /// order as [`ExplicitSim::kick_drift`] at the next step, which then skips them: the
     /// same bits.
     carry: bool,
-    /// With `carry`: whether the bond pass may run the next step too, a window of elements
-    /// behind ([`Sweep::Two`]): for a step that a run loop knows two steps follow, the
-    /// next one not measured either.
-    two: bool,
 }
 
 /// What [`ExplicitSim::assemble`] builds a simulation from: a box model's arrays, or a
@@ -509,21 +503,26 @@ pub struct ExplicitSim {
     poses_next: Vec<ElementPose>,
     vel_next: Vec<DVec3>,
     spin_next: Vec<DVec3>,
-    /// Whether every bond's first end is below its second and the first ends do not
-    /// decrease: an element's sums are then complete once a bond pass has gone past the
-    /// bonds it is the first end of.
-    sweep_order: bool,
+    /// Per block of bonds, how many elements (from the first) have all their bonds in it
+    /// or before it: complete once a bond pass has gone past it.
+    complete_after: Vec<u32>,
     mask: Vec<u8>,
     set_of: Vec<u32>,
     anchor: Vec<DVec3>,
     partials: Vec<Partial>,
     /// The periodic cell, if the sample is one.
     cell: Option<Box<CellState>>,
-    // Bonds.
-    ends: Vec<[u32; 2]>,
+    // Bonds, in the order the bond pass runs them (see `assemble`).
+    bond_ends: Vec<[u32; 2]>,
     beams: Vec<BeamBond>,
     arrays: BondArrays,
+    bond_alive: Vec<bool>,
+    /// The same flags, and the ends, by the model's bond index.
     alive: Vec<bool>,
+    ends: Vec<[u32; 2]>,
+    /// The model's index of each bond here, and the reverse.
+    bond_of: Vec<u32>,
+    position_of: Vec<u32>,
     slots: Vec<BondSlot>,
     /// Whether `slots` hold the loads of the current state; not after a serial bond pass,
     /// which adds the loads straight into the elements' sums.
@@ -590,8 +589,6 @@ pub struct ExplicitSim {
     /// Whether the last step ran the next one's kick and drift ([`Stages::carry`]): only
     /// between two steps of one run loop.
     carried: bool,
-    /// The next step, when the last bond pass ran it too ([`Sweep::Two`]).
-    next_step: NextStep,
 }
 
 impl ExplicitSim {
@@ -690,6 +687,34 @@ impl ExplicitSim {
             .map(|&p| ElementPose::at(p))
             .collect();
         let nb = model.ends.len();
+        let model_ends = model.ends.to_vec();
+        // Inside, bonds run by their larger end, then their smaller: the bond pass then
+        // streams the larger ends' poses and sums in order, and finds the smaller ends',
+        // behind them, still in cache. By first end, the second ends ran ahead of the pass
+        // into memory not yet read, in no order the processor prefetches: at 100k elements
+        // the kernel alone went from ~40 to ~30 M loads/s on one core. The public API speaks
+        // the model's bond indices ([`ExplicitSim::bond_of`]).
+        let mut bond_of: Vec<u32> = (0..nb as u32).collect();
+        bond_of.sort_by_key(|&b| {
+            let [i, j] = model.ends[b as usize];
+            (i.max(j), i.min(j), b)
+        });
+        let mut position_of = vec![0u32; nb];
+        for (k, &b) in bond_of.iter().enumerate() {
+            position_of[b as usize] = k as u32;
+        }
+        let ends: Vec<[u32; 2]> = bond_of.iter().map(|&b| model.ends[b as usize]).collect();
+        let beams: Vec<BeamBond> = bond_of.iter().map(|&b| model.beams[b as usize]).collect();
+        let shifts: Vec<dem_domain::ImageShift> = match model.cell {
+            Some((_, shifts)) => bond_of.iter().map(|&b| shifts[b as usize]).collect(),
+            None => Vec::new(),
+        };
+        let model = Parts {
+            ends: &ends,
+            beams: &beams,
+            cell: model.cell.map(|(cell, _)| (cell, &shifts[..])),
+            ..model
+        };
         // Bonds that cross a face, with their reference offset s_b∘L₀ (the world offset of
         // their second end while the cell is undeformed).
         let crossing: Vec<(u32, DVec3)> = match model.cell {
@@ -852,17 +877,20 @@ impl ExplicitSim {
             poses_next: vec![ElementPose::at(DVec3::ZERO); n],
             vel_next: vec![DVec3::ZERO; n],
             spin_next: vec![DVec3::ZERO; n],
-            sweep_order: model.ends.iter().all(|&[i, j]| i < j)
-                && model.ends.windows(2).all(|w| w[0][0] <= w[1][0]),
+            complete_after: complete_after(n, model.ends),
             mask: vec![0; n],
             set_of: vec![u32::MAX; n],
             anchor: vec![DVec3::ZERO; n],
             partials: vec![Partial::default(); n.div_ceil(ELEMENT_CHUNK)],
             cell,
-            ends: model.ends.to_vec(),
+            bond_ends: model.ends.to_vec(),
             beams: model.beams.to_vec(),
             arrays,
+            bond_alive: vec![true; nb],
             alive: vec![true; nb],
+            ends: model_ends,
+            bond_of,
+            position_of,
             slots: vec![BondSlot::default(); nb],
             slots_current: false,
             scattered: false,
@@ -921,7 +949,6 @@ impl ExplicitSim {
             scratch_pairs: Vec::new(),
             last_ratios: (f64::INFINITY, f64::INFINITY),
             carried: false,
-            next_step: NextStep::default(),
         };
         sim.rebase_energy();
         Ok(sim)
@@ -1023,7 +1050,7 @@ impl ExplicitSim {
         &self.mass
     }
 
-    /// Whether each bond is still live.
+    /// Whether each bond is still live, by the model's bond index.
     pub fn alive(&self) -> &[bool] {
         &self.alive
     }
@@ -1041,11 +1068,11 @@ impl ExplicitSim {
     /// Broken-bond counts by class, from a per-bond class array (0 matrix, 1 inclusion,
     /// 2 interface; other values are not counted).
     pub fn broken_by_class(&self, class: &[u8]) -> Result<[usize; 3], SolveError> {
-        if class.len() != self.ends.len() {
+        if class.len() != self.bond_ends.len() {
             return Err(SolveError::InvalidSetup(format!(
                 "{} bond classes for {} bonds",
                 class.len(),
-                self.ends.len()
+                self.bond_ends.len()
             )));
         }
         let mut counts = [0; 3];
@@ -1057,7 +1084,7 @@ impl ExplicitSim {
         Ok(counts)
     }
 
-    /// The two elements of each bond.
+    /// The two elements of each bond, by the model's bond index.
     pub fn ends(&self) -> &[[u32; 2]] {
         &self.ends
     }
@@ -1083,7 +1110,7 @@ impl ExplicitSim {
     /// Connected components of the live-bond graph: an id per element (numbered by smallest
     /// element) and the number of components.
     pub fn live_components(&self) -> (Vec<u32>, usize) {
-        crate::model::bond_components(self.poses.len(), &self.ends, Some(&self.alive))
+        crate::model::bond_components(self.poses.len(), &self.bond_ends, Some(&self.bond_alive))
     }
 
     /// Number of contact pairs currently listed.
@@ -1286,7 +1313,8 @@ impl ExplicitSim {
     pub fn break_bonds(&mut self, bonds: &[u32]) {
         self.ensure_forces();
         for &b in bonds {
-            if self.alive[b as usize] {
+            let b = self.position_of[b as usize];
+            if self.bond_alive[b as usize] {
                 self.remove_bond(b, 1.0);
             }
         }
@@ -1303,7 +1331,7 @@ impl ExplicitSim {
         let mut updates = 0u64;
         for k in 0..steps {
             updates += self.live_bonds as u64;
-            self.step_once(steps - k - 1)?;
+            self.step_once(k + 1 < steps)?;
         }
         Ok(self.report(start, s0, b0, updates))
     }
@@ -1318,9 +1346,9 @@ impl ExplicitSim {
                 return Err(self.no_equilibrium(s0));
             }
             updates += self.live_bonds as u64;
-            // Steps follow until they run out, here or in `run_to_equilibrium`, which checks
-            // its equilibrium only after measured steps (none in its first iteration).
-            self.step_once(stop.max_steps - (self.step + 1 - s0))?;
+            // Another step follows unless the steps run out: here, or in the first
+            // iteration of `run_to_equilibrium`, which checks no equilibrium.
+            self.step_once(self.step + 1 - s0 < stop.max_steps)?;
         }
         let rest = self.run_to_equilibrium(&Equilibrium {
             max_steps: stop.max_steps - (self.step - s0),
@@ -1348,9 +1376,10 @@ impl ExplicitSim {
                 return Err(self.no_equilibrium(s0));
             }
             updates += self.live_bonds as u64;
-            // Steps follow until they run out or a measured one checks the equilibrium
-            // (`step_once` carries nothing past a measured step).
-            self.step_once(stop.max_steps - (self.step + 1 - s0))?;
+            let next = self.step + 1;
+            self.step_once(
+                !next.is_multiple_of(self.params.check_interval) && next - s0 < stop.max_steps,
+            )?;
         }
         Ok(self.report(start, s0, b0, updates))
     }
@@ -1382,13 +1411,13 @@ impl ExplicitSim {
 
     /// One velocity-Verlet step.
     pub fn advance(&mut self) -> Result<(), SolveError> {
-        self.step_once(0)
+        self.step_once(false)
     }
 
-    /// One step; `follow` says how many steps the caller runs right after, with nothing in
-    /// between (unless a measured step stops it): this step may then run the next one's
-    /// kick and drift ([`Stages::carry`]), or the whole next one ([`Stages::two`]).
-    fn step_once(&mut self, follow: u64) -> Result<(), SolveError> {
+    /// One step; `more` says that the caller runs another one right after, with nothing
+    /// in between: this step may then run the next one's kick and drift
+    /// ([`Stages::carry`]).
+    fn step_once(&mut self, more: bool) -> Result<(), SolveError> {
         self.ensure_forces();
         if self.rebase_pending {
             self.rebase_energy();
@@ -1417,15 +1446,11 @@ impl ExplicitSim {
         self.step += 1;
         let measure = self.step.is_multiple_of(self.params.check_interval);
         self.delta_t = new_delta_t;
-        let carry = follow >= 1 && !measure && self.cell.is_none();
         self.compute_forces(
             Stages {
                 measure,
                 kick: true,
-                carry,
-                two: carry
-                    && follow >= 2
-                    && !(self.step + 1).is_multiple_of(self.params.check_interval),
+                carry: more && !measure && self.cell.is_none(),
             },
             old_delta_t,
         )?;
@@ -1453,7 +1478,6 @@ impl ExplicitSim {
                     measure: false,
                     kick: false,
                     carry: false,
-                    two: false,
                 },
                 dt0,
             );
@@ -1475,11 +1499,12 @@ impl ExplicitSim {
     }
 
     fn bond_energy(&mut self) -> f64 {
-        let chunks = self.ends.len().div_ceil(BOND_CHUNK);
+        let chunks = self.bond_ends.len().div_ceil(BOND_CHUNK);
         if self.scratch.len() < chunks {
             self.scratch.resize(chunks, 0.0);
         }
-        let (poses, beams, ends, alive) = (&self.poses, &self.beams, &self.ends, &self.alive);
+        let (poses, beams, ends, alive) =
+            (&self.poses, &self.beams, &self.bond_ends, &self.bond_alive);
         let arrays = &self.arrays;
         let dt = self.delta_t;
         self.scratch[..chunks]
@@ -1600,9 +1625,9 @@ impl ExplicitSim {
     }
 
     fn unstable(&self, element: Option<usize>, what: String) -> SolveError {
-        let bond = element.and_then(|e| {
-            timestep::stiffest_bond(e, &self.incidence, &self.inc_start, &self.beams)
-        });
+        let bond = element
+            .and_then(|e| timestep::stiffest_bond(e, &self.incidence, &self.inc_start, &self.beams))
+            .map(|b| self.bond_of[b] as usize);
         let cause = match self.critical {
             Some(c) if self.dt > c.limit => format!(
                 "{what}; the time step {:e} s exceeds the stability limit {:e} s of the stiffest bond",
@@ -1640,7 +1665,6 @@ impl ExplicitSim {
                 measure: false,
                 kick: true,
                 carry: false,
-                two: false,
             })
             .unwrap();
             t[2] = t[2].min(s.elapsed().as_secs_f64());
@@ -1709,27 +1733,16 @@ impl ExplicitSim {
         let measure = stages.measure && stages.kick;
         // (`carry` comes with a kick and no measure; contacts add loads after the bond
         // pass: no sweep with them.)
-        let sweep = match (stages.carry && !self.contacts_on, stages.two) {
-            (false, _) => Sweep::No,
-            (true, false) => Sweep::One,
-            (true, true) => Sweep::Two,
-        };
-        if sweep != Sweep::No {
+        let sweep = stages.carry && !self.contacts_on;
+        if sweep {
             self.look_ahead();
         }
-        let swept = if self.next_step.ready_for.take() == Some(self.step) {
-            // The last step's pass ran this one ([`Sweep::Two`]).
-            debug_assert!(sweep != Sweep::No);
-            self.take_next_step();
-            true
-        } else {
-            self.bond_pass(PassWants {
-                criterion,
-                thermal,
-                measure,
-                sweep,
-            })
-        };
+        let swept = self.bond_pass(PassWants {
+            criterion,
+            thermal,
+            measure,
+            sweep,
+        });
         let bond_thermal: f64 = if thermal {
             self.bond_partials.iter().map(|p| p[0]).sum()
         } else {
@@ -1861,36 +1874,18 @@ impl ExplicitSim {
     /// zeroed slot does in the gather.
     ///
     /// With a sweep, the pass is also the gather of the step and the next step's kick and
-    /// drift: bonds run by first end, so an element's sums are complete once the pass has
-    /// gone past the bonds it is the first end of, and it is updated then, while its data
+    /// drift: an element's sums are complete once the pass has gone past its last bond
+    /// ([`complete_after`]), and the elements are updated then, in order, while their data
     /// are in cache, rather than in two more passes over all elements. The new state goes
     /// to the `_next` arrays and replaces the old one only if the pass completes without a
     /// bond over its strength (whose step breaks bonds and starts the gather over) or a
     /// non-finite load (which the gather reports): otherwise the step goes on from the old
     /// state as without a sweep. Same operations, same order: the same bits.
-    ///
-    /// With [`Sweep::Two`], a second pass runs the next step the same way, a window of
-    /// elements behind the first: a block of bonds as soon as the first has updated all its
-    /// elements, from the first's new state into [`NextStep`]. The bond data are then read
-    /// from memory once for two steps (the second pass finds them in cache), which is what
-    /// bounds a step once a sample outgrows the cache. The next `step_once` takes the second
-    /// step's results in place of its bond pass ([`ExplicitSim::take_next_step`]) if it
-    /// completed; if it met a bond over its strength or a non-finite load, that step runs
-    /// its own pass as usual.
     fn scatter_bonds(&mut self, wants: PassWants) -> bool {
         self.slots_current = false;
         self.scattered = true;
-        self.next_step.ready_for = None;
-        let sweep = if self.sweep_order {
-            wants.sweep
-        } else {
-            Sweep::No
-        };
-        if sweep != Sweep::No {
+        if wants.sweep {
             self.partials.fill(Partial::default());
-        }
-        if sweep == Sweep::Two {
-            self.prepare_next_step();
         }
         let wanted = SumsWanted {
             thermal: wants.thermal,
@@ -1899,12 +1894,13 @@ impl ExplicitSim {
         };
         let n = self.poses.len();
         let (arrays, kappa, radii) = (&self.arrays, &self.kappa, &self.radii);
+        let complete_after = &self.complete_after;
         self.internal_force.fill(DVec3::ZERO);
         self.internal_torque.fill(DVec3::ZERO);
         if wants.measure {
             self.bond_internal.fill(0.0);
         }
-        let mut first = ScatterPass::new(
+        let mut pass = ScatterPass::new(
             self.delta_t,
             wants.criterion,
             wanted,
@@ -1926,142 +1922,35 @@ impl ExplicitSim {
             vel: &mut self.vel_next,
             spin: &mut self.spin_next,
         };
-        let mut settle = (sweep != Sweep::No).then(|| Settle {
+        let mut settle = wants.sweep.then(|| Settle {
             update: element_update!(self, None, true),
             partials: &mut self.partials,
             done: 0,
             ok: true,
         });
-        let ahead = &mut self.next_step;
-        let mut second = (sweep == Sweep::Two).then(|| {
-            let pass = ScatterPass::new(
-                ahead.delta_t,
-                wants.criterion,
-                wanted,
-                BondSums {
-                    force: &mut ahead.force,
-                    torque: &mut ahead.torque,
-                    internal: &mut [],
-                    partials: &mut ahead.bond_partials,
-                    virial: &mut ahead.bond_virial,
-                },
-            );
-            let settle = Settle {
-                update: ElementUpdate {
-                    motions: &ahead.motions,
-                    ..element_update!(self, None, true)
-                },
-                partials: &mut ahead.partials,
-                done: 0,
-                ok: true,
-            };
-            let after = ElementsMut {
-                poses: &mut ahead.poses,
-                vel: &mut ahead.velocity,
-                spin: &mut ahead.spin,
-            };
-            (pass, settle, after)
-        });
-        let blocks = arrays.blocks();
-        while first.next < blocks {
-            let complete = first.block(arrays, kappa, radii, here.poses);
-            let Some(s) = settle.as_mut() else {
-                continue;
-            };
-            // (`over_one`: the test `break_over_one` makes, so this step breaks bonds.)
-            s.ok &= !first.over_one;
-            // The elements below this block's last first end are complete; they are
-            // updated in batches, for the rotations' lanes.
-            if complete >= s.done + SETTLE_BATCH {
-                s.advance_to(complete, here, &mut next, first.sums.force, first.sums.torque);
-            }
-            if let Some((pass, s2, after)) = second.as_mut() {
-                // The next step's bonds whose elements this step has updated.
-                while s.ok
-                    && s2.ok
-                    && pass.next < blocks
-                    && block_reach(arrays, pass.next) < s.done
-                {
-                    let complete = pass.block(arrays, kappa, radii, next.poses);
-                    s2.ok &= !pass.over_one;
-                    if complete >= s2.done + SETTLE_BATCH {
-                        let from = next.view();
-                        s2.advance_to(complete, from, after, pass.sums.force, pass.sums.torque);
-                    }
+        while pass.next < arrays.blocks() {
+            let complete = complete_after[pass.next] as usize;
+            pass.block(arrays, kappa, radii, here.poses);
+            if let Some(s) = settle.as_mut() {
+                // (`over_one`: the test `break_over_one` makes, so this step breaks bonds.)
+                s.ok &= !pass.over_one;
+                // The complete elements are updated in batches, for the rotations' lanes.
+                if complete >= s.done + SETTLE_BATCH {
+                    s.advance_to(complete, here, &mut next, pass.sums.force, pass.sums.torque);
                 }
             }
         }
         let Some(mut s) = settle else {
             return false;
         };
-        s.advance_to(n, here, &mut next, first.sums.force, first.sums.torque);
+        s.advance_to(n, here, &mut next, pass.sums.force, pass.sums.torque);
         if !s.ok {
             return false;
-        }
-        if let Some((mut pass, mut s2, mut after)) = second {
-            while s2.ok && pass.next < blocks {
-                pass.block(arrays, kappa, radii, next.poses);
-                s2.ok &= !pass.over_one;
-            }
-            s2.advance_to(n, next.view(), &mut after, pass.sums.force, pass.sums.torque);
-            if s2.ok {
-                self.next_step.ready_for = Some(self.step + 1);
-            }
         }
         std::mem::swap(&mut self.poses, &mut self.poses_next);
         std::mem::swap(&mut self.velocity, &mut self.vel_next);
         std::mem::swap(&mut self.spin, &mut self.spin_next);
         true
-    }
-
-    /// The next step's time, temperature and prescribed motions, as its `step_once` will
-    /// evaluate them, and its buffers, for a pass that runs it too ([`Sweep::Two`]).
-    fn prepare_next_step(&mut self) {
-        let dt = self.dt;
-        // The same additions as the next steps' `step_once` and `look_ahead`.
-        let t_new = self.time + dt;
-        let t_next = t_new + dt;
-        let s = &mut self.next_step;
-        s.delta_t = match self.schedule {
-            Some((schedule, t0)) => schedule.delta_t(t_new - t0),
-            None => self.delta_t,
-        };
-        s.motions.clear();
-        for (set, m) in self.sets.iter().zip(&self.motions) {
-            let mut next = SetMotion::after(&m.now[0], &set.boundary, t_new - set.t0, dt);
-            next.look_ahead(&set.boundary, t_next - set.t0, dt);
-            s.motions.push(next);
-        }
-        let n = self.poses.len();
-        s.poses.resize(n, ElementPose::at(DVec3::ZERO));
-        s.velocity.resize(n, DVec3::ZERO);
-        s.spin.resize(n, DVec3::ZERO);
-        s.force.clear();
-        s.force.resize(n, DVec3::ZERO);
-        s.torque.clear();
-        s.torque.resize(n, DVec3::ZERO);
-        s.partials.clear();
-        s.partials.resize(self.partials.len(), Partial::default());
-        s.bond_partials.resize(self.bond_partials.len(), [0.0; 3]);
-        s.bond_virial.resize(self.bond_virial.len(), DMat3::ZERO);
-    }
-
-    /// The results of this step that the last one's pass computed ([`Sweep::Two`]), in
-    /// place of its own bond pass: its bond sums and chunk sums, its elements' update and
-    /// the next kick and drift.
-    fn take_next_step(&mut self) {
-        let s = &mut self.next_step;
-        debug_assert_eq!(s.delta_t.to_bits(), self.delta_t.to_bits());
-        std::mem::swap(&mut self.internal_force, &mut s.force);
-        std::mem::swap(&mut self.internal_torque, &mut s.torque);
-        std::mem::swap(&mut self.bond_partials, &mut s.bond_partials);
-        std::mem::swap(&mut self.bond_virial, &mut s.bond_virial);
-        std::mem::swap(&mut self.partials, &mut s.partials);
-        std::mem::swap(&mut self.poses, &mut s.poses);
-        std::mem::swap(&mut self.velocity, &mut s.velocity);
-        std::mem::swap(&mut self.spin, &mut s.spin);
-        self.slots_current = false;
-        self.scattered = true;
     }
 
     /// Whether a bond broke.
@@ -2089,7 +1978,7 @@ impl ExplicitSim {
                         .failure_ratios(block, &out, criterion, &mut ratios);
                     for (l, &r) in ratios[..out.len].iter().enumerate() {
                         let b = block * BLOCK + l;
-                        if r > 1.0 && self.alive[b] {
+                        if r > 1.0 && self.bond_alive[b] {
                             self.break_buf.push((r, b as u32));
                         }
                     }
@@ -2112,10 +2001,11 @@ impl ExplicitSim {
     fn remove_bond(&mut self, b: u32, ratio: f64) {
         let bu = b as usize;
         let energy = self.beams[bu].energy(
-            pair_poses(&self.poses, &self.arrays, &self.ends, bu),
+            pair_poses(&self.poses, &self.arrays, &self.bond_ends, bu),
             self.delta_t,
         );
-        self.alive[bu] = false;
+        self.bond_alive[bu] = false;
+        self.alive[self.bond_of[bu] as usize] = false;
         // From now on the kernel gives it zero loads and ratio: the bond passes add them
         // without asking which bonds are alive.
         self.arrays.cut(bu);
@@ -2123,7 +2013,7 @@ impl ExplicitSim {
         self.live_bonds -= 1;
         self.energy.released += energy;
         self.broken.push(BrokenBond {
-            bond: b,
+            bond: self.bond_of[bu],
             step: self.step,
             time: self.time,
             delta_t: self.delta_t,
@@ -2144,10 +2034,10 @@ impl ExplicitSim {
         pairs.clear();
         {
             let (alive, inc, start, ends, beams, radii, mean_kn) = (
-                &self.alive,
+                &self.bond_alive,
                 &self.incidence,
                 &self.inc_start,
-                &self.ends,
+                &self.bond_ends,
                 &self.beams,
                 &self.radii,
                 &self.mean_kn,
@@ -2391,7 +2281,7 @@ impl ExplicitSim {
                 });
             let mut err = self.unstable(Some(e), format!("non-finite load on element {e}"));
             if let (Some(b), SolveError::Unstable { bond: slot, .. }) = (bond, &mut err) {
-                *slot = Some(b);
+                *slot = Some(self.bond_of[b] as usize);
             }
             return Err(err);
         }
@@ -2454,9 +2344,9 @@ impl ExplicitSim {
             sigma[i] += sym(li, -f_on_j);
             sigma[j] += sym(lj, f_on_j);
         };
-        for (b, &[i, j]) in self.ends.iter().enumerate() {
-            if self.alive[b] {
-                let [p1, p2] = pair_poses(&self.poses, &self.arrays, &self.ends, b);
+        for (b, &[i, j]) in self.bond_ends.iter().enumerate() {
+            if self.bond_alive[b] {
+                let [p1, p2] = pair_poses(&self.poses, &self.arrays, &self.bond_ends, b);
                 add(
                     i as usize,
                     j as usize,
@@ -2681,8 +2571,9 @@ struct PassWants {
     thermal: bool,
     /// The energies and Σ |f|² + |t|²/R² of a measured step.
     measure: bool,
-    /// How far a serial pass may run on.
-    sweep: Sweep,
+    /// Whether a serial pass may also update the elements and run the next step's kick
+    /// and drift ([`Stages::carry`]).
+    sweep: bool,
 }
 
 impl PassWants {
@@ -2691,51 +2582,32 @@ impl PassWants {
         criterion: None,
         thermal: false,
         measure: false,
-        sweep: Sweep::No,
+        sweep: false,
     };
 }
 
-/// How far a serial bond pass runs on past the loads ([`ExplicitSim::scatter_bonds`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Sweep {
-    /// Not at all: the gather follows.
-    No,
-    /// The elements' update and the next step's kick and drift ([`Stages::carry`]).
-    One,
-    /// That, and the whole next step the same way, a window of elements behind
-    /// ([`Stages::two`]).
-    Two,
-}
-
-/// The largest element of block `block` of `arrays`: the pass that runs the next step may
-/// evaluate the block once the first has updated every element below it and this one.
-#[inline]
-fn block_reach(arrays: &BondArrays, block: usize) -> usize {
-    // (Second ends are above first ends in a sweep order.)
-    arrays.ends(block)[1].iter().copied().max().unwrap_or(0) as usize
-}
-
-/// The second step of a bond pass that runs two ([`Sweep::Two`]): its inputs, and the
-/// results the next `step_once` takes in place of its own pass
-/// ([`ExplicitSim::take_next_step`]). Allocated on first use.
-#[derive(Debug, Default)]
-struct NextStep {
-    /// The step these results are for, once complete.
-    ready_for: Option<u64>,
-    /// Its ΔT, K.
-    delta_t: f64,
-    /// Its sets' motions.
-    motions: Vec<SetMotion>,
-    /// The state it ends with (after the kick and drift of the step after it).
-    poses: Vec<ElementPose>,
-    velocity: Vec<DVec3>,
-    spin: Vec<DVec3>,
-    /// Its bond sums, per element and per chunk, and its elements' partial sums.
-    force: Vec<DVec3>,
-    torque: Vec<DVec3>,
-    bond_partials: Vec<[f64; 3]>,
-    bond_virial: Vec<DMat3>,
-    partials: Vec<Partial>,
+/// Per block of [`BLOCK`] bonds of `ends`, how many elements, from element 0, have all
+/// their bonds in that block or before it: what a bond pass has completed once it has
+/// evaluated the block, whatever the order of the bonds.
+fn complete_after(n: usize, ends: &[[u32; 2]]) -> Vec<u32> {
+    let blocks = ends.len().div_ceil(BLOCK);
+    // The last block of each element's bonds (0 for an element without any).
+    let mut last = vec![0usize; n];
+    for (b, pair) in ends.iter().enumerate() {
+        for &e in pair {
+            last[e as usize] = last[e as usize].max(b / BLOCK);
+        }
+    }
+    let mut out = vec![0u32; blocks];
+    let mut e = 0;
+    for (k, slot) in out.iter_mut().enumerate() {
+        // Up to the first element that needs a later block.
+        while e < n && last[e] <= k {
+            e += 1;
+        }
+        *slot = e as u32;
+    }
+    out
 }
 
 /// Where a serial bond pass adds its sums.
@@ -2790,16 +2662,9 @@ impl<'a> ScatterPass<'a> {
     }
 
     /// Evaluates the next block at `poses` and adds its loads to the sums (and, if it ends
-    /// a chunk, the chunk's); returns its last first end, below which the elements are
-    /// complete.
+    /// a chunk, the chunk's).
     #[inline]
-    fn block(
-        &mut self,
-        arrays: &BondArrays,
-        kappa: &[f64],
-        radii: &[f64],
-        poses: &[ElementPose],
-    ) -> usize {
+    fn block(&mut self, arrays: &BondArrays, kappa: &[f64], radii: &[f64], poses: &[ElementPose]) {
         let block = self.next;
         let (wanted, out) = (self.wanted, &mut self.out);
         load_block(arrays, block, poses, self.delta_t, wanted.measure, out);
@@ -2846,7 +2711,6 @@ impl<'a> ScatterPass<'a> {
             s.virial[c] = chunk.virial;
             self.over_one |= s.partials[c][1] > 1.0;
         }
-        ends[0][n - 1] as usize
     }
 }
 
@@ -2863,16 +2727,6 @@ struct ElementsMut<'a> {
     poses: &'a mut [ElementPose],
     vel: &'a mut [DVec3],
     spin: &'a mut [DVec3],
-}
-
-impl ElementsMut<'_> {
-    fn view(&self) -> Elements<'_> {
-        Elements {
-            poses: self.poses,
-            vel: self.vel,
-            spin: self.spin,
-        }
-    }
 }
 
 /// The update of the elements a sweeping bond pass has completed: the gather's damping and
@@ -2988,7 +2842,6 @@ fn gather_chunk<const COMMON: bool>(g: &GatherInputs, base: usize, chunk: Elemen
         measure: !COMMON && g.stages.measure,
         kick: COMMON || g.stages.kick,
         carry: false,
-        two: false,
     };
     let mut p = Partial::default();
     for k in 0..force.len() {

@@ -583,11 +583,10 @@ fn step_by_step(sim: &mut ExplicitSim, steps: u64) {
 }
 
 /// Inside a run, a one-thread step may end with the next step's kick and drift (the bond
-/// pass sweeping the elements), or run the whole next step behind it; `advance` alone never
-/// does: the two must give the same bits, with prescribed motions, cooling, failure and
-/// contacts, on one thread and on two. The stronger scenes first break bonds after 192 and
-/// 467 steps: a step that breaks them is met by the pass that runs two steps, in its first
-/// step or in its second, and must start over as a single step would.
+/// pass sweeping the elements); `advance` alone never does: the two must give the same bits,
+/// with prescribed motions, cooling, failure and contacts, on one thread and on two. The
+/// stronger scenes sweep for a few hundred steps before the first step that breaks bonds,
+/// which the sweep must give up and start over as a single step would.
 #[test]
 fn a_run_gives_the_bits_of_single_steps() {
     for strengths in [[3e8, 3e9], [4e9, 4e10], [8e9, 8e10]] {
@@ -909,4 +908,55 @@ fn profile_step_stages() {
             nb / (t[0] + t[1] + t[2]) / 1e6
         );
     });
+}
+
+/// The bonds run in an order of their own inside (by their larger end, for the bond pass's
+/// memory traffic); the API speaks the model's bond indices. Bonds broken by hand are the
+/// model's bonds of those indices: the flags and the broken list name them, and the sample
+/// moves, bit for bit, as the model without them does.
+#[test]
+fn bonds_are_named_by_the_model_index() {
+    let s = lattice(6, 1e-3, 0.1, 0.2, 1.3, 4);
+    let model = build(&s, |_| [BeamMaterial::elastic(1e11, 0.4); 2]);
+    let density = vec![2500.0; model.len()];
+    let dt = ExplicitSim::new(&model, &density, ExplicitParams::default())
+        .unwrap()
+        .time_step();
+    let params = ExplicitParams {
+        time_step: TimeStep::Fixed(dt),
+        ..Default::default()
+    };
+    let nb = model.ends.len();
+    let cut = [1u32, (nb / 2) as u32, (nb - 3) as u32];
+    let mut without = model.clone();
+    for &b in cut.iter().rev() {
+        without.ends.remove(b as usize);
+        without.beams.remove(b as usize);
+    }
+    let pulled = |model: &BondedModel, cut: &[u32]| {
+        let mut sim = ExplicitSim::new(model, &density, params).unwrap();
+        sim.break_bonds(cut);
+        sim.prescribe(Boundary::fixed(s.faces[0].clone())).unwrap();
+        sim.prescribe(Boundary {
+            elements: s.faces[1].clone(),
+            dofs: [true, false, false, false, false, false],
+            motion: Motion::Velocity([1e-4 * 5e-3 / (300.0 * dt), 0.0, 0.0, 0.0, 0.0, 0.0]),
+        })
+        .unwrap();
+        sim.run_steps(300).unwrap();
+        sim
+    };
+    let (a, b) = (pulled(&model, &cut), pulled(&without, &[]));
+    let off: Vec<u32> = (0..nb as u32).filter(|&k| !a.alive()[k as usize]).collect();
+    assert_eq!(off, cut);
+    let named: Vec<u32> = a.broken_bonds().iter().map(|b| b.bond).collect();
+    assert_eq!(named, cut);
+    assert_eq!(a.ends(), &model.ends[..]);
+    assert!(
+        a.poses()
+            .iter()
+            .map(|p| p.position)
+            .eq(b.poses().iter().map(|p| p.position)),
+        "the sample without the bonds moves otherwise"
+    );
 }
