@@ -61,7 +61,16 @@ fn main() {
         let density = vec![2500.0; model.len()];
         {
             let sim = ExplicitSim::new(&model, &density, ExplicitParams::default()).unwrap();
-            let arrays = BondArrays::new(&model.beams, &model.ends);
+            // In the order the solver runs them: by larger end, then smaller.
+            let mut order: Vec<usize> = (0..nb).collect();
+            order.sort_by_key(|&b| {
+                let [i, j] = model.ends[b];
+                (i.max(j), i.min(j), b)
+            });
+            let arrays = BondArrays::new(
+                &order.iter().map(|&b| model.beams[b]).collect::<Vec<_>>(),
+                &order.iter().map(|&b| model.ends[b]).collect::<Vec<_>>(),
+            );
             let mut out = BlockLoads::default();
             let poses = sim.poses();
             println!(

@@ -54,8 +54,8 @@
 //! order, so both give the same bits. A measured step (every `check_interval`) takes the
 //! bonds' elastic energy from the same pass. Inside a run (`run_steps`, the run loops), a
 //! one-thread step in a box without contacts also finishes each element in the bond pass
-//! itself: bonds run by first end, so an element's sums are complete once the pass is past
-//! the bonds it is the first end of; its gather and the next step's kick and drift then run
+//! itself: an element's sums are complete once the pass is past its last bond (a count per
+//! block of bonds, made once); its gather and the next step's kick and drift then run
 //! while its data are in cache, into double buffers that replace the state only if no bond
 //! went over its strength (such a step breaks bonds and starts its gather over, as without
 //! it). The same operations in the same order: `run_steps` gives the bits of as many
@@ -64,18 +64,26 @@
 //! reference being derived from it, five stiffnesses and the rest length); the failure test
 //! 40 more for a bond inside one phase.
 //!
-//! Speed on a 2-core Xeon (Sapphire Rapids, AVX-512, shared with other machines), on the
-//! random packings of `dem bench` (cn 6.5; `cargo run --release -p dem-exp --example
-//! explicit_speed` for the stage breakdown): one thread ~39 M bond-updates/s with the
-//! failure test and ~42 M frozen at 10k elements, 20–32 M and 23–39 M at 100k, where the
-//! step's ~60 MB exceed this machine's share of its cache and the figure follows what the
-//! other tenants do (the kernel alone, whose bond and pose streams prefetch well, keeps its
-//! ~77 M loads/s at both sizes; the loads' scatter into the elements' sums is what slows
-//! down). At 10k a step
-//! costs per bond ~2.8 ns of kick/drift (the rotation update in SIMD lanes), ~16.5 ns of bond
-//! pass (+1.5 with the failure test) and ~2.8 ns of gather (damped; ~1.5 undamped). A broken
-//! bond stays in the bond pass with zero stiffnesses ([`dem_beam::BondArrays::cut`]): its
-//! zero loads leave the sums as they were, and the pass tests no bond for being alive.
+//! Inside, the bonds run by their larger end, then their smaller; the API speaks the
+//! model's bond indices (`alive`, `ends`, `broken_bonds`, `break_bonds`, the errors). The
+//! pass then reads the larger ends' poses and sums in order, which the processor
+//! prefetches, and finds the smaller ends' a window behind, in cache. In the model's order
+//! (by first end) the second ends ran ahead into memory not yet read, in no order a
+//! prefetcher follows: once a sample outgrows the cache (100k elements) that cost the
+//! kernel a quarter of its speed on an AMD EPYC core (30 against 39 M loads/s) and the bond
+//! pass 46 against 36 ns per bond.
+//!
+//! Speed on one core of a 2-core AMD EPYC (Zen 3, AVX2, a 32 MB L3 shared with other
+//! machines), on the random packings of `dem bench` (cn 6.5; `cargo run --release -p
+//! dem-exp --example explicit_speed` for the stage breakdown): 26–27 M bond-updates/s with
+//! the failure test and 28–29 M frozen at 10k elements, 18–20 M and 20–23 M at 100k, as the
+//! other tenants let it. Earlier, on a Sapphire Rapids core (AVX-512, eight bonds per
+//! register), 10k ran at ~39 / ~42 M and 100k at 20–32 / 23–39 M, before the bond order
+//! above. At 10k on the EPYC a step costs per bond ~3.7 ns of kick/drift outside runs (the
+//! rotation update in SIMD lanes; inside a run the sweep does it), ~29 ns of bond pass (+3
+//! with the failure test) and ~4.6 ns of gather. A broken bond stays in the bond pass with
+//! zero stiffnesses ([`dem_beam::BondArrays::cut`]): its zero loads leave the sums as they
+//! were, and the pass tests no bond for being alive.
 
 //! # Periodic cells
 //!
