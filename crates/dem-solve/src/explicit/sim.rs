@@ -692,8 +692,8 @@ impl ExplicitSim {
         // streams the larger ends' poses and sums in order, and finds the smaller ends',
         // behind them, still in cache. By first end, the second ends ran ahead of the pass
         // into memory not yet read, in no order the processor prefetches: at 100k elements
-        // the kernel alone went from ~40 to ~30 M loads/s on one core. The public API speaks
-        // the model's bond indices ([`ExplicitSim::bond_of`]).
+        // the kernel alone ran at ~30 M loads/s on one core, against ~39 M in this order.
+        // The public API speaks the model's bond indices (`bond_of`, `position_of`).
         let mut bond_of: Vec<u32> = (0..nb as u32).collect();
         bond_of.sort_by_key(|&b| {
             let [i, j] = model.ends[b as usize];
@@ -1912,38 +1912,33 @@ impl ExplicitSim {
                 virial: &mut self.bond_virial,
             },
         );
-        let here = Elements {
-            poses: &self.poses,
-            vel: &self.velocity,
-            spin: &self.spin,
-        };
-        let mut next = ElementsMut {
-            poses: &mut self.poses_next,
-            vel: &mut self.vel_next,
-            spin: &mut self.spin_next,
-        };
         let mut settle = wants.sweep.then(|| Settle {
             update: element_update!(self, None, true),
+            vel: &self.velocity,
+            spin: &self.spin,
+            poses_next: &mut self.poses_next,
+            vel_next: &mut self.vel_next,
+            spin_next: &mut self.spin_next,
             partials: &mut self.partials,
             done: 0,
             ok: true,
         });
         while pass.next < arrays.blocks() {
             let complete = complete_after[pass.next] as usize;
-            pass.block(arrays, kappa, radii, here.poses);
+            pass.block(arrays, kappa, radii, &self.poses);
             if let Some(s) = settle.as_mut() {
                 // (`over_one`: the test `break_over_one` makes, so this step breaks bonds.)
                 s.ok &= !pass.over_one;
                 // The complete elements are updated in batches, for the rotations' lanes.
                 if complete >= s.done + SETTLE_BATCH {
-                    s.advance_to(complete, here, &mut next, pass.sums.force, pass.sums.torque);
+                    s.advance_to(complete, &self.poses, pass.sums.force, pass.sums.torque);
                 }
             }
         }
         let Some(mut s) = settle else {
             return false;
         };
-        s.advance_to(n, here, &mut next, pass.sums.force, pass.sums.torque);
+        s.advance_to(n, &self.poses, pass.sums.force, pass.sums.torque);
         if !s.ok {
             return false;
         }
@@ -2714,25 +2709,15 @@ impl<'a> ScatterPass<'a> {
     }
 }
 
-/// An element state a sweep reads.
-#[derive(Clone, Copy)]
-struct Elements<'a> {
-    poses: &'a [ElementPose],
-    vel: &'a [DVec3],
-    spin: &'a [DVec3],
-}
-
-/// An element state a sweep writes.
-struct ElementsMut<'a> {
-    poses: &'a mut [ElementPose],
-    vel: &'a mut [DVec3],
-    spin: &'a mut [DVec3],
-}
-
 /// The update of the elements a sweeping bond pass has completed: the gather's damping and
-/// second half kick, then the next step's kick and drift.
+/// second half kick, then the next step's kick and drift, into the `_next` arrays.
 struct Settle<'a> {
     update: ElementUpdate<'a>,
+    vel: &'a [DVec3],
+    spin: &'a [DVec3],
+    poses_next: &'a mut [ElementPose],
+    vel_next: &'a mut [DVec3],
+    spin_next: &'a mut [DVec3],
     partials: &'a mut [Partial],
     /// The elements below this are updated.
     done: usize,
@@ -2741,13 +2726,11 @@ struct Settle<'a> {
 }
 
 impl Settle<'_> {
-    /// Updates the elements from `done` to `upto`, from their state in `from` and their
-    /// complete bond sums, into `to`.
+    /// Updates the elements from `done` to `upto` from their complete bond sums.
     fn advance_to(
         &mut self,
         upto: usize,
-        from: Elements,
-        to: &mut ElementsMut,
+        poses: &[ElementPose],
         force: &[DVec3],
         torque: &[DVec3],
     ) {
@@ -2763,19 +2746,19 @@ impl Settle<'_> {
             }
             let out = self
                 .update
-                .damp_and_kick(e, f, t, from.vel[e], from.spin[e], true);
-            let mut pose = from.poses[e];
-            (to.vel[e], to.spin[e]) = self
+                .damp_and_kick(e, f, t, self.vel[e], self.spin[e], true);
+            let mut pose = poses[e];
+            (self.vel_next[e], self.spin_next[e]) = self
                 .update
                 .kick_drift(e, &mut pose, out.v, out.w, out.ft, out.tt);
-            to.poses[e] = pose;
+            self.poses_next[e] = pose;
             if damped {
                 // In the gather's chunks, so that the sums are the same.
                 self.partials[e / ELEMENT_CHUNK].dissipated -= out.work;
             }
         }
         self.update
-            .rotate(&mut to.poses[a..upto], &to.spin[a..upto]);
+            .rotate(&mut self.poses_next[a..upto], &self.spin_next[a..upto]);
         self.done = upto;
     }
 }
