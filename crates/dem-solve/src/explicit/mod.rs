@@ -75,9 +75,9 @@
 //!
 //! Speed on one core of a 2-core AMD EPYC (Zen 3, AVX2, a 32 MB L3 shared with other
 //! machines), on the random packings of `dem bench` (cn 6.5; `cargo run --release -p
-//! dem-exp --example explicit_speed` for the stage breakdown): 26–27 M bond-updates/s with
-//! the failure test and 28–29 M frozen at 10k elements, 18–20 M and 20–23 M at 100k, as the
-//! other tenants let it. Earlier, on a Sapphire Rapids core (AVX-512, eight bonds per
+//! dem-exp --example explicit_speed` for the stage breakdown): 22–27 M bond-updates/s with
+//! the failure test and 23–29 M frozen at 10k elements, 18–20 M and 20–23 M at 100k, as the
+//! other tenants let it (5.7–8.4× LAMMPS run back to back, README). Earlier, on a Sapphire Rapids core (AVX-512, eight bonds per
 //! register), 10k ran at ~39 / ~42 M and 100k at 20–32 / 23–39 M, before the bond order
 //! above. At 10k on the EPYC a step costs per bond ~3.7 ns of kick/drift outside runs (the
 //! rotation update in SIMD lanes; inside a run the sweep does it), ~29 ns of bond pass (+3
