@@ -394,14 +394,6 @@ struct SetState {
     boundary: Boundary,
     mask: u8,
     t0: f64,
-    reaction: [f64; 6],
-    prev_u: [f64; 6],
-    prev_reaction: [f64; 6],
-}
-
-/// A set's prescribed motion as the element updates of a step read it ([`ElementUpdate`]).
-#[derive(Clone, Copy, Debug, Default)]
-struct SetMotion {
     /// (u, u̇, ü) at the last evaluated time.
     now: [[f64; 6]; 3],
     /// Mean rate over the current step, (u(t_new) − u(t_old))/dt.
@@ -409,28 +401,9 @@ struct SetMotion {
     /// The next step's u(t_new) and mean rate, for a bond pass that runs its kick and
     /// drift ([`Stages::carry`]).
     ahead: [[f64; 6]; 2],
-}
-
-impl SetMotion {
-    /// The motion at `t` (time since the set's start) after `prev` (the last evaluated
-    /// one), for steps of `dt`.
-    fn after(prev: &[f64; 6], boundary: &Boundary, t: f64, dt: f64) -> Self {
-        let now = boundary.motion.eval(t);
-        Self {
-            now,
-            // The mid-step rate as the increment over the step: prescribed rotations then
-            // accumulate exactly (about a fixed axis), like the prescribed positions.
-            half_rate: std::array::from_fn(|d| (now[0][d] - prev[d]) / dt),
-            ahead: [now[0], now[1]],
-        }
-    }
-
-    /// With the next step's u and mean rate, from u at `t_next` (time since the set's
-    /// start).
-    fn look_ahead(&mut self, boundary: &Boundary, t_next: f64, dt: f64) {
-        let u = boundary.motion.eval(t_next)[0];
-        self.ahead = [u, std::array::from_fn(|d| (u[d] - self.now[0][d]) / dt)];
-    }
+    reaction: [f64; 6],
+    prev_u: [f64; 6],
+    prev_reaction: [f64; 6],
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -565,8 +538,6 @@ pub struct ExplicitSim {
     refresh_pos: Vec<DVec3>,
     // Loads.
     sets: Vec<SetState>,
-    /// Each set's motion at the current step.
-    motions: Vec<SetMotion>,
     schedule: Option<(CoolingSchedule, f64)>,
     delta_t: f64,
     thermal_sum: f64,
@@ -920,7 +891,6 @@ impl ExplicitSim {
             cinc: Vec::new(),
             refresh_pos: Vec::new(),
             sets: Vec::new(),
-            motions: Vec::new(),
             schedule: None,
             delta_t: 0.0,
             thermal_sum: 0.0,
@@ -1226,14 +1196,12 @@ impl ExplicitSim {
             boundary,
             mask,
             t0: self.time,
-            reaction: [0.0; 6],
-            prev_u: now[0],
-            prev_reaction: [0.0; 6],
-        });
-        self.motions.push(SetMotion {
             now,
             half_rate: now[1],
             ahead: [now[0], now[1]],
+            reaction: [0.0; 6],
+            prev_u: now[0],
+            prev_reaction: [0.0; 6],
         });
         self.rebase_pending = true;
         self.stale = true;
@@ -1243,7 +1211,6 @@ impl ExplicitSim {
     /// Releases all boundary sets (their elements become free).
     pub fn clear_boundaries(&mut self) {
         self.sets.clear();
-        self.motions.clear();
         self.mask.fill(0);
         self.set_of.fill(u32::MAX);
     }
@@ -1425,10 +1392,13 @@ impl ExplicitSim {
         let dt = self.dt;
         let t_new = self.time + dt;
         // Prescribed motions: u(t_new), and the rate over the step; u(t_old) for the work.
-        for (s, m) in self.sets.iter_mut().zip(&mut self.motions) {
-            s.prev_u = m.now[0];
+        for s in &mut self.sets {
+            s.prev_u = s.now[0];
             s.prev_reaction = s.reaction;
-            *m = SetMotion::after(&s.prev_u, &s.boundary, t_new - s.t0, dt);
+            s.now = s.boundary.motion.eval(t_new - s.t0);
+            // The mid-step rate as the increment over the step: prescribed rotations then
+            // accumulate exactly (about a fixed axis), like the prescribed positions.
+            s.half_rate = std::array::from_fn(|d| (s.now[0][d] - s.prev_u[d]) / dt);
         }
         let old_delta_t = self.delta_t;
         let new_delta_t = match self.schedule {
@@ -1455,11 +1425,11 @@ impl ExplicitSim {
             old_delta_t,
         )?;
         // External work: trapezoid on each set's DOF displacement.
-        for (s, m) in self.sets.iter().zip(&self.motions) {
+        for s in &self.sets {
             for d in 0..6 {
                 if s.mask & (1 << d) != 0 {
                     self.energy.external_work +=
-                        0.5 * (s.prev_reaction[d] + s.reaction[d]) * (m.now[0][d] - s.prev_u[d]);
+                        0.5 * (s.prev_reaction[d] + s.reaction[d]) * (s.now[0][d] - s.prev_u[d]);
                 }
             }
         }
@@ -1884,35 +1854,16 @@ impl ExplicitSim {
     fn scatter_bonds(&mut self, wants: PassWants) -> bool {
         self.slots_current = false;
         self.scattered = true;
-        if wants.sweep {
+        let PassWants {
+            criterion,
+            thermal,
+            measure,
+            sweep,
+        } = wants;
+        if sweep {
             self.partials.fill(Partial::default());
         }
-        let wanted = SumsWanted {
-            thermal: wants.thermal,
-            measure: wants.measure,
-            periodic: self.cell.is_some(),
-        };
-        let n = self.poses.len();
-        let (arrays, kappa, radii) = (&self.arrays, &self.kappa, &self.radii);
-        let complete_after = &self.complete_after;
-        self.internal_force.fill(DVec3::ZERO);
-        self.internal_torque.fill(DVec3::ZERO);
-        if wants.measure {
-            self.bond_internal.fill(0.0);
-        }
-        let mut pass = ScatterPass::new(
-            self.delta_t,
-            wants.criterion,
-            wanted,
-            BondSums {
-                force: &mut self.internal_force,
-                torque: &mut self.internal_torque,
-                internal: &mut self.bond_internal,
-                partials: &mut self.bond_partials,
-                virial: &mut self.bond_virial,
-            },
-        );
-        let mut settle = wants.sweep.then(|| Settle {
+        let mut settle = sweep.then(|| Settle {
             update: element_update!(self, None, true),
             vel: &self.velocity,
             spin: &self.spin,
@@ -1923,22 +1874,89 @@ impl ExplicitSim {
             done: 0,
             ok: true,
         });
-        while pass.next < arrays.blocks() {
-            let complete = complete_after[pass.next] as usize;
-            pass.block(arrays, kappa, radii, &self.poses);
-            if let Some(s) = settle.as_mut() {
-                // (`over_one`: the test `break_over_one` makes, so this step breaks bonds.)
-                s.ok &= !pass.over_one;
-                // The complete elements are updated in batches, for the rotations' lanes.
-                if complete >= s.done + SETTLE_BATCH {
-                    s.advance_to(complete, &self.poses, pass.sums.force, pass.sums.torque);
+        let (arrays, kappa, complete_after) = (&self.arrays, &self.kappa, &self.complete_after);
+        let (force, torque) = (&mut self.internal_force, &mut self.internal_torque);
+        let (internal, radii) = (&mut self.bond_internal, &self.radii);
+        force.fill(DVec3::ZERO);
+        torque.fill(DVec3::ZERO);
+        if measure {
+            internal.fill(0.0);
+        }
+        let mut out = BlockLoads::default();
+        let mut block_ratios = [0.0; BLOCK];
+        let wanted = SumsWanted {
+            thermal,
+            measure,
+            periodic: self.cell.is_some(),
+        };
+        for (c, (partial, virial)) in self
+            .bond_partials
+            .iter_mut()
+            .zip(self.bond_virial.iter_mut())
+            .enumerate()
+        {
+            let mut sums = ChunkSums::default();
+            // The largest ratio by lane, then over the lanes: the same maximum, without a
+            // chain of dependent comparisons through the bonds.
+            let mut lane_worst = [0.0f64; BLOCK];
+            let first = c * (BOND_CHUNK / BLOCK);
+            let last = (first + BOND_CHUNK / BLOCK).min(arrays.blocks());
+            for block in first..last {
+                load_block(arrays, block, &self.poses, self.delta_t, measure, &mut out);
+                let base = block * BLOCK;
+                let n = out.len;
+                if let Some(crit) = criterion {
+                    arrays.failure_ratios(block, &out, crit, &mut block_ratios);
+                    // (A broken bond's ratio is zero, and the padding lanes copy the last
+                    // bond: the maximum over all lanes is the one over the bonds.)
+                    for (worst, r) in lane_worst.iter_mut().zip(&block_ratios) {
+                        *worst = worst.max(*r);
+                    }
                 }
+                let ends = arrays.ends(block);
+                for l in 0..n {
+                    let b = base + l;
+                    // A broken bond's loads, energy and thermal term are zeros that leave the
+                    // sums as they were ([`BondArrays::cut`]).
+                    sums.add(&out, l, kappa, b, wanted);
+                    let (f2, t) = (out.force2(l), [out.torque1(l), out.torque2(l)]);
+                    for side in 0..2 {
+                        let e = ends[side][l] as usize;
+                        let (fb, tb) = (f2 * SIDE_SIGN[side], t[side]);
+                        force[e] += fb;
+                        torque[e] += tb;
+                        if measure {
+                            let r2 = 1.0 / (radii[e] * radii[e]);
+                            internal[e] += fb.length_squared() + tb.length_squared() * r2;
+                        }
+                    }
+                }
+                if let Some(s) = settle.as_mut() {
+                    // The complete elements are updated in batches, for the rotations'
+                    // lanes.
+                    let complete = complete_after[block] as usize;
+                    if complete >= s.done + SETTLE_BATCH {
+                        s.advance_to(complete, &self.poses, force, torque);
+                    }
+                }
+            }
+            *partial = [
+                sums.thermal,
+                lane_worst.into_iter().fold(0.0, f64::max),
+                sums.energy,
+            ];
+            *virial = sums.virial;
+            if let Some(s) = settle.as_mut()
+                && partial[1] > 1.0
+            {
+                // The test `break_over_one` makes: this step breaks bonds.
+                s.ok = false;
             }
         }
         let Some(mut s) = settle else {
             return false;
         };
-        s.advance_to(n, &self.poses, pass.sums.force, pass.sums.torque);
+        s.advance_to(self.poses.len(), &self.poses, force, torque);
         if !s.ok {
             return false;
         }
@@ -2245,8 +2263,9 @@ impl ExplicitSim {
     /// kick and drift carried into this step ([`Stages::carry`]).
     fn look_ahead(&mut self) {
         let (t_next, dt) = (self.time + self.dt, self.dt);
-        for (s, m) in self.sets.iter().zip(&mut self.motions) {
-            m.look_ahead(&s.boundary, t_next - s.t0, dt);
+        for s in &mut self.sets {
+            let u = s.boundary.motion.eval(t_next - s.t0)[0];
+            s.ahead = [u, std::array::from_fn(|d| (u[d] - s.now[0][d]) / dt)];
         }
     }
 
@@ -2297,16 +2316,16 @@ impl ExplicitSim {
             self.last_ratios.1 = force_ratio;
         }
         // Reactions R = m ü − F_int on the prescribed DOFs.
-        for (s, m) in self.sets.iter_mut().zip(&self.motions) {
+        for s in &mut self.sets {
             let mut r = [0.0; 6];
             for &e in &s.boundary.elements {
                 let e = e as usize;
                 for d in 0..3 {
                     if s.mask & (1 << d) != 0 {
-                        r[d] += self.mass[e] * m.now[2][d] - self.internal_force[e][d];
+                        r[d] += self.mass[e] * s.now[2][d] - self.internal_force[e][d];
                     }
                     if s.mask & (8 << d) != 0 {
-                        r[3 + d] += self.inertia[e] * m.now[2][3 + d] - self.internal_torque[e][d];
+                        r[3 + d] += self.inertia[e] * s.now[2][3 + d] - self.internal_torque[e][d];
                     }
                 }
             }
@@ -2382,7 +2401,7 @@ macro_rules! element_update {
             damping: $sim.params.damping,
             step_map: $step_map,
             ahead: $ahead,
-            motions: &$sim.motions,
+            sets: &$sim.sets,
             inv_m: &$sim.inv_mass,
             inv_i: &$sim.inv_inertia,
             mass: &$sim.mass,
@@ -2408,7 +2427,7 @@ struct ElementUpdate<'a> {
     /// Whether the drift's prescribed motions are the sets' `ahead` (the next step's)
     /// rather than the current step's.
     ahead: bool,
-    motions: &'a [SetMotion],
+    sets: &'a [SetState],
     inv_m: &'a [f64],
     inv_i: &'a [f64],
     mass: &'a [f64],
@@ -2487,7 +2506,7 @@ impl ElementUpdate<'_> {
             out.v = v + ft * (h * self.inv_m[e]);
             out.w = w + tt * (h * self.inv_i[e]);
             if m != 0 {
-                let s = &self.motions[self.set_of[e] as usize];
+                let s = &self.sets[self.set_of[e] as usize];
                 for d in 0..3 {
                     if m & (1 << d) != 0 {
                         out.v[d] = s.now[1][d];
@@ -2525,7 +2544,7 @@ impl ElementUpdate<'_> {
             x = g * x;
         }
         if m != 0 {
-            let s = &self.motions[self.set_of[e] as usize];
+            let s = &self.sets[self.set_of[e] as usize];
             let (u, rate) = if self.ahead {
                 (&s.ahead[0], &s.ahead[1])
             } else {
@@ -2603,110 +2622,6 @@ fn complete_after(n: usize, ends: &[[u32; 2]]) -> Vec<u32> {
         *slot = e as u32;
     }
     out
-}
-
-/// Where a serial bond pass adds its sums.
-struct BondSums<'a> {
-    force: &'a mut [DVec3],
-    torque: &'a mut [DVec3],
-    /// Σ |f|² + |t|²/R² per element, on a measured step (else unused).
-    internal: &'a mut [f64],
-    /// Per chunk: the thermal sum, the largest failure ratio, the elastic energy.
-    partials: &'a mut [[f64; 3]],
-    virial: &'a mut [DMat3],
-}
-
-/// A serial bond pass under way ([`ExplicitSim::scatter_bonds`]), a block at a time in
-/// bond order.
-struct ScatterPass<'a> {
-    delta_t: f64,
-    criterion: Option<FailureCriterion>,
-    wanted: SumsWanted,
-    sums: BondSums<'a>,
-    /// The next block to evaluate.
-    next: usize,
-    /// The current chunk's sums, and its largest ratio by lane (then over the lanes: the
-    /// same maximum, without a chain of dependent comparisons through the bonds).
-    chunk: ChunkSums,
-    lane_worst: [f64; BLOCK],
-    out: BlockLoads,
-    ratios: [f64; BLOCK],
-    /// Whether a chunk so far had a bond over its strength.
-    over_one: bool,
-}
-
-impl<'a> ScatterPass<'a> {
-    fn new(
-        delta_t: f64,
-        criterion: Option<FailureCriterion>,
-        wanted: SumsWanted,
-        sums: BondSums<'a>,
-    ) -> Self {
-        Self {
-            delta_t,
-            criterion,
-            wanted,
-            sums,
-            next: 0,
-            chunk: ChunkSums::default(),
-            lane_worst: [0.0; BLOCK],
-            out: BlockLoads::default(),
-            ratios: [0.0; BLOCK],
-            over_one: false,
-        }
-    }
-
-    /// Evaluates the next block at `poses` and adds its loads to the sums (and, if it ends
-    /// a chunk, the chunk's).
-    #[inline]
-    fn block(&mut self, arrays: &BondArrays, kappa: &[f64], radii: &[f64], poses: &[ElementPose]) {
-        let block = self.next;
-        let (wanted, out) = (self.wanted, &mut self.out);
-        load_block(arrays, block, poses, self.delta_t, wanted.measure, out);
-        let base = block * BLOCK;
-        let n = out.len;
-        if let Some(crit) = self.criterion {
-            arrays.failure_ratios(block, out, crit, &mut self.ratios);
-            // (A broken bond's ratio is zero, and the padding lanes copy the last bond: the
-            // maximum over all lanes is the one over the bonds.)
-            for (worst, r) in self.lane_worst.iter_mut().zip(&self.ratios) {
-                *worst = worst.max(*r);
-            }
-        }
-        let ends = arrays.ends(block);
-        let s = &mut self.sums;
-        for l in 0..n {
-            let b = base + l;
-            // A broken bond's loads, energy and thermal term are zeros that leave the sums
-            // as they were ([`BondArrays::cut`]).
-            self.chunk.add(out, l, kappa, b, wanted);
-            let (f2, t) = (out.force2(l), [out.torque1(l), out.torque2(l)]);
-            for side in 0..2 {
-                let e = ends[side][l] as usize;
-                let (fb, tb) = (f2 * SIDE_SIGN[side], t[side]);
-                s.force[e] += fb;
-                s.torque[e] += tb;
-                if wanted.measure {
-                    let r2 = 1.0 / (radii[e] * radii[e]);
-                    s.internal[e] += fb.length_squared() + tb.length_squared() * r2;
-                }
-            }
-        }
-        self.next += 1;
-        let per_chunk = BOND_CHUNK / BLOCK;
-        if self.next.is_multiple_of(per_chunk) || self.next == arrays.blocks() {
-            let c = block / per_chunk;
-            let chunk = std::mem::take(&mut self.chunk);
-            let worst = std::mem::replace(&mut self.lane_worst, [0.0; BLOCK]);
-            s.partials[c] = [
-                chunk.thermal,
-                worst.into_iter().fold(0.0, f64::max),
-                chunk.energy,
-            ];
-            s.virial[c] = chunk.virial;
-            self.over_one |= s.partials[c][1] > 1.0;
-        }
-    }
 }
 
 /// The update of the elements a sweeping bond pass has completed: the gather's damping and
