@@ -61,15 +61,17 @@ fn main() {
         let density = vec![2500.0; model.len()];
         {
             let sim = ExplicitSim::new(&model, &density, ExplicitParams::default()).unwrap();
-            // In the order the solver runs them: by larger end, then smaller.
-            let mut order: Vec<usize> = (0..nb).collect();
-            order.sort_by_key(|&b| {
-                let [i, j] = model.ends[b];
-                (i.max(j), i.min(j), b)
-            });
+            // In the order the solver runs them.
+            let order = dem_solve::bond_pass_order(&model.ends);
             let arrays = BondArrays::new(
-                &order.iter().map(|&b| model.beams[b]).collect::<Vec<_>>(),
-                &order.iter().map(|&b| model.ends[b]).collect::<Vec<_>>(),
+                &order
+                    .iter()
+                    .map(|&b| model.beams[b as usize])
+                    .collect::<Vec<_>>(),
+                &order
+                    .iter()
+                    .map(|&b| model.ends[b as usize])
+                    .collect::<Vec<_>>(),
             );
             let mut out = BlockLoads::default();
             let poses = sim.poses();

@@ -66,7 +66,7 @@ pub use cg::{CgParams, CgReport, Preconditioning};
 pub use explicit::{
     Boundary, BrokenBond, CellControl, ContactParams, CoolingSchedule, Damping, Energies,
     Equilibrium, ExplicitParams, ExplicitSim, ExplicitTensileResult, ExplicitTensileTest, Failure,
-    Motion, RunReport, TimeStep,
+    Motion, RunReport, TimeStep, bond_pass_order,
 };
 pub use model::{BondedModel, InterfaceRule, face_sets};
 pub use periodic::{

@@ -176,7 +176,7 @@ mod tests;
 pub use cell::{CellControl, DEFAULT_CELL_GAIN};
 pub use sim::{
     Boundary, BrokenBond, ContactParams, CoolingSchedule, Damping, Energies, Equilibrium,
-    ExplicitParams, ExplicitSim, Failure, Motion, RunReport, TimeStep,
+    ExplicitParams, ExplicitSim, Failure, Motion, RunReport, TimeStep, bond_pass_order,
 };
 pub use tensile::{ExplicitTensileResult, ExplicitTensileTest};
 pub use timestep::{CriticalStep, critical_time_step};

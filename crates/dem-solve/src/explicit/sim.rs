@@ -659,17 +659,8 @@ impl ExplicitSim {
             .collect();
         let nb = model.ends.len();
         let model_ends = model.ends.to_vec();
-        // Inside, bonds run by their larger end, then their smaller: the bond pass then
-        // streams the larger ends' poses and sums in order, and finds the smaller ends',
-        // behind them, still in cache. By first end, the second ends ran ahead of the pass
-        // into memory not yet read, in no order the processor prefetches: at 100k elements
-        // the kernel alone ran at ~30 M loads/s on one core, against ~39 M in this order.
         // The public API speaks the model's bond indices (`bond_of`, `position_of`).
-        let mut bond_of: Vec<u32> = (0..nb as u32).collect();
-        bond_of.sort_by_key(|&b| {
-            let [i, j] = model.ends[b as usize];
-            (i.max(j), i.min(j), b)
-        });
+        let bond_of = bond_pass_order(model.ends);
         let mut position_of = vec![0u32; nb];
         for (k, &b) in bond_of.iter().enumerate() {
             position_of[b as usize] = k as u32;
@@ -2598,6 +2589,21 @@ impl PassWants {
         measure: false,
         sweep: false,
     };
+}
+
+/// The order the explicit bond pass runs the bonds `ends` in, as their indices: by their
+/// larger end, then their smaller. The pass then streams the larger ends' poses and sums in
+/// order, and finds the smaller ends', behind them, still in cache. By first end, the second
+/// ends ran ahead of the pass into memory not yet read, in no order the processor
+/// prefetches: at 100k elements the kernel alone ran at ~30 M loads/s on one core, against
+/// ~39 M in this order.
+pub fn bond_pass_order(ends: &[[u32; 2]]) -> Vec<u32> {
+    let mut order: Vec<u32> = (0..ends.len() as u32).collect();
+    order.sort_by_key(|&b| {
+        let [i, j] = ends[b as usize];
+        (i.max(j), i.min(j), b)
+    });
+    order
 }
 
 /// Per block of [`BLOCK`] bonds of `ends`, how many elements, from element 0, have all
