@@ -64,22 +64,18 @@
 //! reference being derived from it, five stiffnesses and the rest length); the failure test
 //! 40 more for a bond inside one phase.
 //!
-//! Inside, the bonds run by their larger end, then their smaller; the API speaks the
-//! model's bond indices (`alive`, `ends`, `broken_bonds`, `break_bonds`, the errors). The
-//! pass then reads the larger ends' poses and sums in order, which the processor
-//! prefetches, and finds the smaller ends' a window behind, in cache. In the model's order
-//! (by first end) the second ends ran ahead into memory not yet read, in no order a
-//! prefetcher follows: once a sample outgrows the cache (100k elements) that cost the
-//! kernel a quarter of its speed on an AMD EPYC core (30 against 39 M loads/s) and the bond
-//! pass 46 against 36 ns per bond.
+//! Inside, the bonds run in [`bond_pass_order`] (by their larger end, for the pass's memory
+//! traffic: at 100k elements 36 against 46 ns of bond pass per bond in the model's order);
+//! the API speaks the model's bond indices (`alive`, `ends`, `broken_bonds`, `break_bonds`,
+//! the errors).
 //!
 //! Speed on one core of a 2-core AMD EPYC (Zen 3, AVX2, a 32 MB L3 shared with other
 //! machines), on the random packings of `dem bench` (cn 6.5; `cargo run --release -p
 //! dem-exp --example explicit_speed` for the stage breakdown): 22–27 M bond-updates/s with
 //! the failure test and 23–29 M frozen at 10k elements, 18–20 M and 20–23 M at 100k, as the
-//! other tenants let it (5.7–8.4× LAMMPS run back to back, README). Earlier, on a Sapphire Rapids core (AVX-512, eight bonds per
-//! register), 10k ran at ~39 / ~42 M and 100k at 20–32 / 23–39 M, before the bond order
-//! above. At 10k on the EPYC a step costs per bond ~3.7 ns of kick/drift outside runs (the
+//! other tenants let it (5.7–8.4× LAMMPS run back to back, README). Earlier, on a Sapphire
+//! Rapids core (AVX-512, eight bonds per register), 10k ran at ~39 / ~42 M and 100k at
+//! 20–32 / 23–39 M, before the bond order above. At 10k on the EPYC a step costs per bond ~3.7 ns of kick/drift outside runs (the
 //! rotation update in SIMD lanes; inside a run the sweep does it), ~29 ns of bond pass (+3
 //! with the failure test) and ~4.6 ns of gather. A broken bond stays in the bond pass with
 //! zero stiffnesses ([`dem_beam::BondArrays::cut`]): its zero loads leave the sums as they
