@@ -117,24 +117,18 @@ impl ExplicitSim {
             sweep,
         } = wants;
         if sweep {
-            self.sums.element_chunks.fill(Partial::default());
+            self.update_sums.chunks.fill(Partial::default());
         }
+        let integration = self.integration();
         let mut settle = sweep.then(|| Settle {
-            update: ElementUpdate::new(
-                self.clock.dt,
-                self.params.damping,
-                &self.props,
-                &self.bounds,
-                self.bonds.arrays.isa(),
-                None,
-                true,
-            ),
+            update: ElementUpdate::new(integration, &self.props, &self.bounds)
+                .driving_the_next_step(),
             vel: &self.state.velocity,
             spin: &self.state.spin,
             poses_next: &mut self.next.poses,
             vel_next: &mut self.next.velocity,
             spin_next: &mut self.next.spin,
-            partials: &mut self.sums.element_chunks,
+            partials: &mut self.update_sums.chunks,
             done: 0,
             ok: true,
         });
@@ -147,7 +141,7 @@ impl ExplicitSim {
             &mut self.loads.internal_force,
             &mut self.loads.internal_torque,
         );
-        let (internal, radii) = (&mut self.loads.bond_internal, &self.props.radii);
+        let (internal, radii) = (&mut self.sums.bond_internal, &self.props.radii);
         force.fill(DVec3::ZERO);
         torque.fill(DVec3::ZERO);
         if measure {

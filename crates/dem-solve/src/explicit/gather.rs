@@ -6,8 +6,9 @@ use dem_beam::ElementPose;
 use glam::DVec3;
 use rayon::prelude::*;
 
+use super::contacts::Contacts;
 use super::params::Damping;
-use super::state::{BondSlot, Partial, SIDE_SIGN};
+use super::state::{Bonds, Partial, PassSums, SIDE_SIGN};
 use super::step::Stages;
 use super::update::ElementUpdate;
 use super::{ELEMENT_CHUNK, ExplicitSim};
@@ -17,31 +18,16 @@ impl ExplicitSim {
     pub(super) fn gather(&mut self, stages: Stages) -> Result<(), SolveError> {
         let inputs = GatherInputs {
             stages,
-            update: ElementUpdate::new(
-                self.clock.dt,
-                self.params.damping,
-                &self.props,
-                &self.bounds,
-                self.bonds.arrays.isa(),
-                None,
-                false,
-            ),
-            slots: &self.sums.slots,
-            inc: &self.bonds.incidence,
-            inc_start: &self.bonds.inc_start,
-            scattered: self.sums.scattered,
-            bond_internal: &self.loads.bond_internal,
-            contacts_on: self.contacts.on,
-            cforce: &self.contacts.force,
-            cinc: &self.contacts.incidence,
-            cinc_start: &self.contacts.inc_start,
+            update: ElementUpdate::new(self.integration(), &self.props, &self.bounds),
             radii: &self.props.radii,
-            refresh_pos: &self.contacts.refresh_positions,
             poses: &self.state.poses,
+            bonds: &self.bonds,
+            sums: &self.sums,
+            contacts: &self.contacts,
         };
         // The common step of a run: the bond sums scattered by the serial pass, no contacts,
         // nothing measured. Compiled apart, without the other stages' tests.
-        let common = inputs.scattered && !inputs.contacts_on && stages.kick && !stages.measure;
+        let common = self.sums.scattered && !self.contacts.on && stages.kick && !stages.measure;
         self.loads
             .force
             .par_chunks_mut(ELEMENT_CHUNK)
@@ -50,7 +36,7 @@ impl ExplicitSim {
             .zip(self.loads.internal_torque.par_chunks_mut(ELEMENT_CHUNK))
             .zip(self.state.velocity.par_chunks_mut(ELEMENT_CHUNK))
             .zip(self.state.spin.par_chunks_mut(ELEMENT_CHUNK))
-            .zip(self.sums.element_chunks.par_iter_mut())
+            .zip(self.update_sums.chunks.par_iter_mut())
             .enumerate()
             .for_each(
                 |(c, ((((((force, torque), fint), tint), vel), spin), partial))| {
@@ -77,7 +63,7 @@ impl ExplicitSim {
     /// the reactions; or the error of a non-finite load.
     pub(super) fn settle(&mut self, stages: Stages) -> Result<(), SolveError> {
         let mut total = Partial::default();
-        for p in &self.sums.element_chunks {
+        for p in &self.update_sums.chunks {
             total.dissipated += p.dissipated;
             total.unbalanced += p.unbalanced;
             total.internal += p.internal;
@@ -140,22 +126,17 @@ impl ExplicitSim {
     }
 }
 
-/// What the gather reads (all but the element chunk it writes).
+/// What the gather reads: the components, but for the element chunk it writes
+/// ([`ElementChunk`]), which is why the element radii and poses are taken apart from the rest
+/// of their components.
 pub(super) struct GatherInputs<'a> {
     pub(super) stages: Stages,
     pub(super) update: ElementUpdate<'a>,
-    pub(super) slots: &'a [BondSlot],
-    pub(super) inc: &'a [u32],
-    pub(super) inc_start: &'a [u32],
-    pub(super) scattered: bool,
-    pub(super) bond_internal: &'a [f64],
-    pub(super) contacts_on: bool,
-    pub(super) cforce: &'a [DVec3],
-    pub(super) cinc: &'a [u32],
-    pub(super) cinc_start: &'a [u32],
     pub(super) radii: &'a [f64],
-    pub(super) refresh_pos: &'a [DVec3],
     pub(super) poses: &'a [ElementPose],
+    pub(super) bonds: &'a Bonds,
+    pub(super) sums: &'a PassSums,
+    pub(super) contacts: &'a Contacts,
 }
 
 /// The element arrays of one chunk the gather writes.
@@ -187,20 +168,23 @@ pub(super) fn gather_chunk<const COMMON: bool>(
         spin,
     } = chunk;
     let GatherInputs {
-        slots,
-        inc,
-        inc_start,
-        bond_internal,
-        cforce,
-        cinc,
-        cinc_start,
         radii,
-        refresh_pos,
         poses,
+        bonds,
+        sums,
+        contacts,
         ..
     } = *g;
-    let scattered = COMMON || g.scattered;
-    let contacts_on = !COMMON && g.contacts_on;
+    let (slots, bond_internal) = (&sums.slots[..], &sums.bond_internal[..]);
+    let (inc, inc_start) = (&bonds.incidence[..], &bonds.inc_start[..]);
+    let (cforce, cinc, cinc_start, refresh_pos) = (
+        &contacts.force[..],
+        &contacts.incidence[..],
+        &contacts.inc_start[..],
+        &contacts.refresh_positions[..],
+    );
+    let scattered = COMMON || sums.scattered;
+    let contacts_on = !COMMON && contacts.on;
     let damping = g.update.damping;
     let stages = Stages {
         measure: !COMMON && g.stages.measure,

@@ -16,7 +16,7 @@ use super::report::{BrokenBond, Energies};
 use super::state::pair_poses;
 use super::state::{
     Bonds, Boundaries, Clock, ElementLoads, ElementProps, ElementState, PassSums, Scratch,
-    SetState, Thermal,
+    SetState, Thermal, UpdateSums,
 };
 use super::timestep::{self, CriticalStep};
 use crate::SolveError;
@@ -33,13 +33,36 @@ struct Parts<'a> {
     cell: Option<(dem_domain::PeriodicCell, &'a [dem_domain::ImageShift])>,
 }
 
+impl<'a> Parts<'a> {
+    fn from_box(model: &'a BondedModel) -> Self {
+        Self {
+            positions: &model.positions,
+            radii: &model.radii,
+            ends: &model.ends,
+            beams: &model.beams,
+            cell: None,
+        }
+    }
+
+    fn from_cell(model: &'a PeriodicModel) -> Self {
+        Self {
+            positions: &model.positions,
+            radii: &model.radii,
+            ends: &model.ends,
+            beams: &model.beams,
+            cell: Some((model.cell, &model.shifts)),
+        }
+    }
+}
+
 /// An explicit simulation of a bonded sample.
 ///
 /// Its state is a set of components that each own their arrays, struct-of-arrays
 /// (the `state` module): the elements' properties, state and loads; the bonds, in the order
-/// the bond pass runs them, with the maps to the model's indices; the sums a pass leaves for
-/// the rest of the step; the contacts; the prescribed motions and the temperature; the
-/// clock; the energy account; the damage record; the periodic cell, if any.
+/// the bond pass runs them, with the maps to the model's indices; the sums the bond pass and
+/// the elements' update leave for the rest of the step; the contacts; the prescribed motions
+/// and the temperature; the clock; the energy account; the damage record; the periodic cell,
+/// if any.
 #[derive(Debug)]
 pub struct ExplicitSim {
     pub(super) params: ExplicitParams,
@@ -51,6 +74,7 @@ pub struct ExplicitSim {
     pub(super) loads: ElementLoads,
     pub(super) bonds: Bonds,
     pub(super) sums: PassSums,
+    pub(super) update_sums: UpdateSums,
     pub(super) contacts: Contacts,
     pub(super) bounds: Boundaries,
     pub(super) thermal: Thermal,
@@ -71,17 +95,7 @@ impl ExplicitSim {
         density: &[f64],
         params: ExplicitParams,
     ) -> Result<Self, SolveError> {
-        Self::assemble(
-            Parts {
-                positions: &model.positions,
-                radii: &model.radii,
-                ends: &model.ends,
-                beams: &model.beams,
-                cell: None,
-            },
-            density,
-            params,
-        )
+        Self::assemble(Parts::from_box(model), density, params)
     }
 
     /// A simulation of the periodic cell `model` at rest in its reference state at ΔT = 0
@@ -97,17 +111,7 @@ impl ExplicitSim {
         density: &[f64],
         params: ExplicitParams,
     ) -> Result<Self, SolveError> {
-        Self::assemble(
-            Parts {
-                positions: &model.positions,
-                radii: &model.radii,
-                ends: &model.ends,
-                beams: &model.beams,
-                cell: Some((model.cell, &model.shifts)),
-            },
-            density,
-            params,
-        )
+        Self::assemble(Parts::from_cell(model), density, params)
     }
 
     fn assemble(
@@ -171,6 +175,7 @@ impl ExplicitSim {
             contacts: Contacts::new(&bonds, &props.radii, params.contact.margin),
             account: EnergyAccount::new(&bonds.beams),
             sums: PassSums::new(n, bonds.len()),
+            update_sums: UpdateSums::new(n),
             next: ElementState::at_rest(&vec![DVec3::ZERO; n]),
             loads: ElementLoads::new(n),
             bounds: Boundaries::new(n),

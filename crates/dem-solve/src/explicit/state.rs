@@ -97,8 +97,6 @@ pub(super) struct ElementLoads {
     /// The bond and contact loads before damping (what reactions and stresses are made of).
     pub(super) internal_force: Vec<DVec3>,
     pub(super) internal_torque: Vec<DVec3>,
-    /// Per element: Σ |f|² + |t|²/R² over its bonds, on a measured step of a serial pass.
-    pub(super) bond_internal: Vec<f64>,
     /// Whether the loads are out of date with the state (after an edit by hand).
     pub(super) stale: bool,
 }
@@ -111,7 +109,6 @@ impl ElementLoads {
             torque: vec![DVec3::ZERO; n],
             internal_force: vec![DVec3::ZERO; n],
             internal_torque: vec![DVec3::ZERO; n],
-            bond_internal: vec![0.0; n],
             stale: true,
         }
     }
@@ -289,7 +286,7 @@ pub(super) struct Partial {
     pub(super) bad: Option<u32>,
 }
 
-/// What the bond pass and the gather leave for the rest of the step.
+/// What the bond pass leaves for the gather and the rest of the step.
 #[derive(Debug)]
 pub(super) struct PassSums {
     /// Each bond's loads, written by the parallel bond pass for the gather.
@@ -308,8 +305,24 @@ pub(super) struct PassSums {
     /// The bonds' elastic energy the last bond pass of a measured step summed, for the
     /// energy check that follows it (taken by it; `None` when bonds broke since).
     pub(super) bond_energy: Option<f64>,
+    /// Per element: Σ |f|² + |t|²/R² over its bonds, on a measured step of a serial pass.
+    pub(super) bond_internal: Vec<f64>,
+}
+
+/// What the elements' update (the gather, or the sweep) sums for the rest of the step.
+#[derive(Debug)]
+pub(super) struct UpdateSums {
     /// Per element chunk, what its update summed.
-    pub(super) element_chunks: Vec<Partial>,
+    pub(super) chunks: Vec<Partial>,
+}
+
+impl UpdateSums {
+    /// Empty sums for `n` elements.
+    pub(super) fn new(n: usize) -> Self {
+        Self {
+            chunks: vec![Partial::default(); n.div_ceil(ELEMENT_CHUNK)],
+        }
+    }
 }
 
 impl PassSums {
@@ -322,7 +335,7 @@ impl PassSums {
             bond_chunks: vec![[0.0; 3]; nb.div_ceil(BOND_CHUNK)],
             bond_virial: vec![DMat3::ZERO; nb.div_ceil(BOND_CHUNK)],
             bond_energy: None,
-            element_chunks: vec![Partial::default(); n.div_ceil(ELEMENT_CHUNK)],
+            bond_internal: vec![0.0; n],
         }
     }
 }

@@ -199,15 +199,8 @@ impl ExplicitSim {
     }
 
     pub(super) fn kick_drift(&mut self, step_map: Option<DMat3>) {
-        let drift = ElementUpdate::new(
-            self.clock.dt,
-            self.params.damping,
-            &self.props,
-            &self.bounds,
-            self.bonds.arrays.isa(),
-            step_map,
-            false,
-        );
+        let drift =
+            ElementUpdate::new(self.integration(), &self.props, &self.bounds).mapped_by(step_map);
         let (force, torque) = (&self.loads.force, &self.loads.torque);
         self.state
             .poses

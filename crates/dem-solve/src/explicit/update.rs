@@ -5,6 +5,7 @@
 use dem_beam::{ElementPose, KernelIsa};
 use glam::{DMat3, DVec3};
 
+use super::ExplicitSim;
 use super::params::Damping;
 use super::state::{Boundaries, ElementProps, SetState};
 
@@ -31,26 +32,43 @@ pub(super) struct ElementUpdate<'a> {
     pub(super) isa: KernelIsa,
 }
 
+/// What every element update of a step shares: the time step, the damping and the kernel's
+/// instruction set.
+#[derive(Clone, Copy)]
+pub(super) struct Integration {
+    /// The time step, s.
+    pub(super) dt: f64,
+    pub(super) damping: Damping,
+    pub(super) isa: KernelIsa,
+}
+
+impl ExplicitSim {
+    /// What every element update of the next step shares.
+    pub(super) fn integration(&self) -> Integration {
+        Integration {
+            dt: self.clock.dt,
+            damping: self.params.damping,
+            isa: self.bonds.arrays.isa(),
+        }
+    }
+}
+
 impl<'a> ElementUpdate<'a> {
-    /// The update of `props` under the prescribed motions `bounds`, with time step `dt` and
-    /// `damping`, the periodic cell's map of the step `step_map`, and `ahead` whether a drift
-    /// is the next step's ([`super::step::Stages::carry`]). Holds slices, not the components:
-    /// the hot loops then index them without a second indirection.
+    /// The update of `props` under the prescribed motions `bounds` by `integration`, its
+    /// drift to the current step's prescribed positions with no cell map. Holds slices, not
+    /// the components: the hot loops then index them without a second indirection.
     pub(super) fn new(
-        dt: f64,
-        damping: Damping,
+        integration: Integration,
         props: &'a ElementProps,
         bounds: &'a Boundaries,
-        isa: KernelIsa,
-        step_map: Option<DMat3>,
-        ahead: bool,
     ) -> Self {
+        let Integration { dt, damping, isa } = integration;
         Self {
             dt,
             h: 0.5 * dt,
             damping,
-            step_map,
-            ahead,
+            step_map: None,
+            ahead: false,
             sets: &bounds.sets,
             inv_m: &props.inv_mass,
             inv_i: &props.inv_inertia,
@@ -60,6 +78,21 @@ impl<'a> ElementUpdate<'a> {
             set_of: &bounds.set_of,
             anchor: &bounds.anchor,
             isa,
+        }
+    }
+
+    /// The same update with its drift mapped by a periodic cell's `step_map` (if any).
+    pub(super) fn mapped_by(self, step_map: Option<DMat3>) -> Self {
+        Self { step_map, ..self }
+    }
+
+    /// The same update with its drift to the next step's prescribed positions (the sets'
+    /// `ahead`): the kick and drift a sweep carries into this step
+    /// ([`super::step::Stages::carry`]).
+    pub(super) fn driving_the_next_step(self) -> Self {
+        Self {
+            ahead: true,
+            ..self
         }
     }
 }
