@@ -108,6 +108,18 @@ impl ExplicitSim {
     /// non-finite load (which the gather reports): otherwise the step goes on from the old
     /// state as without a sweep. Same operations, same order: the same bits.
     pub(super) fn scatter_bonds(&mut self, wants: PassWants) -> bool {
+        // Compiled apart for a pass with and without the failure test, so that the loop
+        // over the bonds of a frozen pass carries no test of it.
+        if wants.criterion.is_some() {
+            self.scatter_bonds_as::<true>(wants)
+        } else {
+            self.scatter_bonds_as::<false>(wants)
+        }
+    }
+
+    /// [`ExplicitSim::scatter_bonds`], with `FAILURE_TEST` whether `wants.criterion` is set.
+    #[inline(always)]
+    fn scatter_bonds_as<const FAILURE_TEST: bool>(&mut self, wants: PassWants) -> bool {
         self.sums.slots_current = false;
         self.sums.scattered = true;
         let PassWants {
@@ -178,7 +190,7 @@ impl ExplicitSim {
                 );
                 let base = block * BLOCK;
                 let n = out.len;
-                if let Some(crit) = criterion {
+                if FAILURE_TEST && let Some(crit) = criterion {
                     arrays.failure_ratios(block, &out, crit, &mut block_ratios);
                     // (A broken bond's ratio is zero, and the padding lanes copy the last
                     // bond: the maximum over all lanes is the one over the bonds.)
