@@ -274,6 +274,43 @@ fn a_killed_sweep_resumes_to_the_uninterrupted_result() {
     std::fs::write(&law, format!("{text}\n# recalibrated\n")).unwrap();
     let err = dem_err!("run", path(&v), "--out", path(&out), "--resume");
     assert!(err.contains("different experiment"), "{err}");
+
+    // A law with a NaN coefficient, or its ranges swapped, is refused with the file named.
+    let first = text
+        .lines()
+        .find_map(|l| {
+            l.trim()
+                .strip_suffix(',')
+                .filter(|v| v.parse::<f64>().is_ok())
+        })
+        .expect("a coefficient line");
+    let nan = d.file("nan_law.toml", &text.replacen(first, "nan", 1));
+    let inverse = |law: &std::path::Path| {
+        dem_err!(
+            "inverse",
+            path(law),
+            "--young-modulus-gpa",
+            "72",
+            "--poisson-ratio",
+            "0.22",
+            "--cn",
+            "6.5"
+        )
+    };
+    let err = inverse(&nan);
+    assert!(
+        err.contains("nan_law.toml") && err.contains("g1 row a") && err.contains("NaN"),
+        "{err}"
+    );
+    let mut table: toml::Table = text.parse().unwrap();
+    let range = table["cn_range"].as_array_mut().unwrap();
+    range.swap(0, 1);
+    let swapped = d.file("swapped_law.toml", &toml::to_string(&table).unwrap());
+    let err = inverse(&swapped);
+    assert!(
+        err.contains("swapped_law.toml") && err.contains("cn_range"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -2,8 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::CalibError;
 use crate::fit::{Fit, cubic, fit_cubic, fit_scaled_cubic, fit_tanh, tanh_law};
+use crate::{CalibError, LawDefect};
 
 /// One virtual tensile test of the sweep.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -148,6 +148,84 @@ impl CalibrationLaw {
     /// E_M predicted at (cn, E_m, r_m), Pa.
     pub fn young_modulus(&self, cn: f64, micro_young_modulus: f64, radius_ratio: f64) -> f64 {
         micro_young_modulus * cubic(&self.f2_coefficients(cn), radius_ratio)
+    }
+
+    /// Checks that the law can be used as it stands: every coefficient finite, both fitted
+    /// ranges finite, positive and ordered, and on a grid over the fitted (cn, r_m) domain a
+    /// Poisson's ratio inside (−1, 0.5) and a stiffness ratio E_M/E_m that is positive and
+    /// grows with r_m (a thicker beam cannot make the sample softer; the inverse relies on
+    /// it). A law read from a file that someone edited, truncated or filled with NaN fails
+    /// here, with the coefficient or the point named, before anything is computed from it.
+    ///
+    /// # Errors
+    /// [`CalibError::Law`] with the first [`LawDefect`] found.
+    pub fn check(&self) -> Result<(), CalibError> {
+        const ROWS: [&str; 4] = ["a", "b", "c", "d"];
+        for (family, rows) in [("g1", &self.g1), ("g2", &self.g2)] {
+            for (row, values) in rows.iter().enumerate() {
+                for (column, &value) in values.iter().enumerate() {
+                    if !value.is_finite() {
+                        return Err(LawDefect::NonFiniteCoefficient {
+                            family,
+                            row: ROWS[row],
+                            column,
+                            value,
+                        }
+                        .into());
+                    }
+                }
+            }
+        }
+        for (name, [lo, hi]) in [
+            ("cn_range", self.cn_range),
+            ("radius_ratio_range", self.radius_ratio_range),
+        ] {
+            if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo < hi) {
+                return Err(LawDefect::BadRange { name, lo, hi }.into());
+            }
+        }
+        // Fine enough to see a fitted cubic turn inside the range (it has at most two
+        // turning points), cheap enough to run on every read.
+        const GRID: usize = 32;
+        let at = |[lo, hi]: [f64; 2], k: usize| lo + (hi - lo) * k as f64 / GRID as f64;
+        for i in 0..=GRID {
+            let cn = at(self.cn_range, i);
+            let (f1, f2) = (self.f1_coefficients(cn), self.f2_coefficients(cn));
+            let mut previous: Option<(f64, f64)> = None;
+            for k in 0..=GRID {
+                let r = at(self.radius_ratio_range, k);
+                let nu = cubic(&f1, r);
+                if !(nu > -1.0 && nu < 0.5) {
+                    return Err(LawDefect::PoissonRatioOutOfRange {
+                        cn,
+                        radius_ratio: r,
+                        poisson_ratio: nu,
+                    }
+                    .into());
+                }
+                let ratio = cubic(&f2, r);
+                if !(ratio > 0.0 && ratio.is_finite()) {
+                    return Err(LawDefect::StiffnessNotPositive {
+                        cn,
+                        radius_ratio: r,
+                        ratio,
+                    }
+                    .into());
+                }
+                if let Some((r_before, before)) = previous
+                    && ratio < before
+                {
+                    return Err(LawDefect::StiffnessFallsWithRadius {
+                        cn,
+                        radius_ratios: [r_before, r],
+                        ratios: [before, ratio],
+                    }
+                    .into());
+                }
+                previous = Some((r, ratio));
+            }
+        }
+        Ok(())
     }
 
     /// Eq. 6: the (E_m, r_m) that give `young_modulus` (Pa) and `poisson_ratio` at `cn`.

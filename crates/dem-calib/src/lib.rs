@@ -63,4 +63,68 @@ pub enum CalibError {
     /// The law cannot reach the target.
     #[error("unreachable target: {0}")]
     Unreachable(String),
+    /// The law itself cannot be used ([`CalibrationLaw::check`]).
+    #[error("unusable law: {0}")]
+    Law(#[from] LawDefect),
+}
+
+/// What makes a calibration law unusable ([`CalibrationLaw::check`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LawDefect {
+    /// A coefficient is NaN or infinite.
+    #[error("coefficient {family} row {row} (the {row}{n} law), entry {column}, is {value}", n = if *family == "g1" { 1 } else { 2 })]
+    NonFiniteCoefficient {
+        /// `g1` or `g2`.
+        family: &'static str,
+        /// Which of the per-cn coefficients the row gives: `a`, `b`, `c` or `d`.
+        row: &'static str,
+        /// The entry of the row, 0..4.
+        column: usize,
+        /// What it holds.
+        value: f64,
+    },
+    /// A fitted range is not finite, not positive, or not ordered.
+    #[error("{name} = [{lo}, {hi}] must be two finite positive numbers, the smaller first")]
+    BadRange {
+        /// `cn_range` or `radius_ratio_range`.
+        name: &'static str,
+        /// Its first entry.
+        lo: f64,
+        /// Its second entry.
+        hi: f64,
+    },
+    /// ν_M leaves (−1, 0.5) inside the fitted domain.
+    #[error(
+        "the law gives nu_M = {poisson_ratio} at cn = {cn}, r_m = {radius_ratio}, outside (-1, 0.5)"
+    )]
+    PoissonRatioOutOfRange {
+        /// Where, cn.
+        cn: f64,
+        /// Where, r_m.
+        radius_ratio: f64,
+        /// What the law gives.
+        poisson_ratio: f64,
+    },
+    /// E_M/E_m is not positive inside the fitted domain.
+    #[error(
+        "the law gives E_M/E_m = {ratio} at cn = {cn}, r_m = {radius_ratio}: it must be positive"
+    )]
+    StiffnessNotPositive {
+        /// Where, cn.
+        cn: f64,
+        /// Where, r_m.
+        radius_ratio: f64,
+        /// What the law gives.
+        ratio: f64,
+    },
+    /// E_M/E_m falls as r_m grows inside the fitted domain.
+    #[error("the law's E_M/E_m falls from {} to {} as r_m grows from {} to {} at cn = {cn}: it must grow with the beam radius", ratios[0], ratios[1], radius_ratios[0], radius_ratios[1])]
+    StiffnessFallsWithRadius {
+        /// Where, cn.
+        cn: f64,
+        /// The two neighbouring r_m of the check's grid.
+        radius_ratios: [f64; 2],
+        /// E_M/E_m at each.
+        ratios: [f64; 2],
+    },
 }

@@ -26,6 +26,15 @@ pub enum ExpError {
         #[source]
         source: std::io::Error,
     },
+    /// A calibration law file that parses but cannot be used (a NaN, a range out of order,
+    /// a stiffness that falls with the beam radius).
+    #[error("{}: {defect}", path.display())]
+    UnusableLaw {
+        /// The law file.
+        path: PathBuf,
+        /// What is wrong with it.
+        defect: dem_calib::LawDefect,
+    },
     /// A JSON file that does not hold what this code writes (a `summary.json` of another
     /// code version), or a value that cannot be written as JSON.
     #[error("{}: {source}", path.display())]

@@ -23,11 +23,19 @@ pub fn write(path: &Path, law: &CalibrationLaw) -> Result<(), ExpError> {
     write_atomic(path, text.as_bytes())
 }
 
-/// Reads a law file.
+/// Reads a law file and checks that it can be used ([`CalibrationLaw::check`]).
 pub fn read(path: &Path) -> Result<CalibrationLaw, ExpError> {
     let source = Source::read(path).map_err(|e| match e {
         ExpError::Io { path, source } => ExpError::NoLaw { path, source },
         other => other,
     })?;
-    source.parse()
+    let law: CalibrationLaw = source.parse()?;
+    match law.check() {
+        Ok(()) => Ok(law),
+        Err(dem_calib::CalibError::Law(defect)) => Err(ExpError::UnusableLaw {
+            path: path.to_path_buf(),
+            defect,
+        }),
+        Err(other) => Err(other.into()),
+    }
 }
