@@ -517,6 +517,29 @@ fn the_sample_config_builds_and_writes_a_sample() {
     );
     let err = dem_err!("run", path(&bad), "--out", path(&d.join("s3")));
     assert!(err.contains("radius_m"), "a missing column is named: {err}");
+
+    // One bonded element moved 1000 m away is refused, with the file and element named.
+    let text = std::fs::read_to_string(d.join("s").join("elements.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let header = lines.iter().position(|l| l.contains("x_m")).unwrap();
+    let x = lines[header].split(',').position(|c| c == "x_m").unwrap();
+    let mut fields: Vec<String> = lines[header + 1].split(',').map(String::from).collect();
+    fields[x] = format!("{}", fields[x].parse::<f64>().unwrap() + 1000.0);
+    lines[header + 1] = fields.join(",");
+    let moved = d.file("moved.csv", &(lines.join("\n") + "\n"));
+    let far = d.file(
+        "far.toml",
+        &format!(
+            "kind = \"sample\"\n[sample]\nelements_csv = \"{}\"\nbonds_csv = \"{}\"\n",
+            path(&moved),
+            path(&d.join("s").join("bonds.csv"))
+        ),
+    );
+    let err = dem_err!("run", path(&far), "--out", path(&d.join("s4")));
+    assert!(
+        err.contains("moved.csv") && err.contains("element 0") && err.contains("outside"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -10,6 +10,9 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum DomainError {
+    /// A sample that cannot be a bonded packing of its spheres ([`crate::Sample::check_plausible`]).
+    #[error("implausible sample: {0}")]
+    Implausible(Box<crate::SampleDefect>),
     /// A count (elements, inclusions, ...) was zero or too small for the operation.
     #[error("invalid count for `{name}`: {value} ({reason})")]
     InvalidCount {

@@ -52,6 +52,7 @@ pub mod inclusions;
 pub mod io;
 pub mod packing;
 pub mod periodic;
+mod plausible;
 mod relax;
 mod sample;
 
@@ -64,4 +65,5 @@ pub use inclusions::{InclusionBoundary, InclusionParams, InclusionReport, place_
 pub use io::{VtpFormat, read_csv, read_csv_periodic, write_csv, write_vtp, write_vtp_with};
 pub use packing::{ContainerShape, PackingParams, RadiusDistribution, pack};
 pub use periodic::{ImageShift, PeriodicCell};
+pub use plausible::{PlausibleLimits, SampleDefect};
 pub use sample::{Bond, BondClass, Container, Face, Inclusion, SET_NAMES, Sample};

@@ -87,12 +87,23 @@ pub fn load_csv(source: &Source, elements: &Path, bonds: &Path) -> Result<Sample
             .map_err(|e| ExpError::io(&full, e))
     };
     let (e, b) = (open(elements)?, open(bonds)?);
-    dem_domain::read_csv(e, b).map_err(|err| {
-        let bonds_file =
-            matches!(&err, dem_domain::DomainError::Csv { file, .. } if file == "bonds");
+    let in_file = |err: dem_domain::DomainError| {
+        use dem_domain::{DomainError, SampleDefect};
+        let bonds_file = match &err {
+            DomainError::Csv { file, .. } => file == "bonds",
+            DomainError::Implausible(d) => matches!(**d, SampleDefect::BondTooLong { .. }),
+            _ => false,
+        };
         ExpError::SampleFile {
             path: base.join(if bonds_file { bonds } else { elements }),
             source: err,
         }
-    })
+    };
+    let sample = dem_domain::read_csv(e, b).map_err(in_file)?;
+    // A sample of another code, or edited by hand, may not be a bonded packing at all:
+    // refused here rather than measured.
+    sample
+        .check_plausible(&dem_domain::PlausibleLimits::default())
+        .map_err(in_file)?;
+    Ok(sample)
 }
