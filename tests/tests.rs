@@ -7,3 +7,4 @@ mod util;
 mod cli;
 mod determinism;
 mod reproduce;
+mod specimen;

@@ -247,7 +247,7 @@ impl CalibrationExperiment {
             });
         }
         let provenance = Provenance {
-            protocol: self.test.describe(),
+            protocol: self.test.describe(self.sample.shape),
             cn_definition: CN_DEFINITION.into(),
             packing: format!(
                 "{} of {} elements, radii uniform with max/min {:.4}, FIRE jamming (dem-domain), bonds to the closest pairs",

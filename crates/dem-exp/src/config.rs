@@ -231,6 +231,29 @@ pub enum Shape {
     Periodic,
 }
 
+/// A coordinate axis (`[test] load_axis`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Axis {
+    /// x.
+    X,
+    /// y.
+    Y,
+    /// z.
+    Z,
+}
+
+impl Axis {
+    /// 0, 1 or 2.
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+}
+
 /// How a specimen is loaded (`[test] protocol`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -356,6 +379,10 @@ pub struct TestConfig {
     /// How the specimen is loaded.
     #[serde(default)]
     pub protocol: Protocol,
+    /// The axis the specimen is pulled along: `"x"`, `"y"` or `"z"`. Default: a cylinder's
+    /// axis, z; x for a cube.
+    #[serde(default)]
+    pub load_axis: Option<Axis>,
     /// Applied axial strain.
     #[serde(default = "default_strain")]
     pub strain: f64,
@@ -378,13 +405,33 @@ impl Default for TestConfig {
 }
 
 impl TestConfig {
-    /// Checks ranges and builds the solver's test.
+    /// The load axis on a sample of `shape`: the key's, or the default (a cylinder's axis z,
+    /// x otherwise).
+    pub fn axis(&self, shape: Shape) -> Axis {
+        self.load_axis.unwrap_or(match shape {
+            Shape::Cylinder => Axis::Z,
+            Shape::Cube | Shape::Periodic => Axis::X,
+        })
+    }
+
+    /// Checks ranges and builds the solver's test of a sample of `shape`.
     pub fn resolve(
         &self,
         source: &Source,
         prefix: &str,
+        shape: Shape,
     ) -> Result<dem_solve::TensileTest, ExpError> {
         let key = |k: &str| format!("{prefix}.{k}");
+        let axis = self.axis(shape);
+        // A cylinder pulled across its diameter has no constant section, and its ends are
+        // two lines on the curved face: not a tensile test.
+        if shape == Shape::Cylinder && axis != Axis::Z {
+            return Err(source.invalid(&key("load_axis"), Problem::CylinderAcrossItsAxis));
+        }
+        let section = match shape {
+            Shape::Cylinder => dem_solve::CrossSection::Disc,
+            Shape::Cube | Shape::Periodic => dem_solve::CrossSection::Rectangle,
+        };
         let protocol = match self.protocol {
             Protocol::AxialEnds => dem_solve::TensileProtocol::AxialEnds,
             Protocol::ClampedEnds => dem_solve::TensileProtocol::ClampedEnds,
@@ -393,6 +440,8 @@ impl TestConfig {
             }
         };
         Ok(dem_solve::TensileTest {
+            axis: axis.index(),
+            section,
             strain: self.strain,
             protocol,
             lateral_region: match protocol {
@@ -466,17 +515,28 @@ impl TestConfig {
                 },
             ));
         }
-        Ok(crate::specimen::Specimen::Box(
-            self.resolve(source, prefix)?,
-        ))
+        Ok(crate::specimen::Specimen::Box(self.resolve(
+            source,
+            prefix,
+            sample.shape,
+        )?))
     }
 
-    /// The protocol as a calibration law records it.
-    pub fn describe(&self) -> String {
-        match self.protocol {
-            Protocol::Periodic => "periodic cell; E and nu from the isotropic projection of the homogenised 6x6 stiffness (six unit macro strains); no faces".into(),
-            Protocol::ClampedEnds => "clamped-ends; E from end reaction over bounding-box area and mean end-face strain; nu from lateral faces, middle half".into(),
-            Protocol::AxialEnds => "axial-ends; E from end reaction over bounding-box area and mean end-face strain; nu from lateral faces, whole length".into(),
+    /// The protocol on a sample of `shape` as a calibration law records it. A cube pulled
+    /// along x keeps the words laws have always recorded; any other axis or section is
+    /// added, so that a law is never applied under a protocol it was not made with.
+    pub fn describe(&self, shape: Shape) -> String {
+        let ends = match self.protocol {
+            Protocol::Periodic => return "periodic cell; E and nu from the isotropic projection of the homogenised 6x6 stiffness (six unit macro strains); no faces".into(),
+            Protocol::ClampedEnds => "clamped-ends; E from end reaction over bounding-box area and mean end-face strain; nu from lateral faces, middle half",
+            Protocol::AxialEnds => "axial-ends; E from end reaction over bounding-box area and mean end-face strain; nu from lateral faces, whole length",
+        };
+        match (shape, self.axis(shape)) {
+            (Shape::Cylinder, _) => {
+                format!("{ends}; cylinder pulled along its axis z, disc section")
+            }
+            (_, Axis::X) => ends.into(),
+            (_, axis) => format!("{ends}; pulled along {}", ["x", "y", "z"][axis.index()]),
         }
     }
 }

@@ -285,6 +285,9 @@ pub enum Problem {
         /// The sample's shape.
         shape: Shape,
     },
+    /// A cylinder loaded across its axis.
+    #[error("a cylinder is pulled along its axis, z: leave load_axis out or set it to \"z\"")]
+    CylinderAcrossItsAxis,
     /// A periodic cell under a protocol that pulls faces.
     #[error("a periodic cell has no faces to pull: use [{table}] protocol = \"periodic\" with it")]
     CellHasNoFaces {

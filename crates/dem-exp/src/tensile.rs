@@ -164,7 +164,7 @@ impl TensileExperiment {
     /// Checks the file's values.
     pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
         self.sample.validate(source, "sample")?;
-        self.test.resolve(source, "test")?;
+        self.test.resolve(source, "test", self.sample.shape)?;
         match (&self.beam, &self.target) {
             (Some(b), None) => {
                 source.check(
@@ -220,7 +220,7 @@ impl TensileExperiment {
     /// Runs the test.
     pub fn run(&self, source: &Source, options: &RunOptions) -> Result<TensileOutcome, ExpError> {
         let clock = Stopwatch::start();
-        let test = self.test.resolve(source, "test")?;
+        let test = self.test.resolve(source, "test", self.sample.shape)?;
         let (sample, info) = make_sample(&self.sample, source)?;
         let faces = face_sets(&sample);
         let mut stages = vec![clock.stage("sample")];

@@ -130,7 +130,8 @@ impl ValidationExperiment {
                 .join(&self.law),
         };
         let law = crate::law_file::read(&path)?;
-        let protocol_warnings = law.protocol_differences(&self.test.describe(), CN_DEFINITION);
+        let protocol_warnings =
+            law.protocol_differences(&self.test.describe(self.sample.shape), CN_DEFINITION);
         let specimen = self.test.resolve_specimen(source, "test", &self.sample)?;
         // Invert first. A row the law cannot reach is reported as such (its error names the
         // reachable range), not tested; the other rows go on.

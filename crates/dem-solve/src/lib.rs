@@ -77,7 +77,9 @@ pub use sequential::{
     CoolingParams, CoolingResult, StrengthResult, cool_sequentially, tensile_strength_sequentially,
     virial_stress,
 };
-pub use tensile::{FaceSets, LinearSolver, TensileProtocol, TensileResult, TensileTest};
+pub use tensile::{
+    CrossSection, FaceSets, LinearSolver, TensileProtocol, TensileResult, TensileTest,
+};
 
 /// What can go wrong in a solve.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -9,9 +9,10 @@
 //!   [`TensileProtocol::ClampedEnds`] fixes all six DOFs of both end faces.
 //! - Strain: ε = δ / L, with L the distance between the mean axial positions of the two end
 //!   sets (element centres).
-//! - Stress: σ = F / A, F the axial reaction on the max face, A the cross-section of the
-//!   bounding box of the spheres (so a simple cubic lattice of pitch 2R gets the area 4R²
-//!   per chain).
+//! - Stress: σ = F / A, F the axial reaction on the max face, A the cross-section
+//!   ([`CrossSection`]): of the bounding box of the spheres for a prism (so a simple cubic
+//!   lattice of pitch 2R gets the area 4R² per chain), or the disc (ellipse) inscribed in it
+//!   for a cylinder loaded along its axis.
 //! - Poisson's ratio: for each lateral axis, ε_lat from the mean lateral displacement of
 //!   the two lateral face sets over the distance of their mean positions; ν = −⟨ε_lat⟩/ε.
 //!   Only elements whose axial position lies in `lateral_region` (fractions of the sample
@@ -29,6 +30,28 @@ use crate::SolveError;
 use crate::cg::{self, CgParams, CgReport};
 use crate::model::BondedModel;
 use crate::sparse::BlockMatrix;
+
+/// The shape of the section normal to the test axis, from which the stress's area is
+/// taken: the spheres' bounding box gives its extents `w₁ × w₂` across the axis.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum CrossSection {
+    /// A rectangle, `A = w₁ w₂`: a box, or any prism loaded along an edge.
+    #[default]
+    Rectangle,
+    /// The ellipse inscribed in the bounding rectangle, `A = π w₁ w₂ / 4`: a cylinder
+    /// loaded along its axis.
+    Disc,
+}
+
+impl CrossSection {
+    /// The area, m², of the section whose bounding rectangle is `w1 × w2` (m).
+    pub fn area(self, w1: f64, w2: f64) -> f64 {
+        match self {
+            CrossSection::Rectangle => w1 * w2,
+            CrossSection::Disc => std::f64::consts::FRAC_PI_4 * w1 * w2,
+        }
+    }
+}
 
 /// How the ends of the sample are held.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -54,6 +77,8 @@ pub struct TensileTest {
     pub strain: f64,
     /// How the ends are held.
     pub protocol: TensileProtocol,
+    /// The section's shape (the stress's area). Default [`CrossSection::Rectangle`].
+    pub section: CrossSection,
     /// The part of the sample length (as fractions 0..1 along the axis) whose lateral face
     /// elements measure ν. The whole length for free ends; the middle half for clamped ends.
     pub lateral_region: (f64, f64),
@@ -80,6 +105,7 @@ impl Default for TensileTest {
             axis: 0,
             strain: 1e-4,
             protocol: TensileProtocol::AxialEnds,
+            section: CrossSection::Rectangle,
             lateral_region: (0.0, 1.0),
             cg: CgParams::default(),
             solver: LinearSolver::ConjugateGradient,
@@ -231,7 +257,7 @@ impl TensileTest {
         let reactions = [reaction(lo_face), reaction(hi_face)];
         let (bb_lo, bb_hi) = model.bounding_box();
         let extent = bb_hi - bb_lo;
-        let area = extent[lateral[0]] * extent[lateral[1]];
+        let area = self.section.area(extent[lateral[0]], extent[lateral[1]]);
         let stress = reactions[1] / area;
 
         let in_region = |e: u32| {

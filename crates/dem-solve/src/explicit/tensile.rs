@@ -5,7 +5,7 @@ use super::params::{Boundary, Equilibrium, ExplicitParams, Failure, Motion};
 use super::report::RunReport;
 use super::sim::ExplicitSim;
 use crate::model::BondedModel;
-use crate::{FaceSets, SolveError, TensileProtocol};
+use crate::{CrossSection, FaceSets, SolveError, TensileProtocol};
 
 /// A tensile test run with the explicit solver, with the protocol and measurement
 /// definitions of the static [`crate::TensileTest`]:
@@ -16,8 +16,8 @@ use crate::{FaceSets, SolveError, TensileProtocol};
 ///   [`TensileProtocol::ClampedEnds`]: all six DOFs), applied along a smooth ramp and held
 ///   until equilibrium;
 /// - strain: the change of the distance of the mean axial positions of the two end sets over
-///   that distance; stress: the change of the max-face reaction over the cross-section of the
-///   bounding box of the spheres; ν from the mean lateral displacements of the lateral face
+///   that distance; stress: the change of the max-face reaction over the cross-section
+///   ([`CrossSection`] of the spheres' bounding box); ν from the mean lateral displacements of the lateral face
 ///   sets in `lateral_region`;
 /// - elements of bond-graph components (live bonds) not reaching both end faces are held
 ///   fixed and left out of all means.
@@ -34,6 +34,8 @@ pub struct ExplicitTensileTest {
     pub strain: f64,
     /// How the ends are held.
     pub protocol: TensileProtocol,
+    /// The section's shape (the stress's area). Default [`CrossSection::Rectangle`].
+    pub section: CrossSection,
     /// Fractions of the sample length whose lateral face elements measure ν.
     pub lateral_region: (f64, f64),
     /// Duration of the displacement ramp, in time steps.
@@ -48,6 +50,7 @@ impl Default for ExplicitTensileTest {
             axis: 0,
             strain: 1e-4,
             protocol: TensileProtocol::AxialEnds,
+            section: CrossSection::Rectangle,
             lateral_region: (0.0, 1.0),
             ramp_steps: 200,
             equilibrium: Equilibrium::default(),
@@ -141,7 +144,7 @@ impl ExplicitTensileTest {
         let delta = self.strain * length;
         let (bb_lo, bb_hi) = sim.sphere_bounding_box();
         let extent = bb_hi - bb_lo;
-        let area = extent[lateral[0]] * extent[lateral[1]];
+        let area = self.section.area(extent[lateral[0]], extent[lateral[1]]);
 
         let saved_failure = sim.failure();
         sim.set_failure(Failure::Frozen)?;
