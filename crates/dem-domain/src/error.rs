@@ -112,6 +112,33 @@ pub enum DomainError {
         /// The shortest cell edge, m.
         min_length_m: f64,
     },
+    /// A field passed to a writer does not have one value (or one tuple of its components)
+    /// per element or per bond.
+    #[error(
+        "field `{field}` has {got} values, expected {expected} ({count} {per} × {components} components)"
+    )]
+    FieldLength {
+        /// The field's name.
+        field: String,
+        /// What it is given per: `element` or `bond`.
+        per: &'static str,
+        /// Elements or bonds of the sample.
+        count: usize,
+        /// Components per value.
+        components: usize,
+        /// Values expected, `count × components`.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
+    /// A field passed to a writer has a shape or a name the format cannot hold.
+    #[error("field `{field}`: {reason}")]
+    FieldShape {
+        /// The field's name.
+        field: String,
+        /// What is wrong and what is accepted.
+        reason: String,
+    },
     /// An I/O error from the reader or writer passed in.
     #[error("I/O error: {0}")]
     Io(#[from] std::io::Error),

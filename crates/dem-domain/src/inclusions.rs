@@ -357,3 +357,99 @@ fn assign(sample: &mut Sample, centres: &[DVec3], r: f64, phase: u8) {
         *p = if inside { phase } else { 0 };
     }
 }
+
+/// Puts the given inclusions (centre and radius each, m) in `sample` and assigns the
+/// elements whose centre lies strictly inside one to `phase` (all others to phase 0), as
+/// [`place_inclusions`] does for the ones it places: a scene built by hand, such as one
+/// inclusion at the centre of the sample. Replaces `sample.inclusions`; an empty list gives
+/// the matrix alone.
+///
+/// The inclusions may not overlap (minimum images in a periodic cell, where each must also
+/// be narrower than half the shortest cell edge) and each centre must lie inside the
+/// container; a sphere may be cut by the walls, as in a specimen machined out of a block.
+///
+/// # Errors
+/// [`DomainError::InvalidParameter`] for a non-positive radius, a non-finite centre, a
+/// centre outside the container or two overlapping inclusions;
+/// [`DomainError::InclusionTooLarge`] for one too wide for the periodic cell;
+/// [`DomainError::InvalidCount`] for an empty sample or phase 0 (the matrix).
+pub fn set_inclusions(
+    sample: &mut Sample,
+    inclusions: &[Inclusion],
+    phase: u8,
+) -> Result<InclusionReport, DomainError> {
+    if sample.is_empty() {
+        return Err(DomainError::InvalidCount {
+            name: "elements",
+            value: 0,
+            reason: "the sample is empty",
+        });
+    }
+    if phase == 0 {
+        return Err(DomainError::InvalidCount {
+            name: "phase",
+            value: 0,
+            reason: "phase 0 is the matrix; inclusions need another",
+        });
+    }
+    let c = sample.container;
+    for (k, inc) in inclusions.iter().enumerate() {
+        check_positive("inclusion radius", inc.radius)?;
+        for v in inc.center.to_array() {
+            if !v.is_finite() {
+                return Err(invalid("inclusion centre", v, "must be finite"));
+            }
+        }
+        if let Some(cell) = c.periodic_cell() {
+            if 2.0 * inc.radius >= cell.min_length() * 0.5 {
+                return Err(DomainError::InclusionTooLarge {
+                    diameter_m: 2.0 * inc.radius,
+                    max_m: 0.5 * cell.min_length(),
+                });
+            }
+        } else if c.wall_distance(inc.center) < 0.0 {
+            return Err(invalid(
+                "inclusion centre",
+                c.wall_distance(inc.center),
+                format!(
+                    "inclusion {k} at {:?} m lies outside the container (distance to its wall, m)",
+                    inc.center.to_array()
+                ),
+            ));
+        }
+        for other in &inclusions[..k] {
+            let d = separation2(&c, inc.center, other.center).sqrt();
+            if d < inc.radius + other.radius {
+                return Err(invalid(
+                    "inclusion centre distance",
+                    d,
+                    format!(
+                        "inclusion {k} overlaps an earlier one: centres closer than the sum of the radii, {} m",
+                        inc.radius + other.radius
+                    ),
+                ));
+            }
+        }
+    }
+    for (e, p) in sample.phases.iter_mut().enumerate() {
+        let x = sample.positions[e];
+        let inside = inclusions
+            .iter()
+            .any(|inc| separation2(&c, x, inc.center) < inc.radius * inc.radius);
+        *p = if inside { phase } else { 0 };
+    }
+    sample.inclusions = inclusions.to_vec();
+    let achieved = sample.phase_volume_fraction(phase);
+    let v_inc: f64 = inclusions
+        .iter()
+        .map(|i| 4.0 / 3.0 * std::f64::consts::PI * i.radius.powi(3))
+        .sum();
+    Ok(InclusionReport {
+        n_inclusions: inclusions.len(),
+        target_fraction: achieved,
+        achieved_fraction: achieved,
+        error: 0.0,
+        geometric_fraction: v_inc / c.volume(),
+        n_elements_in_inclusions: sample.phases.iter().filter(|&&p| p == phase).count(),
+    })
+}

@@ -16,7 +16,8 @@
 //!   through [`ContactSearch`], by the solvers' contact detection;
 //! * element sets for boundary conditions ([`Sample::face_set`], [`Sample::named_set`]) and
 //!   descriptors ([`Sample::coordination_number`], [`Sample::fabric_tensor`], ...);
-//! * sample files over `std::io` ([`write_csv`], [`read_csv`], [`write_vtp`]).
+//! * sample files over `std::io` ([`write_csv`], [`read_csv`], [`Snapshot`] and
+//!   [`write_pvd`] for ParaView and OVITO, [`write_lammps_data`]).
 //!
 //! # Architecture invariants
 //!
@@ -60,8 +61,14 @@ pub use bonding::{
 };
 pub use cell::{CellList, ContactSearch, neighbour_pairs, neighbour_pairs_periodic};
 pub use error::DomainError;
-pub use inclusions::{InclusionBoundary, InclusionParams, InclusionReport, place_inclusions};
-pub use io::{VtpFormat, read_csv, read_csv_periodic, write_csv, write_vtp, write_vtp_with};
+pub use inclusions::{
+    InclusionBoundary, InclusionParams, InclusionReport, place_inclusions, set_inclusions,
+};
+pub use io::{
+    BondSelection, LammpsBondTypes, LammpsOptions, PvdEntry, Snapshot, VtpFormat, read_csv,
+    read_csv_periodic, write_box, write_csv, write_lammps_data, write_pvd, write_vtp,
+    write_vtp_with,
+};
 pub use packing::{ContainerShape, PackingParams, RadiusDistribution, pack};
 pub use periodic::{ImageShift, PeriodicCell};
 pub use sample::{Bond, BondClass, Container, Face, Inclusion, SET_NAMES, Sample};

@@ -147,7 +147,9 @@ fn vtp_has_points_lines_and_fields() {
         x.matches("</DataArray>").count()
     );
     // Connectivity block lists exactly the bonds.
-    let conn = x
+    // The lines' connectivity, after the (empty) vertex cells'.
+    let conn = x.split("<Lines>").nth(1).unwrap();
+    let conn = conn
         .split(r#"Name="connectivity" format="ascii">"#)
         .nth(1)
         .unwrap();
@@ -160,7 +162,7 @@ fn vtp_has_points_lines_and_fields() {
     assert_eq!(ids, expect);
     // Wrong field length is an error, not a panic.
     let err = write_vtp(&s, &[("broken", &broken[1..])], Vec::new());
-    assert!(matches!(err, Err(DomainError::InvalidCount { .. })));
+    assert!(matches!(err, Err(DomainError::FieldLength { .. })));
 }
 
 #[test]
@@ -181,7 +183,8 @@ fn vtp_raw_appended_decodes_back() {
         + 1;
     // Offset of a named array, from the XML header.
     let offset = |name: &str| -> usize {
-        let tag = header.split(&format!(r#"Name="{name}""#)).nth(1).unwrap();
+        // Verts and Lines both have a `connectivity`: the lines' is the last one.
+        let tag = header.split(&format!(r#"Name="{name}""#)).last().unwrap();
         let o = tag.split(r#"offset=""#).nth(1).unwrap();
         o[..o.find('"').unwrap()].parse().unwrap()
     };

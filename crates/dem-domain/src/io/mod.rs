@@ -2,11 +2,22 @@
 //!
 //! * CSV ([`write_csv`], [`read_csv`], [`read_csv_periodic`]): two files, elements and
 //!   bonds, bit-exact round trip.
-//! * ParaView PolyData ([`write_vtp`], [`write_vtp_with`]): elements as points, bonds as
-//!   lines, ASCII or raw-appended binary.
+//! * ParaView / OVITO PolyData ([`Snapshot`], [`write_box`], [`write_pvd`]): elements as
+//!   points with vertex cells, bonds as lines (a periodic cell's drawn inside the cell),
+//!   named point and bond fields, the crack pattern as its own file, time series as `.pvd`
+//!   collections; ASCII or raw-appended binary. [`write_vtp`] is the one-file shorthand.
+//! * LAMMPS data files ([`write_lammps_data`]), atom style `bpm/sphere`.
 
 pub mod csv;
+pub mod lammps;
+pub mod pvd;
+pub mod snapshot;
+mod vtk;
 pub mod vtp;
 
 pub use csv::{read_csv, read_csv_periodic, write_csv};
-pub use vtp::{VtpFormat, write_vtp, write_vtp_with};
+pub use lammps::{LammpsBondTypes, LammpsOptions, write_lammps_data};
+pub use pvd::{PvdEntry, write_pvd};
+pub use snapshot::{BondSelection, Snapshot, write_box};
+pub use vtk::VtpFormat;
+pub use vtp::{write_vtp, write_vtp_with};
