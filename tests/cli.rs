@@ -378,6 +378,11 @@ fn the_tensile_config_calibrates_directly_and_writes_its_sample() {
     assert!((result["young_modulus_gpa"].as_f64().unwrap() / 72.0 - 1.0).abs() < 1e-6);
     let vtp = std::fs::read_to_string(d.join("t").join("sample.vtp")).unwrap();
     assert!(vtp.contains("axial_force_n") && vtp.contains("<VTKFile"));
+    let spheres = std::fs::read_to_string(d.join("t").join("sample_spheres.vtp")).unwrap();
+    assert!(
+        spheres.contains(r#"Name="displacement" NumberOfComponents="3""#)
+            && spheres.contains(r#"Name="rotation_rad" NumberOfComponents="3""#)
+    );
 
     let out = dem_ok!("sample", config, "--out", path(&d.join("s")));
     assert!(out.contains("5000 elements"), "{out}");

@@ -1,16 +1,17 @@
 //! Writes the random packings of `dem bench` (and of `explicit_speed`: cn 6.5) as a LAMMPS
-//! data file (atom style `bpm/sphere`, one bond type with the sample's mean cohesive-beam
-//! stiffnesses), for the peer timing in `docs/peers/lammps_bpm.in`. The project does not
+//! data file (`dem_domain::write_lammps_data`, as `dem sample --format lammps`: atom style
+//! `bpm/sphere`, here one bond type with the sample's mean cohesive-beam stiffnesses in
+//! `params.in`), for the peer timing in `docs/peers/lammps_bpm.in`. The project does not
 //! depend on LAMMPS: this only writes a text file.
 //!
 //! `cargo run --release -p dem-exp --example peer_export -- 10000 /tmp/peer10k`; with
 //! `cubic` as the first argument, a simple cubic lattice of N = n × n × 2n elements (the
 //! peers' other test), timed here with our explicit solver too (one thread, best of 5).
 
-use std::fmt::Write as _;
-
 use dem_beam::BeamMaterial;
+use dem_domain::{Bond, Container, Sample};
 use dem_solve::{BondedModel, ExplicitParams, ExplicitSim, Failure};
+use glam::DVec3;
 
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
@@ -24,10 +25,10 @@ fn main() {
         .cloned()
         .unwrap_or_else(|| format!("/tmp/peer{n}"));
     let m = BeamMaterial::elastic(600e9, 0.5);
-    let model = if cubic {
+    let (sample, model) = if cubic {
         cubic_lattice(n, m)
     } else {
-        dem_exp::bench::bench_sample(n).unwrap().1
+        dem_exp::bench::bench_sample(n).unwrap()
     };
     let density = 2500.0;
     let sim = ExplicitSim::new(
@@ -50,42 +51,22 @@ fn main() {
         (b.bending_stiffness[0] + b.bending_stiffness[1]) * 2.0 / (l * l)
     });
     let (lo, hi) = sim.sphere_bounding_box();
-    let mut data = String::new();
-    writeln!(
-        data,
-        "dem sample, {} elements, {} bonds\n",
-        model.len(),
-        model.ends.len()
+    let one_type = vec![1; sample.bonds.len()];
+    let mut data = Vec::new();
+    dem_domain::write_lammps_data(
+        &sample,
+        &dem_domain::LammpsOptions {
+            density_kg_m3: density,
+            bond_types: dem_domain::LammpsBondTypes::PerBond(&one_type),
+            title: format!(
+                "dem sample, {} elements, {} bonds",
+                sample.len(),
+                sample.bonds.len()
+            ),
+        },
+        &mut data,
     )
     .unwrap();
-    writeln!(
-        data,
-        "{} atoms\n1 atom types\n{} bonds\n1 bond types\n",
-        model.len(),
-        model.ends.len()
-    )
-    .unwrap();
-    let pad = 0.1 * (hi - lo).max_element();
-    for (c, name) in ["x", "y", "z"].iter().enumerate() {
-        writeln!(data, "{} {} {name}lo {name}hi", lo[c] - pad, hi[c] + pad).unwrap();
-    }
-    writeln!(data, "\nAtoms # bpm/sphere\n").unwrap();
-    for (e, (p, r)) in model.positions.iter().zip(&model.radii).enumerate() {
-        writeln!(
-            data,
-            "{} 1 1 {:e} {density} {:e} {:e} {:e}",
-            e + 1,
-            2.0 * r,
-            p.x,
-            p.y,
-            p.z
-        )
-        .unwrap();
-    }
-    writeln!(data, "\nBonds\n").unwrap();
-    for (b, [i, j]) in model.ends.iter().enumerate() {
-        writeln!(data, "{} 1 {} {}", b + 1, i + 1, j + 1).unwrap();
-    }
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(format!("{out}/data.lmp"), data).unwrap();
     let params = format!(
@@ -138,7 +119,7 @@ fn main() {
 }
 
 /// n × n × 2n elements of radius 0.5 mm, 1 mm apart, each bonded to its six neighbours.
-fn cubic_lattice(elements: usize, m: BeamMaterial) -> BondedModel {
+fn cubic_lattice(elements: usize, m: BeamMaterial) -> (Sample, BondedModel) {
     let side = ((elements as f64 / 2.0).cbrt().round() as usize).max(2);
     let (nx, ny, nz) = (side, side, 2 * side);
     let id = |x: usize, y: usize, z: usize| (x + nx * (y + ny * z)) as u32;
@@ -146,7 +127,7 @@ fn cubic_lattice(elements: usize, m: BeamMaterial) -> BondedModel {
     for z in 0..nz {
         for y in 0..ny {
             for x in 0..nx {
-                positions.push(glam::DVec3::new(x as f64, y as f64, z as f64) * 1e-3);
+                positions.push(DVec3::new(x as f64, y as f64, z as f64) * 1e-3);
                 if x + 1 < nx {
                     ends.push([id(x, y, z), id(x + 1, y, z)]);
                 }
@@ -161,5 +142,16 @@ fn cubic_lattice(elements: usize, m: BeamMaterial) -> BondedModel {
     }
     ends.sort_unstable();
     let radii = vec![0.5e-3; positions.len()];
-    BondedModel::build(positions, radii, ends, |_| [m, m]).unwrap()
+    let (lo, hi) = (
+        DVec3::splat(-0.5e-3),
+        DVec3::new(nx as f64, ny as f64, nz as f64) * 1e-3 - DVec3::splat(0.5e-3),
+    );
+    let mut sample = Sample::new(
+        positions.clone(),
+        radii.clone(),
+        Container::Cuboid { min: lo, max: hi },
+    );
+    sample.bonds = ends.iter().map(|&[i, j]| Bond::new(i, j)).collect();
+    let model = BondedModel::build(positions, radii, ends, |_| [m, m]).unwrap();
+    (sample, model)
 }

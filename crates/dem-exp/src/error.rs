@@ -259,6 +259,9 @@ pub enum Problem {
     /// One of two keys given without the other.
     #[error("give both {0} and {1}, or neither")]
     Unpaired(&'static str, &'static str),
+    /// Two keys of which exactly one is needed, given both or neither.
+    #[error("give exactly one of {0} and {1}")]
+    OneOf(&'static str, &'static str),
     /// `[beam]` and `[target]` both given, or neither.
     #[error("give either [beam] (E_m, r_m) or [target] (E_M, ν_M), not both or neither")]
     BeamOrTarget,

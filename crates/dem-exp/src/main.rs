@@ -62,15 +62,23 @@ enum Command {
         #[arg(required = true)]
         shards: Vec<PathBuf>,
     },
-    /// Build (or convert, from CSV) the sample of an experiment file; write CSV and VTP.
+    /// Build (or convert, from CSV) the sample of an experiment file, inclusions placed; write
+    /// CSV, ParaView (VTK) or LAMMPS files.
     ///
-    /// Example: dem sample configs/tensile.toml --out results/sample
+    /// Example: dem sample configs/fig7.toml --fraction 0.3 --format vtk,lammps --out results/sample
     Sample {
-        /// Any experiment file: its `[sample]` section is used.
+        /// Any experiment file: its `[sample]` and `[inclusion]` sections are used.
         experiment: PathBuf,
         /// Output folder.
         #[arg(long, default_value = "results/sample")]
         out: PathBuf,
+        /// Inclusion volume fraction to place (default: the file's `[inclusion]
+        /// volume_fraction`, else the largest of its `fractions`).
+        #[arg(long)]
+        fraction: Option<f64>,
+        /// Formats to write, comma-separated.
+        #[arg(long, value_enum, value_delimiter = ',', default_values_t = dem_exp::samples::DEFAULT_FORMATS)]
+        format: Vec<dem_exp::samples::SampleFormat>,
     },
     /// Time packing, a static tensile test and explicit steps on this machine.
     ///
@@ -208,8 +216,16 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
             }
             Ok(())
         }
-        Command::Sample { experiment, out } => {
-            println!("{}", dem_exp::tensile::sample_command(&experiment, &out)?);
+        Command::Sample {
+            experiment,
+            out,
+            fraction,
+            format,
+        } => {
+            println!(
+                "{}",
+                dem_exp::tensile::sample_command(&experiment, &out, fraction, &format)?
+            );
             Ok(())
         }
         Command::Bounds {

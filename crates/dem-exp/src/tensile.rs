@@ -13,8 +13,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{SampleConfig, Source, TestConfig};
 use crate::run::{RunOptions, StageTime, Stopwatch};
-use crate::samples::{self, SampleInfo};
-use crate::store::{write_atomic, write_json};
+use crate::samples::{self, SampleFormat, SampleInclusions, SampleInfo};
+use crate::store::write_json;
 use crate::{Allowed, ExpError, Problem};
 
 /// A tensile-test experiment file.
@@ -114,20 +114,22 @@ pub struct TensileOutcome {
 
 /// Builds (or loads) the sample of a `[sample]` section, bonded to its cn.
 pub fn make_sample(cfg: &SampleConfig, source: &Source) -> Result<(Sample, SampleInfo), ExpError> {
+    make_sample_with(cfg, source, |_| Ok(()))
+}
+
+/// As [`make_sample`], with `decorate` (inclusions) applied to the elements before they are
+/// bonded.
+fn make_sample_with(
+    cfg: &SampleConfig,
+    source: &Source,
+    decorate: impl FnOnce(&mut Sample) -> Result<(), ExpError>,
+) -> Result<(Sample, SampleInfo), ExpError> {
     if let (Some(e), Some(b)) = (&cfg.elements_csv, &cfg.bonds_csv) {
         let mut s = samples::load_csv(source, e, b)?;
+        decorate(&mut s)?;
         let info = match cfg.coordination {
             Some(cn) => samples::bond(&mut s, cn, 0)?,
-            None => SampleInfo {
-                seed: 0,
-                elements: s.len(),
-                bonds: s.bonds.len(),
-                target_cn: s.coordination_number(),
-                cn: s.coordination_number(),
-                packing_fraction: s.packing_fraction(),
-                low_coordination_fixed: 0,
-                max_bond_length_ratio: f64::NAN,
-            },
+            None => SampleInfo::of(&s, 0, s.coordination_number(), 0, f64::NAN),
         };
         return Ok((s, info));
     }
@@ -142,22 +144,19 @@ pub fn make_sample(cfg: &SampleConfig, source: &Source) -> Result<(Sample, Sampl
         )
     })?;
     let mut s = samples::pack(cfg, 0)?;
+    decorate(&mut s)?;
     let info = samples::bond(&mut s, cn, cfg.seed)?;
     Ok((s, info))
 }
 
-/// Writes a sample as `elements.csv`, `bonds.csv` and `sample.vtp` (with extra bond fields).
+/// Writes a sample as CSV (`elements.csv`, `bonds.csv`) and for ParaView (`sample.vtp` with
+/// the extra bond fields, `sample_spheres.vtp`, `sample_box.vtp`, `sample.pvd`).
 pub fn write_sample(
     out: &Path,
     sample: &Sample,
     bond_fields: &[(&str, &[f64])],
 ) -> Result<(), ExpError> {
-    let (mut e, mut b, mut v) = (Vec::new(), Vec::new(), Vec::new());
-    dem_domain::write_csv(sample, &mut e, &mut b)?;
-    dem_domain::write_vtp(sample, bond_fields, &mut v)?;
-    write_atomic(&out.join("elements.csv"), &e)?;
-    write_atomic(&out.join("bonds.csv"), &b)?;
-    write_atomic(&out.join("sample.vtp"), &v)
+    samples::write_formats(out, sample, &samples::DEFAULT_FORMATS, bond_fields).map(|_| ())
 }
 
 impl TensileExperiment {
@@ -289,7 +288,23 @@ impl TensileExperiment {
                     .axial_force
                 })
                 .collect();
-            write_sample(&options.out, &sample, &[("axial_force_n", &axial)])?;
+            // The deformed positions and end rotations, where the model keeps the sample's
+            // element order.
+            let moved: Vec<glam::DVec3> = sample
+                .positions
+                .iter()
+                .zip(&result.displacement)
+                .map(|(p, u)| *p + *u)
+                .collect();
+            let rotation: Vec<f64> = result.rotation.iter().flat_map(|r| r.to_array()).collect();
+            let mut snap =
+                dem_domain::Snapshot::new(&sample).bond_field("axial_force_n", 1, &axial)?;
+            if moved.len() == sample.len() {
+                snap = snap
+                    .with_positions(&moved)?
+                    .point_field("rotation_rad", 3, &rotation)?;
+            }
+            samples::write_snapshot(&options.out, &snap, &samples::DEFAULT_FORMATS)?;
         }
         let outcome = TensileOutcome {
             sample: info,
@@ -311,7 +326,8 @@ impl TensileExperiment {
 }
 
 /// A `kind = "sample"` file, and what `dem sample` reads of any experiment file: its
-/// `[sample]` section (other sections are ignored, so any experiment file will do).
+/// `[sample]` and `[inclusion]` sections and the top-level `coordination` and `fractions` of
+/// the kinds that have them (other keys are ignored, so any experiment file will do).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SampleExperiment {
     /// Free text.
@@ -320,15 +336,94 @@ pub struct SampleExperiment {
     /// The sample.
     #[serde(default)]
     pub sample: SampleConfig,
+    /// The inclusions, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inclusion: Option<SampleInclusions>,
+    /// The cn of the kinds that give it at the top level (the first of a list); used when
+    /// `[sample]` has none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coordination: Option<OneOrMany>,
+    /// The fractions of the volume-fraction kinds: the largest is placed unless the command
+    /// line asks for another.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fractions: Option<Vec<f64>>,
+}
+
+/// A number, or a list of numbers of which the first is taken.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum OneOrMany {
+    /// One value.
+    One(f64),
+    /// A list (a sweep).
+    Many(Vec<f64>),
+}
+
+impl OneOrMany {
+    fn first(&self) -> Option<f64> {
+        match self {
+            Self::One(v) => Some(*v),
+            Self::Many(v) => v.first().copied(),
+        }
+    }
 }
 
 impl SampleExperiment {
-    /// Builds (or converts) the sample and writes it as CSV and VTP into `out`, with
-    /// `sample.json`.
+    /// The fraction to place: `fraction` (the command line), else `[inclusion]
+    /// volume_fraction`, else the largest of `fractions`.
+    fn fraction(&self, fraction: Option<f64>) -> Option<f64> {
+        fraction
+            .or(self.inclusion.as_ref().and_then(|i| i.volume_fraction))
+            .or(self
+                .fractions
+                .as_ref()
+                .and_then(|f| f.iter().copied().reduce(f64::max)))
+    }
+
+    /// Builds (or converts) the sample, inclusions placed, bonded: `fraction` overrides the
+    /// file's fraction.
+    pub fn build(
+        &self,
+        source: &Source,
+        fraction: Option<f64>,
+    ) -> Result<(Sample, SampleInfo), ExpError> {
+        self.sample.validate(source, "sample")?;
+        let fraction = self.fraction(fraction);
+        let inclusions = self.inclusion.clone().unwrap_or(SampleInclusions {
+            diameter_um: None,
+            fraction_tolerance: 0.015,
+            volume_fraction: None,
+            list: Vec::new(),
+        });
+        inclusions.validate(source, fraction)?;
+        let mut cfg = self.sample.clone();
+        if cfg.coordination.is_none() {
+            cfg.coordination = self.coordination.as_ref().and_then(OneOrMany::first);
+            if let Some(cn) = cfg.coordination {
+                crate::config::check_cn(source, "coordination", cn)?;
+            }
+        }
+        let seed = cfg.seed;
+        make_sample_with(&cfg, source, |s| inclusions.apply(s, fraction, seed))
+    }
+
+    /// Builds (or converts) the sample and writes it as CSV and for ParaView into `out`,
+    /// with `sample.json`.
     pub fn run(&self, source: &Source, out: &Path) -> Result<SampleInfo, ExpError> {
-        let (sample, info) = make_sample(&self.sample, source)?;
+        self.run_with(source, out, None, &samples::DEFAULT_FORMATS)
+    }
+
+    /// As [`SampleExperiment::run`], placing `fraction` (if given) and writing `formats`.
+    pub fn run_with(
+        &self,
+        source: &Source,
+        out: &Path,
+        fraction: Option<f64>,
+        formats: &[SampleFormat],
+    ) -> Result<SampleInfo, ExpError> {
+        let (sample, mut info) = self.build(source, fraction)?;
         std::fs::create_dir_all(out).map_err(|e| ExpError::io(out, e))?;
-        write_sample(out, &sample, &[])?;
+        info.files = samples::write_formats(out, &sample, formats, &[])?;
         write_json(&out.join("sample.json"), &info)?;
         Ok(info)
     }
@@ -336,23 +431,40 @@ impl SampleExperiment {
 
 /// The one-paragraph summary of a sample written to `out`.
 pub fn sample_line(info: &SampleInfo, out: &Path) -> String {
+    let inclusions = if info.inclusions > 0 {
+        format!(
+            ", {} inclusions ({:.3} of the element volume; bonds {} matrix, {} inclusion, {} interface)",
+            info.inclusions,
+            info.inclusion_fraction,
+            info.bonds_by_class[0],
+            info.bonds_by_class[1],
+            info.bonds_by_class[2]
+        )
+    } else {
+        String::new()
+    };
     format!(
-        "sample: {} elements, {} bonds, cn {:.3}, packing fraction {:.4}; wrote elements.csv, bonds.csv, sample.vtp to {}",
+        "sample: {} elements, {} bonds, cn {:.3}, packing fraction {:.4}{inclusions}; wrote {} to {}",
         info.elements,
         info.bonds,
         info.cn,
         info.packing_fraction,
+        info.files.join(", "),
         out.display()
     )
 }
 
-/// `dem sample`: builds (or converts) the sample of an experiment file's `[sample]` section
-/// and writes it as CSV and VTP.
-pub fn sample_command(path: &Path, out: &Path) -> Result<String, ExpError> {
+/// `dem sample`: builds (or converts) the sample of any experiment file, inclusions placed
+/// (`fraction` overrides the file's), and writes it in `formats`.
+pub fn sample_command(
+    path: &Path,
+    out: &Path,
+    fraction: Option<f64>,
+    formats: &[SampleFormat],
+) -> Result<String, ExpError> {
     let source = Source::read(path)?;
     // The sample section itself is still checked key by key, with lines.
     let only: SampleExperiment = source.parse()?;
-    only.sample.validate(&source, "sample")?;
-    let info = only.run(&source, out)?;
+    let info = only.run_with(&source, out, fraction, formats)?;
     Ok(sample_line(&info, out))
 }
