@@ -265,3 +265,35 @@ fn lammps_format_has_the_sample_atoms_and_bonds() {
         );
     }
 }
+
+#[test]
+fn a_calibration_file_gives_the_sample_of_its_first_cn_or_the_one_asked_for() {
+    let d = Dir::new();
+    let config = d.file(
+        "cal.toml",
+        "kind = \"calibration\"\n[sample]\nelements = 300\n[sweep]\nyoung_modulus_gpa = [1000.0]\n\
+         radius_ratio = [0.5]\ncoordination = [7.0, 9.0]\nsamples = 1\n",
+    );
+    dem_ok!("sample", path(&config), "--out", path(&d.join("a")));
+    let a = json(&d.join("a").join("sample.json"));
+    assert_eq!(a["bonds"], 7 * 300 / 2);
+    dem_ok!(
+        "sample",
+        path(&config),
+        "--cn",
+        "9",
+        "--out",
+        path(&d.join("b"))
+    );
+    let b = json(&d.join("b").join("sample.json"));
+    assert_eq!(b["bonds"], 9 * 300 / 2);
+    let err = dem_err!(
+        "sample",
+        path(&config),
+        "--cn",
+        "99",
+        "--out",
+        path(&d.join("c"))
+    );
+    assert!(err.contains("coordination"), "{err}");
+}

@@ -76,6 +76,10 @@ enum Command {
         /// volume_fraction`, else the largest of its `fractions`).
         #[arg(long)]
         fraction: Option<f64>,
+        /// Coordination number to bond to (default: `[sample] coordination`, else the file's
+        /// top-level `coordination` or `[sweep] coordination`, the first of a list).
+        #[arg(long)]
+        cn: Option<f64>,
         /// Formats to write, comma-separated.
         #[arg(long, value_enum, value_delimiter = ',', default_values_t = dem_exp::samples::DEFAULT_FORMATS)]
         format: Vec<dem_exp::samples::SampleFormat>,
@@ -220,11 +224,12 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
             experiment,
             out,
             fraction,
+            cn,
             format,
         } => {
             println!(
                 "{}",
-                dem_exp::tensile::sample_command(&experiment, &out, fraction, &format)?
+                dem_exp::tensile::sample_command(&experiment, &out, fraction, cn, &format)?
             );
             Ok(())
         }

@@ -347,6 +347,17 @@ pub struct SampleExperiment {
     /// line asks for another.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fractions: Option<Vec<f64>>,
+    /// The sweep of a calibration file, for its cn (the first of `coordination`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<SweepCn>,
+}
+
+/// What `dem sample` reads of a calibration file's `[sweep]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepCn {
+    /// The swept cn values.
+    #[serde(default)]
+    pub coordination: Vec<f64>,
 }
 
 /// A number, or a list of numbers of which the first is taken.
@@ -380,12 +391,13 @@ impl SampleExperiment {
                 .and_then(|f| f.iter().copied().reduce(f64::max)))
     }
 
-    /// Builds (or converts) the sample, inclusions placed, bonded: `fraction` overrides the
-    /// file's fraction.
+    /// Builds (or converts) the sample, inclusions placed, bonded: `fraction` and `cn`
+    /// override the file's.
     pub fn build(
         &self,
         source: &Source,
         fraction: Option<f64>,
+        cn: Option<f64>,
     ) -> Result<(Sample, SampleInfo), ExpError> {
         self.sample.validate(source, "sample")?;
         let fraction = self.fraction(fraction);
@@ -397,11 +409,18 @@ impl SampleExperiment {
         });
         inclusions.validate(source, fraction)?;
         let mut cfg = self.sample.clone();
-        if cfg.coordination.is_none() {
-            cfg.coordination = self.coordination.as_ref().and_then(OneOrMany::first);
-            if let Some(cn) = cfg.coordination {
-                crate::config::check_cn(source, "coordination", cn)?;
-            }
+        let file_cn = || {
+            self.coordination
+                .as_ref()
+                .and_then(OneOrMany::first)
+                .or(self
+                    .sweep
+                    .as_ref()
+                    .and_then(|s| s.coordination.first().copied()))
+        };
+        if let Some(cn) = cn.or(cfg.coordination).or_else(file_cn) {
+            crate::config::check_cn(source, "coordination", cn)?;
+            cfg.coordination = Some(cn);
         }
         let seed = cfg.seed;
         make_sample_with(&cfg, source, |s| inclusions.apply(s, fraction, seed))
@@ -410,18 +429,20 @@ impl SampleExperiment {
     /// Builds (or converts) the sample and writes it as CSV and for ParaView into `out`,
     /// with `sample.json`.
     pub fn run(&self, source: &Source, out: &Path) -> Result<SampleInfo, ExpError> {
-        self.run_with(source, out, None, &samples::DEFAULT_FORMATS)
+        self.run_with(source, out, None, None, &samples::DEFAULT_FORMATS)
     }
 
-    /// As [`SampleExperiment::run`], placing `fraction` (if given) and writing `formats`.
+    /// As [`SampleExperiment::run`], placing `fraction` and bonding to `cn` (if given), and
+    /// writing `formats`.
     pub fn run_with(
         &self,
         source: &Source,
         out: &Path,
         fraction: Option<f64>,
+        cn: Option<f64>,
         formats: &[SampleFormat],
     ) -> Result<SampleInfo, ExpError> {
-        let (sample, mut info) = self.build(source, fraction)?;
+        let (sample, mut info) = self.build(source, fraction, cn)?;
         std::fs::create_dir_all(out).map_err(|e| ExpError::io(out, e))?;
         info.files = samples::write_formats(out, &sample, formats, &[])?;
         write_json(&out.join("sample.json"), &info)?;
@@ -455,16 +476,17 @@ pub fn sample_line(info: &SampleInfo, out: &Path) -> String {
 }
 
 /// `dem sample`: builds (or converts) the sample of any experiment file, inclusions placed
-/// (`fraction` overrides the file's), and writes it in `formats`.
+/// (`fraction` and `cn` override the file's), and writes it in `formats`.
 pub fn sample_command(
     path: &Path,
     out: &Path,
     fraction: Option<f64>,
+    cn: Option<f64>,
     formats: &[SampleFormat],
 ) -> Result<String, ExpError> {
     let source = Source::read(path)?;
     // The sample section itself is still checked key by key, with lines.
     let only: SampleExperiment = source.parse()?;
-    let info = only.run_with(&source, out, fraction, formats)?;
+    let info = only.run_with(&source, out, fraction, cn, formats)?;
     Ok(sample_line(&info, out))
 }
