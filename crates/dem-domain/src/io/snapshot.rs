@@ -33,6 +33,30 @@
 //! cell. The pieces of one bond carry the same cell arrays (and the same `bond` index); the
 //! points where a bond meets a face are extra points with `ghost` = 1 and the point arrays
 //! of the element on their piece (elements have `ghost` = 0).
+//!
+//! # Example
+//!
+//! A cooled sample's crack pattern, and a collection of two such files:
+//!
+//! ```
+//! use dem_domain::{BondSelection, PackingParams, PvdEntry, Snapshot, VtpFormat};
+//!
+//! let mut sample = dem_domain::pack(&PackingParams { n_elements: 200, ..Default::default() })?;
+//! dem_domain::bond_to_coordination(&mut sample, &Default::default())?;
+//! let m = sample.bonds.len();
+//! let alive: Vec<bool> = (0..m).map(|b| b % 10 != 0).collect();
+//! let break_temperature_c: Vec<f64> =
+//!     (0..m).map(|b| if alive[b] { f64::NAN } else { 300.0 }).collect();
+//! let snap = Snapshot::new(&sample)
+//!     .with_alive(&alive)?
+//!     .bond_field("break_temperature_c", 1, &break_temperature_c)?;
+//! let (mut cracks, mut spheres, mut pvd) = (Vec::new(), Vec::new(), Vec::new());
+//! snap.write_bonds(BondSelection::Broken, VtpFormat::RawAppended, &mut cracks)?;
+//! snap.write_spheres(VtpFormat::RawAppended, &mut spheres)?;
+//! let entries = [0.0, 1.0].map(|t| PvdEntry { time: t, part: 0, file: format!("cracks_{t}.vtp") });
+//! dem_domain::write_pvd(&entries, &mut pvd)?;
+//! # Ok::<(), dem_domain::DomainError>(())
+//! ```
 
 use std::io::Write;
 
