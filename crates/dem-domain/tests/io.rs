@@ -213,7 +213,11 @@ fn vtp_raw_appended_decodes_back() {
         .flat_map(|b| [b.i as u64, b.j as u64])
         .collect();
     assert_eq!(conn, expect);
-    assert_eq!(block("phase"), &s.phases[..]);
+    let phases: Vec<u8> = block("phase")
+        .chunks(4)
+        .map(|c| i32::from_le_bytes(c.try_into().unwrap()) as u8)
+        .collect();
+    assert_eq!(phases, s.phases);
     let pts = f64s(block("Points"));
     assert_eq!(pts.len(), 3 * s.len());
     assert_eq!(pts[3], s.positions[1].x.to_bits());

@@ -141,6 +141,14 @@ fn bonds_file_has_the_hand_checked_header_and_arrays() {
             r#"        <DataArray type="Float64" Name="radius" format="ascii">"#,
         ]
     );
+    for tag in [
+        r#"<DataArray type="Int32" Name="phase" format="ascii">"#,
+        r#"<DataArray type="Int32" Name="class" format="ascii">"#,
+        r#"<DataArray type="Int32" Name="alive" format="ascii">"#,
+        r#"<DataArray type="Float64" Name="displacement" NumberOfComponents="3" format="ascii">"#,
+    ] {
+        assert!(x.contains(tag), "{tag}");
+    }
     let v = parse(&x);
     assert_eq!((v.n_points, v.n_verts, v.n_lines), (3, 0, 2));
     assert_eq!(v.points, moved);

@@ -227,7 +227,12 @@ impl<'a> Snapshot<'a> {
             Array::new(
                 "phase",
                 1,
-                Data::U8(source.iter().map(|&e| s.phases[e as usize]).collect()),
+                Data::I32(
+                    source
+                        .iter()
+                        .map(|&e| i32::from(s.phases[e as usize]))
+                        .collect(),
+                ),
             ),
             Array::new(
                 "element",
@@ -318,9 +323,9 @@ impl<'a> Snapshot<'a> {
         point_data.push(Array::new(
             "ghost",
             1,
-            Data::U8(
+            Data::I32(
                 (0..d.source.len())
-                    .map(|k| u8::from(k >= self.sample.len()))
+                    .map(|k| i32::from(k >= self.sample.len()))
                     .collect(),
             ),
         ));
@@ -334,7 +339,7 @@ impl<'a> Snapshot<'a> {
             Array::new(
                 "class",
                 1,
-                Data::U8(
+                Data::I32(
                     d.bond
                         .iter()
                         .map(|&b| {
@@ -342,7 +347,7 @@ impl<'a> Snapshot<'a> {
                             if s.is_bridge(b) {
                                 3
                             } else {
-                                s.bond_class(b).code()
+                                i32::from(s.bond_class(b).code())
                             }
                         })
                         .collect(),
@@ -353,10 +358,10 @@ impl<'a> Snapshot<'a> {
             cell_data.push(Array::new(
                 "alive",
                 1,
-                Data::U8(
+                Data::I32(
                     d.bond
                         .iter()
-                        .map(|&b| u8::from(alive[b as usize]))
+                        .map(|&b| i32::from(alive[b as usize]))
                         .collect(),
                 ),
             ));

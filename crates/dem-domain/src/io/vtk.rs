@@ -17,9 +17,11 @@ pub enum VtpFormat {
     RawAppended,
 }
 
+/// Small integers (phase, class, flags) are Int32, not UInt8: OVITO's VTP reader takes
+/// Int32, Int64, Float32 and Float64 arrays only.
 pub(crate) enum Data {
     F64(Vec<f64>),
-    U8(Vec<u8>),
+    I32(Vec<i32>),
     I64(Vec<i64>),
 }
 
@@ -27,7 +29,7 @@ impl Data {
     fn vtk_type(&self) -> &'static str {
         match self {
             Data::F64(_) => "Float64",
-            Data::U8(_) => "UInt8",
+            Data::I32(_) => "Int32",
             Data::I64(_) => "Int64",
         }
     }
@@ -35,7 +37,7 @@ impl Data {
     fn byte_len(&self) -> usize {
         match self {
             Data::F64(v) => 8 * v.len(),
-            Data::U8(v) => v.len(),
+            Data::I32(v) => 4 * v.len(),
             Data::I64(v) => 8 * v.len(),
         }
     }
@@ -56,7 +58,7 @@ impl Data {
         }
         match self {
             Data::F64(v) => rows!(v, "{:?}"),
-            Data::U8(v) => rows!(v, "{}"),
+            Data::I32(v) => rows!(v, "{}"),
             Data::I64(v) => rows!(v, "{}"),
         }
         Ok(())
@@ -66,7 +68,7 @@ impl Data {
         w.write_all(&(self.byte_len() as u64).to_le_bytes())?;
         match self {
             Data::F64(v) => v.iter().try_for_each(|x| w.write_all(&x.to_le_bytes())),
-            Data::U8(v) => w.write_all(v),
+            Data::I32(v) => v.iter().try_for_each(|x| w.write_all(&x.to_le_bytes())),
             Data::I64(v) => v.iter().try_for_each(|x| w.write_all(&x.to_le_bytes())),
         }
     }
