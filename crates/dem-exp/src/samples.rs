@@ -167,6 +167,18 @@ fn fraction_tolerance() -> f64 {
     0.015
 }
 
+impl Default for SampleInclusions {
+    /// No inclusions.
+    fn default() -> Self {
+        Self {
+            diameter_um: None,
+            fraction_tolerance: fraction_tolerance(),
+            volume_fraction: None,
+            list: Vec::new(),
+        }
+    }
+}
+
 /// One inclusion of `[[inclusion.list]]`: its centre, absolute or within the container's
 /// bounding box (known only once the sample is packed), and its diameter.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -401,12 +401,7 @@ impl SampleExperiment {
     ) -> Result<(Sample, SampleInfo), ExpError> {
         self.sample.validate(source, "sample")?;
         let fraction = self.fraction(fraction);
-        let inclusions = self.inclusion.clone().unwrap_or(SampleInclusions {
-            diameter_um: None,
-            fraction_tolerance: 0.015,
-            volume_fraction: None,
-            list: Vec::new(),
-        });
+        let inclusions = self.inclusion.clone().unwrap_or_default();
         inclusions.validate(source, fraction)?;
         let mut cfg = self.sample.clone();
         let file_cn = || {
