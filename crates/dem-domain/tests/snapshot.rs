@@ -706,3 +706,57 @@ fn inclusions_given_as_a_list_label_the_elements_inside() {
         Err(DomainError::InvalidParameter { .. })
     ));
 }
+
+#[test]
+fn a_stretched_cell_draws_the_stretched_sample() {
+    let mut s = pack(&PackingParams {
+        n_elements: 300,
+        container: ContainerShape::periodic_cube(),
+        seed: 6,
+        ..Default::default()
+    })
+    .unwrap();
+    bond_to_coordination(&mut s, &BondingParams::default()).unwrap();
+    let l = s.periodic_cell().unwrap().lengths();
+    // The cell and every position stretched by 10 % along x: an affine state.
+    let stretch = DVec3::new(1.1, 1.0, 1.0);
+    let moved: Vec<DVec3> = s.positions.iter().map(|p| *p * stretch).collect();
+    let cell = PeriodicCell::new(l * stretch).unwrap();
+    let snap = Snapshot::new(&s)
+        .with_positions(&moved)
+        .unwrap()
+        .with_cell(cell)
+        .unwrap();
+    let v = parse(&text(|out| {
+        snap.write_bonds(BondSelection::All, VtpFormat::Ascii, out)
+            .unwrap()
+    }));
+    let reference = parse(&text(|out| {
+        Snapshot::new(&s)
+            .write_bonds(BondSelection::All, VtpFormat::Ascii, out)
+            .unwrap()
+    }));
+    // The same pieces, each stretched.
+    assert_eq!(v.lines, reference.lines);
+    for (p, q) in v.points.iter().zip(&reference.points) {
+        assert!(
+            (*p - *q * stretch).length() <= 1e-12 * l.max_element(),
+            "{p} vs {q}"
+        );
+    }
+    let b = parse(&text(|out| snap.write_box(VtpFormat::Ascii, out).unwrap()));
+    let hi = b.points.iter().fold(DVec3::ZERO, |a, p| a.max(*p));
+    assert_eq!(hi, l * stretch);
+    let boxed = Sample::new(
+        vec![DVec3::ZERO],
+        vec![1.0],
+        Container::Cuboid {
+            min: DVec3::splat(-1.0),
+            max: DVec3::ONE,
+        },
+    );
+    assert!(matches!(
+        Snapshot::new(&boxed).with_cell(cell),
+        Err(DomainError::FieldShape { .. })
+    ));
+}

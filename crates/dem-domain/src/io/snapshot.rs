@@ -27,7 +27,8 @@
 //!
 //! # Periodic cells
 //!
-//! In a periodic sample every element is drawn at its image inside the cell, and a bond
+//! In a periodic sample every element is drawn at its image inside the cell (the sample's,
+//! or the current one of [`Snapshot::with_cell`] for a stretched cell), and a bond
 //! that crosses a cell face is cut where it crosses and each piece is drawn in the cell,
 //! from the element to the face and from the opposite face on, so no line runs across the
 //! cell. The pieces of one bond carry the same cell arrays (and the same `bond` index); the
@@ -64,6 +65,7 @@ use glam::DVec3;
 
 use crate::error::DomainError;
 use crate::io::vtk::{Array, Data, Piece, VtpFormat, write_piece};
+use crate::periodic::PeriodicCell;
 use crate::sample::{Container, Sample};
 
 /// Which bonds [`Snapshot::write_bonds`] draws.
@@ -105,6 +107,7 @@ pub struct Snapshot<'a> {
     sample: &'a Sample,
     positions: Option<&'a [DVec3]>,
     alive: Option<&'a [bool]>,
+    cell: Option<PeriodicCell>,
     point_fields: Vec<Field<'a>>,
     bond_fields: Vec<Field<'a>>,
 }
@@ -117,6 +120,7 @@ impl<'a> Snapshot<'a> {
             sample,
             positions: None,
             alive: None,
+            cell: None,
             point_fields: Vec::new(),
             bond_fields: Vec::new(),
         }
@@ -146,6 +150,23 @@ impl<'a> Snapshot<'a> {
     pub fn with_alive(mut self, alive: &'a [bool]) -> Result<Self, DomainError> {
         check_len("alive", "bond", self.sample.bonds.len(), 1, alive.len())?;
         self.alive = Some(alive);
+        Ok(self)
+    }
+
+    /// The periodic cell as it is now, for a periodic sample whose cell was stretched or
+    /// shrunk along its axes (by a macro strain, a free cooling): elements are wrapped and
+    /// bonds cut at its faces, and [`Snapshot::write_box`] draws it.
+    ///
+    /// # Errors
+    /// [`DomainError::FieldShape`] for a sample that is not periodic.
+    pub fn with_cell(mut self, cell: PeriodicCell) -> Result<Self, DomainError> {
+        if self.sample.periodic_cell().is_none() {
+            return Err(DomainError::FieldShape {
+                field: "cell".into(),
+                reason: "the sample is not a periodic cell".into(),
+            });
+        }
+        self.cell = Some(cell);
         Ok(self)
     }
 
@@ -204,13 +225,30 @@ impl<'a> Snapshot<'a> {
         self.sample
     }
 
+    /// The periodic cell the snapshot is drawn in, if the sample is periodic.
+    fn periodic_cell(&self) -> Option<PeriodicCell> {
+        self.cell.or(self.sample.periodic_cell().copied())
+    }
+
+    /// Writes the twelve edges of the container's bounding box, or of the current periodic
+    /// cell ([`Snapshot::with_cell`]); see [`write_box`].
+    ///
+    /// # Errors
+    /// [`DomainError::Io`] from the writer.
+    pub fn write_box<W: Write>(&self, format: VtpFormat, writer: W) -> Result<(), DomainError> {
+        match self.periodic_cell() {
+            Some(cell) => write_box(&Container::Periodic(cell), format, writer),
+            None => write_box(&self.sample.container, format, writer),
+        }
+    }
+
     fn position(&self, e: usize) -> DVec3 {
         self.positions.map_or(self.sample.positions[e], |p| p[e])
     }
 
     /// Where element `e` is drawn: inside the cell in a periodic sample.
     fn drawn_position(&self, e: usize) -> DVec3 {
-        match self.sample.periodic_cell() {
+        match self.periodic_cell() {
             Some(cell) => cell.wrap(self.position(e)),
             None => self.position(e),
         }
@@ -414,7 +452,7 @@ impl<'a> Snapshot<'a> {
                 continue;
             }
             let (i, j) = (bond.i as usize, bond.j as usize);
-            let Some(cell) = s.periodic_cell() else {
+            let Some(cell) = self.periodic_cell() else {
                 d.lines.push([i as i64, j as i64]);
                 d.bond.push(b as u32);
                 continue;
