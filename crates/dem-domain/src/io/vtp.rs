@@ -1,7 +1,7 @@
 //! The one-file ParaView PolyData of a sample: elements as points, bonds as lines.
 //!
 //! Elements are points with point data `radius` (m), `phase` and the rest of a
-//! [`Snapshot`](crate::io::Snapshot)'s point arrays; bonds are two-point lines with cell
+//! [`Snapshot`]'s point arrays; bonds are two-point lines with cell
 //! data `bond`, `class` (0 matrix, 1 inclusion, 2 interface, 3 bridge) plus any per-bond f64
 //! fields the caller passes (e.g. `broken`, `stress`). A periodic sample's bonds are drawn
 //! inside the cell, cut where they cross a face. In ParaView, show the points with a
