@@ -7,4 +7,5 @@ mod util;
 mod cli;
 mod determinism;
 mod reproduce;
+mod sample;
 mod specimen;
