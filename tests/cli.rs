@@ -1,19 +1,6 @@
 //! The `dem` command line: errors on bad input, sweeps that resume and shard, bounds.
 
-use crate::util::{Dir, csv_without, path};
-
-/// A small calibration sweep: 25 tests on 300-element samples.
-const SMALL_SWEEP: &str = r#"
-kind = "calibration"
-[sample]
-elements = 300
-seed = 3
-[sweep]
-young_modulus_gpa = [500.0]
-radius_ratio = [0.2, 0.4, 0.6, 0.8, 1.0]
-coordination = [5.5, 6.5, 7.5, 8.5, 9.5]
-samples = 1
-"#;
+use crate::util::{Dir, SMALL_SWEEP, csv_without, path};
 
 #[test]
 fn a_typo_in_a_key_names_the_file_line_and_key() {

@@ -1,5 +1,7 @@
 //! `cargo xtask reproduce --quick`: the whole pipeline at small sizes, end to end.
 
+use std::path::Path;
+
 use crate::util::Dir;
 
 #[test]
@@ -49,6 +51,27 @@ fn quick_reproduction_writes_every_promised_file() {
             "damaged E below undamaged at fraction {}",
             r[0]
         );
+    }
+    // Every stage's summary names the law it ran with, where it is, with its hash.
+    let law = std::fs::canonicalize(out.join("calibration").join("calibration_law.toml")).unwrap();
+    for stage in ["validation", "fig7"] {
+        let s = crate::util::summary(&out.join(stage));
+        assert_eq!(s["config"]["law"], crate::util::path(&law), "{stage}");
+        let used = s["inputs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|i| i["key"] == "law")
+            .unwrap_or_else(|| panic!("{stage}: no law among the inputs"));
+        assert_eq!(
+            used["sha256"],
+            crate::util::sha256sum(&law).as_str(),
+            "{stage}"
+        );
+        for i in s["inputs"].as_array().unwrap() {
+            let p = i["absolute"].as_str().unwrap();
+            assert!(Path::new(p).is_file(), "{stage}: {p} does not exist");
+        }
     }
     let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
     assert!(

@@ -5,4 +5,6 @@
 mod util;
 
 mod cli;
+mod merge;
+mod provenance;
 mod reproduce;

@@ -3,6 +3,47 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+/// A small calibration sweep: 25 tests on 300-element samples, five cases.
+pub(crate) const SMALL_SWEEP: &str = r#"
+kind = "calibration"
+[sample]
+elements = 300
+seed = 3
+[sweep]
+young_modulus_gpa = [500.0]
+radius_ratio = [0.2, 0.4, 0.6, 0.8, 1.0]
+coordination = [5.5, 6.5, 7.5, 8.5, 9.5]
+samples = 1
+"#;
+
+/// A one-row validation of glass on 300 elements with the law at `law`.
+pub(crate) fn small_validation(law: &str) -> String {
+    format!(
+        "kind = \"validation\"\nlaw = \"{law}\"\ncoordination = [6.5]\nsamples = 1\nextrapolate = true\n[sample]\nelements = 300\nseed = 11\n[[material]]\nname = \"glass\"\nyoung_modulus_gpa = 72.0\npoisson_ratio = 0.23\n"
+    )
+}
+
+/// SHA-256 of a file by the system's `sha256sum`, a hasher this code does not share.
+pub(crate) fn sha256sum(p: &Path) -> String {
+    let out = Command::new("sha256sum")
+        .arg(p)
+        .output()
+        .expect("sha256sum runs");
+    assert!(out.status.success(), "sha256sum {}", p.display());
+    String::from_utf8_lossy(&out.stdout)
+        .split_whitespace()
+        .next()
+        .expect("a hash")
+        .to_string()
+}
+
+/// A `summary.json` as JSON.
+pub(crate) fn summary(folder: &Path) -> serde_json::Value {
+    let p = folder.join("summary.json");
+    let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&text).expect("summary.json is JSON")
+}
+
 /// A temporary folder that holds experiment files and results.
 pub(crate) struct Dir {
     _tmp: tempfile::TempDir,

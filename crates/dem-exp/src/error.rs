@@ -4,6 +4,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::config::{Shape, spelling};
+use crate::experiment::Kind;
 
 /// What can go wrong in an experiment.
 #[derive(Debug, thiserror::Error)]
@@ -88,11 +89,83 @@ pub enum ExpError {
         /// travel by value through every `Result`).
         problem: Box<Problem>,
     },
-    /// An output folder that holds the results of another experiment, mode or code version.
-    #[error("{}: this folder holds results of a different experiment file, mode (--quick) or code version: resume into a new --out folder, or delete this one", folder.display())]
+    /// An output folder that holds the results of another experiment, mode, code version
+    /// or input file.
+    #[error("{}: this folder holds results of a different experiment: `{key}` is {now} now, {was} there; resume into a new --out folder, or delete this one", folder.display())]
     ForeignResults {
         /// The output folder.
         folder: PathBuf,
+        /// The first key of the resolved configuration that differs (`config.sample.seed`,
+        /// `quick`, `version`, `config.law` for a law of other content).
+        key: String,
+        /// Its value in this run.
+        now: String,
+        /// Its value in the folder.
+        was: String,
+    },
+    /// `--law` given to a kind that has no `law` key.
+    #[error("--law: a {} experiment reads no calibration law{}", spelling(kind), if *kind == Kind::Tensile { " of --law (its law is `[target] law` in the file)" } else { "" })]
+    LawNotUsed {
+        /// The experiment's kind.
+        kind: Kind,
+    },
+    /// A folder given to `dem merge` that no `dem run` made.
+    #[error("{}: not the output folder of a `dem run` (no {})", folder.display(), crate::provenance::FINGERPRINT_FILE)]
+    NotAShard {
+        /// The folder.
+        folder: PathBuf,
+    },
+    /// A shard of another configuration than the one merged.
+    #[error("{}: this shard ran a different experiment: `{key}` is {here} in the merged one, {there} in the shard", shard.display())]
+    ForeignShard {
+        /// The shard's folder.
+        shard: PathBuf,
+        /// The first key of the resolved configuration that differs.
+        key: String,
+        /// Its value in the merged experiment.
+        here: String,
+        /// Its value in the shard.
+        there: String,
+    },
+    /// The same shard given twice.
+    #[error("{} and {} are both shard {shard}: give each shard once", first.display(), second.display())]
+    DuplicateShard {
+        /// The first folder.
+        first: PathBuf,
+        /// The second.
+        second: PathBuf,
+        /// The shard, "I/N".
+        shard: String,
+    },
+    /// Shards of different splits of the sweep, whose cases overlap.
+    #[error("{} is shard {shard}, but {} is shard {other}: merge shards of one split (the same N)", folder.display(), other_folder.display())]
+    MixedSplits {
+        /// A folder.
+        folder: PathBuf,
+        /// Its shard.
+        shard: String,
+        /// Another folder.
+        other_folder: PathBuf,
+        /// Its shard.
+        other: String,
+    },
+    /// Shards not given to a merge.
+    #[error("shard{} {} of {count} not given: add their folders, or pass --compute-missing to compute their cases here", if missing.len() > 1 { "s" } else { "" }, missing.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(", "))]
+    MissingShards {
+        /// The 1-based indexes of the shards not given.
+        missing: Vec<usize>,
+        /// The number of shards.
+        count: usize,
+    },
+    /// Cases that a merge would have to compute.
+    #[error("{}: {count} case{} of the sweep not in the shards (e.g. {}): a shard did not finish; resume it, or pass --compute-missing to compute them here", folder.display(), if *count > 1 { "s" } else { "" }, examples.join(", "))]
+    MissingCases {
+        /// The merged folder.
+        folder: PathBuf,
+        /// How many.
+        count: usize,
+        /// The first few case names.
+        examples: Vec<String>,
     },
     /// A calibration summary without a law: its sweep is not complete.
     #[error("{}: no calibration law in it: the sweep is not complete (merge its shards)", path.display())]

@@ -1,6 +1,6 @@
 //! Running an experiment file: parse it by its `kind`, validate, run, write the summary.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -8,9 +8,12 @@ use crate::ExpError;
 use crate::calibration::{CalibrationExperiment, CalibrationOutcome};
 use crate::config::Source;
 use crate::fraction::{FractionExperiment, FractionOutcome};
+use crate::provenance::{
+    Difference, FINGERPRINT_FILE, Fingerprint, GivenIn, InputFile, first_difference,
+};
 use crate::run::RunOptions;
 use crate::samples::SampleInfo;
-use crate::store::{write_atomic, write_json};
+use crate::store::{Shard, write_atomic, write_json};
 use crate::tensile::{SampleExperiment, TensileExperiment, TensileOutcome};
 use crate::validation::{ValidationExperiment, ValidationOutcome};
 
@@ -113,32 +116,72 @@ impl Experiment {
         }
     }
 
-    /// The calibration law the file names at its top level, relative to the file.
-    fn law(&self) -> Option<&Path> {
+    /// The input files the experiment names, by key, as written (relative to the file):
+    /// those its kind reads, and only those.
+    fn inputs_mut(&mut self) -> Vec<(&'static str, &mut PathBuf)> {
+        let mut inputs: Vec<(&'static str, Option<&mut PathBuf>)> = match self {
+            Self::Validation(e) => vec![(LAW_KEY, Some(&mut e.law))],
+            Self::VolumeFraction(e) | Self::Cooling(e) => vec![
+                (LAW_KEY, Some(&mut e.law)),
+                ("experimental_csv", e.experimental_csv.as_mut()),
+            ],
+            Self::Tensile(e) => vec![
+                ("target.law", e.target.as_mut().and_then(|t| t.law.as_mut())),
+                ("sample.elements_csv", e.sample.elements_csv.as_mut()),
+                ("sample.bonds_csv", e.sample.bonds_csv.as_mut()),
+            ],
+            Self::Sample(e) => vec![
+                ("sample.elements_csv", e.sample.elements_csv.as_mut()),
+                ("sample.bonds_csv", e.sample.bonds_csv.as_mut()),
+            ],
+            Self::Calibration(_) => vec![],
+        };
+        inputs
+            .drain(..)
+            .filter_map(|(k, p)| p.map(|p| (k, p)))
+            .collect()
+    }
+
+    /// Checks the file's values.
+    fn validate(&self, source: &Source) -> Result<(), ExpError> {
         match self {
-            Self::Validation(e) => Some(&e.law),
-            Self::VolumeFraction(e) | Self::Cooling(e) => Some(&e.law),
-            Self::Calibration(_) | Self::Tensile(_) | Self::Sample(_) => None,
+            Self::Calibration(e) => Study::validate(e, source),
+            Self::Validation(e) => Study::validate(e, source),
+            Self::VolumeFraction(e) | Self::Cooling(e) => Study::validate(e, source),
+            Self::Tensile(e) => Study::validate(e, source),
+            Self::Sample(e) => Study::validate(e, source),
         }
     }
 
-    /// Validates, shrinks in quick mode, runs; gives the outcome (as `summary.json` holds
-    /// it) and the one-paragraph summary.
+    /// Smaller samples and sweeps, the same pipeline.
+    fn shrink(&mut self) {
+        match self {
+            Self::Calibration(e) => e.shrink(),
+            Self::Validation(e) => e.shrink(),
+            Self::VolumeFraction(e) | Self::Cooling(e) => e.shrink(),
+            Self::Tensile(e) => e.shrink(),
+            Self::Sample(e) => e.shrink(),
+        }
+    }
+
+    /// Runs; gives the outcome (as `summary.json` holds it) and the one-paragraph summary.
     fn execute(
-        &mut self,
+        &self,
         source: &Source,
         options: &RunOptions,
-        law: Option<&Path>,
     ) -> Result<(serde_json::Value, String), ExpError> {
         match self {
-            Self::Calibration(e) => execute(e, source, options, law),
-            Self::Validation(e) => execute(e, source, options, law),
-            Self::VolumeFraction(e) | Self::Cooling(e) => execute(e, source, options, law),
-            Self::Tensile(e) => execute(e, source, options, law),
-            Self::Sample(e) => execute(e, source, options, law),
+            Self::Calibration(e) => execute(e, source, options),
+            Self::Validation(e) => execute(e, source, options),
+            Self::VolumeFraction(e) | Self::Cooling(e) => execute(e, source, options),
+            Self::Tensile(e) => execute(e, source, options),
+            Self::Sample(e) => execute(e, source, options),
         }
     }
 }
+
+/// The key of the law that `--law` replaces.
+const LAW_KEY: &str = "law";
 
 /// What each kind of experiment does, so that [`Experiment`] dispatches once.
 trait Study {
@@ -149,27 +192,17 @@ trait Study {
     /// Smaller samples and sweeps, the same pipeline.
     fn shrink(&mut self);
     /// Runs into `options.out`.
-    fn run(
-        &self,
-        source: &Source,
-        options: &RunOptions,
-        law: Option<&Path>,
-    ) -> Result<Self::Outcome, ExpError>;
+    fn run(&self, source: &Source, options: &RunOptions) -> Result<Self::Outcome, ExpError>;
     /// The one-paragraph summary of an outcome.
     fn line(&self, outcome: &Self::Outcome, options: &RunOptions) -> String;
 }
 
 fn execute<S: Study>(
-    study: &mut S,
+    study: &S,
     source: &Source,
     options: &RunOptions,
-    law: Option<&Path>,
 ) -> Result<(serde_json::Value, String), ExpError> {
-    study.validate(source)?;
-    if options.quick {
-        study.shrink();
-    }
-    let outcome = study.run(source, options, law)?;
+    let outcome = study.run(source, options)?;
     let line = study.line(&outcome, options);
     let file = options.out.join("summary.json");
     let value = serde_json::to_value(&outcome).map_err(|e| ExpError::json(&file, e))?;
@@ -186,12 +219,7 @@ impl Study for CalibrationExperiment {
         self.sweep.samples = 1;
         self.sweep.young_modulus_gpa.truncate(2);
     }
-    fn run(
-        &self,
-        source: &Source,
-        options: &RunOptions,
-        _law: Option<&Path>,
-    ) -> Result<CalibrationOutcome, ExpError> {
+    fn run(&self, source: &Source, options: &RunOptions) -> Result<CalibrationOutcome, ExpError> {
         CalibrationExperiment::run(self, source, options)
     }
     fn line(&self, out: &CalibrationOutcome, options: &RunOptions) -> String {
@@ -210,10 +238,8 @@ impl Study for CalibrationExperiment {
                 )
             }
             None => format!(
-                "calibration shard {}/{}: {} tensile tests stored; merge the shards to fit the law",
-                options.shard.index + 1,
-                options.shard.count,
-                out.tests
+                "calibration shard {}: {} tensile tests stored; merge the shards to fit the law",
+                options.shard, out.tests
             ),
         }
     }
@@ -228,13 +254,8 @@ impl Study for ValidationExperiment {
         self.sample.elements = self.sample.elements.min(QUICK_ELEMENTS);
         self.samples = 1;
     }
-    fn run(
-        &self,
-        source: &Source,
-        options: &RunOptions,
-        law: Option<&Path>,
-    ) -> Result<ValidationOutcome, ExpError> {
-        ValidationExperiment::run(self, source, options, law)
+    fn run(&self, source: &Source, options: &RunOptions) -> Result<ValidationOutcome, ExpError> {
+        ValidationExperiment::run(self, source, options, None)
     }
     fn line(&self, out: &ValidationOutcome, _options: &RunOptions) -> String {
         format!(
@@ -261,13 +282,8 @@ impl Study for FractionExperiment {
         // Whole inclusions of a few elements cannot hit a fraction to 1.5 %.
         self.inclusion.fraction_tolerance = self.inclusion.fraction_tolerance.max(0.05);
     }
-    fn run(
-        &self,
-        source: &Source,
-        options: &RunOptions,
-        law: Option<&Path>,
-    ) -> Result<FractionOutcome, ExpError> {
-        FractionExperiment::run(self, source, options, law)
+    fn run(&self, source: &Source, options: &RunOptions) -> Result<FractionOutcome, ExpError> {
+        FractionExperiment::run(self, source, options, None)
     }
     fn line(&self, out: &FractionOutcome, _options: &RunOptions) -> String {
         let rows: Vec<String> = out
@@ -292,12 +308,7 @@ impl Study for TensileExperiment {
     fn shrink(&mut self) {
         self.sample.elements = self.sample.elements.min(QUICK_ELEMENTS);
     }
-    fn run(
-        &self,
-        source: &Source,
-        options: &RunOptions,
-        _law: Option<&Path>,
-    ) -> Result<TensileOutcome, ExpError> {
+    fn run(&self, source: &Source, options: &RunOptions) -> Result<TensileOutcome, ExpError> {
         TensileExperiment::run(self, source, options)
     }
     fn line(&self, out: &TensileOutcome, _options: &RunOptions) -> String {
@@ -322,12 +333,7 @@ impl Study for SampleExperiment {
     }
     // A sample file is not shrunk: `dem sample` writes the sample asked for.
     fn shrink(&mut self) {}
-    fn run(
-        &self,
-        source: &Source,
-        options: &RunOptions,
-        _law: Option<&Path>,
-    ) -> Result<SampleInfo, ExpError> {
+    fn run(&self, source: &Source, options: &RunOptions) -> Result<SampleInfo, ExpError> {
         SampleExperiment::run(self, source, &options.out)
     }
     fn line(&self, info: &SampleInfo, options: &RunOptions) -> String {
@@ -335,9 +341,9 @@ impl Study for SampleExperiment {
     }
 }
 
-/// What `summary.json` holds: what ran (the resolved experiment), with which code, and what
-/// came out. Reports read it back as this type, so that a field they use cannot be renamed
-/// on one side only.
+/// What `summary.json` holds: what ran (the resolved experiment), from which files, with
+/// which code, and what came out. Reports read it back as this type, so that a field they
+/// use cannot be renamed on one side only.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Summary<R> {
     /// The experiment's kind.
@@ -350,7 +356,16 @@ pub struct Summary<R> {
     pub quick: bool,
     /// The shard, "I/N".
     pub shard: String,
-    /// The experiment as run (defaults filled in, shrunk in quick mode).
+    /// SHA-256 of the resolved configuration (see `fingerprint.json`): shards that share it
+    /// ran the same experiment.
+    #[serde(default)]
+    pub config_fingerprint: String,
+    /// Every file the run read: the experiment file, then the law and the CSV files as
+    /// used (after `--law`), each with its absolute path and content hash.
+    #[serde(default)]
+    pub inputs: Vec<InputFile>,
+    /// The experiment as run (defaults filled in, shrunk in quick mode, input paths made
+    /// absolute and replaced by `--law`).
     pub config: Experiment,
     /// What came out.
     pub result: R,
@@ -364,32 +379,177 @@ impl<R: serde::de::DeserializeOwned> Summary<R> {
     }
 }
 
-/// Writes `summary.json`.
-fn write_summary(
-    options: &RunOptions,
-    path: &Path,
-    experiment: &Experiment,
-    result: serde_json::Value,
-) -> Result<(), ExpError> {
-    let summary = Summary {
-        kind: experiment.kind(),
-        version: crate::VERSION.into(),
-        experiment_file: path.display().to_string(),
-        quick: options.quick,
-        shard: format!("{}/{}", options.shard.index + 1, options.shard.count),
-        config: experiment.clone(),
-        result,
-    };
-    // Through a JSON value: its maps sort their keys, the layout the file has always had.
-    let file = options.out.join("summary.json");
-    let value = serde_json::to_value(&summary).map_err(|e| ExpError::json(&file, e))?;
-    write_json(&file, &value)
+/// An experiment file read, checked and resolved: everything that can be known before
+/// anything runs or is written.
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    /// The experiment file as given.
+    pub path: PathBuf,
+    source: Source,
+    experiment: Experiment,
+    /// Every file the run reads, hashed.
+    pub inputs: Vec<InputFile>,
+    /// The resolved configuration.
+    pub fingerprint: Fingerprint,
 }
 
-/// Runs the experiment in `path` into `options.out`; returns a one-paragraph summary, which
-/// also opens the folder's `report.md` (followed by the list of files written).
+impl Prepared {
+    /// Reads the experiment in `path`, checks it, shrinks it in quick mode, replaces its
+    /// `law` by `law` when given, and reads and hashes every input file.
+    pub fn new(
+        path: &Path,
+        quick: bool,
+        shard: Shard,
+        law: Option<&Path>,
+    ) -> Result<Self, ExpError> {
+        let source = Source::read(path)?;
+        let mut experiment = Experiment::parse(&source)?;
+        experiment.validate(&source)?;
+        if quick {
+            experiment.shrink();
+        }
+        let kind = experiment.kind();
+        let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        let (experiment_file, _) = InputFile::read(
+            "experiment",
+            path,
+            GivenIn::ExperimentFile,
+            path,
+            ExpError::io,
+        )?;
+        let mut inputs = vec![experiment_file];
+        let mut hashed = experiment.clone();
+        let mut law_used = false;
+        for ((key, file), (_, hashed_file)) in
+            experiment.inputs_mut().into_iter().zip(hashed.inputs_mut())
+        {
+            let (given, given_in, resolved) = match law {
+                Some(l) if key == LAW_KEY => {
+                    law_used = true;
+                    (l.to_path_buf(), GivenIn::LawOption, l.to_path_buf())
+                }
+                _ => (file.clone(), GivenIn::ExperimentFile, base.join(&*file)),
+            };
+            let missing = |p: &Path, e: std::io::Error| {
+                if key.ends_with(LAW_KEY) {
+                    ExpError::NoLaw {
+                        path: p.to_path_buf(),
+                        source: e,
+                    }
+                } else {
+                    ExpError::io(p, e)
+                }
+            };
+            let (input, _) = InputFile::read(key, &given, given_in, &resolved, missing)?;
+            file.clone_from(&input.absolute);
+            *hashed_file = PathBuf::from(format!("sha256:{}", input.sha256));
+            inputs.push(input);
+        }
+        if law.is_some() && !law_used {
+            return Err(ExpError::LawNotUsed { kind });
+        }
+        // Free text changes no result.
+        let mut config = serde_json::to_value(&hashed).map_err(|e| ExpError::json(path, e))?;
+        if let Some(c) = config.as_object_mut() {
+            c.remove("description");
+        }
+        let resolved = serde_json::json!({
+            "version": crate::VERSION,
+            "quick": quick,
+            "config": config,
+        });
+        let fingerprint = Fingerprint::new(resolved, shard.to_string());
+        Ok(Self {
+            path: path.to_path_buf(),
+            source,
+            experiment,
+            inputs,
+            fingerprint,
+        })
+    }
+
+    /// The experiment's kind.
+    pub fn kind(&self) -> Kind {
+        self.experiment.kind()
+    }
+
+    /// Runs into `options.out`, which must be `quick` and `shard` as prepared; gives the
+    /// one-paragraph summary.
+    fn run(&self, options: &RunOptions) -> Result<String, ExpError> {
+        let path = &self.path;
+        tracing::info!(file = %path.display(), kind = ?self.kind(), out = %options.out.display(), quick = options.quick, resume = options.resume, "running experiment");
+        let previous = Fingerprint::read(&options.out)?;
+        // Resuming is only sound into a folder made by the same experiment, mode, code and
+        // input files: a recalibration must not leave stale validation rows.
+        if options.resume
+            && let Some(old) = &previous
+            && old.fingerprint != self.fingerprint.fingerprint
+        {
+            let d =
+                first_difference(&self.fingerprint.resolved, &old.resolved).unwrap_or_else(|| {
+                    Difference {
+                        key: "fingerprint".into(),
+                        this: self.fingerprint.fingerprint.clone(),
+                        that: old.fingerprint.clone(),
+                    }
+                });
+            return Err(ExpError::ForeignResults {
+                folder: options.out.clone(),
+                key: d.key,
+                now: d.this,
+                was: d.that,
+            });
+        }
+        std::fs::create_dir_all(&options.out).map_err(|e| ExpError::io(&options.out, e))?;
+        crate::store::write_json(&options.out.join(FINGERPRINT_FILE), &self.fingerprint)?;
+        let mut copy = String::new();
+        if let Some(law) = self
+            .inputs
+            .iter()
+            .find(|i| i.given_in == GivenIn::LawOption)
+        {
+            copy.push_str(&format!(
+                "# Run with --law {} ({}, sha256 {}), which replaced the `law` below.\n",
+                law.given.display(),
+                law.absolute.display(),
+                law.sha256
+            ));
+        }
+        copy.push_str(&self.source.text);
+        write_atomic(&options.out.join("experiment.toml"), copy.as_bytes())?;
+        let (result, line) = self.experiment.execute(&self.source, options)?;
+        let summary = Summary {
+            kind: self.kind(),
+            version: crate::VERSION.into(),
+            experiment_file: path.display().to_string(),
+            quick: options.quick,
+            shard: options.shard.to_string(),
+            config_fingerprint: self.fingerprint.fingerprint.clone(),
+            inputs: self.inputs.clone(),
+            config: self.experiment.clone(),
+            result,
+        };
+        // Through a JSON value: its maps sort their keys, the layout the file has always had.
+        let file = options.out.join("summary.json");
+        let value = serde_json::to_value(&summary).map_err(|e| ExpError::json(&file, e))?;
+        write_json(&file, &value)?;
+        Ok(line)
+    }
+}
+
+/// Runs the experiment in `path` into `options.out` (with the law `law` instead of the
+/// file's, when given); returns a one-paragraph summary, which also opens the folder's
+/// `report.md` (followed by the list of files written). Nothing is written when the file
+/// or an input it names is refused.
 pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result<String, ExpError> {
-    let line = run_kind(path, options, law)?;
+    let prepared = Prepared::new(path, options.quick, options.shard, law)?;
+    run_prepared(&prepared, options)
+}
+
+/// [`run_file`] of an experiment already prepared with `options.quick` and `options.shard`.
+pub fn run_prepared(prepared: &Prepared, options: &RunOptions) -> Result<String, ExpError> {
+    let path = &prepared.path;
+    let line = prepared.run(options)?;
     let mut files: Vec<String> = std::fs::read_dir(&options.out)
         .map(|d| {
             d.filter_map(|e| e.ok())
@@ -401,60 +561,13 @@ pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result
     files.sort();
     let list: String = files.iter().map(|f| format!("- `{f}`\n")).collect();
     let report = format!(
-        "# {}\n\n{line}\n\nExperiment file: `{}`{}. Every figure with its unit, the resolved configuration and the wall time of each stage are in `summary.json`.\n\n## Files\n\n{list}",
+        "# {}\n\n{line}\n\nExperiment file: `{}`{}. Every figure with its unit, the resolved configuration, the input files with their hashes and the wall time of each stage are in `summary.json`.\n\n## Files\n\n{list}",
         path.file_name()
             .map_or("experiment".into(), |n| n.to_string_lossy().into_owned()),
         path.display(),
         if options.quick { " (quick mode)" } else { "" }
     );
     write_atomic(&options.out.join("report.md"), report.as_bytes())?;
-    Ok(line)
-}
-
-/// FNV-1a, 64 bit: a stable content hash for the resume fingerprint (not for security).
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
-
-fn run_kind(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result<String, ExpError> {
-    let source = Source::read(path)?;
-    let mut experiment = Experiment::parse(&source)?;
-    tracing::info!(file = %path.display(), kind = ?experiment.kind(), out = %options.out.display(), quick = options.quick, resume = options.resume, "running experiment");
-    std::fs::create_dir_all(&options.out).map_err(|e| ExpError::io(&options.out, e))?;
-    // Resuming is only sound into a folder made by the same experiment, mode and code, and
-    // from the same calibration law: a recalibration must not leave stale validation rows.
-    let law_file = law.map(Path::to_path_buf).or_else(|| {
-        Some(
-            path.parent()
-                .unwrap_or(Path::new("."))
-                .join(experiment.law()?),
-        )
-    });
-    let law_text = law_file
-        .and_then(|f| std::fs::read_to_string(f).ok())
-        .unwrap_or_default();
-    let fingerprint = format!(
-        "{}\nquick = {}\nversion = {}\nlaw = {:016x}\n",
-        source.text,
-        options.quick,
-        crate::VERSION,
-        fnv1a(law_text.as_bytes())
-    );
-    let stamp = options.out.join("fingerprint.txt");
-    if options.resume
-        && let Ok(old) = std::fs::read_to_string(&stamp)
-        && old != fingerprint
-    {
-        return Err(ExpError::ForeignResults {
-            folder: options.out.clone(),
-        });
-    }
-    write_atomic(&stamp, fingerprint.as_bytes())?;
-    write_atomic(&options.out.join("experiment.toml"), source.text.as_bytes())?;
-    let (result, line) = experiment.execute(&source, options, law)?;
-    write_summary(options, path, &experiment, result)?;
     Ok(line)
 }
 

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use dem_exp::run::RunOptions;
+use dem_exp::run::{Missing, RunOptions};
 use dem_exp::store::Shard;
 use dem_exp::{Allowed, ExpError, Problem};
 
@@ -39,7 +39,9 @@ enum Command {
         /// Skip cases already finished in the output folder.
         #[arg(long)]
         resume: bool,
-        /// Run only slice I of N of a sweep (1-based), e.g. --shard 2/8 in a job array.
+        /// Run only slice I of N of a sweep: I/N is 1-based (--shard 2/8), I:N 0-based
+        /// (--shard 1:8, the same shard), and env reads the task of a Slurm or Grid Engine
+        /// job array from the scheduler's variables.
         #[arg(long, value_parser = Shard::parse)]
         shard: Option<Shard>,
         /// Smaller samples, same pipeline.
@@ -51,6 +53,9 @@ enum Command {
     },
     /// Merge the output folders of shards into one, then finish the experiment there.
     ///
+    /// Refuses shards of another resolved configuration (or law), a shard given twice and
+    /// shards of another split; cases no shard has are refused unless --compute-missing.
+    ///
     /// Example: dem merge configs/calibration.toml --out results/all results/shard1 results/shard2
     Merge {
         /// The experiment file the shards ran.
@@ -58,6 +63,12 @@ enum Command {
         /// Merged output folder.
         #[arg(long)]
         out: PathBuf,
+        /// The calibration law the shards ran with, when they were given --law.
+        #[arg(long)]
+        law: Option<PathBuf>,
+        /// Compute here the cases that no shard has (and list them), instead of refusing.
+        #[arg(long)]
+        compute_missing: bool,
         /// The shards' output folders.
         #[arg(required = true)]
         shards: Vec<PathBuf>,
@@ -166,6 +177,7 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
                 shard: shard.unwrap_or(Shard::ALL),
                 quiet: cli.quiet,
                 quick,
+                missing: Missing::Compute,
             };
             let summary = dem_exp::experiment::run_file(&experiment, &options, law.as_deref())?;
             println!("{summary}");
@@ -174,27 +186,32 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
         Command::Merge {
             experiment,
             out,
+            law,
+            compute_missing,
             shards,
         } => {
-            let store = dem_exp::store::CaseStore::new(&out);
-            let mut n = 0;
-            for s in &shards {
-                n += store.absorb(s)?;
-            }
+            let merged = dem_exp::merge::merge(
+                &experiment,
+                &out,
+                &shards,
+                law.as_deref(),
+                compute_missing,
+                cli.quiet,
+            )?;
             eprintln!(
-                "merged {n} case files from {} shards into {}",
+                "merged {} case files from {} shards into {}",
+                merged.copied,
                 shards.len(),
                 out.display()
             );
-            let options = RunOptions {
-                out,
-                resume: true,
-                shard: Shard::ALL,
-                quiet: cli.quiet,
-                quick: false,
-            };
-            let summary = dem_exp::experiment::run_file(&experiment, &options, None)?;
-            println!("{summary}");
+            if !merged.computed.is_empty() {
+                eprintln!(
+                    "computed {} missing cases here (--compute-missing): {}",
+                    merged.computed.len(),
+                    merged.computed.join(", ")
+                );
+            }
+            println!("{}", merged.line);
             Ok(())
         }
         Command::Bench {

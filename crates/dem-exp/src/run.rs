@@ -24,6 +24,19 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Quick mode: smaller samples and sweeps, same pipeline (tests and `--quick`).
     pub quick: bool,
+    /// Whether cases not in `out` may be computed (a merge may only finish what its
+    /// shards computed, unless told to fill the gaps).
+    pub missing: Missing,
+}
+
+/// What a run does with the cases it owns that are not in its output folder.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Missing {
+    /// Computes them.
+    #[default]
+    Compute,
+    /// Refuses, before computing anything, with [`ExpError::MissingCases`].
+    Refuse,
 }
 
 impl RunOptions {
@@ -35,7 +48,20 @@ impl RunOptions {
             shard: Shard::ALL,
             quiet: true,
             quick: false,
+            missing: Missing::Compute,
         }
+    }
+
+    /// Checks that the cases `ids` (those to be computed) may be computed here.
+    pub fn may_compute(&self, ids: &[String]) -> Result<(), ExpError> {
+        if self.missing == Missing::Refuse && !ids.is_empty() {
+            return Err(ExpError::MissingCases {
+                folder: self.out.clone(),
+                count: ids.len(),
+                examples: ids.iter().take(3).cloned().collect(),
+            });
+        }
+        Ok(())
     }
 
     /// A progress bar with an ETA, hidden in quiet mode.
@@ -84,7 +110,8 @@ where
         .filter(|&k| options.shard.owns(k))
         .filter(|&k| !(options.resume && store.load::<R>(&id(&cases[k])).is_some()))
         .collect();
-    tracing::info!(what, cases = cases.len(), to_run = todo.len(), shard = %format!("{}/{}", options.shard.index + 1, options.shard.count), "sweep");
+    options.may_compute(&todo.iter().map(|&k| id(&cases[k])).collect::<Vec<_>>())?;
+    tracing::info!(what, cases = cases.len(), to_run = todo.len(), shard = %options.shard, "sweep");
     let bar = options.progress(todo.len(), what);
     // One case per task: cases are few and long, so rayon must not batch them.
     todo.par_iter()

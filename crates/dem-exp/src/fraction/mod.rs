@@ -413,6 +413,7 @@ impl FractionExperiment {
                 phases.push(p);
                 continue;
             }
+            options.may_compute(std::slice::from_ref(&id))?;
             let micro = law
                 .inverse(m.young_modulus_gpa * 1e9, m.poisson_ratio, cn, false)
                 .map_err(|e| {
