@@ -559,3 +559,49 @@ fn the_periodic_protocol_calibrates_and_validates_in_quick_mode() {
         "{err}"
     );
 }
+
+#[test]
+fn material_names_are_unique_and_cannot_leave_the_output_folder() {
+    let d = Dir::new();
+    let sweep = d.file("sweep.toml", SMALL_SWEEP);
+    dem_ok!("run", path(&sweep), "--out", path(&d.join("cal")));
+    let law = d.join("cal").join("calibration_law.toml");
+    let glass = crate::util::small_validation("cal/calibration_law.toml");
+    std::fs::create_dir_all(d.join("runs")).unwrap();
+    let before: Vec<_> = std::fs::read_dir(&d.path)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    let evil = d.file(
+        "evil.toml",
+        &glass.replace("name = \"glass\"", "name = \"../../evil\""),
+    );
+    let out = d.join("runs").join("out");
+    let err = dem_err!("run", path(&evil), "--law", path(&law), "--out", path(&out));
+    assert!(
+        err.contains("evil.toml:10: key `material.0.name`") && err.contains("../../evil"),
+        "{err}"
+    );
+    assert!(!out.exists(), "a refused file leaves no output folder");
+    let mut after: Vec<_> = std::fs::read_dir(&d.path)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    after.retain(|n| n != "evil.toml");
+    assert_eq!(before, after, "nothing written beside the output folder");
+    assert_eq!(std::fs::read_dir(d.join("runs")).unwrap().count(), 0);
+
+    // Two materials of one name would share their cases and their table.
+    let twice = d.file(
+        "twice.toml",
+        &format!(
+            "{glass}[[material]]\nname = \"glass\"\nyoung_modulus_gpa = 340.0\npoisson_ratio = 0.24\n"
+        ),
+    );
+    let err = dem_err!("run", path(&twice), "--out", path(&out));
+    assert!(
+        err.contains("twice.toml:14: key `material.1.name`") && err.contains("material.0.name"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}

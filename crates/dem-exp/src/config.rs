@@ -502,10 +502,47 @@ pub struct MaterialConfig {
     pub thermal_expansion_per_k: Option<f64>,
 }
 
+/// Checks the `[[material]]` tables: each one's values, and names that are unique and safe
+/// as parts of file names (they name the cases and tables written into the output folder).
+pub fn check_materials(source: &Source, materials: &[MaterialConfig]) -> Result<(), ExpError> {
+    for (k, m) in materials.iter().enumerate() {
+        let key = format!("material.{k}");
+        m.validate(source, &key)?;
+        if let Some(first) = materials[..k].iter().position(|o| o.name == m.name) {
+            return Err(source.invalid(
+                &format!("{key}.name"),
+                Problem::DuplicateName {
+                    name: m.name.clone(),
+                    first: format!("material.{first}.name"),
+                },
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Whether `name` may be part of a file name: letters, digits, `_`, `.` and `-`, not
+/// starting with `.`, so that it can neither leave its folder nor hide in it.
+pub fn is_safe_name(name: &str) -> bool {
+    !name.is_empty()
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '-'))
+}
+
 impl MaterialConfig {
-    /// Checks ranges; `key` is the table path, e.g. `material.0`.
+    /// Checks the name and the ranges; `key` is the table path, e.g. `material.0`.
     pub fn validate(&self, source: &Source, key: &str) -> Result<(), ExpError> {
         let k = |f: &str| format!("{key}.{f}");
+        if !is_safe_name(&self.name) {
+            return Err(source.invalid(
+                &k("name"),
+                Problem::UnsafeName {
+                    name: self.name.clone(),
+                },
+            ));
+        }
         source.check(
             &k("young_modulus_gpa"),
             "Young's modulus",
@@ -592,6 +629,50 @@ mod tests {
         assert_eq!(spelling(&Shape::Periodic), "periodic");
         assert_eq!(spelling(&Protocol::AxialEnds), "axial_ends");
         assert_eq!(spelling(&Protocol::ClampedEnds), "clamped_ends");
+    }
+
+    #[test]
+    fn material_names_are_unique_and_safe_in_file_names() {
+        for ok in ["glass", "Al2O3", "glass-2.v1_x", "a.b"] {
+            assert!(is_safe_name(ok), "{ok}");
+        }
+        for bad in [
+            "",
+            ".",
+            "..",
+            ".hidden",
+            "../../evil",
+            "a/b",
+            "a\\b",
+            "a b",
+            "verre é",
+            "a:b",
+        ] {
+            assert!(!is_safe_name(bad), "{bad:?}");
+        }
+        let s = source(
+            "[[material]]\nname = \"glass\"\nyoung_modulus_gpa = 72.0\npoisson_ratio = 0.23\n[[material]]\nname = \"glass\"\nyoung_modulus_gpa = 340.0\npoisson_ratio = 0.24\n",
+        );
+        #[derive(Debug, Deserialize)]
+        struct Materials {
+            material: Vec<MaterialConfig>,
+        }
+        let m: Materials = s.parse().unwrap();
+        let err = check_materials(&s, &m.material).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "t.toml:6: key `material.1.name`: name \"glass\" is also that of material.0.name: names must be unique (they name the output files)"
+        );
+        let s = source(
+            "[[material]]\nname = \"../../evil\"\nyoung_modulus_gpa = 72.0\npoisson_ratio = 0.23\n",
+        );
+        let m: Materials = s.parse().unwrap();
+        let err = check_materials(&s, &m.material).unwrap_err();
+        assert!(
+            err.to_string()
+                .starts_with("t.toml:2: key `material.0.name`: name \"../../evil\""),
+            "{err}"
+        );
     }
 
     #[test]

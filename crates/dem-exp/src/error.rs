@@ -373,6 +373,24 @@ pub enum Problem {
         #[source]
         source: dem_calib::CalibError,
     },
+    /// A name that cannot be part of a file name.
+    #[error(
+        "name {name:?} may hold only letters, digits, `_`, `.` and `-`, and may not be empty or start with `.` (it names the output files)"
+    )]
+    UnsafeName {
+        /// The name.
+        name: String,
+    },
+    /// A name given twice.
+    #[error(
+        "name {name:?} is also that of {first}: names must be unique (they name the output files)"
+    )]
+    DuplicateName {
+        /// The name.
+        name: String,
+        /// The key of its first use.
+        first: String,
+    },
     /// A phase given on the command line that is not `E,nu` with E > 0 GPa and ν in
     /// (-1, 0.5).
     #[error("give E in GPa (> 0) and ν in (-1, 0.5) as E,nu; got {given:?}")]

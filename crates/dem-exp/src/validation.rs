@@ -8,7 +8,9 @@ use dem_beam::BeamMaterial;
 use serde::{Deserialize, Serialize};
 
 use crate::ExpError;
-use crate::config::{CN_DEFINITION, MaterialConfig, SampleConfig, Source, TestConfig, check_cn};
+use crate::config::{
+    CN_DEFINITION, MaterialConfig, SampleConfig, Source, TestConfig, check_cn, check_materials,
+};
 use crate::run::{RunOptions, StageTime, Stopwatch, run_cases};
 use crate::samples;
 use crate::store::write_atomic;
@@ -106,9 +108,7 @@ impl ValidationExperiment {
             1,
             None,
         )?;
-        for (k, m) in self.material.iter().enumerate() {
-            m.validate(source, &format!("material.{k}"))?;
-        }
+        check_materials(source, &self.material)?;
         source.at_least("samples", "samples per row", self.samples, 1, None)?;
         Ok(())
     }

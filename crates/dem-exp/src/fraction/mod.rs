@@ -21,7 +21,9 @@ use dem_solve::{
 use serde::{Deserialize, Serialize};
 
 use crate::bounds::{Isotropic, hashin_shtrikman};
-use crate::config::{MaterialConfig, SampleConfig, Shape, Source, TestConfig, check_cn};
+use crate::config::{
+    MaterialConfig, SampleConfig, Shape, Source, TestConfig, check_cn, check_materials,
+};
 use crate::plot::{Chart, Mark, Series};
 use crate::run::{RunOptions, StageTime, Stopwatch, mean_and_std, run_cases};
 use crate::samples;
@@ -284,8 +286,8 @@ impl FractionExperiment {
                 },
             ));
         }
+        check_materials(source, &self.material)?;
         for (k, m) in self.material.iter().enumerate() {
-            m.validate(source, &format!("material.{k}"))?;
             let missing = |key, needed_by| {
                 source.invalid(
                     &format!("material.{k}"),
