@@ -605,3 +605,133 @@ fn material_names_are_unique_and_cannot_leave_the_output_folder() {
     );
     assert!(!out.exists());
 }
+
+#[test]
+fn negative_numbers_are_values_and_bad_values_name_their_key() {
+    let d = Dir::new();
+    let sweep = d.file("sweep.toml", SMALL_SWEEP);
+    dem_ok!("run", path(&sweep), "--out", path(&d.join("cal")));
+    let law = d.join("cal").join("calibration_law.toml");
+    let inverse = |nu: &str, cn: &str| {
+        crate::util::run(&[
+            "inverse",
+            path(&law),
+            "--young-modulus-gpa",
+            "72",
+            "--poisson-ratio",
+            nu,
+            "--cn",
+            cn,
+        ])
+    };
+    // An auxetic target reaches the law, which says it cannot give it.
+    let out = inverse("-0.1", "6");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("-0.1") && err.contains("cannot be reached"),
+        "{err}"
+    );
+    let err = String::from_utf8_lossy(&inverse("0.7", "6").stderr).into_owned();
+    assert!(
+        err.contains("key `--poisson-ratio`: Poisson's ratio 0.7 must lie in (-1, 0.5)"),
+        "{err}"
+    );
+    let err = String::from_utf8_lossy(&inverse("0.2", "-6").stderr).into_owned();
+    assert!(err.contains("key `--cn`: coordination number -6"), "{err}");
+    let err = dem_err!("bounds", "--matrix", "72,0.23", "--inclusion", "-5,0.2");
+    assert!(
+        err.contains("key `inclusion`") && err.contains("-5"),
+        "{err}"
+    );
+    let out = dem_ok!(
+        "bounds",
+        "--matrix",
+        "72,-0.2",
+        "--inclusion",
+        "340,0.24",
+        "--fraction",
+        "0"
+    );
+    // At fraction 0 both bounds are the matrix: E = 72 GPa, ν = -0.2.
+    let row: Vec<f64> = out
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(
+        (row[5] - 72.0).abs() < 1e-9 && (row[7] + 0.2).abs() < 1e-12,
+        "{out}"
+    );
+
+    // A beam radius ratio of 30 is named as such, not as what it does to the solver.
+    let beam = d.file(
+        "beam.toml",
+        "kind = \"tensile\"\n[sample]\nelements = 300\ncoordination = 6.0\n[beam]\nyoung_modulus_gpa = 100.0\nradius_ratio = 30.0\n",
+    );
+    let err = dem_err!("run", path(&beam), "--out", path(&d.join("b")));
+    assert!(
+        err.contains("beam.toml:7: key `beam.radius_ratio`") && err.contains(" 30 "),
+        "{err}"
+    );
+    let wide = d.file("wide.toml", &SMALL_SWEEP.replace("[0.2, 0.4", "[30.0, 0.4"));
+    let err = dem_err!("run", path(&wide), "--out", path(&d.join("w")));
+    assert!(
+        err.contains("key `sweep.radius_ratio`") && err.contains(" 30 "),
+        "{err}"
+    );
+
+    // A file that is not there is named with the key that names it.
+    let absent = d.file(
+        "absent.toml",
+        "kind = \"sample\"\n[sample]\nelements_csv = \"nothere.csv\"\nbonds_csv = \"nothere_either.csv\"\n",
+    );
+    let err = dem_err!("run", path(&absent), "--out", path(&d.join("a")));
+    assert!(
+        err.contains("absent.toml:3: key `sample.elements_csv`") && err.contains("nothere.csv"),
+        "{err}"
+    );
+    let err = dem_err!(
+        "run",
+        path(&d.file(
+            "v.toml",
+            &crate::util::small_validation("cal/calibration_law.toml")
+        )),
+        "--law",
+        "nolaw.toml",
+        "--out",
+        path(&d.join("a"))
+    );
+    assert!(err.contains("key `--law`: nolaw.toml"), "{err}");
+    assert!(!d.join("a").exists());
+}
+
+#[test]
+fn a_measurement_that_is_not_a_finite_number_is_refused_with_its_file_and_line() {
+    let d = Dir::new();
+    let sweep = d.file("sweep.toml", SMALL_SWEEP);
+    dem_ok!("run", path(&sweep), "--out", path(&d.join("cal")));
+    let fig7 = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/fig7.toml"
+    ))
+    .unwrap()
+    .replace(
+        "law = \"../results/calibration/calibration_law.toml\"",
+        "law = \"cal/calibration_law.toml\"\nexperimental_csv = \"measured.csv\"",
+    );
+    let f = d.file("fig7.toml", &fig7);
+    d.file(
+        "measured.csv",
+        "fraction,young_modulus_gpa\n0.15,88\n0.30,nan\n",
+    );
+    let err = dem_err!("run", path(&f), "--quick", "--out", path(&d.join("f")));
+    assert!(
+        err.contains("measured.csv:3:")
+            && err.contains("young_modulus_gpa")
+            && err.contains("\"nan\""),
+        "{err}"
+    );
+}

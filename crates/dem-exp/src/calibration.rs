@@ -138,8 +138,8 @@ impl CalibrationExperiment {
                 "radius ratio",
                 r,
                 "",
-                Allowed::Positive,
-                None,
+                crate::config::BEAM_RADIUS_RATIO,
+                Some(crate::config::BEAM_RADIUS_RATIO_REASON),
             )?;
         }
         enough(

@@ -481,6 +481,15 @@ impl TestConfig {
     }
 }
 
+/// Where a beam radius ratio r_m = r_μ / R̄ may lie: up to the largest r_m the direct
+/// calibration searches. Thicker beams overlap the elements they join, where the beam model
+/// means nothing and its stiffness is no longer that of a bond.
+pub const BEAM_RADIUS_RATIO: Allowed = Allowed::OpenClosed(0.0, 2.0);
+
+/// Why, in the message.
+pub const BEAM_RADIUS_RATIO_REASON: &str =
+    "r_m is the beam radius over the mean element radius; thicker beams are beyond the beam model";
+
 /// The cn definition every sample here uses.
 pub const CN_DEFINITION: &str = "2*bonds/elements over the whole sample";
 

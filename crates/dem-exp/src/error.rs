@@ -18,6 +18,21 @@ pub enum ExpError {
         #[source]
         source: std::io::Error,
     },
+    /// An input file that an experiment names, or `--law` gives, and that cannot be read.
+    #[error("{}{}: key `{key}`: {}: {source}{}", experiment.display(), line.map(|l| format!(":{l}")).unwrap_or_default(), file.display(), if key.ends_with("law") { " (no calibration law here: run a calibration experiment first, or point it at its calibration_law.toml)" } else { "" })]
+    MissingInput {
+        /// The experiment file (`<command line>` for `--law`).
+        experiment: PathBuf,
+        /// The line of the key, when in the file.
+        line: Option<usize>,
+        /// The key (`law`, `sample.elements_csv`, `--law`).
+        key: String,
+        /// The file as looked for.
+        file: PathBuf,
+        /// Why it could not be read.
+        #[source]
+        source: std::io::Error,
+    },
     /// No calibration law at the path an experiment names.
     #[error("{}: {source} (no calibration law here: run a calibration experiment first, or point `law` at its calibration_law.toml)", path.display())]
     NoLaw {
@@ -409,12 +424,14 @@ pub enum CsvProblem {
         /// The header's columns.
         found: String,
     },
-    /// A field that is not a number.
-    #[error("column {column} ({name}) is not a number")]
+    /// A field that is not a finite number.
+    #[error("column {column} ({name}): {value:?} is not a finite number")]
     NotANumber {
         /// 1-based column.
         column: usize,
         /// Its name in the header.
         name: String,
+        /// The field.
+        value: String,
     },
 }

@@ -430,15 +430,21 @@ impl Prepared {
                 }
                 _ => (file.clone(), GivenIn::ExperimentFile, base.join(&*file)),
             };
-            let missing = |p: &Path, e: std::io::Error| {
-                if key.ends_with(LAW_KEY) {
-                    ExpError::NoLaw {
-                        path: p.to_path_buf(),
-                        source: e,
-                    }
-                } else {
-                    ExpError::io(p, e)
-                }
+            let missing = |p: &Path, e: std::io::Error| ExpError::MissingInput {
+                experiment: match given_in {
+                    GivenIn::LawOption => PathBuf::from("<command line>"),
+                    GivenIn::ExperimentFile => path.to_path_buf(),
+                },
+                line: match given_in {
+                    GivenIn::LawOption => None,
+                    GivenIn::ExperimentFile => source.line_of(key),
+                },
+                key: match given_in {
+                    GivenIn::LawOption => "--law".into(),
+                    GivenIn::ExperimentFile => key.into(),
+                },
+                file: p.to_path_buf(),
+                source: e,
             };
             let (input, _) = InputFile::read(key, &given, given_in, &resolved, missing)?;
             file.clone_from(&input.absolute);

@@ -102,13 +102,18 @@ enum Command {
     /// Example: dem bounds --matrix 72,0.23 --inclusion 340,0.24 --fraction 0.15,0.30,0.45
     Bounds {
         /// Matrix E (GPa) and ν, comma-separated.
-        #[arg(long, value_delimiter = ',')]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         matrix: Vec<f64>,
         /// Inclusion E (GPa) and ν, comma-separated.
-        #[arg(long, value_delimiter = ',')]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         inclusion: Vec<f64>,
         /// Inclusion volume fractions.
-        #[arg(long, value_delimiter = ',', default_value = "0,0.15,0.30,0.45")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "0,0.15,0.30,0.45",
+            allow_hyphen_values = true
+        )]
         fraction: Vec<f64>,
     },
     /// Invert a calibration law: E_M, ν_M, cn → r_m, E_m.
@@ -118,13 +123,13 @@ enum Command {
         /// The law file.
         law: PathBuf,
         /// Target E_M, GPa.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         young_modulus_gpa: f64,
-        /// Target ν_M.
-        #[arg(long)]
+        /// Target ν_M (auxetic targets are negative: --poisson-ratio -0.1).
+        #[arg(long, allow_negative_numbers = true)]
         poisson_ratio: f64,
         /// Coordination number.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         cn: f64,
         /// Allow extrapolation beyond the fitted range (with a warning).
         #[arg(long)]
@@ -294,6 +299,48 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
             cn,
             extrapolate,
         } => {
+            // The values as given, against what they mean, before the law sees them in SI.
+            let option = |key: &'static str, quantity, value, unit, allowed, reason| {
+                if Allowed::holds(allowed, value) {
+                    return Ok(());
+                }
+                Err(ExpError::Invalid {
+                    path: PathBuf::from("<command line>"),
+                    line: None,
+                    key: key.into(),
+                    problem: Box::new(Problem::OutOfRange {
+                        quantity,
+                        value,
+                        unit,
+                        allowed,
+                        reason,
+                    }),
+                })
+            };
+            option(
+                "--young-modulus-gpa",
+                "Young's modulus",
+                young_modulus_gpa,
+                " GPa",
+                Allowed::Positive,
+                None,
+            )?;
+            option(
+                "--poisson-ratio",
+                "Poisson's ratio",
+                poisson_ratio,
+                "",
+                Allowed::Open(-1.0, 0.5),
+                None,
+            )?;
+            option(
+                "--cn",
+                "coordination number",
+                cn,
+                "",
+                Allowed::Closed(dem_domain::MIN_CN, dem_domain::MAX_CN),
+                Some("others are unreachable by bonding"),
+            )?;
             let law = dem_exp::law_file::read(&law)?;
             let p = law.inverse(young_modulus_gpa * 1e9, poisson_ratio, cn, extrapolate)?;
             for w in &p.warnings {

@@ -180,8 +180,8 @@ impl TensileExperiment {
                     "the radius ratio",
                     b.radius_ratio,
                     "",
-                    Allowed::Positive,
-                    None,
+                    crate::config::BEAM_RADIUS_RATIO,
+                    Some(crate::config::BEAM_RADIUS_RATIO_REASON),
                 )?;
             }
             (None, Some(t)) => {

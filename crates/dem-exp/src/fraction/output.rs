@@ -29,15 +29,20 @@ pub(super) fn read_experimental(path: &Path) -> Result<Vec<(f64, f64, f64)>, Exp
     let mut out = vec![];
     for (line, v) in &t.rows {
         let num = |k: usize| -> Result<f64, ExpError> {
-            v[k].parse().map_err(|_| {
-                csv(
-                    *line,
-                    CsvProblem::NotANumber {
-                        column: k + 1,
-                        name: t.header[k].clone(),
-                    },
-                )
-            })
+            v[k].trim()
+                .parse()
+                .ok()
+                .filter(|x: &f64| x.is_finite())
+                .ok_or_else(|| {
+                    csv(
+                        *line,
+                        CsvProblem::NotANumber {
+                            column: k + 1,
+                            name: t.header[k].clone(),
+                            value: v[k].clone(),
+                        },
+                    )
+                })
         };
         out.push((num(fc)?, num(ec)?, sc.map(num).transpose()?.unwrap_or(0.0)));
     }
