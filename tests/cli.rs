@@ -735,3 +735,105 @@ fn a_measurement_that_is_not_a_finite_number_is_refused_with_its_file_and_line()
         "{err}"
     );
 }
+
+#[test]
+fn what_can_be_checked_is_refused_before_anything_is_written() {
+    let d = Dir::new();
+    let out = d.join("out");
+    let refused = |name: &str, text: &str, args: &[&str]| -> String {
+        let f = d.file(name, text);
+        let mut all = vec!["run", path(&f), "--out", path(&out)];
+        all.extend_from_slice(args);
+        let o = crate::util::run(&all);
+        assert!(!o.status.success(), "{name} should be refused");
+        assert!(
+            !out.exists(),
+            "{name}: a refused file leaves no output folder"
+        );
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    // 6.504 and 6.5 would share the case `cn06.50`.
+    let err = refused(
+        "twice.toml",
+        &SMALL_SWEEP.replace(
+            "[5.5, 6.5, 7.5, 8.5, 9.5]",
+            "[5.5, 6.5, 7.5, 8.5, 9.5, 6.504]",
+        ),
+        &[],
+    );
+    assert!(
+        err.contains("twice.toml:9: key `sweep.coordination`")
+            && err.contains("6.504")
+            && err.contains("entries 2 and 6"),
+        "{err}"
+    );
+    let glass = crate::util::small_validation("law.toml");
+    let err = refused(
+        "empty.toml",
+        &glass.replace("coordination = [6.5]", "coordination = []"),
+        &[],
+    );
+    assert!(
+        err.contains("empty.toml:3: key `coordination`: 0 coordination numbers given"),
+        "{err}"
+    );
+    let err = refused(
+        "imported.toml",
+        &glass.replace(
+            "seed = 11",
+            "seed = 11\nelements_csv = \"e.csv\"\nbonds_csv = \"b.csv\"",
+        ),
+        &[],
+    );
+    assert!(
+        err.contains("key `sample.elements_csv`") && err.contains("tensile"),
+        "{err}"
+    );
+
+    let fig7 = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/fig7.toml"
+    ))
+    .unwrap();
+    let below = fig7.replace("end_temperature_c = 20.0", "end_temperature_c = -300.0");
+    assert_ne!(below, fig7);
+    let err = refused("cold.toml", &below, &["--quick"]);
+    assert!(
+        err.contains("key `cooling.end_temperature_c`: temperature -300 °C must be finite and at least -273.15"),
+        "{err}"
+    );
+    let err = refused(
+        "none.toml",
+        &fig7.replace("fractions = [0.0, 0.15, 0.30, 0.45]", "fractions = []"),
+        &["--quick"],
+    );
+    assert!(
+        err.contains("key `fractions`: 0 inclusion fractions given"),
+        "{err}"
+    );
+    let err = refused(
+        "same.toml",
+        &fig7.replace(
+            "fractions = [0.0, 0.15, 0.30, 0.45]",
+            "fractions = [0.0, 0.15, 0.1500001]",
+        ),
+        &["--quick"],
+    );
+    assert!(
+        err.contains("key `fractions`") && err.contains("entries 2 and 3"),
+        "{err}"
+    );
+}
+
+#[test]
+fn every_shipped_config_passes_the_checks() {
+    let configs = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs"));
+    for e in std::fs::read_dir(configs).unwrap() {
+        let p = e.unwrap().path();
+        // Only the law a study names may be missing here: it is made by a calibration.
+        match dem_exp::experiment::Prepared::new(&p, false, dem_exp::store::Shard::ALL, None) {
+            Ok(_) | Err(dem_exp::ExpError::MissingInput { .. }) => {}
+            Err(e) => panic!("{}: {e}", p.display()),
+        }
+    }
+}

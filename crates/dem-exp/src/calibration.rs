@@ -104,8 +104,22 @@ impl CalibrationExperiment {
     /// Checks the file's values.
     pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
         self.sample.validate(source, "sample")?;
+        self.sample.refuse_imported(source, "calibration")?;
         self.test.resolve_specimen(source, "test", &self.sample)?;
         let s = &self.sweep;
+        source.distinct(
+            "sweep.young_modulus_gpa",
+            "beam modulus",
+            &s.young_modulus_gpa,
+            9,
+        )?;
+        source.distinct("sweep.radius_ratio", "radius ratio", &s.radius_ratio, 12)?;
+        source.distinct(
+            "sweep.coordination",
+            "coordination number",
+            &s.coordination,
+            2,
+        )?;
         let enough =
             |key: &str, what, given, min, reason| source.at_least(key, what, given, min, reason);
         enough(

@@ -151,6 +151,33 @@ impl Source {
         ))
     }
 
+    /// Checks that `values` of `what` at `key` are distinct when written with `decimals`
+    /// decimals (as the case names they make write them), else [`Problem::Repeated`].
+    pub fn distinct(
+        &self,
+        key: &str,
+        what: &'static str,
+        values: &[f64],
+        decimals: usize,
+    ) -> Result<(), ExpError> {
+        let written: Vec<String> = values.iter().map(|v| format!("{v:.decimals$}")).collect();
+        for (j, w) in written.iter().enumerate() {
+            if let Some(i) = written[..j].iter().position(|u| u == w) {
+                return Err(self.invalid(
+                    key,
+                    Problem::Repeated {
+                        what,
+                        value: values[j],
+                        first: i + 1,
+                        second: j + 1,
+                        decimals,
+                    },
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Checks that the number at `key` lies where `allowed` says, else
     /// [`Problem::OutOfRange`].
     pub fn check(
@@ -331,6 +358,29 @@ impl SampleConfig {
             return Err(source.invalid(
                 &key("elements_csv"),
                 Problem::Unpaired("elements_csv", "bonds_csv"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl SampleConfig {
+    /// Refuses `elements_csv` and `bonds_csv` in a kind that packs its own samples (each
+    /// case makes a new one), which would otherwise ignore them.
+    pub fn refuse_imported(&self, source: &Source, kind: &'static str) -> Result<(), ExpError> {
+        if self.elements_csv.is_some() || self.bonds_csv.is_some() {
+            let key = if self.elements_csv.is_some() {
+                "sample.elements_csv"
+            } else {
+                "sample.bonds_csv"
+            };
+            return Err(source.invalid(
+                key,
+                Problem::NotUsedHere {
+                    kind,
+                    what: "sample files (each case packs its own sample)",
+                    advice: "test an imported sample with kind = \"tensile\"",
+                },
             ));
         }
         Ok(())

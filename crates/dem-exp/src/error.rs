@@ -260,6 +260,8 @@ pub enum Allowed {
     OpenClosed(f64, f64),
     /// Non-zero and below this in magnitude.
     NonZeroBelow(f64),
+    /// At least this, and finite.
+    AtLeast(f64),
 }
 
 impl fmt::Display for Allowed {
@@ -271,6 +273,7 @@ impl fmt::Display for Allowed {
             Self::ClosedOpen(a, b) => write!(f, "lie in [{a}, {b})"),
             Self::OpenClosed(a, b) => write!(f, "lie in ({a}, {b}]"),
             Self::NonZeroBelow(m) => write!(f, "be non-zero and below {m} in magnitude"),
+            Self::AtLeast(a) => write!(f, "be finite and at least {a}"),
         }
     }
 }
@@ -285,6 +288,7 @@ impl Allowed {
             Self::ClosedOpen(a, b) => value >= a && value < b,
             Self::OpenClosed(a, b) => value > a && value <= b,
             Self::NonZeroBelow(m) => value.is_finite() && value != 0.0 && value.abs() < m,
+            Self::AtLeast(a) => value.is_finite() && value >= a,
         }
     }
 }
@@ -387,6 +391,32 @@ pub enum Problem {
         /// The inverse's error (it names the reachable range).
         #[source]
         source: dem_calib::CalibError,
+    },
+    /// A list with the same value twice (to the precision the case names keep).
+    #[error(
+        "{what} {value} is given twice, as entries {first} and {second} (to {decimals} decimals, as the case names write it): give each once"
+    )]
+    Repeated {
+        /// What the list holds.
+        what: &'static str,
+        /// The value.
+        value: f64,
+        /// 1-based entry of its first occurrence.
+        first: usize,
+        /// 1-based entry of its second.
+        second: usize,
+        /// The decimals values are told apart to.
+        decimals: usize,
+    },
+    /// A key a kind reads nothing from.
+    #[error("{kind} experiments do not read {what}: {advice}")]
+    NotUsedHere {
+        /// The kind.
+        kind: &'static str,
+        /// What is not read.
+        what: &'static str,
+        /// What to do instead.
+        advice: &'static str,
     },
     /// A name that cannot be part of a file name.
     #[error(

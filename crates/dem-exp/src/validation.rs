@@ -98,9 +98,18 @@ impl ValidationExperiment {
     pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
         self.sample.validate(source, "sample")?;
         self.test.resolve_specimen(source, "test", &self.sample)?;
+        self.sample.refuse_imported(source, "validation")?;
+        source.at_least(
+            "coordination",
+            "coordination numbers",
+            self.coordination.len(),
+            1,
+            None,
+        )?;
         for &cn in &self.coordination {
             check_cn(source, "coordination", cn)?;
         }
+        source.distinct("coordination", "coordination number", &self.coordination, 2)?;
         source.at_least(
             "material",
             "[[material]] tables",

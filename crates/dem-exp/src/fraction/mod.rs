@@ -305,6 +305,16 @@ impl FractionExperiment {
                 return Err(missing("tensile_strength_mpa", "brittle failure"));
             }
         }
+        self.sample
+            .refuse_imported(source, "volume_fraction and cooling")?;
+        source.at_least(
+            "fractions",
+            "inclusion fractions",
+            self.fractions.len(),
+            1,
+            None,
+        )?;
+        source.distinct("fractions", "inclusion fraction", &self.fractions, 3)?;
         for &f in &self.fractions {
             source.check(
                 "fractions",
@@ -324,6 +334,19 @@ impl FractionExperiment {
             None,
         )?;
         let c = &self.cooling;
+        for (key, t) in [
+            ("cooling.start_temperature_c", c.start_temperature_c),
+            ("cooling.end_temperature_c", c.end_temperature_c),
+        ] {
+            source.check(
+                key,
+                "temperature",
+                t,
+                " °C",
+                Allowed::AtLeast(-273.15),
+                Some("absolute zero is -273.15 °C"),
+            )?;
+        }
         if c.start_temperature_c == c.end_temperature_c {
             return Err(source.invalid(
                 "cooling.end_temperature_c",
