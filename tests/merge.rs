@@ -252,3 +252,67 @@ fn resuming_another_configuration_names_the_key_that_differs() {
     let err = dem_err!("run", path(&f), "--out", path(&out), "--resume", "--quick");
     assert!(err.contains("`quick` is true now, false there"), "{err}");
 }
+
+#[test]
+fn a_folder_without_a_record_and_a_kind_without_a_sweep_are_refused() {
+    let d = Dir::new();
+    let f = d.file("sweep.toml", SMALL_SWEEP);
+    let out = d.join("out");
+    dem_ok!("run", path(&f), "--out", path(&out));
+    // Cases of a folder that does not say what made them are not resumed.
+    std::fs::remove_file(out.join("fingerprint.json")).unwrap();
+    let err = dem_err!("run", path(&f), "--out", path(&out), "--resume");
+    assert!(
+        err.contains("`fingerprint.json` is recorded now, absent there"),
+        "{err}"
+    );
+    // A merge into the folder of another merged experiment is refused too.
+    let (a, b) = (d.join("a"), d.join("b"));
+    dem_ok!("run", path(&f), "--out", path(&a), "--shard", "1/2");
+    dem_ok!("run", path(&f), "--out", path(&b), "--shard", "2/2");
+    let merged = d.join("merged");
+    dem_ok!(
+        "merge",
+        path(&f),
+        "--out",
+        path(&merged),
+        path(&a),
+        path(&b)
+    );
+    dem_ok!(
+        "merge",
+        path(&f),
+        "--out",
+        path(&merged),
+        path(&a),
+        path(&b)
+    );
+    let other = d.file("other.toml", &SMALL_SWEEP.replace("seed = 3", "seed = 4"));
+    let (c, e) = (d.join("c"), d.join("e"));
+    dem_ok!("run", path(&other), "--out", path(&c), "--shard", "1/2");
+    dem_ok!("run", path(&other), "--out", path(&e), "--shard", "2/2");
+    let err = dem_err!(
+        "merge",
+        path(&other),
+        "--out",
+        path(&merged),
+        path(&c),
+        path(&e)
+    );
+    assert!(
+        err.contains("config.sample.seed") && merged.join("sweep.csv").is_file(),
+        "{err}"
+    );
+
+    let tensile = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/tensile.toml");
+    let err = dem_err!(
+        "run",
+        tensile,
+        "--out",
+        path(&d.join("t")),
+        "--shard",
+        "1/2"
+    );
+    assert!(err.contains("--shard") && err.contains("one case"), "{err}");
+    assert!(!d.join("t").exists());
+}

@@ -124,6 +124,15 @@ pub enum ExpError {
         /// The experiment's kind.
         kind: Kind,
     },
+    /// `--shard` given to a kind that runs one case.
+    #[error(
+        "--shard: a {} experiment runs one case, not a sweep to share out",
+        spelling(kind)
+    )]
+    NothingToShard {
+        /// The experiment's kind.
+        kind: Kind,
+    },
     /// A folder given to `dem merge` that no `dem run` made.
     #[error("{}: not the output folder of a `dem run` (no {})", folder.display(), crate::provenance::FINGERPRINT_FILE)]
     NotAShard {

@@ -454,6 +454,9 @@ impl Prepared {
         if law.is_some() && !law_used {
             return Err(ExpError::LawNotUsed { kind });
         }
+        if shard.count > 1 && matches!(kind, Kind::Tensile | Kind::Sample) {
+            return Err(ExpError::NothingToShard { kind });
+        }
         // Free text changes no result.
         let mut config = serde_json::to_value(&hashed).map_err(|e| ExpError::json(path, e))?;
         if let Some(c) = config.as_object_mut() {
@@ -477,6 +480,12 @@ impl Prepared {
     /// The experiment's kind.
     pub fn kind(&self) -> Kind {
         self.experiment.kind()
+    }
+
+    /// Makes `out` and records there the resolved configuration.
+    pub(crate) fn write_fingerprint(&self, out: &Path) -> Result<(), ExpError> {
+        std::fs::create_dir_all(out).map_err(|e| ExpError::io(out, e))?;
+        crate::store::write_json(&out.join(FINGERPRINT_FILE), &self.fingerprint)
     }
 
     /// Runs into `options.out`, which must be `quick` and `shard` as prepared; gives the
@@ -506,8 +515,17 @@ impl Prepared {
                 was: d.that,
             });
         }
-        std::fs::create_dir_all(&options.out).map_err(|e| ExpError::io(&options.out, e))?;
-        crate::store::write_json(&options.out.join(FINGERPRINT_FILE), &self.fingerprint)?;
+        // Cases without a record of what made them (an earlier code's folder) cannot be
+        // trusted to be of this configuration.
+        if options.resume && previous.is_none() && options.out.join("cases").is_dir() {
+            return Err(ExpError::ForeignResults {
+                folder: options.out.clone(),
+                key: FINGERPRINT_FILE.into(),
+                now: "recorded".into(),
+                was: "absent".into(),
+            });
+        }
+        self.write_fingerprint(&options.out)?;
         let mut copy = String::new();
         if let Some(law) = self
             .inputs

@@ -120,8 +120,31 @@ pub fn merge(
             });
         }
     }
+    // A folder of an earlier merge may be merged into again, but only of this experiment.
+    if let Some(old) = Fingerprint::read(out)?
+        && old.fingerprint != here.fingerprint
+    {
+        let d = first_difference(&here.resolved, &old.resolved);
+        let (key, now, was) = d.map_or_else(
+            || {
+                (
+                    "fingerprint".into(),
+                    here.fingerprint.clone(),
+                    old.fingerprint.clone(),
+                )
+            },
+            |d| (d.key, d.this, d.that),
+        );
+        return Err(ExpError::ForeignResults {
+            folder: out.to_path_buf(),
+            key,
+            now,
+            was,
+        });
+    }
     let made_out = !out.exists();
     let result = (|| {
+        prepared.write_fingerprint(out)?;
         let store = CaseStore::new(out);
         let mut copied = 0;
         for s in shards {
