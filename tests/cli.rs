@@ -837,3 +837,36 @@ fn every_shipped_config_passes_the_checks() {
         }
     }
 }
+
+#[test]
+fn a_law_with_a_number_that_is_not_finite_is_refused_with_its_key() {
+    let d = Dir::new();
+    let sweep = d.file("sweep.toml", SMALL_SWEEP);
+    dem_ok!("run", path(&sweep), "--out", path(&d.join("cal")));
+    let text = std::fs::read_to_string(d.join("cal").join("calibration_law.toml")).unwrap();
+    // The second coefficient of the first g1 row.
+    let second = text
+        .split("g1 = [")
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(1)
+        .unwrap()
+        .trim()
+        .to_string();
+    let bad = d.file("nan_law.toml", &text.replacen(&second, "nan", 1));
+    let err = dem_err!(
+        "inverse",
+        path(&bad),
+        "--young-modulus-gpa",
+        "72",
+        "--poisson-ratio",
+        "0.2",
+        "--cn",
+        "6"
+    );
+    assert!(
+        err.contains("nan_law.toml:6: key `g1.0.1`: NaN is not a finite number"),
+        "{err}"
+    );
+}

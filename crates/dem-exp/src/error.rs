@@ -427,6 +427,12 @@ pub enum Problem {
         /// What to do instead.
         advice: &'static str,
     },
+    /// A number that is not finite where only finite ones mean something.
+    #[error("{value} is not a finite number")]
+    NotFinite {
+        /// The value.
+        value: f64,
+    },
     /// A name that cannot be part of a file name.
     #[error(
         "name {name:?} may hold only letters, digits, `_`, `.` and `-`, and may not be empty or start with `.` (it names the output files)"

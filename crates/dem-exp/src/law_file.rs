@@ -23,11 +23,36 @@ pub fn write(path: &Path, law: &CalibrationLaw) -> Result<(), ExpError> {
     write_atomic(path, text.as_bytes())
 }
 
-/// Reads a law file.
+/// Reads a law file, refusing one with a number that is not finite (TOML spells them
+/// `nan` and `inf`, and a law with one gives NaN beams without any error of its own).
 pub fn read(path: &Path) -> Result<CalibrationLaw, ExpError> {
     let source = Source::read(path).map_err(|e| match e {
         ExpError::Io { path, source } => ExpError::NoLaw { path, source },
         other => other,
     })?;
-    source.parse()
+    let law = source.parse()?;
+    let table: toml::Table = source.parse()?;
+    if let Some((key, value)) = first_non_finite(&toml::Value::Table(table), &mut vec![]) {
+        return Err(source.invalid(&key, crate::Problem::NotFinite { value }));
+    }
+    Ok(law)
+}
+
+/// The dotted key and value of the first number of `value` that is not finite.
+fn first_non_finite(value: &toml::Value, key: &mut Vec<String>) -> Option<(String, f64)> {
+    let mut within = |k: String, v: &toml::Value| {
+        key.push(k);
+        let found = first_non_finite(v, key);
+        key.pop();
+        found
+    };
+    match value {
+        toml::Value::Float(x) if !x.is_finite() => Some((key.join("."), *x)),
+        toml::Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .find_map(|(k, v)| within(k.to_string(), v)),
+        toml::Value::Table(t) => t.iter().find_map(|(k, v)| within(k.clone(), v)),
+        _ => None,
+    }
 }
