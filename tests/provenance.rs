@@ -101,3 +101,72 @@ fn an_imported_sample_is_recorded_with_its_hashes() {
     }
     assert_eq!(s["config"]["sample"]["elements_csv"], path(&real(&e)));
 }
+
+#[test]
+fn a_law_of_another_protocol_is_refused_unless_allowed_and_then_reported() {
+    let d = Dir::new();
+    let sweep = d.file("sweep.toml", SMALL_SWEEP);
+    dem_ok!("run", path(&sweep), "--out", path(&d.join("cal")));
+    let text = std::fs::read_to_string(d.join("cal").join("calibration_law.toml")).unwrap();
+    assert!(text.contains("protocol = \"axial-ends;"), "{text}");
+    // The same coefficients, recorded as made by clamped ends.
+    d.file(
+        "clamped.toml",
+        &text.replace("protocol = \"axial-ends;", "protocol = \"clamped-ends;"),
+    );
+    let v = d.file("v.toml", &small_validation("clamped.toml"));
+    let out = d.join("v");
+    let err = dem_err!("run", path(&v), "--out", path(&out));
+    assert!(
+        err.contains("key `allow_protocol_mismatch`")
+            && err.contains("clamped-ends;")
+            && err.contains("\"axial-ends;"),
+        "{err}"
+    );
+    assert!(!out.exists(), "refused before anything is written");
+    let fig7 = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/fig7.toml"
+    ))
+    .unwrap()
+    .replace(
+        "../results/calibration/calibration_law.toml",
+        "clamped.toml",
+    );
+    let f = d.file("fig7.toml", &fig7);
+    let err = dem_err!("run", path(&f), "--quick", "--out", path(&out));
+    assert!(err.contains("key `allow_protocol_mismatch`"), "{err}");
+    let t = d.file(
+        "t.toml",
+        "kind = \"tensile\"\n[sample]\nelements = 300\ncoordination = 6.5\n[target]\nyoung_modulus_gpa = 72.0\npoisson_ratio = 0.23\nmethod = \"law\"\nlaw = \"clamped.toml\"\n",
+    );
+    let err = dem_err!("run", path(&t), "--out", path(&out));
+    assert!(
+        err.contains("key `target.allow_protocol_mismatch`"),
+        "{err}"
+    );
+    assert!(!out.exists());
+
+    // Allowed, it runs, says so, and the summary and report keep the difference.
+    let allowed = d.file(
+        "allowed.toml",
+        &small_validation("clamped.toml").replace(
+            "extrapolate = true",
+            "extrapolate = true\nallow_protocol_mismatch = true",
+        ),
+    );
+    let o = crate::util::run(&["run", path(&allowed), "--out", path(&out)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("warning:"),
+        "printed"
+    );
+    let s = summary(&out);
+    let w = s["warnings"][0].as_str().unwrap_or_default();
+    assert!(w.contains("clamped-ends;"), "{}", s["warnings"]);
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains("**Warning:**") && report.contains("clamped-ends;"),
+        "{report}"
+    );
+}

@@ -427,6 +427,14 @@ pub enum Problem {
         /// What to do instead.
         advice: &'static str,
     },
+    /// A law made under another protocol than the one it is applied with.
+    #[error("the law {} does not hold here: {}; set it to true to apply it anyway (the differences are then written into the summary and report)", law.display(), differences.join("; "))]
+    ProtocolMismatch {
+        /// The law file.
+        law: std::path::PathBuf,
+        /// What differs.
+        differences: Vec<String>,
+    },
     /// A number that is not finite where only finite ones mean something.
     #[error("{value} is not a finite number")]
     NotFinite {

@@ -142,6 +142,32 @@ impl Experiment {
             .collect()
     }
 
+    /// The protocol a law must have been made with to be applied here (as a law records
+    /// it), the key that allows another, and whether it does; `None` for kinds without a
+    /// law.
+    fn law_protocol(&self) -> Option<(String, &'static str, bool)> {
+        match self {
+            Self::Validation(e) => Some((
+                e.test.describe(),
+                "allow_protocol_mismatch",
+                e.allow_protocol_mismatch,
+            )),
+            Self::VolumeFraction(e) | Self::Cooling(e) => Some((
+                e.test.describe(),
+                "allow_protocol_mismatch",
+                e.allow_protocol_mismatch,
+            )),
+            Self::Tensile(e) => e.target.as_ref().map(|t| {
+                (
+                    e.test.describe(),
+                    "target.allow_protocol_mismatch",
+                    t.allow_protocol_mismatch,
+                )
+            }),
+            Self::Calibration(_) | Self::Sample(_) => None,
+        }
+    }
+
     /// Checks the file's values.
     fn validate(&self, source: &Source) -> Result<(), ExpError> {
         match self {
@@ -364,6 +390,10 @@ pub struct Summary<R> {
     /// used (after `--law`), each with its absolute path and content hash.
     #[serde(default)]
     pub inputs: Vec<InputFile>,
+    /// What was allowed although it makes the results doubtful (a law applied under another
+    /// protocol than its own, with `allow_protocol_mismatch`).
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// The experiment as run (defaults filled in, shrunk in quick mode, input paths made
     /// absolute and replaced by `--law`).
     pub config: Experiment,
@@ -391,6 +421,8 @@ pub struct Prepared {
     pub inputs: Vec<InputFile>,
     /// The resolved configuration.
     pub fingerprint: Fingerprint,
+    /// What was allowed although it makes the results doubtful (a law of another protocol).
+    pub warnings: Vec<String>,
 }
 
 impl Prepared {
@@ -454,6 +486,30 @@ impl Prepared {
         if law.is_some() && !law_used {
             return Err(ExpError::LawNotUsed { kind });
         }
+        let mut warnings = vec![];
+        if let Some((protocol, allow_key, allowed)) = experiment.law_protocol() {
+            for input in inputs.iter().filter(|i| i.key.ends_with(LAW_KEY)) {
+                let law = crate::law_file::read(&input.absolute)?;
+                let differences = law.protocol_differences(&protocol, crate::config::CN_DEFINITION);
+                if differences.is_empty() {
+                    continue;
+                }
+                if !allowed {
+                    return Err(source.invalid(
+                        allow_key,
+                        crate::Problem::ProtocolMismatch {
+                            law: input.absolute.clone(),
+                            differences,
+                        },
+                    ));
+                }
+                for d in differences {
+                    let w = format!("{}: {d} ({allow_key} = true)", input.absolute.display());
+                    eprintln!("warning: {w}");
+                    warnings.push(w);
+                }
+            }
+        }
         if shard.count > 1 && matches!(kind, Kind::Tensile | Kind::Sample) {
             return Err(ExpError::NothingToShard { kind });
         }
@@ -474,6 +530,7 @@ impl Prepared {
             experiment,
             inputs,
             fingerprint,
+            warnings,
         })
     }
 
@@ -550,6 +607,7 @@ impl Prepared {
             shard: options.shard.to_string(),
             config_fingerprint: self.fingerprint.fingerprint.clone(),
             inputs: self.inputs.clone(),
+            warnings: self.warnings.clone(),
             config: self.experiment.clone(),
             result,
         };
@@ -584,8 +642,13 @@ pub fn run_prepared(prepared: &Prepared, options: &RunOptions) -> Result<String,
         .unwrap_or_default();
     files.sort();
     let list: String = files.iter().map(|f| format!("- `{f}`\n")).collect();
+    let warnings: String = prepared
+        .warnings
+        .iter()
+        .map(|w| format!("**Warning:** {w}\n\n"))
+        .collect();
     let report = format!(
-        "# {}\n\n{line}\n\nExperiment file: `{}`{}. Every figure with its unit, the resolved configuration, the input files with their hashes and the wall time of each stage are in `summary.json`.\n\n## Files\n\n{list}",
+        "# {}\n\n{line}\n\n{warnings}Experiment file: `{}`{}. Every figure with its unit, the resolved configuration, the input files with their hashes and the wall time of each stage are in `summary.json`.\n\n## Files\n\n{list}",
         path.file_name()
             .map_or("experiment".into(), |n| n.to_string_lossy().into_owned()),
         path.display(),

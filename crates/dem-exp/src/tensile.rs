@@ -68,6 +68,10 @@ pub struct TargetConfig {
     /// Relative tolerance on ν_M of the direct calibration.
     #[serde(default = "direct_tolerance")]
     pub tolerance: f64,
+    /// Apply a law made under another test protocol or cn definition (the differences are
+    /// then printed and written into the summary and report).
+    #[serde(default)]
+    pub allow_protocol_mismatch: bool,
 }
 
 fn direct_tolerance() -> f64 {

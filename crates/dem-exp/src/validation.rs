@@ -38,6 +38,10 @@ pub struct ValidationExperiment {
     /// Let the inverse extrapolate beyond the law's fitted range (with a warning).
     #[serde(default)]
     pub extrapolate: bool,
+    /// Apply a law made under another test protocol or cn definition (the differences are
+    /// then printed and written into the summary and report).
+    #[serde(default)]
+    pub allow_protocol_mismatch: bool,
     /// The materials, one table each.
     pub material: Vec<MaterialConfig>,
 }

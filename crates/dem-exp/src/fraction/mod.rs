@@ -50,6 +50,10 @@ pub struct FractionExperiment {
     pub description: Option<String>,
     /// The calibration law, relative to this file (`--law` overrides it).
     pub law: PathBuf,
+    /// Apply a law made under another test protocol or cn definition (the differences are
+    /// then printed and written into the summary and report).
+    #[serde(default)]
+    pub allow_protocol_mismatch: bool,
     /// Inclusion volume fractions (0 gives the matrix alone).
     pub fractions: Vec<f64>,
     /// Random samples per fraction.
