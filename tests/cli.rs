@@ -870,3 +870,33 @@ fn a_law_with_a_number_that_is_not_finite_is_refused_with_its_key() {
         "{err}"
     );
 }
+
+#[test]
+fn a_thread_count_far_above_the_cores_is_refused() {
+    let cores = std::thread::available_parallelism().unwrap().get();
+    let many = (8 * cores + 1).to_string();
+    for n in ["0", many.as_str()] {
+        let err = dem_err!(
+            "--threads",
+            n,
+            "bounds",
+            "--matrix",
+            "72,0.23",
+            "--inclusion",
+            "340,0.24"
+        );
+        assert!(
+            err.contains(&format!("--threads {n}")) && err.contains(&format!("{cores} cores")),
+            "{err}"
+        );
+    }
+    dem_ok!(
+        "--threads",
+        &(8 * cores).to_string(),
+        "bounds",
+        "--matrix",
+        "72,0.23",
+        "--inclusion",
+        "340,0.24"
+    );
+}

@@ -18,7 +18,7 @@ struct Cli {
     /// No progress bars (for scripts).
     #[arg(long, global = true)]
     quiet: bool,
-    /// Worker threads (default: all cores). Results do not depend on it.
+    /// Worker threads, 1 to 8 per core (default: all cores). Results do not depend on it.
     #[arg(long, global = true)]
     threads: Option<usize>,
     #[command(subcommand)]
@@ -137,6 +137,9 @@ enum Command {
     },
 }
 
+/// The most worker threads per core `--threads` accepts.
+const MAX_THREADS_PER_CORE: usize = 8;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     if !cli.quiet {
@@ -148,6 +151,18 @@ fn main() -> ExitCode {
             )
             .with_writer(std::io::stderr)
             .init();
+    }
+    if let Some(n) = cli.threads {
+        // Results do not depend on the count, so one far above the cores is a typo that
+        // would only cost memory and time.
+        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+        if n == 0 || n > MAX_THREADS_PER_CORE * cores {
+            eprintln!(
+                "error: --threads {n}: give 1 to {} (this machine has {cores} cores)",
+                MAX_THREADS_PER_CORE * cores
+            );
+            return ExitCode::FAILURE;
+        }
     }
     if let Some(n) = cli.threads
         && let Err(e) = rayon::ThreadPoolBuilder::new()
