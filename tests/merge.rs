@@ -316,3 +316,48 @@ fn a_folder_without_a_record_and_a_kind_without_a_sweep_are_refused() {
     assert!(err.contains("--shard") && err.contains("one case"), "{err}");
     assert!(!d.join("t").exists());
 }
+
+#[test]
+fn a_merge_killed_while_it_computes_finishes_to_the_same_bytes() {
+    let d = Dir::new();
+    let f = d.file("sweep.toml", SMALL_SWEEP);
+    let whole = d.join("whole");
+    dem_ok!("run", path(&f), "--out", path(&whole));
+    // One shard of three: the merge computes the other three cases itself.
+    let a = d.join("a");
+    dem_ok!("run", path(&f), "--out", path(&a), "--shard", "1/3");
+    let merged = d.join("merged");
+    let args = [
+        "merge",
+        path(&f),
+        "--out",
+        path(&merged),
+        "--compute-missing",
+        "--threads",
+        "1",
+        path(&a),
+    ];
+    let mut child = crate::util::dem().args(args).spawn().unwrap();
+    for _ in 0..4000 {
+        if cases(&merged) > 2 || child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    let out = crate::util::run(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        csv_without(&whole.join("sweep.csv"), &["wall_s"]),
+        csv_without(&merged.join("sweep.csv"), &["wall_s"])
+    );
+    assert_eq!(
+        std::fs::read(whole.join("calibration_law.toml")).unwrap(),
+        std::fs::read(merged.join("calibration_law.toml")).unwrap()
+    );
+}
