@@ -803,6 +803,18 @@ fn what_can_be_checked_is_refused_before_anything_is_written() {
         "{err}"
     );
     let err = refused(
+        "window.toml",
+        &fig7.replace(
+            "[strength]\nelements = 3000\nwindow = 0.01",
+            "[strength]\nelements = 3000\nwindow = nan",
+        ),
+        &["--quick"],
+    );
+    assert!(
+        err.contains("key `strength.window`: window NaN must lie in [0, 0.1)"),
+        "{err}"
+    );
+    let err = refused(
         "none.toml",
         &fig7.replace("fractions = [0.0, 0.15, 0.30, 0.45]", "fractions = []"),
         &["--quick"],

@@ -6,5 +6,6 @@ mod util;
 
 mod cli;
 mod merge;
+mod mutation;
 mod provenance;
 mod reproduce;

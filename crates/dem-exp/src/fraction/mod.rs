@@ -391,6 +391,21 @@ impl FractionExperiment {
             Some("looser solves misplace the failures"),
         )?;
         source.at_least("samples", "samples per fraction", self.samples, 1, None)?;
+        source.at_least(
+            "strength.elements",
+            "elements",
+            self.strength.elements,
+            8,
+            None,
+        )?;
+        source.check(
+            "strength.window",
+            "window",
+            self.strength.window,
+            "",
+            Allowed::ClosedOpen(0.0, 0.1),
+            None,
+        )?;
         Ok(())
     }
 
