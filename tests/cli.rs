@@ -1,19 +1,6 @@
 //! The `dem` command line: errors on bad input, sweeps that resume and shard, bounds.
 
-use crate::util::{Dir, csv_without, path};
-
-/// A small calibration sweep: 25 tests on 300-element samples.
-const SMALL_SWEEP: &str = r#"
-kind = "calibration"
-[sample]
-elements = 300
-seed = 3
-[sweep]
-young_modulus_gpa = [500.0]
-radius_ratio = [0.2, 0.4, 0.6, 0.8, 1.0]
-coordination = [5.5, 6.5, 7.5, 8.5, 9.5]
-samples = 1
-"#;
+use crate::util::{Dir, SMALL_SWEEP, csv_without, path};
 
 #[test]
 fn a_typo_in_a_key_names_the_file_line_and_key() {
@@ -299,7 +286,7 @@ fn a_killed_sweep_resumes_to_the_uninterrupted_result() {
     };
     let err = inverse(&nan);
     assert!(
-        err.contains("nan_law.toml") && err.contains("g1 row a") && err.contains("NaN"),
+        err.contains("nan_law.toml") && err.contains("g1.0.0") && err.contains("NaN"),
         "{err}"
     );
     let mut table: toml::Table = text.parse().unwrap();
@@ -635,5 +622,358 @@ fn the_periodic_protocol_calibrates_and_validates_in_quick_mode() {
     assert!(
         err.contains("bad2.toml:") && err.contains("test.protocol"),
         "{err}"
+    );
+}
+
+#[test]
+fn material_names_are_unique_and_cannot_leave_the_output_folder() {
+    let d = Dir::new();
+    let sweep = d.file("sweep.toml", SMALL_SWEEP);
+    dem_ok!("run", path(&sweep), "--out", path(&d.join("cal")));
+    let law = d.join("cal").join("calibration_law.toml");
+    let glass = crate::util::small_validation("cal/calibration_law.toml");
+    std::fs::create_dir_all(d.join("runs")).unwrap();
+    let before: Vec<_> = std::fs::read_dir(&d.path)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    let evil = d.file(
+        "evil.toml",
+        &glass.replace("name = \"glass\"", "name = \"../../evil\""),
+    );
+    let out = d.join("runs").join("out");
+    let err = dem_err!("run", path(&evil), "--law", path(&law), "--out", path(&out));
+    assert!(
+        err.contains("evil.toml:10: key `material.0.name`") && err.contains("../../evil"),
+        "{err}"
+    );
+    assert!(!out.exists(), "a refused file leaves no output folder");
+    let mut after: Vec<_> = std::fs::read_dir(&d.path)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    after.retain(|n| n != "evil.toml");
+    assert_eq!(before, after, "nothing written beside the output folder");
+    assert_eq!(std::fs::read_dir(d.join("runs")).unwrap().count(), 0);
+
+    // Two materials of one name would share their cases and their table.
+    let twice = d.file(
+        "twice.toml",
+        &format!(
+            "{glass}[[material]]\nname = \"glass\"\nyoung_modulus_gpa = 340.0\npoisson_ratio = 0.24\n"
+        ),
+    );
+    let err = dem_err!("run", path(&twice), "--out", path(&out));
+    assert!(
+        err.contains("twice.toml:14: key `material.1.name`") && err.contains("material.0.name"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn negative_numbers_are_values_and_bad_values_name_their_key() {
+    let d = Dir::new();
+    let sweep = d.file("sweep.toml", SMALL_SWEEP);
+    dem_ok!("run", path(&sweep), "--out", path(&d.join("cal")));
+    let law = d.join("cal").join("calibration_law.toml");
+    let inverse = |nu: &str, cn: &str| {
+        crate::util::run(&[
+            "inverse",
+            path(&law),
+            "--young-modulus-gpa",
+            "72",
+            "--poisson-ratio",
+            nu,
+            "--cn",
+            cn,
+        ])
+    };
+    // An auxetic target reaches the law, which says it cannot give it.
+    let out = inverse("-0.1", "6");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("-0.1") && err.contains("cannot be reached"),
+        "{err}"
+    );
+    let err = String::from_utf8_lossy(&inverse("0.7", "6").stderr).into_owned();
+    assert!(
+        err.contains("key `--poisson-ratio`: Poisson's ratio 0.7 must lie in (-1, 0.5)"),
+        "{err}"
+    );
+    let err = String::from_utf8_lossy(&inverse("0.2", "-6").stderr).into_owned();
+    assert!(err.contains("key `--cn`: coordination number -6"), "{err}");
+    let err = dem_err!("bounds", "--matrix", "72,0.23", "--inclusion", "-5,0.2");
+    assert!(
+        err.contains("key `inclusion`") && err.contains("-5"),
+        "{err}"
+    );
+    let out = dem_ok!(
+        "bounds",
+        "--matrix",
+        "72,-0.2",
+        "--inclusion",
+        "340,0.24",
+        "--fraction",
+        "0"
+    );
+    // At fraction 0 both bounds are the matrix: E = 72 GPa, ν = -0.2.
+    let row: Vec<f64> = out
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(
+        (row[5] - 72.0).abs() < 1e-9 && (row[7] + 0.2).abs() < 1e-12,
+        "{out}"
+    );
+
+    // A beam radius ratio of 30 is named as such, not as what it does to the solver.
+    let beam = d.file(
+        "beam.toml",
+        "kind = \"tensile\"\n[sample]\nelements = 300\ncoordination = 6.0\n[beam]\nyoung_modulus_gpa = 100.0\nradius_ratio = 30.0\n",
+    );
+    let err = dem_err!("run", path(&beam), "--out", path(&d.join("b")));
+    assert!(
+        err.contains("beam.toml:7: key `beam.radius_ratio`") && err.contains(" 30 "),
+        "{err}"
+    );
+    let wide = d.file("wide.toml", &SMALL_SWEEP.replace("[0.2, 0.4", "[30.0, 0.4"));
+    let err = dem_err!("run", path(&wide), "--out", path(&d.join("w")));
+    assert!(
+        err.contains("key `sweep.radius_ratio`") && err.contains(" 30 "),
+        "{err}"
+    );
+
+    // A file that is not there is named with the key that names it.
+    let absent = d.file(
+        "absent.toml",
+        "kind = \"sample\"\n[sample]\nelements_csv = \"nothere.csv\"\nbonds_csv = \"nothere_either.csv\"\n",
+    );
+    let err = dem_err!("run", path(&absent), "--out", path(&d.join("a")));
+    assert!(
+        err.contains("absent.toml:3: key `sample.elements_csv`") && err.contains("nothere.csv"),
+        "{err}"
+    );
+    let err = dem_err!(
+        "run",
+        path(&d.file(
+            "v.toml",
+            &crate::util::small_validation("cal/calibration_law.toml")
+        )),
+        "--law",
+        "nolaw.toml",
+        "--out",
+        path(&d.join("a"))
+    );
+    assert!(err.contains("key `--law`: nolaw.toml"), "{err}");
+    assert!(!d.join("a").exists());
+}
+
+#[test]
+fn a_measurement_that_is_not_a_finite_number_is_refused_with_its_file_and_line() {
+    let d = Dir::new();
+    let sweep = d.file("sweep.toml", SMALL_SWEEP);
+    dem_ok!("run", path(&sweep), "--out", path(&d.join("cal")));
+    let fig7 = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/fig7.toml"
+    ))
+    .unwrap()
+    .replace(
+        "law = \"../results/calibration/calibration_law.toml\"",
+        "law = \"cal/calibration_law.toml\"\nexperimental_csv = \"measured.csv\"",
+    );
+    let f = d.file("fig7.toml", &fig7);
+    d.file(
+        "measured.csv",
+        "fraction,young_modulus_gpa\n0.15,88\n0.30,nan\n",
+    );
+    let err = dem_err!("run", path(&f), "--quick", "--out", path(&d.join("f")));
+    assert!(
+        err.contains("measured.csv:3:")
+            && err.contains("young_modulus_gpa")
+            && err.contains("\"nan\""),
+        "{err}"
+    );
+}
+
+#[test]
+fn what_can_be_checked_is_refused_before_anything_is_written() {
+    let d = Dir::new();
+    let out = d.join("out");
+    let refused = |name: &str, text: &str, args: &[&str]| -> String {
+        let f = d.file(name, text);
+        let mut all = vec!["run", path(&f), "--out", path(&out)];
+        all.extend_from_slice(args);
+        let o = crate::util::run(&all);
+        assert!(!o.status.success(), "{name} should be refused");
+        assert!(
+            !out.exists(),
+            "{name}: a refused file leaves no output folder"
+        );
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    // 6.504 and 6.5 would share the case `cn06.50`.
+    let err = refused(
+        "twice.toml",
+        &SMALL_SWEEP.replace(
+            "[5.5, 6.5, 7.5, 8.5, 9.5]",
+            "[5.5, 6.5, 7.5, 8.5, 9.5, 6.504]",
+        ),
+        &[],
+    );
+    assert!(
+        err.contains("twice.toml:9: key `sweep.coordination`")
+            && err.contains("6.504")
+            && err.contains("entries 2 and 6"),
+        "{err}"
+    );
+    let glass = crate::util::small_validation("law.toml");
+    let err = refused(
+        "empty.toml",
+        &glass.replace("coordination = [6.5]", "coordination = []"),
+        &[],
+    );
+    assert!(
+        err.contains("empty.toml:3: key `coordination`: 0 coordination numbers given"),
+        "{err}"
+    );
+    let err = refused(
+        "imported.toml",
+        &glass.replace(
+            "seed = 11",
+            "seed = 11\nelements_csv = \"e.csv\"\nbonds_csv = \"b.csv\"",
+        ),
+        &[],
+    );
+    assert!(
+        err.contains("key `sample.elements_csv`") && err.contains("tensile"),
+        "{err}"
+    );
+
+    let fig7 = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/fig7.toml"
+    ))
+    .unwrap();
+    let below = fig7.replace("end_temperature_c = 20.0", "end_temperature_c = -300.0");
+    assert_ne!(below, fig7);
+    let err = refused("cold.toml", &below, &["--quick"]);
+    assert!(
+        err.contains("key `cooling.end_temperature_c`: temperature -300 °C must be finite and at least -273.15"),
+        "{err}"
+    );
+    let err = refused(
+        "window.toml",
+        &fig7.replace(
+            "[strength]\nelements = 3000\nwindow = 0.01",
+            "[strength]\nelements = 3000\nwindow = nan",
+        ),
+        &["--quick"],
+    );
+    assert!(
+        err.contains("key `strength.window`: window NaN must lie in [0, 0.1)"),
+        "{err}"
+    );
+    let err = refused(
+        "none.toml",
+        &fig7.replace("fractions = [0.0, 0.15, 0.30, 0.45]", "fractions = []"),
+        &["--quick"],
+    );
+    assert!(
+        err.contains("key `fractions`: 0 inclusion fractions given"),
+        "{err}"
+    );
+    let err = refused(
+        "same.toml",
+        &fig7.replace(
+            "fractions = [0.0, 0.15, 0.30, 0.45]",
+            "fractions = [0.0, 0.15, 0.1500001]",
+        ),
+        &["--quick"],
+    );
+    assert!(
+        err.contains("key `fractions`") && err.contains("entries 2 and 3"),
+        "{err}"
+    );
+}
+
+#[test]
+fn every_shipped_config_passes_the_checks() {
+    let configs = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs"));
+    for e in std::fs::read_dir(configs).unwrap() {
+        let p = e.unwrap().path();
+        // Only the law a study names may be missing here: it is made by a calibration.
+        match dem_exp::experiment::Prepared::new(&p, false, dem_exp::store::Shard::ALL, None) {
+            Ok(_) | Err(dem_exp::ExpError::MissingInput { .. }) => {}
+            Err(e) => panic!("{}: {e}", p.display()),
+        }
+    }
+}
+
+#[test]
+fn a_law_with_a_number_that_is_not_finite_is_refused_with_its_key() {
+    let d = Dir::new();
+    let sweep = d.file("sweep.toml", SMALL_SWEEP);
+    dem_ok!("run", path(&sweep), "--out", path(&d.join("cal")));
+    let text = std::fs::read_to_string(d.join("cal").join("calibration_law.toml")).unwrap();
+    // The second coefficient of the first g1 row.
+    let second = text
+        .split("g1 = [")
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(1)
+        .unwrap()
+        .trim()
+        .to_string();
+    let bad = d.file("nan_law.toml", &text.replacen(&second, "nan", 1));
+    let err = dem_err!(
+        "inverse",
+        path(&bad),
+        "--young-modulus-gpa",
+        "72",
+        "--poisson-ratio",
+        "0.2",
+        "--cn",
+        "6"
+    );
+    assert!(
+        err.contains("nan_law.toml:6: key `g1.0.1`: NaN is not a finite number"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_thread_count_far_above_the_cores_is_refused() {
+    let cores = std::thread::available_parallelism().unwrap().get();
+    let many = (8 * cores + 1).to_string();
+    for n in ["0", many.as_str()] {
+        let err = dem_err!(
+            "--threads",
+            n,
+            "bounds",
+            "--matrix",
+            "72,0.23",
+            "--inclusion",
+            "340,0.24"
+        );
+        assert!(
+            err.contains(&format!("--threads {n}")) && err.contains(&format!("{cores} cores")),
+            "{err}"
+        );
+    }
+    dem_ok!(
+        "--threads",
+        &(8 * cores).to_string(),
+        "bounds",
+        "--matrix",
+        "72,0.23",
+        "--inclusion",
+        "340,0.24"
     );
 }

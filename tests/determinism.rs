@@ -124,10 +124,11 @@ fn every_box_kind_gives_the_same_results_on_one_and_two_threads() {
     // Static tensile tests of boxes (the calibration sweep), which also make the law.
     let cal = same_on_one_and_two_threads(&d, "calibration", None);
     let law = cal.join("calibration_law.toml");
+    for config in ["tensile", "sample"] {
+        same_on_one_and_two_threads(&d, config, None);
+    }
     for config in [
         "validation",
-        "tensile",
-        "sample",
         // Explicit cooling, then the frozen static test.
         "cooling",
         // Sequentially linear coolings (volume fraction sweep) and a heating.

@@ -6,6 +6,9 @@ mod util;
 
 mod cli;
 mod determinism;
+mod merge;
+mod mutation;
+mod provenance;
 mod reproduce;
 mod sample;
 mod specimen;

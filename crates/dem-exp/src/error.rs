@@ -4,6 +4,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::config::{Shape, spelling};
+use crate::experiment::Kind;
 
 /// What can go wrong in an experiment.
 #[derive(Debug, thiserror::Error)]
@@ -14,6 +15,21 @@ pub enum ExpError {
         /// The file or folder.
         path: PathBuf,
         /// What the system said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An input file that an experiment names, or `--law` gives, and that cannot be read.
+    #[error("{}{}: key `{key}`: {}: {source}{}", experiment.display(), line.map(|l| format!(":{l}")).unwrap_or_default(), file.display(), if key.ends_with("law") { " (no calibration law here: run a calibration experiment first, or point it at its calibration_law.toml)" } else { "" })]
+    MissingInput {
+        /// The experiment file (`<command line>` for `--law`).
+        experiment: PathBuf,
+        /// The line of the key, when in the file.
+        line: Option<usize>,
+        /// The key (`law`, `sample.elements_csv`, `--law`).
+        key: String,
+        /// The file as looked for.
+        file: PathBuf,
+        /// Why it could not be read.
         #[source]
         source: std::io::Error,
     },
@@ -97,11 +113,92 @@ pub enum ExpError {
         /// travel by value through every `Result`).
         problem: Box<Problem>,
     },
-    /// An output folder that holds the results of another experiment, mode or code version.
-    #[error("{}: this folder holds results of a different experiment file, mode (--quick) or code version: resume into a new --out folder, or delete this one", folder.display())]
+    /// An output folder that holds the results of another experiment, mode, code version
+    /// or input file.
+    #[error("{}: this folder holds results of a different experiment: `{key}` is {now} now, {was} there; resume into a new --out folder, or delete this one", folder.display())]
     ForeignResults {
         /// The output folder.
         folder: PathBuf,
+        /// The first key of the resolved configuration that differs (`config.sample.seed`,
+        /// `quick`, `version`, `config.law` for a law of other content).
+        key: String,
+        /// Its value in this run.
+        now: String,
+        /// Its value in the folder.
+        was: String,
+    },
+    /// `--law` given to a kind that has no `law` key.
+    #[error("--law: a {} experiment reads no calibration law{}", spelling(kind), if *kind == Kind::Tensile { " of --law (its law is `[target] law` in the file)" } else { "" })]
+    LawNotUsed {
+        /// The experiment's kind.
+        kind: Kind,
+    },
+    /// `--shard` given to a kind that runs one case.
+    #[error(
+        "--shard: a {} experiment runs one case, not a sweep to share out",
+        spelling(kind)
+    )]
+    NothingToShard {
+        /// The experiment's kind.
+        kind: Kind,
+    },
+    /// A folder given to `dem merge` that no `dem run` made.
+    #[error("{}: not the output folder of a `dem run` (no {})", folder.display(), crate::provenance::FINGERPRINT_FILE)]
+    NotAShard {
+        /// The folder.
+        folder: PathBuf,
+    },
+    /// A shard of another configuration than the one merged.
+    #[error("{}: this shard ran a different experiment: `{key}` is {here} in the merged one, {there} in the shard", shard.display())]
+    ForeignShard {
+        /// The shard's folder.
+        shard: PathBuf,
+        /// The first key of the resolved configuration that differs.
+        key: String,
+        /// Its value in the merged experiment.
+        here: String,
+        /// Its value in the shard.
+        there: String,
+    },
+    /// The same shard given twice.
+    #[error("{} and {} are both shard {shard}: give each shard once", first.display(), second.display())]
+    DuplicateShard {
+        /// The first folder.
+        first: PathBuf,
+        /// The second.
+        second: PathBuf,
+        /// The shard, "I/N".
+        shard: String,
+    },
+    /// Shards of different splits of the sweep, whose cases overlap.
+    #[error("{} is shard {shard}, but {} is shard {other}: merge shards of one split (the same N)", folder.display(), other_folder.display())]
+    MixedSplits {
+        /// A folder.
+        folder: PathBuf,
+        /// Its shard.
+        shard: String,
+        /// Another folder.
+        other_folder: PathBuf,
+        /// Its shard.
+        other: String,
+    },
+    /// Shards not given to a merge.
+    #[error("shard{} {} of {count} not given: add their folders, or pass --compute-missing to compute their cases here", if missing.len() > 1 { "s" } else { "" }, missing.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(", "))]
+    MissingShards {
+        /// The 1-based indexes of the shards not given.
+        missing: Vec<usize>,
+        /// The number of shards.
+        count: usize,
+    },
+    /// Cases that a merge would have to compute.
+    #[error("{}: {count} case{} of the sweep not in the shards (e.g. {}): a shard did not finish; resume it, or pass --compute-missing to compute them here", folder.display(), if *count > 1 { "s" } else { "" }, examples.join(", "))]
+    MissingCases {
+        /// The merged folder.
+        folder: PathBuf,
+        /// How many.
+        count: usize,
+        /// The first few case names.
+        examples: Vec<String>,
     },
     /// A calibration summary without a law: its sweep is not complete.
     #[error("{}: no calibration law in it: the sweep is not complete (merge its shards)", path.display())]
@@ -181,6 +278,8 @@ pub enum Allowed {
     OpenClosed(f64, f64),
     /// Non-zero and below this in magnitude.
     NonZeroBelow(f64),
+    /// At least this, and finite.
+    AtLeast(f64),
 }
 
 impl fmt::Display for Allowed {
@@ -192,6 +291,7 @@ impl fmt::Display for Allowed {
             Self::ClosedOpen(a, b) => write!(f, "lie in [{a}, {b})"),
             Self::OpenClosed(a, b) => write!(f, "lie in ({a}, {b}]"),
             Self::NonZeroBelow(m) => write!(f, "be non-zero and below {m} in magnitude"),
+            Self::AtLeast(a) => write!(f, "be finite and at least {a}"),
         }
     }
 }
@@ -206,6 +306,7 @@ impl Allowed {
             Self::ClosedOpen(a, b) => value >= a && value < b,
             Self::OpenClosed(a, b) => value > a && value <= b,
             Self::NonZeroBelow(m) => value.is_finite() && value != 0.0 && value.abs() < m,
+            Self::AtLeast(a) => value.is_finite() && value >= a,
         }
     }
 }
@@ -315,6 +416,64 @@ pub enum Problem {
         #[source]
         source: dem_calib::CalibError,
     },
+    /// A list with the same value twice (to the precision the case names keep).
+    #[error(
+        "{what} {value} is given twice, as entries {first} and {second} (to {decimals} decimals, as the case names write it): give each once"
+    )]
+    Repeated {
+        /// What the list holds.
+        what: &'static str,
+        /// The value.
+        value: f64,
+        /// 1-based entry of its first occurrence.
+        first: usize,
+        /// 1-based entry of its second.
+        second: usize,
+        /// The decimals values are told apart to.
+        decimals: usize,
+    },
+    /// A key a kind reads nothing from.
+    #[error("{kind} experiments do not read {what}: {advice}")]
+    NotUsedHere {
+        /// The kind.
+        kind: &'static str,
+        /// What is not read.
+        what: &'static str,
+        /// What to do instead.
+        advice: &'static str,
+    },
+    /// A law made under another protocol than the one it is applied with.
+    #[error("the law {} does not hold here: {}; set it to true to apply it anyway (the differences are then written into the summary and report)", law.display(), differences.join("; "))]
+    ProtocolMismatch {
+        /// The law file.
+        law: std::path::PathBuf,
+        /// What differs.
+        differences: Vec<String>,
+    },
+    /// A number that is not finite where only finite ones mean something.
+    #[error("{value} is not a finite number")]
+    NotFinite {
+        /// The value.
+        value: f64,
+    },
+    /// A name that cannot be part of a file name.
+    #[error(
+        "name {name:?} may hold only letters, digits, `_`, `.` and `-`, and may not be empty or start with `.` (it names the output files)"
+    )]
+    UnsafeName {
+        /// The name.
+        name: String,
+    },
+    /// A name given twice.
+    #[error(
+        "name {name:?} is also that of {first}: names must be unique (they name the output files)"
+    )]
+    DuplicateName {
+        /// The name.
+        name: String,
+        /// The key of its first use.
+        first: String,
+    },
     /// A phase given on the command line that is not `E,nu` with E > 0 GPa and ν in
     /// (-1, 0.5).
     #[error("give E in GPa (> 0) and ν in (-1, 0.5) as E,nu; got {given:?}")]
@@ -333,12 +492,14 @@ pub enum CsvProblem {
         /// The header's columns.
         found: String,
     },
-    /// A field that is not a number.
-    #[error("column {column} ({name}) is not a number")]
+    /// A field that is not a finite number.
+    #[error("column {column} ({name}): {value:?} is not a finite number")]
     NotANumber {
         /// 1-based column.
         column: usize,
         /// Its name in the header.
         name: String,
+        /// The field.
+        value: String,
     },
 }

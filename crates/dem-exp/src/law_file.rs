@@ -23,13 +23,20 @@ pub fn write(path: &Path, law: &CalibrationLaw) -> Result<(), ExpError> {
     write_atomic(path, text.as_bytes())
 }
 
-/// Reads a law file and checks that it can be used ([`CalibrationLaw::check`]).
+/// Reads a law file and checks that it can be used: a number that is not finite is
+/// refused with its line and key (TOML spells them `nan` and `inf`, and a law with one gives
+/// NaN beams without any error of its own), then the law as a whole
+/// ([`CalibrationLaw::check`]: ordered ranges, a positive stiffness growing with r_m).
 pub fn read(path: &Path) -> Result<CalibrationLaw, ExpError> {
     let source = Source::read(path).map_err(|e| match e {
         ExpError::Io { path, source } => ExpError::NoLaw { path, source },
         other => other,
     })?;
     let law: CalibrationLaw = source.parse()?;
+    let table: toml::Table = source.parse()?;
+    if let Some((key, value)) = first_non_finite(&toml::Value::Table(table), &mut vec![]) {
+        return Err(source.invalid(&key, crate::Problem::NotFinite { value }));
+    }
     match law.check() {
         Ok(()) => Ok(law),
         Err(dem_calib::CalibError::Law(defect)) => Err(ExpError::UnusableLaw {
@@ -37,5 +44,24 @@ pub fn read(path: &Path) -> Result<CalibrationLaw, ExpError> {
             defect,
         }),
         Err(other) => Err(other.into()),
+    }
+}
+
+/// The dotted key and value of the first number of `value` that is not finite.
+fn first_non_finite(value: &toml::Value, key: &mut Vec<String>) -> Option<(String, f64)> {
+    let mut within = |k: String, v: &toml::Value| {
+        key.push(k);
+        let found = first_non_finite(v, key);
+        key.pop();
+        found
+    };
+    match value {
+        toml::Value::Float(x) if !x.is_finite() => Some((key.join("."), *x)),
+        toml::Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .find_map(|(k, v)| within(k.to_string(), v)),
+        toml::Value::Table(t) => t.iter().find_map(|(k, v)| within(k.clone(), v)),
+        _ => None,
     }
 }

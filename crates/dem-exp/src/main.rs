@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use dem_exp::run::RunOptions;
+use dem_exp::run::{Missing, RunOptions};
 use dem_exp::store::Shard;
 use dem_exp::{Allowed, ExpError, Problem};
 
@@ -18,7 +18,7 @@ struct Cli {
     /// No progress bars (for scripts).
     #[arg(long, global = true)]
     quiet: bool,
-    /// Worker threads (default: all cores). Results do not depend on it.
+    /// Worker threads, 1 to 8 per core (default: all cores). Results do not depend on it.
     #[arg(long, global = true)]
     threads: Option<usize>,
     #[command(subcommand)]
@@ -39,7 +39,9 @@ enum Command {
         /// Skip cases already finished in the output folder.
         #[arg(long)]
         resume: bool,
-        /// Run only slice I of N of a sweep (1-based), e.g. --shard 2/8 in a job array.
+        /// Run only slice I of N of a sweep: I/N is 1-based (--shard 2/8), I:N 0-based
+        /// (--shard 1:8, the same shard), and env reads the task of a Slurm or Grid Engine
+        /// job array from the scheduler's variables.
         #[arg(long, value_parser = Shard::parse)]
         shard: Option<Shard>,
         /// Smaller samples, same pipeline.
@@ -51,6 +53,9 @@ enum Command {
     },
     /// Merge the output folders of shards into one, then finish the experiment there.
     ///
+    /// Refuses shards of another resolved configuration (or law), a shard given twice and
+    /// shards of another split; cases no shard has are refused unless --compute-missing.
+    ///
     /// Example: dem merge configs/calibration.toml --out results/all results/shard1 results/shard2
     Merge {
         /// The experiment file the shards ran.
@@ -58,6 +63,12 @@ enum Command {
         /// Merged output folder.
         #[arg(long)]
         out: PathBuf,
+        /// The calibration law the shards ran with, when they were given --law.
+        #[arg(long)]
+        law: Option<PathBuf>,
+        /// Compute here the cases that no shard has (and list them), instead of refusing.
+        #[arg(long)]
+        compute_missing: bool,
         /// The shards' output folders.
         #[arg(required = true)]
         shards: Vec<PathBuf>,
@@ -103,13 +114,18 @@ enum Command {
     /// Example: dem bounds --matrix 72,0.23 --inclusion 340,0.24 --fraction 0.15,0.30,0.45
     Bounds {
         /// Matrix E (GPa) and ν, comma-separated.
-        #[arg(long, value_delimiter = ',')]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         matrix: Vec<f64>,
         /// Inclusion E (GPa) and ν, comma-separated.
-        #[arg(long, value_delimiter = ',')]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         inclusion: Vec<f64>,
         /// Inclusion volume fractions.
-        #[arg(long, value_delimiter = ',', default_value = "0,0.15,0.30,0.45")]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "0,0.15,0.30,0.45",
+            allow_hyphen_values = true
+        )]
         fraction: Vec<f64>,
     },
     /// Invert a calibration law: E_M, ν_M, cn → r_m, E_m.
@@ -119,19 +135,22 @@ enum Command {
         /// The law file.
         law: PathBuf,
         /// Target E_M, GPa.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         young_modulus_gpa: f64,
-        /// Target ν_M.
-        #[arg(long)]
+        /// Target ν_M (auxetic targets are negative: --poisson-ratio -0.1).
+        #[arg(long, allow_negative_numbers = true)]
         poisson_ratio: f64,
         /// Coordination number.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         cn: f64,
         /// Allow extrapolation beyond the fitted range (with a warning).
         #[arg(long)]
         extrapolate: bool,
     },
 }
+
+/// The most worker threads per core `--threads` accepts.
+const MAX_THREADS_PER_CORE: usize = 8;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -144,6 +163,18 @@ fn main() -> ExitCode {
             )
             .with_writer(std::io::stderr)
             .init();
+    }
+    if let Some(n) = cli.threads {
+        // Results do not depend on the count, so one far above the cores is a typo that
+        // would only cost memory and time.
+        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+        if n == 0 || n > MAX_THREADS_PER_CORE * cores {
+            eprintln!(
+                "error: --threads {n}: give 1 to {} (this machine has {cores} cores)",
+                MAX_THREADS_PER_CORE * cores
+            );
+            return ExitCode::FAILURE;
+        }
     }
     if let Some(n) = cli.threads
         && let Err(e) = rayon::ThreadPoolBuilder::new()
@@ -178,6 +209,7 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
                 shard: shard.unwrap_or(Shard::ALL),
                 quiet: cli.quiet,
                 quick,
+                missing: Missing::Compute,
             };
             let summary = dem_exp::experiment::run_file(&experiment, &options, law.as_deref())?;
             println!("{summary}");
@@ -186,27 +218,32 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
         Command::Merge {
             experiment,
             out,
+            law,
+            compute_missing,
             shards,
         } => {
-            let store = dem_exp::store::CaseStore::new(&out);
-            let mut n = 0;
-            for s in &shards {
-                n += store.absorb(s)?;
-            }
+            let merged = dem_exp::merge::merge(
+                &experiment,
+                &out,
+                &shards,
+                law.as_deref(),
+                compute_missing,
+                cli.quiet,
+            )?;
             eprintln!(
-                "merged {n} case files from {} shards into {}",
+                "merged {} case files from {} shards into {}",
+                merged.copied,
                 shards.len(),
                 out.display()
             );
-            let options = RunOptions {
-                out,
-                resume: true,
-                shard: Shard::ALL,
-                quiet: cli.quiet,
-                quick: false,
-            };
-            let summary = dem_exp::experiment::run_file(&experiment, &options, None)?;
-            println!("{summary}");
+            if !merged.computed.is_empty() {
+                eprintln!(
+                    "computed {} missing cases here (--compute-missing): {}",
+                    merged.computed.len(),
+                    merged.computed.join(", ")
+                );
+            }
+            println!("{}", merged.line);
             Ok(())
         }
         Command::Bench {
@@ -298,6 +335,48 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
             cn,
             extrapolate,
         } => {
+            // The values as given, against what they mean, before the law sees them in SI.
+            let option = |key: &'static str, quantity, value, unit, allowed, reason| {
+                if Allowed::holds(allowed, value) {
+                    return Ok(());
+                }
+                Err(ExpError::Invalid {
+                    path: PathBuf::from("<command line>"),
+                    line: None,
+                    key: key.into(),
+                    problem: Box::new(Problem::OutOfRange {
+                        quantity,
+                        value,
+                        unit,
+                        allowed,
+                        reason,
+                    }),
+                })
+            };
+            option(
+                "--young-modulus-gpa",
+                "Young's modulus",
+                young_modulus_gpa,
+                " GPa",
+                Allowed::Positive,
+                None,
+            )?;
+            option(
+                "--poisson-ratio",
+                "Poisson's ratio",
+                poisson_ratio,
+                "",
+                Allowed::Open(-1.0, 0.5),
+                None,
+            )?;
+            option(
+                "--cn",
+                "coordination number",
+                cn,
+                "",
+                Allowed::Closed(dem_domain::MIN_CN, dem_domain::MAX_CN),
+                Some("others are unreachable by bonding"),
+            )?;
             let law = dem_exp::law_file::read(&law)?;
             let p = law.inverse(young_modulus_gpa * 1e9, poisson_ratio, cn, extrapolate)?;
             for w in &p.warnings {

@@ -8,7 +8,9 @@ use dem_beam::BeamMaterial;
 use serde::{Deserialize, Serialize};
 
 use crate::ExpError;
-use crate::config::{CN_DEFINITION, MaterialConfig, SampleConfig, Source, TestConfig, check_cn};
+use crate::config::{
+    CN_DEFINITION, MaterialConfig, SampleConfig, Source, TestConfig, check_cn, check_materials,
+};
 use crate::run::{RunOptions, StageTime, Stopwatch, run_cases};
 use crate::samples;
 use crate::store::write_atomic;
@@ -36,6 +38,10 @@ pub struct ValidationExperiment {
     /// Let the inverse extrapolate beyond the law's fitted range (with a warning).
     #[serde(default)]
     pub extrapolate: bool,
+    /// Apply a law made under another test protocol or cn definition (the differences are
+    /// then printed and written into the summary and report).
+    #[serde(default)]
+    pub allow_protocol_mismatch: bool,
     /// The materials, one table each.
     pub material: Vec<MaterialConfig>,
 }
@@ -96,9 +102,18 @@ impl ValidationExperiment {
     pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
         self.sample.validate(source, "sample")?;
         self.test.resolve_specimen(source, "test", &self.sample)?;
+        self.sample.refuse_imported(source, "validation")?;
+        source.at_least(
+            "coordination",
+            "coordination numbers",
+            self.coordination.len(),
+            1,
+            None,
+        )?;
         for &cn in &self.coordination {
             check_cn(source, "coordination", cn)?;
         }
+        source.distinct("coordination", "coordination number", &self.coordination, 2)?;
         source.at_least(
             "material",
             "[[material]] tables",
@@ -106,9 +121,7 @@ impl ValidationExperiment {
             1,
             None,
         )?;
-        for (k, m) in self.material.iter().enumerate() {
-            m.validate(source, &format!("material.{k}"))?;
-        }
+        check_materials(source, &self.material)?;
         source.at_least("samples", "samples per row", self.samples, 1, None)?;
         Ok(())
     }

@@ -21,7 +21,9 @@ use dem_solve::{
 use serde::{Deserialize, Serialize};
 
 use crate::bounds::{Isotropic, hashin_shtrikman};
-use crate::config::{MaterialConfig, SampleConfig, Shape, Source, TestConfig, check_cn};
+use crate::config::{
+    MaterialConfig, SampleConfig, Shape, Source, TestConfig, check_cn, check_materials,
+};
 use crate::plot::{Chart, Mark, Series};
 use crate::run::{RunOptions, StageTime, Stopwatch, mean_and_std, run_cases};
 use crate::samples;
@@ -48,6 +50,10 @@ pub struct FractionExperiment {
     pub description: Option<String>,
     /// The calibration law, relative to this file (`--law` overrides it).
     pub law: PathBuf,
+    /// Apply a law made under another test protocol or cn definition (the differences are
+    /// then printed and written into the summary and report).
+    #[serde(default)]
+    pub allow_protocol_mismatch: bool,
     /// Inclusion volume fractions (0 gives the matrix alone).
     pub fractions: Vec<f64>,
     /// Random samples per fraction.
@@ -284,8 +290,8 @@ impl FractionExperiment {
                 },
             ));
         }
+        check_materials(source, &self.material)?;
         for (k, m) in self.material.iter().enumerate() {
-            m.validate(source, &format!("material.{k}"))?;
             let missing = |key, needed_by| {
                 source.invalid(
                     &format!("material.{k}"),
@@ -303,6 +309,16 @@ impl FractionExperiment {
                 return Err(missing("tensile_strength_mpa", "brittle failure"));
             }
         }
+        self.sample
+            .refuse_imported(source, "volume_fraction and cooling")?;
+        source.at_least(
+            "fractions",
+            "inclusion fractions",
+            self.fractions.len(),
+            1,
+            None,
+        )?;
+        source.distinct("fractions", "inclusion fraction", &self.fractions, 3)?;
         for &f in &self.fractions {
             source.check(
                 "fractions",
@@ -322,6 +338,19 @@ impl FractionExperiment {
             None,
         )?;
         let c = &self.cooling;
+        for (key, t) in [
+            ("cooling.start_temperature_c", c.start_temperature_c),
+            ("cooling.end_temperature_c", c.end_temperature_c),
+        ] {
+            source.check(
+                key,
+                "temperature",
+                t,
+                " °C",
+                Allowed::AtLeast(-273.15),
+                Some("absolute zero is -273.15 °C"),
+            )?;
+        }
         if c.start_temperature_c == c.end_temperature_c {
             return Err(source.invalid(
                 "cooling.end_temperature_c",
@@ -362,6 +391,21 @@ impl FractionExperiment {
             Some("looser solves misplace the failures"),
         )?;
         source.at_least("samples", "samples per fraction", self.samples, 1, None)?;
+        source.at_least(
+            "strength.elements",
+            "elements",
+            self.strength.elements,
+            8,
+            None,
+        )?;
+        source.check(
+            "strength.window",
+            "window",
+            self.strength.window,
+            "",
+            Allowed::ClosedOpen(0.0, 0.1),
+            None,
+        )?;
         Ok(())
     }
 
@@ -413,6 +457,7 @@ impl FractionExperiment {
                 phases.push(p);
                 continue;
             }
+            options.may_compute(std::slice::from_ref(&id))?;
             let micro = law
                 .inverse(m.young_modulus_gpa * 1e9, m.poisson_ratio, cn, false)
                 .map_err(|e| {
