@@ -216,6 +216,25 @@ pub fn face_sets(sample: &dem_domain::Sample) -> crate::FaceSets {
     .map(|f| sample.face_set(f))
 }
 
+/// Supports that hold each bond-graph component by its first element (`component[e]` of
+/// `count`): `dofs(c)` of its DOFs, from the first (3: its translation; 6: all of it).
+pub(crate) fn hold_first_of_each(
+    component: &[u32],
+    count: usize,
+    dofs: impl Fn(usize) -> usize,
+) -> Vec<bool> {
+    let mut fixed = vec![false; 6 * component.len()];
+    let mut held = vec![false; count];
+    for (e, &c) in component.iter().enumerate() {
+        let c = c as usize;
+        if !held[c] {
+            held[c] = true;
+            fixed[6 * e..6 * e + dofs(c)].fill(true);
+        }
+    }
+    fixed
+}
+
 /// Connected components of `n` elements joined by the `ends` with `active[b]` (all when
 /// `None`), by union–find: a component id per element, numbered by their smallest element
 /// so they are deterministic, and the number of components.

@@ -182,18 +182,8 @@ pub(crate) fn reference_loads(model: &BondedModel, delta_t: f64) -> Vec<BondLoad
 
 /// The supports of a free body: the first element of each bond-graph component clamped.
 pub fn free_supports(model: &BondedModel, active: Option<&[bool]>) -> Vec<bool> {
-    let n = model.len();
     let (component, count) = model.active_components(active);
-    let mut fixed = vec![false; 6 * n];
-    let mut held = vec![false; count];
-    for e in 0..n {
-        let c = component[e] as usize;
-        if !held[c] {
-            held[c] = true;
-            fixed[6 * e..6 * e + 6].fill(true);
-        }
-    }
-    fixed
+    crate::model::hold_first_of_each(&component, count, |_| 6)
 }
 
 /// Solves K u = `f` (a thermal load) for the free body held at `fixed`, warm-started from `u`.

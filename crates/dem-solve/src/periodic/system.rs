@@ -301,15 +301,5 @@ pub(super) fn periodic_supports(model: &PeriodicModel, active: &[bool]) -> Vec<b
     let n = model.len();
     let (component, count) = bond_components(n, &model.ends, Some(active));
     let wraps = wrapping(model, active, &component, count);
-    let mut fixed = vec![false; 6 * n];
-    let mut held = vec![false; count];
-    for e in 0..n {
-        let c = component[e] as usize;
-        if !held[c] {
-            held[c] = true;
-            let dofs = if wraps[c] { 3 } else { 6 };
-            fixed[6 * e..6 * e + dofs].fill(true);
-        }
-    }
-    fixed
+    crate::model::hold_first_of_each(&component, count, |c| if wraps[c] { 3 } else { 6 })
 }
