@@ -5,6 +5,7 @@
 mod util;
 
 mod cli;
+mod corrupt_files;
 mod determinism;
 mod merge;
 mod mutation;

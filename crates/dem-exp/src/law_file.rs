@@ -28,8 +28,11 @@ pub fn write(path: &Path, law: &CalibrationLaw) -> Result<(), ExpError> {
 /// NaN beams without any error of its own), then the law as a whole
 /// ([`CalibrationLaw::check`]: ordered ranges, a positive stiffness growing with r_m).
 pub fn read(path: &Path) -> Result<CalibrationLaw, ExpError> {
+    // A file that is there but is not text is a damaged law, not a missing one.
     let source = Source::read(path).map_err(|e| match e {
-        ExpError::Io { path, source } => ExpError::NoLaw { path, source },
+        ExpError::Io { path, source } if source.kind() != std::io::ErrorKind::InvalidData => {
+            ExpError::NoLaw { path, source }
+        }
         other => other,
     })?;
     let law: CalibrationLaw = source.parse()?;
