@@ -4,6 +4,7 @@
 #[macro_use]
 mod util;
 
+mod check;
 mod cli;
 mod corrupt_files;
 mod determinism;

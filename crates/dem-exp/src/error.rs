@@ -42,6 +42,16 @@ pub enum ExpError {
         #[source]
         source: std::io::Error,
     },
+    /// A run that would need more memory than it may use.
+    #[error("{}: the run needs about {:.1} GB ({:.3e} elements, {:.3e} inclusions at its largest), more than the {:.1} GB it may use; make the sample smaller (or its inclusions larger), or raise the limit with --max-memory-gb", experiment.display(), footprint.bytes / 1e9, footprint.elements, footprint.inclusions, limit_bytes / 1e9)]
+    TooLarge {
+        /// The experiment file.
+        experiment: PathBuf,
+        /// The estimate.
+        footprint: crate::footprint::Footprint,
+        /// The limit, bytes.
+        limit_bytes: f64,
+    },
     /// A calibration law file that parses but cannot be used (a NaN, a range out of order,
     /// a stiffness that falls with the beam radius).
     #[error("{}: {defect}", path.display())]

@@ -7,11 +7,12 @@ use serde::{Deserialize, Serialize};
 use crate::ExpError;
 use crate::calibration::{CalibrationExperiment, CalibrationOutcome};
 use crate::config::Source;
+use crate::footprint::Footprint;
 use crate::fraction::{FractionExperiment, FractionOutcome};
 use crate::provenance::{
     Difference, FINGERPRINT_FILE, Fingerprint, GivenIn, InputFile, first_difference,
 };
-use crate::run::RunOptions;
+use crate::run::{MemoryLimit, RunOptions};
 use crate::samples::SampleInfo;
 use crate::store::{Shard, write_atomic, write_json};
 use crate::tensile::{SampleExperiment, TensileExperiment, TensileOutcome};
@@ -176,6 +177,28 @@ impl Experiment {
             Self::VolumeFraction(e) | Self::Cooling(e) => Study::validate(e, source),
             Self::Tensile(e) => Study::validate(e, source),
             Self::Sample(e) => Study::validate(e, source),
+        }
+    }
+
+    /// What the run will hold in memory at its largest ([`crate::footprint`]); imported
+    /// sample files are named relative to `base`.
+    fn footprint(&self, base: &Path) -> Footprint {
+        use crate::footprint::Solver;
+        match self {
+            Self::Calibration(e) => Footprint::of(&e.sample, base, None, 0, Solver::StaticTest),
+            Self::Validation(e) => Footprint::of(&e.sample, base, None, 0, Solver::StaticTest),
+            Self::VolumeFraction(e) | Self::Cooling(e) => {
+                let fraction = e.fractions.iter().copied().fold(0.0, f64::max);
+                Footprint::of(
+                    &e.sample,
+                    base,
+                    Some((fraction, e.inclusion.diameter_um)),
+                    e.strength.elements,
+                    Solver::StaticTest,
+                )
+            }
+            Self::Tensile(e) => Footprint::of(&e.sample, base, None, 0, Solver::StaticTest),
+            Self::Sample(e) => e.footprint(base, None),
         }
     }
 
@@ -423,6 +446,8 @@ pub struct Prepared {
     pub fingerprint: Fingerprint,
     /// What was allowed although it makes the results doubtful (a law of another protocol).
     pub warnings: Vec<String>,
+    /// What the run will hold in memory at its largest.
+    pub footprint: Footprint,
 }
 
 impl Prepared {
@@ -524,6 +549,7 @@ impl Prepared {
             "config": config,
         });
         let fingerprint = Fingerprint::new(resolved, shard.to_string());
+        let footprint = experiment.footprint(&base);
         Ok(Self {
             path: path.to_path_buf(),
             source,
@@ -531,7 +557,61 @@ impl Prepared {
             inputs,
             fingerprint,
             warnings,
+            footprint,
         })
+    }
+
+    /// What `dem check` prints: the kind, the inputs with their hashes, the law's protocol,
+    /// the memory estimate against `limit`, every warning, and the resolved configuration.
+    pub fn check_report(&self, limit: MemoryLimit) -> String {
+        let mut out = format!(
+            "{}: a {} experiment, valid.\n",
+            self.path.display(),
+            serde_json::to_value(self.kind())
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default()
+        );
+        out.push_str("inputs:\n");
+        for i in &self.inputs {
+            out.push_str(&format!(
+                "  {} = {} (sha256 {})\n",
+                i.key,
+                i.absolute.display(),
+                i.sha256
+            ));
+        }
+        if let Some((protocol, _, _)) = self.experiment.law_protocol() {
+            out.push_str(&format!("protocol the law must have: {protocol}\n"));
+        }
+        let limit = limit.bytes();
+        out.push_str(&format!(
+            "memory: about {:.2} GB at its largest ({:.0} elements, {:.0} inclusions){}\n",
+            self.footprint.bytes / 1e9,
+            self.footprint.elements,
+            self.footprint.inclusions,
+            limit.map_or(String::new(), |l| format!(
+                ", of {:.1} GB it may use",
+                l / 1e9
+            ))
+        ));
+        if self.warnings.is_empty() {
+            out.push_str("warnings: none\n");
+        }
+        for w in &self.warnings {
+            out.push_str(&format!("warning: {w}\n"));
+        }
+        out.push_str(&format!(
+            "resolved configuration (fingerprint {}):\n{}",
+            self.fingerprint.fingerprint,
+            serde_json::to_string_pretty(&self.fingerprint.resolved).unwrap_or_default()
+        ));
+        out
+    }
+
+    /// Refuses a run whose footprint is over `limit`.
+    pub fn check_memory(&self, limit: MemoryLimit) -> Result<(), ExpError> {
+        self.footprint.check(limit, &self.path)
     }
 
     /// The experiment's kind.
@@ -630,6 +710,7 @@ pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result
 
 /// [`run_file`] of an experiment already prepared with `options.quick` and `options.shard`.
 pub fn run_prepared(prepared: &Prepared, options: &RunOptions) -> Result<String, ExpError> {
+    prepared.check_memory(options.memory_limit)?;
     let path = &prepared.path;
     let line = prepared.run(options)?;
     let mut files: Vec<String> = std::fs::read_dir(&options.out)

@@ -34,6 +34,7 @@ pub mod calibration;
 pub mod config;
 mod error;
 pub mod experiment;
+pub mod footprint;
 pub mod fraction;
 pub mod law_file;
 pub mod merge;

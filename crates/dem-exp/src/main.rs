@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use dem_exp::run::{Missing, RunOptions};
+use dem_exp::run::{MemoryLimit, Missing, RunOptions};
 use dem_exp::store::Shard;
 use dem_exp::{Allowed, ExpError, Problem};
 
@@ -50,6 +50,27 @@ enum Command {
         /// Calibration law file for validation experiments (overrides the file's `law`).
         #[arg(long)]
         law: Option<PathBuf>,
+        /// The most memory the run may take, GB (default: what the machine has free). A run
+        /// estimated above it is refused before anything is computed.
+        #[arg(long, allow_negative_numbers = true)]
+        max_memory_gb: Option<f64>,
+    },
+    /// Check an experiment file without running it: the resolved configuration, the law and
+    /// protocol it will use, the memory it will need, and every warning.
+    ///
+    /// Example: dem check configs/fig7.toml
+    Check {
+        /// The experiment file (TOML).
+        experiment: PathBuf,
+        /// Check it as `--quick` would run it.
+        #[arg(long)]
+        quick: bool,
+        /// The law `dem run --law` would use.
+        #[arg(long)]
+        law: Option<PathBuf>,
+        /// As for `dem run`.
+        #[arg(long, allow_negative_numbers = true)]
+        max_memory_gb: Option<f64>,
     },
     /// Merge the output folders of shards into one, then finish the experiment there.
     ///
@@ -202,6 +223,7 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
             shard,
             quick,
             law,
+            max_memory_gb,
         } => {
             let options = RunOptions {
                 out,
@@ -210,9 +232,23 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
                 quiet: cli.quiet,
                 quick,
                 missing: Missing::Compute,
+                memory_limit: memory_limit(max_memory_gb)?,
             };
             let summary = dem_exp::experiment::run_file(&experiment, &options, law.as_deref())?;
             println!("{summary}");
+            Ok(())
+        }
+        Command::Check {
+            experiment,
+            quick,
+            law,
+            max_memory_gb,
+        } => {
+            let prepared =
+                dem_exp::experiment::Prepared::new(&experiment, quick, Shard::ALL, law.as_deref())?;
+            let limit = memory_limit(max_memory_gb)?;
+            prepared.check_memory(limit)?;
+            println!("{}", prepared.check_report(limit));
             Ok(())
         }
         Command::Merge {
@@ -389,5 +425,25 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
             );
             Ok(())
         }
+    }
+}
+
+/// The `--max-memory-gb` of a command: a finite positive number of GB, or the default.
+fn memory_limit(gb: Option<f64>) -> Result<MemoryLimit, ExpError> {
+    match gb {
+        None => Ok(MemoryLimit::Available),
+        Some(gb) if Allowed::holds(Allowed::Positive, gb) => Ok(MemoryLimit::Bytes(gb * 1e9)),
+        Some(value) => Err(ExpError::Invalid {
+            path: PathBuf::from("<command line>"),
+            line: None,
+            key: "--max-memory-gb".into(),
+            problem: Box::new(Problem::OutOfRange {
+                quantity: "memory limit",
+                value,
+                unit: " GB",
+                allowed: Allowed::Positive,
+                reason: None,
+            }),
+        }),
     }
 }

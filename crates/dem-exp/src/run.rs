@@ -27,6 +27,29 @@ pub struct RunOptions {
     /// Whether cases not in `out` may be computed (a merge may only finish what its
     /// shards computed, unless told to fill the gaps).
     pub missing: Missing,
+    /// The most memory the run may need ([`crate::footprint`]): a run estimated above it is
+    /// refused before anything is computed.
+    pub memory_limit: MemoryLimit,
+}
+
+/// The memory a run may use.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum MemoryLimit {
+    /// What the machine has free when the run starts (no limit where that cannot be read).
+    #[default]
+    Available,
+    /// This many bytes (`--max-memory-gb`).
+    Bytes(f64),
+}
+
+impl MemoryLimit {
+    /// The limit in bytes; `None` for no limit.
+    pub fn bytes(self) -> Option<f64> {
+        match self {
+            MemoryLimit::Available => crate::footprint::available_memory(),
+            MemoryLimit::Bytes(b) => Some(b),
+        }
+    }
 }
 
 /// What a run does with the cases it owns that are not in its output folder.
@@ -49,6 +72,7 @@ impl RunOptions {
             quiet: true,
             quick: false,
             missing: Missing::Compute,
+            memory_limit: MemoryLimit::Available,
         }
     }
 

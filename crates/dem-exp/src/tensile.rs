@@ -474,6 +474,26 @@ pub fn sample_line(info: &SampleInfo, out: &Path) -> String {
     )
 }
 
+impl SampleExperiment {
+    /// What making the sample will hold in memory ([`crate::footprint`]), with `fraction`
+    /// (`--fraction`) in place of the file's, if given.
+    pub fn footprint(&self, base: &Path, fraction: Option<f64>) -> crate::footprint::Footprint {
+        let inclusion = self.inclusion.as_ref().and_then(|i| {
+            let fraction = fraction
+                .or(i.volume_fraction)
+                .or_else(|| self.fractions.as_ref()?.iter().copied().reduce(f64::max))?;
+            Some((fraction, i.diameter_um?))
+        });
+        crate::footprint::Footprint::of(
+            &self.sample,
+            base,
+            inclusion,
+            0,
+            crate::footprint::Solver::PackingOnly,
+        )
+    }
+}
+
 /// `dem sample`: builds (or converts) the sample of any experiment file, inclusions placed
 /// (`fraction` and `cn` override the file's), and writes it in `formats`.
 pub fn sample_command(
@@ -486,6 +506,9 @@ pub fn sample_command(
     let source = Source::read(path)?;
     // The sample section itself is still checked key by key, with lines.
     let only: SampleExperiment = source.parse()?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    only.footprint(base, fraction)
+        .check(crate::run::MemoryLimit::Available, path)?;
     let info = only.run_with(&source, out, fraction, cn, formats)?;
     Ok(sample_line(&info, out))
 }
