@@ -51,3 +51,33 @@ fn a_cylinder_along_its_axis_measures_the_material_of_a_cube() {
         "{err}"
     );
 }
+
+#[test]
+fn the_strain_gauge_and_end_layers_are_keys_of_the_test() {
+    let d = Dir::new();
+    let beam = "[beam]\nyoung_modulus_gpa = 632.4\nradius_ratio = 0.4694\n";
+    let run = |name: &str, test: &str| {
+        let f = d.file(
+            &format!("{name}.toml"),
+            &format!("kind = \"tensile\"\n[sample]\n{SAMPLE}[test]\n{test}\n{beam}"),
+        );
+        dem_ok!("run", path(&f), "--out", path(&d.join(name)));
+        result(&d.join(name))["young_modulus_gpa"].as_f64().unwrap()
+    };
+    let free = run("free", "");
+    // Free ends strain the bar uniformly: a gauge in its middle reads the same modulus.
+    let gauged = run("gauged", "strain_gauge = [0.3, 0.7]");
+    assert!((gauged / free - 1.0).abs() < 0.03, "{gauged} vs {free}");
+    // Clamped ends stiffen the whole-length reading, the more so the thicker the held layers.
+    let clamped = run("clamped", "protocol = \"clamped_ends\"");
+    let thick = run("thick", "protocol = \"clamped_ends\"\nend_layer_mm = 0.3");
+    assert!(free < clamped && clamped < thick, "{free} {clamped} {thick}");
+
+    let bad = d.file(
+        "bad.toml",
+        &format!("kind = \"tensile\"\n[sample]\n{SAMPLE}[test]\nstrain_gauge = [0.7, 0.3]\n{beam}"),
+    );
+    let err = dem_err!("run", path(&bad), "--out", path(&d.join("bad")));
+    assert!(err.contains("bad.toml") && err.contains("strain_gauge"), "{err}");
+    assert!(!d.join("bad").exists());
+}

@@ -350,7 +350,13 @@ impl Sample {
     /// See [`Face`] for how the names map onto each container shape. A periodic cell has no
     /// faces: its "faces" are the cell planes, and the sets the elements next to them.
     pub fn face_set(&self, face: Face) -> Vec<u32> {
-        let band = 2.0 * self.mean_radius();
+        self.face_layer(face, 2.0 * self.mean_radius())
+    }
+
+    /// Elements whose centre lies within `thickness` (m) of `face`, sorted: [`Sample::face_set`]
+    /// with a layer of another thickness (a protocol that holds thicker or thinner ends).
+    pub fn face_layer(&self, face: Face, thickness: f64) -> Vec<u32> {
+        let band = thickness;
         let (lo, hi) = self.container.aabb();
         let cyl = match self.container {
             Container::Cylinder {

@@ -433,6 +433,14 @@ pub struct TestConfig {
     /// axis, z; x for a cube.
     #[serde(default)]
     pub load_axis: Option<Axis>,
+    /// Thickness of the held end layers (and of the lateral face sets), mm: the elements
+    /// whose centre lies within it of a face. Default: two mean element radii.
+    #[serde(default)]
+    pub end_layer_mm: Option<f64>,
+    /// Where E's axial strain is measured: `[a, b]`, two slices at the fractions a < b of
+    /// the length (an extensometer, clear of the ends); default: the applied strain.
+    #[serde(default)]
+    pub strain_gauge: Option<[f64; 2]>,
     /// Applied axial strain.
     #[serde(default = "default_strain")]
     pub strain: f64,
@@ -489,9 +497,27 @@ impl TestConfig {
                 return Err(source.invalid(&key("protocol"), Problem::PeriodicProtocolHere));
             }
         };
+        if let Some(t) = self.end_layer_mm {
+            source.check(
+                &key("end_layer_mm"),
+                "end layer thickness",
+                t,
+                " mm",
+                Allowed::Positive,
+                None,
+            )?;
+        }
+        if let Some([a, b]) = self.strain_gauge {
+            let why = Some("a fraction of the length, the end after the start");
+            let gauge = key("strain_gauge");
+            source.check(&gauge, "gauge start", a, "", Allowed::Closed(0.0, 1.0), why)?;
+            source.check(&gauge, "gauge end", b, "", Allowed::OpenClosed(a, 1.0), why)?;
+        }
         Ok(dem_solve::TensileTest {
             axis: axis.index(),
             section,
+            end_layer: self.end_layer_mm.map(|t| t * 1e-3),
+            strain_region: self.strain_gauge.map(|[a, b]| (a, b)),
             strain: self.strain,
             protocol,
             lateral_region: match protocol {
@@ -581,13 +607,22 @@ impl TestConfig {
             Protocol::ClampedEnds => "clamped-ends; E from end reaction over bounding-box area and mean end-face strain; nu from lateral faces, middle half",
             Protocol::AxialEnds => "axial-ends; E from end reaction over bounding-box area and mean end-face strain; nu from lateral faces, whole length",
         };
-        match (shape, self.axis(shape)) {
+        let mut text = match (shape, self.axis(shape)) {
             (Shape::Cylinder, _) => {
                 format!("{ends}; cylinder pulled along its axis z, disc section")
             }
             (_, Axis::X) => ends.into(),
             (_, axis) => format!("{ends}; pulled along {}", ["x", "y", "z"][axis.index()]),
+        };
+        if let Some(t) = self.end_layer_mm {
+            text.push_str(&format!("; end layers {t} mm"));
         }
+        if let Some([a, b]) = self.strain_gauge {
+            text.push_str(&format!(
+                "; E from the strain between {a} and {b} of the length"
+            ));
+        }
+        text
     }
 }
 

@@ -7,7 +7,7 @@
 use dem_beam::BeamMaterial;
 use dem_domain::Sample;
 use dem_solve::periodic::{PeriodicModel, PeriodicTest};
-use dem_solve::{BondedModel, InterfaceRule, TensileTest, face_sets};
+use dem_solve::{BondedModel, InterfaceRule, TensileTest};
 
 use crate::ExpError;
 
@@ -45,7 +45,7 @@ impl Specimen {
         Ok(match self {
             Self::Box(test) => {
                 let model = BondedModel::from_sample(sample, materials, InterfaceRule::Series)?;
-                let r = test.run(&model, &face_sets(sample))?;
+                let r = test.run(&model, &test.faces(sample))?;
                 Measurement {
                     young_modulus: r.young_modulus,
                     poisson_ratio: r.poisson_ratio,

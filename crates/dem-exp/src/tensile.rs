@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use dem_beam::BeamMaterial;
 use dem_domain::Sample;
-use dem_solve::{BondedModel, InterfaceRule, TensileResult, face_sets};
+use dem_solve::{BondedModel, InterfaceRule, TensileResult};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{SampleConfig, Source, TestConfig};
@@ -225,7 +225,7 @@ impl TensileExperiment {
         let clock = Stopwatch::start();
         let test = self.test.resolve(source, "test", self.sample.shape)?;
         let (sample, info) = make_sample(&self.sample, source)?;
-        let faces = face_sets(&sample);
+        let faces = test.faces(&sample);
         let mut stages = vec![clock.stage("sample")];
         let run = |em: f64, r: f64| -> Result<(BondedModel, TensileResult), ExpError> {
             let model = BondedModel::from_sample(

@@ -68,7 +68,7 @@ pub use explicit::{
     Equilibrium, ExplicitParams, ExplicitSim, ExplicitTensileResult, ExplicitTensileTest, Failure,
     Motion, Par, RunReport, TimeStep,
 };
-pub use model::{BondedModel, InterfaceRule, face_sets};
+pub use model::{BondedModel, InterfaceRule, face_layers, face_sets};
 pub use periodic::{
     FreeThermalResponse, IsotropicElasticity, PeriodicCooling, PeriodicModel, PeriodicResponse,
     PeriodicStiffness, PeriodicTest,

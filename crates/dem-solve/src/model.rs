@@ -204,6 +204,11 @@ pub(crate) fn bond_materials<'a>(
 
 /// The six face sets of a box-shaped sample, in [`crate::FaceSets`] order.
 pub fn face_sets(sample: &dem_domain::Sample) -> crate::FaceSets {
+    face_layers(sample, 2.0 * sample.mean_radius())
+}
+
+/// The six face sets of `sample` as layers of `thickness` (m) ([`dem_domain::Sample::face_layer`]).
+pub fn face_layers(sample: &dem_domain::Sample, thickness: f64) -> crate::FaceSets {
     use dem_domain::Face;
     [
         Face::XMin,
@@ -213,7 +218,7 @@ pub fn face_sets(sample: &dem_domain::Sample) -> crate::FaceSets {
         Face::ZMin,
         Face::ZMax,
     ]
-    .map(|f| sample.face_set(f))
+    .map(|f| sample.face_layer(f, thickness))
 }
 
 /// Supports that hold each bond-graph component by its first element (`component[e]` of

@@ -79,6 +79,15 @@ pub struct TensileTest {
     pub protocol: TensileProtocol,
     /// The section's shape (the stress's area). Default [`CrossSection::Rectangle`].
     pub section: CrossSection,
+    /// Where the axial strain that E is taken from is measured: `None` (the default), the
+    /// applied ε; `Some((a, b))`, the change of distance of two slices of the sample at the
+    /// fractions `a < b` of its length (each the elements within 5 % of the length of it),
+    /// as an extensometer on the middle of a specimen measures it, clear of the ends.
+    pub strain_region: Option<(f64, f64)>,
+    /// Thickness of the end layers held (and of the lateral face sets), m: the elements
+    /// whose centre lies within it of a face ([`TensileTest::faces`]). `None` (the default):
+    /// two mean radii.
+    pub end_layer: Option<f64>,
     /// The part of the sample length (as fractions 0..1 along the axis) whose lateral face
     /// elements measure ν. The whole length for free ends; the middle half for clamped ends.
     pub lateral_region: (f64, f64),
@@ -106,6 +115,8 @@ impl Default for TensileTest {
             strain: 1e-4,
             protocol: TensileProtocol::AxialEnds,
             section: CrossSection::Rectangle,
+            strain_region: None,
+            end_layer: None,
             lateral_region: (0.0, 1.0),
             cg: CgParams::default(),
             solver: LinearSolver::ConjugateGradient,
@@ -122,7 +133,7 @@ pub struct TensileResult {
     pub poisson_ratio: f64,
     /// ν_M of each lateral direction (in axis order, skipping the test axis).
     pub poisson_ratios: [f64; 2],
-    /// Applied strain ε.
+    /// Axial strain ε: the applied one, or the one measured in `strain_region`.
     pub strain: f64,
     /// Axial stress σ, Pa.
     pub stress: f64,
@@ -143,6 +154,12 @@ pub struct TensileResult {
 }
 
 impl TensileTest {
+    /// The face sets of `sample` this test holds and measures: layers of `end_layer`.
+    pub fn faces(&self, sample: &dem_domain::Sample) -> FaceSets {
+        let thickness = self.end_layer.unwrap_or(2.0 * sample.mean_radius());
+        crate::model::face_layers(sample, thickness)
+    }
+
     /// Runs the test on `model` with boundary sets `faces`.
     pub fn run(&self, model: &BondedModel, faces: &FaceSets) -> Result<TensileResult, SolveError> {
         self.run_with_bonds(model, faces, None)
@@ -260,6 +277,30 @@ impl TensileTest {
         let area = self.section.area(extent[lateral[0]], extent[lateral[1]]);
         let stress = reactions[1] / area;
 
+        let strain = match self.strain_region {
+            None => self.strain,
+            Some((fa, fb)) => {
+                let slice = |f: f64| -> Result<Vec<u32>, SolveError> {
+                    let set: Vec<u32> = (0..n as u32)
+                        .filter(|&e| {
+                            let s = (model.positions[e as usize][a] - bb_lo[a]) / extent[a];
+                            active(e) && (s - f).abs() <= 0.05
+                        })
+                        .collect();
+                    if set.is_empty() {
+                        return Err(SolveError::InvalidSetup(format!(
+                            "no element in the strain slice at {f} of the length"
+                        )));
+                    }
+                    Ok(set)
+                };
+                let (lo, hi) = (slice(fa)?, slice(fb)?);
+                let gauge = mean(&hi, &axial_pos) - mean(&lo, &axial_pos);
+                let opening =
+                    mean(&hi, &|e| u[6 * e as usize + a]) - mean(&lo, &|e| u[6 * e as usize + a]);
+                opening / gauge
+            }
+        };
         let in_region = |e: u32| {
             let s = (model.positions[e as usize][a] - bb_lo[a]) / extent[a];
             s >= self.lateral_region.0 && s <= self.lateral_region.1
@@ -282,7 +323,7 @@ impl TensileTest {
                 - mean(&lo, &|e| model.positions[e as usize][l]);
             let opening =
                 mean(&hi, &|e| u[6 * e as usize + l]) - mean(&lo, &|e| u[6 * e as usize + l]);
-            poisson_ratios[k] = -(opening / width) / self.strain;
+            poisson_ratios[k] = -(opening / width) / strain;
         }
         let displacement = (0..n)
             .map(|e| DVec3::new(u[6 * e], u[6 * e + 1], u[6 * e + 2]))
@@ -291,10 +332,10 @@ impl TensileTest {
             .map(|e| DVec3::new(u[6 * e + 3], u[6 * e + 4], u[6 * e + 5]))
             .collect();
         Ok(TensileResult {
-            young_modulus: stress / self.strain,
+            young_modulus: stress / strain,
             poisson_ratio: 0.5 * (poisson_ratios[0] + poisson_ratios[1]),
             poisson_ratios,
-            strain: self.strain,
+            strain,
             stress,
             reactions,
             solve,

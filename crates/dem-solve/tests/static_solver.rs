@@ -370,3 +370,50 @@ fn bridges_between_inclusions_are_made_of_the_matrix() {
     }
     assert!(bridges > 0, "45 % inclusions touch somewhere");
 }
+
+#[test]
+fn the_mid_region_strain_sees_through_clamped_ends() {
+    use dem_solve::{TensileProtocol, face_layers};
+    let s = sample(3000, 6.5, 4);
+    let model = BondedModel::from_sample(
+        &s,
+        &[BeamMaterial::elastic(600e9, 0.5)],
+        InterfaceRule::Series,
+    )
+    .unwrap();
+    let run = |protocol, strain_region, layer: f64| {
+        let test = TensileTest {
+            protocol,
+            strain_region,
+            ..Default::default()
+        };
+        test.run(&model, &face_layers(&s, layer * s.mean_radius()))
+            .unwrap()
+    };
+    let free = run(TensileProtocol::AxialEnds, None, 2.0);
+    // Free ends: the bar strains uniformly, so a gauge in its middle measures what the ends
+    // apply, up to the sample's heterogeneity.
+    let gauge = run(TensileProtocol::AxialEnds, Some((0.3, 0.7)), 2.0);
+    assert!(
+        (gauge.young_modulus / free.young_modulus - 1.0).abs() < 0.05,
+        "{} vs {}",
+        gauge.young_modulus,
+        free.young_modulus
+    );
+    // Clamped ends hold the lateral contraction: over the whole length the sample looks
+    // stiffer, and the more so the thicker the held layers; a gauge in the middle, away from
+    // them, comes back towards the free-end modulus.
+    let clamped = run(TensileProtocol::ClampedEnds, None, 2.0);
+    let thick = run(TensileProtocol::ClampedEnds, None, 6.0);
+    let clamped_gauge = run(TensileProtocol::ClampedEnds, Some((0.3, 0.7)), 2.0);
+    assert!(clamped.young_modulus > free.young_modulus);
+    assert!(thick.young_modulus > clamped.young_modulus);
+    assert!(
+        (clamped_gauge.young_modulus - free.young_modulus).abs()
+            < (clamped.young_modulus - free.young_modulus).abs(),
+        "gauge {} clamped {} free {}",
+        clamped_gauge.young_modulus,
+        clamped.young_modulus,
+        free.young_modulus
+    );
+}

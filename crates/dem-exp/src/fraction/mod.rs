@@ -15,7 +15,7 @@ use dem_beam::{BeamMaterial, FailureCriterion};
 use dem_domain::InclusionParams;
 use dem_solve::sequential::{free_thermal_response, linear_bond_load};
 use dem_solve::{
-    BondedModel, CoolingParams, InterfaceRule, PeriodicModel, cool_sequentially, face_sets,
+    BondedModel, CoolingParams, InterfaceRule, PeriodicModel, cool_sequentially,
     tensile_strength_sequentially,
 };
 use serde::{Deserialize, Serialize};
@@ -483,7 +483,7 @@ impl FractionExperiment {
             let model = BondedModel::from_sample(&sample, &[unit], rule)?;
             let s = tensile_strength_sequentially(
                 &model,
-                &face_sets(&sample),
+                &test.faces(&sample),
                 &test,
                 criterion,
                 self.strength.window,
@@ -556,7 +556,7 @@ impl FractionExperiment {
                 let cell = match &specimen {
                     Specimen::Box(_) => Cell::Box {
                         model: BondedModel::from_sample(&sample, &materials, rule)?,
-                        faces: face_sets(&sample),
+                        faces: test.faces(&sample),
                         test: &test,
                     },
                     Specimen::Periodic(cell_test) => Cell::Periodic {
