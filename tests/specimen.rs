@@ -71,13 +71,19 @@ fn the_strain_gauge_and_end_layers_are_keys_of_the_test() {
     // Clamped ends stiffen the whole-length reading, the more so the thicker the held layers.
     let clamped = run("clamped", "protocol = \"clamped_ends\"");
     let thick = run("thick", "protocol = \"clamped_ends\"\nend_layer_mm = 0.3");
-    assert!(free < clamped && clamped < thick, "{free} {clamped} {thick}");
+    assert!(
+        free < clamped && clamped < thick,
+        "{free} {clamped} {thick}"
+    );
 
     let bad = d.file(
         "bad.toml",
         &format!("kind = \"tensile\"\n[sample]\n{SAMPLE}[test]\nstrain_gauge = [0.7, 0.3]\n{beam}"),
     );
     let err = dem_err!("run", path(&bad), "--out", path(&d.join("bad")));
-    assert!(err.contains("bad.toml") && err.contains("strain_gauge"), "{err}");
+    assert!(
+        err.contains("bad.toml") && err.contains("strain_gauge"),
+        "{err}"
+    );
     assert!(!d.join("bad").exists());
 }

@@ -39,6 +39,7 @@ pub mod fraction;
 pub mod law_file;
 pub mod merge;
 pub mod plot;
+pub mod protocol;
 pub mod provenance;
 pub mod reproduce;
 pub mod run;

@@ -25,6 +25,21 @@ struct Cli {
     command: Command,
 }
 
+/// What `dem run` and `dem check` share: the mode, the law, the memory limit.
+#[derive(clap::Args)]
+struct HowToRun {
+    /// Smaller samples, same pipeline.
+    #[arg(long)]
+    quick: bool,
+    /// Calibration law file for validation experiments (overrides the file's `law`).
+    #[arg(long)]
+    law: Option<PathBuf>,
+    /// The most memory the run may take, GB (default: what the machine has free). A run
+    /// estimated above it is refused before anything is computed.
+    #[arg(long, allow_negative_numbers = true)]
+    max_memory_gb: Option<f64>,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run an experiment file.
@@ -44,16 +59,8 @@ enum Command {
         /// job array from the scheduler's variables.
         #[arg(long, value_parser = Shard::parse)]
         shard: Option<Shard>,
-        /// Smaller samples, same pipeline.
-        #[arg(long)]
-        quick: bool,
-        /// Calibration law file for validation experiments (overrides the file's `law`).
-        #[arg(long)]
-        law: Option<PathBuf>,
-        /// The most memory the run may take, GB (default: what the machine has free). A run
-        /// estimated above it is refused before anything is computed.
-        #[arg(long, allow_negative_numbers = true)]
-        max_memory_gb: Option<f64>,
+        #[command(flatten)]
+        how: HowToRun,
     },
     /// Check an experiment file without running it: the resolved configuration, the law and
     /// protocol it will use, the memory it will need, and every warning.
@@ -62,15 +69,9 @@ enum Command {
     Check {
         /// The experiment file (TOML).
         experiment: PathBuf,
-        /// Check it as `--quick` would run it.
-        #[arg(long)]
-        quick: bool,
-        /// The law `dem run --law` would use.
-        #[arg(long)]
-        law: Option<PathBuf>,
-        /// As for `dem run`.
-        #[arg(long, allow_negative_numbers = true)]
-        max_memory_gb: Option<f64>,
+        /// As `dem run` would run it.
+        #[command(flatten)]
+        how: HowToRun,
     },
     /// Merge the output folders of shards into one, then finish the experiment there.
     ///
@@ -221,9 +222,12 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
             out,
             resume,
             shard,
-            quick,
-            law,
-            max_memory_gb,
+            how:
+                HowToRun {
+                    quick,
+                    law,
+                    max_memory_gb,
+                },
         } => {
             let options = RunOptions {
                 out,
@@ -240,9 +244,12 @@ fn execute(cli: Cli) -> Result<(), ExpError> {
         }
         Command::Check {
             experiment,
-            quick,
-            law,
-            max_memory_gb,
+            how:
+                HowToRun {
+                    quick,
+                    law,
+                    max_memory_gb,
+                },
         } => {
             let prepared =
                 dem_exp::experiment::Prepared::new(&experiment, quick, Shard::ALL, law.as_deref())?;
