@@ -1,6 +1,8 @@
 //! `dem check` and the memory estimate: a file is checked without running, and a run that
 //! cannot fit is refused with its estimate before anything is computed or written.
 
+use std::path::{Path, PathBuf};
+
 use crate::util::{Dir, path};
 
 const CONFIGS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
@@ -69,4 +71,47 @@ fn a_run_that_cannot_fit_is_refused_before_it_starts() {
     let err = dem_err!("check", &small, "--max-memory-gb", "-2");
     assert!(err.contains("--max-memory-gb"), "{err}");
     dem_ok!("check", &small, "--max-memory-gb", "8");
+}
+
+#[test]
+fn a_flag_the_kind_would_ignore_is_refused_before_it_starts() {
+    let d = Dir::new();
+    let refused = |config: &Path, flags: &[&str], flag: &str| {
+        let out = d.join("out");
+        let mut args = vec!["run", path(config), "--out", path(&out)];
+        args.extend(flags);
+        let run = crate::util::run(&args);
+        let err = String::from_utf8_lossy(&run.stderr).into_owned();
+        assert!(!run.status.success(), "{flags:?} accepted");
+        assert!(err.contains(flag), "{flags:?}: {err}");
+        assert!(!out.exists(), "{flags:?}: a refused run leaves no folder");
+    };
+    // A sample experiment writes the sample asked for: quick mode would not shrink it.
+    let sample = PathBuf::from(format!("{CONFIGS}/sample.toml"));
+    refused(&sample, &["--quick"], "--quick");
+    let err = dem_err!("check", path(&sample), "--quick");
+    assert!(err.contains("elements"), "{err}");
+    // One case: nothing finished to skip.
+    let tensile = PathBuf::from(format!("{CONFIGS}/tensile.toml"));
+    refused(&tensile, &["--resume"], "--resume");
+    refused(&sample, &["--resume"], "--resume");
+    // A sample read from CSV has no size for quick mode to take down.
+    let csv = d.join("csv");
+    dem_ok!(
+        "sample",
+        path(&sample),
+        "--format",
+        "csv",
+        "--out",
+        path(&csv)
+    );
+    let imported = d.file(
+        "imported.toml",
+        &format!(
+            "kind = \"tensile\"\n[sample]\nelements_csv = \"{}\"\nbonds_csv = \"{}\"\n[beam]\nyoung_modulus_gpa = 600.0\nradius_ratio = 0.5\n",
+            path(&csv.join("elements.csv")),
+            path(&csv.join("bonds.csv"))
+        ),
+    );
+    refused(&imported, &["--quick"], "elements_csv");
 }

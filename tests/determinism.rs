@@ -76,21 +76,17 @@ fn results(dir: &Path) -> BTreeMap<String, String> {
     out
 }
 
-/// Runs `config` in quick mode on 1 and 2 threads (with `law`, if any) into `d`, asserts
+/// Runs `config` (in quick mode, if it has one) on 1 and 2 threads (with `law`, if any) into `d`, asserts
 /// the results are the same, and gives the one-thread folder.
 fn same_on_one_and_two_threads(d: &Dir, config: &str, law: Option<&Path>) -> std::path::PathBuf {
     let file = format!("{CONFIGS}/{config}.toml");
     let outs = ["1", "2"].map(|threads| {
         let out = d.join(&format!("{config}_{threads}"));
-        let mut args = vec![
-            "run",
-            &file,
-            "--quick",
-            "--threads",
-            threads,
-            "--out",
-            path(&out),
-        ];
+        let mut args = vec!["run", &file, "--threads", threads, "--out", path(&out)];
+        // A sample experiment writes the sample asked for (`--quick` is refused there).
+        if config != "sample" {
+            args.push("--quick");
+        }
         if let Some(law) = law {
             args.extend(["--law", path(law)]);
         }

@@ -152,6 +152,17 @@ pub enum ExpError {
         /// The experiment's kind.
         kind: Kind,
     },
+    /// A flag the experiment's kind would ignore: refused, so that a run is never taken for
+    /// what it is not.
+    #[error("{flag}: a {} experiment {ignores}", spelling(kind))]
+    FlagNotUsed {
+        /// The flag, as typed.
+        flag: &'static str,
+        /// The experiment's kind.
+        kind: Kind,
+        /// Why the kind has no use for it, and what to do instead.
+        ignores: &'static str,
+    },
     /// A folder given to `dem merge` that no `dem run` made.
     #[error("{}: not the output folder of a `dem run` (no {})", folder.display(), crate::provenance::FINGERPRINT_FILE)]
     NotAShard {

@@ -203,6 +203,19 @@ impl Experiment {
     }
 
     /// Smaller samples and sweeps, the same pipeline.
+    /// Why `--quick` would leave this experiment as it is, if it would.
+    fn quick_ignored(&self) -> Option<&'static str> {
+        match self {
+            Self::Sample(_) => {
+                Some("writes the sample it is asked for; set a smaller `[sample] elements` instead")
+            }
+            Self::Tensile(e) if e.sample.elements_csv.is_some() => Some(
+                "on a sample read from `[sample] elements_csv` has nothing to shrink; quick mode makes smaller samples",
+            ),
+            _ => None,
+        }
+    }
+
     fn shrink(&mut self) {
         match self {
             Self::Calibration(e) => e.shrink(),
@@ -462,10 +475,17 @@ impl Prepared {
         let source = Source::read(path)?;
         let mut experiment = Experiment::parse(&source)?;
         experiment.validate(&source)?;
+        let kind = experiment.kind();
         if quick {
+            if let Some(ignores) = experiment.quick_ignored() {
+                return Err(ExpError::FlagNotUsed {
+                    flag: "--quick",
+                    kind,
+                    ignores,
+                });
+            }
             experiment.shrink();
         }
-        let kind = experiment.kind();
         let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
         let (experiment_file, _) = InputFile::read(
             "experiment",
@@ -710,6 +730,14 @@ pub fn run_file(path: &Path, options: &RunOptions, law: Option<&Path>) -> Result
 
 /// [`run_file`] of an experiment already prepared with `options.quick` and `options.shard`.
 pub fn run_prepared(prepared: &Prepared, options: &RunOptions) -> Result<String, ExpError> {
+    let kind = prepared.kind();
+    if options.resume && matches!(kind, Kind::Tensile | Kind::Sample) {
+        return Err(ExpError::FlagNotUsed {
+            flag: "--resume",
+            kind,
+            ignores: "runs one case, so there are no finished cases to skip; run it again into its folder",
+        });
+    }
     prepared.check_memory(options.memory_limit)?;
     let path = &prepared.path;
     let line = prepared.run(options)?;
