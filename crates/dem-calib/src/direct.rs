@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::CalibError;
+use crate::{CalibError, TargetDefect, Unreachable};
 
 /// One measurement of the iteration.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -48,9 +48,7 @@ pub fn calibrate_directly<E>(
 ) -> Result<Result<DirectCalibration, CalibError>, E> {
     let (lo, hi) = bounds;
     if !(lo > 0.0 && hi > lo && (lo..=hi).contains(&start)) {
-        return Ok(Err(CalibError::Target(format!(
-            "r_m start {start} must lie in the bounds [{lo}, {hi}] with 0 < lo < hi"
-        ))));
+        return Ok(Err(TargetDefect::SearchStart { start, bounds }.into()));
     }
     let mut probes: Vec<Probe> = vec![];
     let mut probe = |r: f64, probes: &mut Vec<Probe>| -> Result<Probe, E> {
@@ -81,17 +79,21 @@ pub fn calibrate_directly<E>(
             }));
         }
         if probes.len() >= max_probes {
-            return Ok(Err(CalibError::Unreachable(format!(
-                "ν_M = {poisson_ratio} not reached within {max_probes} tensile tests (last ν_M = {:.5} at r_m = {:.5})",
-                b.poisson_ratio, b.radius_ratio
-            ))));
+            return Ok(Err(Unreachable::ProbesUsed {
+                poisson_ratio,
+                probes: max_probes,
+                last_poisson_ratio: b.poisson_ratio,
+                last_radius_ratio: b.radius_ratio,
+            }
+            .into()));
         }
         let slope = (b.poisson_ratio - a.poisson_ratio) / (b.radius_ratio - a.radius_ratio);
         if !(slope.is_finite() && slope != 0.0) {
-            return Ok(Err(CalibError::Unreachable(format!(
-                "ν_M does not change with r_m near {:.4}: cannot aim for {poisson_ratio}",
-                b.radius_ratio
-            ))));
+            return Ok(Err(Unreachable::FlatPoissonRatio {
+                poisson_ratio,
+                radius_ratio: b.radius_ratio,
+            }
+            .into()));
         }
         let next = b.radius_ratio + (poisson_ratio - b.poisson_ratio) / slope;
         if !(lo..=hi).contains(&next) {
@@ -99,9 +101,13 @@ pub fn calibrate_directly<E>(
                 a.poisson_ratio.min(b.poisson_ratio),
                 a.poisson_ratio.max(b.poisson_ratio),
             );
-            return Ok(Err(CalibError::Unreachable(format!(
-                "ν_M = {poisson_ratio} needs r_m = {next:.4}, outside [{lo}, {hi}] (ν_M near the last probes: {vmin:.4}–{vmax:.4})"
-            ))));
+            return Ok(Err(Unreachable::OutsideBounds {
+                poisson_ratio,
+                needs: next,
+                bounds,
+                near: [vmin, vmax],
+            }
+            .into()));
         }
         a = b;
         b = probe(next, &mut probes)?;

@@ -18,8 +18,8 @@
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
-use crate::CalibError;
 use crate::linalg::{gram, invert, least_squares};
+use crate::{CalibError, FitDefect};
 
 /// Goodness of one fit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -104,9 +104,13 @@ fn linear_fit(
     cols: usize,
     design: &[f64],
     y: &[f64],
-    what: &str,
+    what: &'static str,
 ) -> Result<Fit, CalibError> {
-    let params = least_squares(design, rows, cols, y).ok_or_else(|| CalibError::Fit(format!("{what}: the data cannot determine {cols} coefficients from {rows} points (rank deficient)")))?;
+    let params = least_squares(design, rows, cols, y).ok_or(FitDefect::RankDeficient {
+        what,
+        points: rows,
+        coefficients: cols,
+    })?;
     let fitted: Vec<f64> = (0..rows)
         .map(|r| (0..cols).map(|c| design[r * cols + c] * params[c]).sum())
         .collect();
@@ -132,9 +136,11 @@ pub fn fit_scaled_cubic(x: &[f64], s: &[f64], y: &[f64]) -> Result<Fit, CalibErr
     check_points(x.len(), y.len(), 4, "scaled cubic")?;
     check_points(s.len(), y.len(), 4, "scaled cubic")?;
     if let Some(v) = y.iter().find(|v| !(v.is_finite() && **v != 0.0)) {
-        return Err(CalibError::Fit(format!(
-            "scaled cubic: a value {v} cannot weigh a relative residual"
-        )));
+        return Err(FitDefect::BadWeight {
+            what: "scaled cubic",
+            value: *v,
+        }
+        .into());
     }
     let design: Vec<f64> = x
         .iter()
@@ -162,16 +168,22 @@ pub fn fit_scaled_cubic(x: &[f64], s: &[f64], y: &[f64]) -> Result<Fit, CalibErr
     })
 }
 
-fn check_points(n: usize, m: usize, params: usize, what: &str) -> Result<(), CalibError> {
+fn check_points(n: usize, m: usize, params: usize, what: &'static str) -> Result<(), CalibError> {
     if n != m {
-        return Err(CalibError::Fit(format!(
-            "{what}: {n} abscissae but {m} values"
-        )));
+        return Err(FitDefect::CountMismatch {
+            what,
+            abscissae: n,
+            values: m,
+        }
+        .into());
     }
     if n < params {
-        return Err(CalibError::Fit(format!(
-            "{what}: {n} points cannot determine {params} coefficients"
-        )));
+        return Err(FitDefect::TooFewPoints {
+            what,
+            points: n,
+            coefficients: params,
+        }
+        .into());
     }
     Ok(())
 }
@@ -204,8 +216,7 @@ pub fn fit_tanh(cn: &[f64], y: &[f64]) -> Result<Fit, CalibError> {
             }
         }
     }
-    let (_, start) =
-        best.ok_or_else(|| CalibError::Fit("tanh law: no starting point fits the data".into()))?;
+    let (_, start) = best.ok_or(FitDefect::NoTanhStart)?;
     let params = levenberg_marquardt(start, cn, y);
     let fitted: Vec<f64> = cn.iter().map(|&x| tanh_law(&params, x)).collect();
     let jac: Vec<f64> = cn.iter().flat_map(|&x| tanh_jacobian(&params, x)).collect();

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::fit::{Fit, cubic, fit_cubic, fit_scaled_cubic, fit_tanh, tanh_law};
-use crate::{CalibError, LawDefect};
+use crate::{CalibError, FitDefect, LawDefect, TargetDefect, Unreachable};
 
 /// One virtual tensile test of the sweep.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -242,22 +242,20 @@ impl CalibrationLaw {
         extrapolate: bool,
     ) -> Result<MicroParameters, CalibError> {
         if !(young_modulus.is_finite() && young_modulus > 0.0) {
-            return Err(CalibError::Target(format!(
-                "Young's modulus {young_modulus} Pa must be positive"
-            )));
+            return Err(TargetDefect::YoungModulus { young_modulus }.into());
         }
         if !(poisson_ratio > -1.0 && poisson_ratio < 0.5) {
-            return Err(CalibError::Target(format!(
-                "Poisson's ratio {poisson_ratio} must lie in (-1, 0.5)"
-            )));
+            return Err(TargetDefect::PoissonRatio { poisson_ratio }.into());
         }
         let mut warnings = vec![];
         let [cn_lo, cn_hi] = self.cn_range;
         if !(cn_lo..=cn_hi).contains(&cn) {
             if !extrapolate {
-                return Err(CalibError::Unreachable(format!(
-                    "cn = {cn} lies outside the fitted range [{cn_lo}, {cn_hi}] (pass the extrapolate option to go beyond it)"
-                )));
+                return Err(Unreachable::CoordinationOutsideRange {
+                    cn,
+                    range: self.cn_range,
+                }
+                .into());
             }
             warnings.push(format!(
                 "cn = {cn} extrapolated beyond the fitted range [{cn_lo}, {cn_hi}]"
@@ -296,9 +294,13 @@ impl CalibrationLaw {
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
                     (a.min(v), b.max(v))
                 });
-            return Err(CalibError::Unreachable(format!(
-                "ν_M = {poisson_ratio} cannot be reached at cn = {cn}: the law gives ν_M in [{vmin:.4}, {vmax:.4}] for r_m in [{lo}, {hi}]"
-            )));
+            return Err(Unreachable::PoissonRatio {
+                poisson_ratio,
+                cn,
+                reachable: [vmin, vmax],
+                radius_ratios: [lo, hi],
+            }
+            .into());
         };
         if brackets.len() > 1 {
             warnings.push(format!("f1(r_m) = {poisson_ratio} has {} roots at cn = {cn}; took r_m nearest the middle of the range", brackets.len()));
@@ -322,9 +324,12 @@ impl CalibrationLaw {
         }
         let ratio = cubic(&self.f2_coefficients(cn), r);
         if ratio.is_nan() || ratio <= 0.0 {
-            return Err(CalibError::Unreachable(format!(
-                "the law gives E_M/E_m = {ratio} ≤ 0 at cn = {cn}, r_m = {r}"
-            )));
+            return Err(Unreachable::ModulusRatio {
+                ratio,
+                cn,
+                radius_ratio: r,
+            }
+            .into());
         }
         Ok(MicroParameters {
             micro_young_modulus: young_modulus / ratio,
@@ -359,7 +364,7 @@ pub fn calibrate(
     provenance: Provenance,
 ) -> Result<(CalibrationLaw, CalibrationFits), CalibError> {
     if points.is_empty() {
-        return Err(CalibError::Fit("no calibration points".into()));
+        return Err(FitDefect::NoPoints.into());
     }
     if let Some(p) = points.iter().find(|p| {
         ![
@@ -372,18 +377,16 @@ pub fn calibrate(
         .iter()
         .all(|v| v.is_finite())
     }) {
-        return Err(CalibError::Fit(format!(
-            "a calibration point is not finite: {p:?}"
-        )));
+        return Err(FitDefect::NonFinitePoint(*p).into());
     }
     let mut cns: Vec<f64> = points.iter().map(|p| p.cn).collect();
     cns.sort_by(f64::total_cmp);
     cns.dedup();
     if cns.len() < 5 {
-        return Err(CalibError::Fit(format!(
-            "{} distinct cn values cannot determine the 4-parameter g laws with a residual (need ≥ 5)",
-            cns.len()
-        )));
+        return Err(FitDefect::TooFewCoordinations {
+            distinct: cns.len(),
+        }
+        .into());
     }
     let mut per_cn = vec![];
     let mut quadratic_ok = [true, true];
@@ -506,8 +509,11 @@ fn fit_cubic_with_zero_top(
     let design: Vec<f64> = (0..n)
         .flat_map(|i| [s(i), s(i) * r[i], s(i) * r[i] * r[i]])
         .collect();
-    let c = crate::linalg::least_squares(&design, n, 3, y)
-        .ok_or_else(|| CalibError::Fit("quadratic check: rank deficient".into()))?;
+    let c = crate::linalg::least_squares(&design, n, 3, y).ok_or(FitDefect::RankDeficient {
+        what: "quadratic check",
+        points: n,
+        coefficients: 3,
+    })?;
     let fitted: Vec<f64> = (0..n)
         .map(|i| (0..3).map(|k| design[i * 3 + k] * c[k]).sum())
         .collect();
@@ -579,7 +585,10 @@ mod tests {
         let law = law();
         let err = law.inverse(72e9, 0.45, 7.0, false).unwrap_err();
         assert!(
-            matches!(err, CalibError::Unreachable(ref m) if m.contains("the law gives ν_M in [")),
+            matches!(
+                err,
+                CalibError::Unreachable(Unreachable::PoissonRatio { .. })
+            ) && err.to_string().contains("the law gives ν_M in ["),
             "{err}"
         );
         let err = law.inverse(72e9, 0.23, 16.0, false).unwrap_err();

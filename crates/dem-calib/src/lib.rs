@@ -56,16 +56,182 @@ pub use law::{
 pub enum CalibError {
     /// The data cannot be fitted.
     #[error("fit failed: {0}")]
-    Fit(String),
+    Fit(#[from] FitDefect),
     /// The target is not a physical material.
     #[error("invalid target: {0}")]
-    Target(String),
+    Target(#[from] TargetDefect),
     /// The law cannot reach the target.
     #[error("unreachable target: {0}")]
-    Unreachable(String),
+    Unreachable(#[from] Unreachable),
     /// The law itself cannot be used ([`CalibrationLaw::check`]).
     #[error("unusable law: {0}")]
     Law(#[from] LawDefect),
+}
+
+/// Why data cannot be fitted ([`CalibError::Fit`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FitDefect {
+    /// No calibration point at all.
+    #[error("no calibration points")]
+    NoPoints,
+    /// A point with a NaN or infinite value.
+    #[error("a calibration point is not finite: {0:?}")]
+    NonFinitePoint(CalibrationPoint),
+    /// Fewer coordination numbers than the cn laws have coefficients, plus one for a residual.
+    #[error(
+        "{distinct} distinct cn values cannot determine the 4-parameter g laws with a residual (need ≥ 5)"
+    )]
+    TooFewCoordinations {
+        /// Distinct cn values in the data.
+        distinct: usize,
+    },
+    /// Abscissae and values of different counts.
+    #[error("{what}: {abscissae} abscissae but {values} values")]
+    CountMismatch {
+        /// The fit.
+        what: &'static str,
+        /// Abscissae given.
+        abscissae: usize,
+        /// Values given.
+        values: usize,
+    },
+    /// Fewer points than coefficients.
+    #[error("{what}: {points} points cannot determine {coefficients} coefficients")]
+    TooFewPoints {
+        /// The fit.
+        what: &'static str,
+        /// Points given.
+        points: usize,
+        /// Coefficients of the form.
+        coefficients: usize,
+    },
+    /// Points that do not determine the coefficients (collinear, repeated).
+    #[error(
+        "{what}: the data cannot determine {coefficients} coefficients from {points} points (rank deficient)"
+    )]
+    RankDeficient {
+        /// The fit.
+        what: &'static str,
+        /// Points given.
+        points: usize,
+        /// Coefficients of the form.
+        coefficients: usize,
+    },
+    /// A value that cannot weigh a relative residual (zero or not finite).
+    #[error("{what}: a value {value} cannot weigh a relative residual")]
+    BadWeight {
+        /// The fit.
+        what: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// No start of the tanh search fits the data.
+    #[error("tanh law: no starting point fits the data")]
+    NoTanhStart,
+}
+
+/// Why a target is not a physical material, or a search not a usable one
+/// ([`CalibError::Target`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TargetDefect {
+    /// E_M that is not a positive number.
+    #[error("Young's modulus {young_modulus} Pa must be positive")]
+    YoungModulus {
+        /// The value, Pa.
+        young_modulus: f64,
+    },
+    /// ν_M outside (−1, 0.5).
+    #[error("Poisson's ratio {poisson_ratio} must lie in (-1, 0.5)")]
+    PoissonRatio {
+        /// The value.
+        poisson_ratio: f64,
+    },
+    /// A direct calibration whose start or bounds are not usable.
+    #[error("r_m start {start} must lie in the bounds [{}, {}] with 0 < lo < hi", bounds.0, bounds.1)]
+    SearchStart {
+        /// The start, r_m.
+        start: f64,
+        /// The bounds, r_m.
+        bounds: (f64, f64),
+    },
+}
+
+/// Why a law or a search cannot reach a target ([`CalibError::Unreachable`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Unreachable {
+    /// A cn beyond the law's range, without extrapolation.
+    #[error(
+        "cn = {cn} lies outside the fitted range [{}, {}] (pass the extrapolate option to go beyond it)",
+        range[0], range[1]
+    )]
+    CoordinationOutsideRange {
+        /// The cn asked.
+        cn: f64,
+        /// The fitted range.
+        range: [f64; 2],
+    },
+    /// ν_M that f1 does not take at this cn.
+    #[error(
+        "ν_M = {poisson_ratio} cannot be reached at cn = {cn}: the law gives ν_M in [{:.4}, {:.4}] for r_m in [{}, {}]",
+        reachable[0], reachable[1], radius_ratios[0], radius_ratios[1]
+    )]
+    PoissonRatio {
+        /// The target ν_M.
+        poisson_ratio: f64,
+        /// The cn.
+        cn: f64,
+        /// The ν_M the law gives over the searched r_m.
+        reachable: [f64; 2],
+        /// The r_m searched.
+        radius_ratios: [f64; 2],
+    },
+    /// f2 not positive at the r_m found.
+    #[error("the law gives E_M/E_m = {ratio} ≤ 0 at cn = {cn}, r_m = {radius_ratio}")]
+    ModulusRatio {
+        /// The ratio.
+        ratio: f64,
+        /// The cn.
+        cn: f64,
+        /// The r_m.
+        radius_ratio: f64,
+    },
+    /// A direct calibration that used its tensile tests.
+    #[error(
+        "ν_M = {poisson_ratio} not reached within {probes} tensile tests (last ν_M = {last_poisson_ratio:.5} at r_m = {last_radius_ratio:.5})"
+    )]
+    ProbesUsed {
+        /// The target ν_M.
+        poisson_ratio: f64,
+        /// Tests allowed.
+        probes: usize,
+        /// ν_M of the last test.
+        last_poisson_ratio: f64,
+        /// r_m of the last test.
+        last_radius_ratio: f64,
+    },
+    /// A direct calibration where ν_M does not move with r_m.
+    #[error("ν_M does not change with r_m near {radius_ratio:.4}: cannot aim for {poisson_ratio}")]
+    FlatPoissonRatio {
+        /// The target ν_M.
+        poisson_ratio: f64,
+        /// r_m of the last test.
+        radius_ratio: f64,
+    },
+    /// A direct calibration whose next step leaves the bounds.
+    #[error(
+        "ν_M = {poisson_ratio} needs r_m = {needs:.4}, outside [{}, {}] (ν_M near the last probes: {:.4}–{:.4})",
+        bounds.0, bounds.1, near[0], near[1]
+    )]
+    OutsideBounds {
+        /// The target ν_M.
+        poisson_ratio: f64,
+        /// The r_m the secant asks for.
+        needs: f64,
+        /// The bounds, r_m.
+        bounds: (f64, f64),
+        /// ν_M of the last two tests, low then high.
+        near: [f64; 2],
+    },
 }
 
 /// What makes a calibration law unusable ([`CalibrationLaw::check`]).

@@ -651,9 +651,7 @@ fn dense_cholesky(a: &BlockCsr) -> Result<DenseCholesky, SolveError> {
             let v = l[ri + j] - s;
             if i == j {
                 if !(v > 0.0 && v.is_finite()) {
-                    return Err(SolveError::InvalidSetup(format!(
-                        "the coarsest multigrid level ({n} DOFs) is not positive definite (pivot {i})"
-                    )));
+                    return Err(SolveError::CoarsestLevelNotPositiveDefinite { dofs: n, pivot: i });
                 }
                 l[ri + i] = v.sqrt();
             } else {

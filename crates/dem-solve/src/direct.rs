@@ -52,11 +52,14 @@ impl Cholesky {
         }
         let n = free_dofs.len();
         let matrix = SparseColMat::try_new_from_triplets(n, n, &lower_triplets(a, &free_index))
-            .map_err(|e| {
-                SolveError::InvalidSetup(format!("cannot build the sparse matrix: {e:?}"))
+            .map_err(|_| SolveError::DirectSolverTooLarge {
+                stage: "build the sparse matrix",
             })?;
-        let symbolic = SymbolicLlt::try_new(matrix.symbolic(), Side::Lower)
-            .map_err(|e| SolveError::InvalidSetup(format!("symbolic Cholesky failed: {e:?}")))?;
+        let symbolic = SymbolicLlt::try_new(matrix.symbolic(), Side::Lower).map_err(|_| {
+            SolveError::DirectSolverTooLarge {
+                stage: "order and analyse the matrix",
+            }
+        })?;
         let factor = Llt::try_new_with_symbolic(symbolic, matrix.as_ref(), Side::Lower)
             .map_err(|_| SolveError::NotPositiveDefinite { iteration: 0 })?;
         Ok(Self { free_dofs, factor })

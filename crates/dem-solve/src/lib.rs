@@ -81,15 +81,92 @@ pub use tensile::{
     CrossSection, FaceSets, LinearSolver, TensileProtocol, TensileResult, TensileTest,
 };
 
+/// What makes a model's arrays not fit together ([`SolveError::InvalidModel`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelDefect {
+    /// A periodic sample given where a box sample is built.
+    #[error("the sample is periodic: build a PeriodicModel, which keeps the bonds' image shifts")]
+    PeriodicSample,
+    /// A box sample given where a periodic cell is built.
+    #[error("the sample is not periodic (its container is not a periodic cell)")]
+    NotPeriodic,
+    /// An element of a phase that has no material.
+    #[error("the sample has phase {phase} but only {materials} phase materials were given")]
+    PhaseWithoutMaterial {
+        /// The phase.
+        phase: u32,
+        /// Phase materials given.
+        materials: usize,
+    },
+    /// Two per-item arrays of different lengths.
+    #[error("{got} {what} for {expected} {per}")]
+    Count {
+        /// What was given (`radii`, `image shifts`, `bond flags`).
+        what: &'static str,
+        /// How many.
+        got: usize,
+        /// What they are one of each for (`positions`, `bonds`).
+        per: &'static str,
+        /// How many of those.
+        expected: usize,
+    },
+    /// A bond whose ends are not two distinct elements of the model.
+    #[error("bond {bond} joins elements {} and {} of a model with {elements} elements", ends[0], ends[1])]
+    BondEnds {
+        /// Bond index.
+        bond: usize,
+        /// Its ends.
+        ends: [u32; 2],
+        /// The model's element count.
+        elements: usize,
+    },
+}
+
+/// What was seen when an explicit run went unstable, and what the time step says of it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{seen}{}", match limit {
+    Some(l) if time_step > l => format!("; the time step {time_step:e} s exceeds the stability limit {l:e} s of the stiffest bond"),
+    Some(l) => format!("; likely cause: time step {time_step:e} s too large for the stiffest bond (bound {l:e} s; contacts or pre-stress stiffen the sample)"),
+    None => String::new(),
+})]
+pub struct Instability {
+    /// What was seen.
+    pub seen: Symptom,
+    /// The run's time step, s.
+    pub time_step: f64,
+    /// The stability limit of the stiffest bond, s, when the run knows it.
+    pub limit: Option<f64>,
+}
+
+/// The sign of an explicit instability.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Symptom {
+    /// A load that is NaN or infinite.
+    #[error("non-finite load on element {element}")]
+    NonFiniteLoad {
+        /// The element.
+        element: usize,
+    },
+    /// More mechanical energy than the run was given.
+    #[error(
+        "mechanical energy {mechanical:e} J exceeds {limit}× the energy supplied ({supplied:e} J)"
+    )]
+    EnergyGrowth {
+        /// Kinetic plus elastic energy, J.
+        mechanical: f64,
+        /// Energy supplied by loads, heat and the initial state, J.
+        supplied: f64,
+        /// The growth factor allowed (`ExplicitParams::energy_growth_limit`).
+        limit: f64,
+    },
+}
+
 /// What can go wrong in a solve.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SolveError {
     /// The model's arrays do not fit together.
     #[error("invalid model: {0}")]
-    InvalidModel(String),
-    /// The load case or boundary sets are not usable.
-    #[error("invalid test set-up: {0}")]
-    InvalidSetup(String),
+    InvalidModel(ModelDefect),
     /// A parameter outside its documented range.
     #[error("{name} = {value} is out of range: expected {expected}")]
     OutOfRange {
@@ -197,8 +274,38 @@ pub enum SolveError {
         element: Option<usize>,
         /// The bond involved (the offending one, or the stiffest at that element), if known.
         bond: Option<usize>,
-        /// What was seen and the likely cause.
-        cause: String,
+        /// What was seen, and the likely cause.
+        cause: Instability,
+    },
+    /// A sequentially linear cooling used its event budget with bonds still failing.
+    #[error(
+        "sequentially linear cooling stopped after {events} events at ΔT = {delta_t} K with bonds still failing: raise max_events or the window"
+    )]
+    EventBudgetUsed {
+        /// Events solved.
+        events: usize,
+        /// Temperature change reached, K.
+        delta_t: f64,
+    },
+    /// No element lies in one of the two slices of a mid-region strain measurement.
+    #[error("no element in the strain slice at {at} of the length")]
+    EmptyStrainSlice {
+        /// Where the slice is, as a share of the length.
+        at: f64,
+    },
+    /// The coarsest level of a multigrid hierarchy cannot be factorised.
+    #[error("the coarsest multigrid level ({dofs} DOFs) is not positive definite (pivot {pivot})")]
+    CoarsestLevelNotPositiveDefinite {
+        /// DOFs of the level.
+        dofs: usize,
+        /// The pivot that was not positive.
+        pivot: usize,
+    },
+    /// The sparse direct solver cannot hold the system (its indices or memory).
+    #[error("the sparse Cholesky solver cannot {stage}: the system is too large for it")]
+    DirectSolverTooLarge {
+        /// What it could not do.
+        stage: &'static str,
     },
     /// An explicit run did not reach equilibrium within its step budget.
     #[error(

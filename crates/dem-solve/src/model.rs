@@ -4,7 +4,7 @@ use dem_beam::{BeamBond, BeamMaterial, ElementPose};
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::SolveError;
+use crate::{ModelDefect, SolveError};
 
 /// Elements (reference positions and radii) and the cohesive beams joining them, with
 /// orientations taken as the identity in the reference state.
@@ -137,11 +137,7 @@ impl BondedModel {
         rule: InterfaceRule,
     ) -> Result<Self, SolveError> {
         if sample.periodic_cell().is_some() {
-            return Err(SolveError::InvalidModel(
-                "the sample is periodic: build a PeriodicModel, which keeps the bonds' image \
-                 shifts"
-                    .into(),
-            ));
+            return Err(SolveError::InvalidModel(ModelDefect::PeriodicSample));
         }
         let pair = bond_materials(sample, phases, rule)?;
         let ends: Vec<[u32; 2]> = sample.bonds.iter().map(|b| [b.i, b.j]).collect();
@@ -157,10 +153,12 @@ pub(crate) fn bond_materials<'a>(
     rule: InterfaceRule,
 ) -> Result<impl Fn(usize) -> [BeamMaterial; 2] + Sync + 'a, SolveError> {
     if let Some(p) = sample.phases.iter().find(|&&p| p as usize >= phases.len()) {
-        return Err(SolveError::InvalidModel(format!(
-            "the sample has phase {p} but only {} phase materials were given",
-            phases.len()
-        )));
+        return Err(SolveError::InvalidModel(
+            ModelDefect::PhaseWithoutMaterial {
+                phase: u32::from(*p),
+                materials: phases.len(),
+            },
+        ));
     }
     let material = |e: u32| phases[sample.phases[e as usize] as usize];
     Ok(move |b: usize| -> [BeamMaterial; 2] {
@@ -287,11 +285,12 @@ pub(crate) fn check_topology(
     ends: &[[u32; 2]],
 ) -> Result<(), SolveError> {
     if positions.len() != radii.len() {
-        return Err(SolveError::InvalidModel(format!(
-            "{} positions but {} radii",
-            positions.len(),
-            radii.len()
-        )));
+        return Err(SolveError::InvalidModel(ModelDefect::Count {
+            what: "radii",
+            got: radii.len(),
+            per: "positions",
+            expected: positions.len(),
+        }));
     }
     let n = positions.len();
     if let Some((b, e)) = ends
@@ -299,10 +298,11 @@ pub(crate) fn check_topology(
         .enumerate()
         .find(|(_, e)| e[0] as usize >= n || e[1] as usize >= n || e[0] == e[1])
     {
-        return Err(SolveError::InvalidModel(format!(
-            "bond {b} joins elements {} and {} of a model with {n} elements",
-            e[0], e[1]
-        )));
+        return Err(SolveError::InvalidModel(ModelDefect::BondEnds {
+            bond: b,
+            ends: *e,
+            elements: n,
+        }));
     }
     Ok(())
 }

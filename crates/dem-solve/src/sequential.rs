@@ -311,10 +311,11 @@ impl CoolingParams {
     /// The sign (−1 cooling, +1 heating) and size |ΔT| of the temperature change, checked.
     pub(crate) fn direction_and_size(&self) -> Result<(f64, f64), SolveError> {
         if !(self.delta_t.is_finite() && self.delta_t != 0.0) {
-            return Err(SolveError::InvalidSetup(format!(
-                "temperature change {} K must be finite and non-zero",
-                self.delta_t
-            )));
+            return Err(SolveError::OutOfRange {
+                name: "CoolingParams::delta_t",
+                value: self.delta_t,
+                expected: "finite and non-zero, K",
+            });
         }
         Ok((self.delta_t.signum(), self.delta_t.abs()))
     }
@@ -517,7 +518,7 @@ impl Breaking {
     ///
     /// # Errors
     ///
-    /// [`SolveError::InvalidSetup`] once `params.max_events` solves are used.
+    /// [`SolveError::EventBudgetUsed`] once `params.max_events` solves are used.
     pub(crate) fn next_event(
         &mut self,
         failure_at: &[f64],
@@ -541,11 +542,10 @@ impl Breaking {
             }));
         }
         if self.solves >= params.max_events {
-            return Err(SolveError::InvalidSetup(format!(
-                "sequentially linear cooling stopped after {} events at ΔT = {} K with bonds still failing: raise max_events or the window",
-                self.solves,
-                self.sign * self.lambda
-            )));
+            return Err(SolveError::EventBudgetUsed {
+                events: self.solves,
+                delta_t: self.sign * self.lambda,
+            });
         }
         if next <= self.lambda {
             self.cascade_solves += 1;

@@ -174,23 +174,27 @@ impl TensileTest {
     ) -> Result<TensileResult, SolveError> {
         let start = Instant::now();
         if self.axis > 2 {
-            return Err(SolveError::InvalidSetup(format!(
-                "test axis {} is not 0, 1 or 2",
-                self.axis
-            )));
+            return Err(SolveError::OutOfRange {
+                name: "TensileTest::axis",
+                value: self.axis as f64,
+                expected: "0, 1 or 2",
+            });
         }
         if !(self.strain.is_finite() && self.strain != 0.0) {
-            return Err(SolveError::InvalidSetup(format!(
-                "applied strain {} must be finite and non-zero",
-                self.strain
-            )));
+            return Err(SolveError::OutOfRange {
+                name: "TensileTest::strain",
+                value: self.strain,
+                expected: "finite and non-zero",
+            });
         }
         let n = model.len();
         let a = self.axis;
         let lateral = [(a + 1) % 3, (a + 2) % 3];
         let [lo_face, hi_face] = [&faces[2 * a], &faces[2 * a + 1]];
         if lo_face.is_empty() || hi_face.is_empty() {
-            return Err(SolveError::InvalidSetup("an end face set is empty".into()));
+            return Err(SolveError::EmptySet {
+                what: "an end face set",
+            });
         }
 
         // Keep the bond-graph components that reach both end faces.
@@ -288,9 +292,7 @@ impl TensileTest {
                         })
                         .collect();
                     if set.is_empty() {
-                        return Err(SolveError::InvalidSetup(format!(
-                            "no element in the strain slice at {f} of the length"
-                        )));
+                        return Err(SolveError::EmptyStrainSlice { at: f });
                     }
                     Ok(set)
                 };
@@ -315,9 +317,9 @@ impl TensileTest {
             };
             let (lo, hi) = (set(&faces[2 * l]), set(&faces[2 * l + 1]));
             if lo.is_empty() || hi.is_empty() {
-                return Err(SolveError::InvalidSetup(format!(
-                    "no lateral face elements on axis {l} in the measurement region"
-                )));
+                return Err(SolveError::EmptySet {
+                    what: "a lateral face set in the measurement region",
+                });
             }
             let width = mean(&hi, &|e| model.positions[e as usize][l])
                 - mean(&lo, &|e| model.positions[e as usize][l]);

@@ -332,7 +332,8 @@ fn a_misfitting_inclusion_puts_the_matrix_in_hoop_tension_and_cracks_it_there() 
         },
     );
     match short {
-        Err(dem_solve::SolveError::InvalidSetup(m)) => {
+        Err(e @ dem_solve::SolveError::EventBudgetUsed { events: 3, .. }) => {
+            let m = e.to_string();
             assert!(
                 m.contains("after 3 events") && m.contains("max_events"),
                 "{m}"

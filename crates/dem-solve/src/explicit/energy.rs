@@ -9,7 +9,7 @@ use super::report::Energies;
 use super::state::pair_poses;
 use super::timestep;
 use super::{BOND_CHUNK, ELEMENT_CHUNK, ExplicitSim};
-use crate::SolveError;
+use crate::{Instability, SolveError, Symptom};
 
 /// The energy account and the ratios the equilibrium test reads.
 #[derive(Debug)]
@@ -206,16 +206,17 @@ impl ExplicitSim {
                 .unwrap_or(0);
             return Err(self.unstable(
                 Some(element),
-                format!(
-                    "mechanical energy {mech:e} J exceeds {}× the energy supplied ({supplied:e} J)",
-                    self.params.energy_growth_limit
-                ),
+                Symptom::EnergyGrowth {
+                    mechanical: mech,
+                    supplied,
+                    limit: self.params.energy_growth_limit,
+                },
             ));
         }
         Ok(())
     }
 
-    pub(super) fn unstable(&self, element: Option<usize>, what: String) -> SolveError {
+    pub(super) fn unstable(&self, element: Option<usize>, seen: Symptom) -> SolveError {
         let bond = element
             .and_then(|e| {
                 timestep::stiffest_bond(
@@ -226,22 +227,15 @@ impl ExplicitSim {
                 )
             })
             .map(|b| self.bonds.index.bond_of[b] as usize);
-        let cause = match self.clock.critical {
-            Some(c) if self.clock.dt > c.limit => format!(
-                "{what}; the time step {:e} s exceeds the stability limit {:e} s of the stiffest bond",
-                self.clock.dt, c.limit
-            ),
-            Some(c) => format!(
-                "{what}; likely cause: time step {:e} s too large for the stiffest bond (bound {:e} s; contacts or pre-stress stiffen the sample)",
-                self.clock.dt, c.limit
-            ),
-            None => what,
-        };
         SolveError::Unstable {
             step: self.clock.step,
             element,
             bond,
-            cause,
+            cause: Instability {
+                seen,
+                time_step: self.clock.dt,
+                limit: self.clock.critical.map(|c| c.limit),
+            },
         }
     }
 }

@@ -83,7 +83,7 @@ impl ExplicitSim {
                     let s = &self.sums.slots[b];
                     !(s.f2.is_finite() && s.t[0].is_finite() && s.t[1].is_finite())
                 });
-            let mut err = self.unstable(Some(e), format!("non-finite load on element {e}"));
+            let mut err = self.unstable(Some(e), crate::Symptom::NonFiniteLoad { element: e });
             if let (Some(b), SolveError::Unstable { bond: slot, .. }) = (bond, &mut err) {
                 *slot = Some(self.bonds.index.bond_of[b] as usize);
             }

@@ -144,11 +144,12 @@ impl PeriodicModel {
     ) -> Result<Self, SolveError> {
         crate::model::check_topology(&positions, &radii, &ends)?;
         if ends.len() != shifts.len() {
-            return Err(SolveError::InvalidModel(format!(
-                "{} bonds but {} image shifts",
-                ends.len(),
-                shifts.len()
-            )));
+            return Err(SolveError::InvalidModel(crate::ModelDefect::Count {
+                what: "image shifts",
+                got: shifts.len(),
+                per: "bonds",
+                expected: ends.len(),
+            }));
         }
         let beams = ends
             .par_iter()
@@ -190,9 +191,7 @@ impl PeriodicModel {
         rule: InterfaceRule,
     ) -> Result<Self, SolveError> {
         let Some(cell) = sample.periodic_cell() else {
-            return Err(SolveError::InvalidModel(
-                "the sample is not periodic (its container is not a periodic cell)".into(),
-            ));
+            return Err(SolveError::InvalidModel(crate::ModelDefect::NotPeriodic));
         };
         let pair = bond_materials(sample, phases, rule)?;
         Self::build(
@@ -459,13 +458,21 @@ impl PeriodicTest {
 }
 
 fn check_load(strain: &Tensor3, delta_t: f64) -> Result<(), SolveError> {
-    if strain.iter().flatten().all(|v| v.is_finite()) && delta_t.is_finite() {
-        Ok(())
-    } else {
-        Err(SolveError::InvalidSetup(
-            "the macro strain and the temperature change must be finite".into(),
-        ))
+    if let Some(&value) = strain.iter().flatten().find(|v| !v.is_finite()) {
+        return Err(SolveError::OutOfRange {
+            name: "macro strain",
+            value,
+            expected: "finite",
+        });
     }
+    if !delta_t.is_finite() {
+        return Err(SolveError::OutOfRange {
+            name: "temperature change",
+            value: delta_t,
+            expected: "finite",
+        });
+    }
+    Ok(())
 }
 
 fn symmetrised(e: &Tensor3) -> Tensor3 {

@@ -15,10 +15,12 @@ impl<'a> System<'a> {
         if let Some(a) = active
             && a.len() != nb
         {
-            return Err(SolveError::InvalidModel(format!(
-                "{} bond flags for {nb} bonds",
-                a.len()
-            )));
+            return Err(SolveError::InvalidModel(crate::ModelDefect::Count {
+                what: "bond flags",
+                got: a.len(),
+                per: "bonds",
+                expected: nb,
+            }));
         }
         let given: Vec<bool> = (0..nb).map(|b| active.is_none_or(|a| a[b])).collect();
         let (component, count) = bond_components(n, &model.ends, Some(&given));

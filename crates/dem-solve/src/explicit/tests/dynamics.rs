@@ -193,7 +193,8 @@ fn too_large_a_time_step_is_a_clear_error() {
     match sim.run_steps(100_000) {
         Err(SolveError::Unstable { element, cause, .. }) => {
             assert!(element.is_some());
-            assert!(cause.contains("time step"), "{cause}");
+            assert!(cause.limit.is_some_and(|l| cause.time_step > l), "{cause}");
+            assert!(cause.to_string().contains("time step"), "{cause}");
         }
         other => panic!("expected an instability error, got {other:?}"),
     }
