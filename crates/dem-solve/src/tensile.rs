@@ -246,7 +246,16 @@ impl TensileTest {
             }
         }
         if self.protocol == TensileProtocol::AxialEnds {
-            self.pin_rigid_modes(model, lo_face, &component, &kept, &mut fixed);
+            // Only the axial DOF is held at the ends, so each kept component could still
+            // translate laterally and spin about the axis: hold those three DOFs of one
+            // element of its min face. The beams tie every other element to it, so that
+            // removes exactly those modes and loads nothing.
+            for centre in face_centre_pins(lo_face, &component, &kept, &model.positions, a) {
+                let d = 6 * centre as usize;
+                fixed[d + lateral[0]] = true;
+                fixed[d + lateral[1]] = true;
+                fixed[d + 3 + a] = true;
+            }
         }
 
         let mut k = BlockMatrix::zeros(crate::sparse::BlockPattern::new(n, &model.ends));
@@ -303,30 +312,18 @@ impl TensileTest {
                 opening / gauge
             }
         };
-        let in_region = |e: u32| {
+        let measured = |e: u32| {
             let s = (model.positions[e as usize][a] - bb_lo[a]) / extent[a];
-            s >= self.lateral_region.0 && s <= self.lateral_region.1
+            active(e) && s >= self.lateral_region.0 && s <= self.lateral_region.1
         };
-        let mut poisson_ratios = [0.0; 2];
-        for (k, &l) in lateral.iter().enumerate() {
-            let set = |face: &[u32]| -> Vec<u32> {
-                face.iter()
-                    .copied()
-                    .filter(|&e| active(e) && in_region(e))
-                    .collect()
-            };
-            let (lo, hi) = (set(&faces[2 * l]), set(&faces[2 * l + 1]));
-            if lo.is_empty() || hi.is_empty() {
-                return Err(SolveError::EmptySet {
-                    what: "a lateral face set in the measurement region",
-                });
-            }
-            let width = mean(&hi, &|e| model.positions[e as usize][l])
-                - mean(&lo, &|e| model.positions[e as usize][l]);
-            let opening =
-                mean(&hi, &|e| u[6 * e as usize + l]) - mean(&lo, &|e| u[6 * e as usize + l]);
-            poisson_ratios[k] = -(opening / width) / strain;
-        }
+        let poisson_ratios = lateral_poisson_ratios(
+            faces,
+            a,
+            measured,
+            &model.positions,
+            |set, l| mean(set, &|e| u[6 * e as usize + l]),
+            strain,
+        )?;
         let displacement = (0..n)
             .map(|e| DVec3::new(u[6 * e], u[6 * e + 1], u[6 * e + 2]))
             .collect();
@@ -348,47 +345,81 @@ impl TensileTest {
             wall_seconds: start.elapsed().as_secs_f64(),
         })
     }
+}
 
-    /// With only the axial DOF prescribed at the ends, each kept component can still
-    /// translate laterally and spin about the axis. On its min face, pin both lateral
-    /// translations and the axial spin of the element nearest the face centre: the beams tie
-    /// every other element to it, so that removes exactly those three modes and loads nothing.
-    fn pin_rigid_modes(
-        &self,
-        model: &BondedModel,
-        lo_face: &[u32],
-        component: &[u32],
-        kept: &[bool],
-        fixed: &mut [bool],
-    ) {
-        let a = self.axis;
-        let lateral = [(a + 1) % 3, (a + 2) % 3];
-        for (c, _) in kept.iter().enumerate().filter(|(_, k)| **k) {
-            let members: Vec<u32> = lo_face
-                .iter()
-                .copied()
-                .filter(|&e| component[e as usize] as usize == c)
-                .collect();
-            let centroid = members
-                .iter()
-                .map(|&e| model.positions[e as usize])
-                .sum::<DVec3>()
-                / members.len() as f64;
-            let off_axis = |e: u32| {
-                let d = model.positions[e as usize] - centroid;
-                d[lateral[0]].hypot(d[lateral[1]])
-            };
-            let centre = members
-                .iter()
-                .copied()
-                .min_by(|&i, &j| off_axis(i).total_cmp(&off_axis(j)).then(i.cmp(&j)))
-                .expect("a kept component touches the min face");
-            let d = 6 * centre as usize;
-            fixed[d + lateral[0]] = true;
-            fixed[d + lateral[1]] = true;
-            fixed[d + 3 + a] = true;
+/// For each kept component of the bond graph (`component`: each element's, `kept`: by
+/// component), the element of `lo_face` nearest the face centre across `axis` (lowest
+/// index on a tie): the one whose lateral and axial-spin DOFs a test with axial-only ends
+/// holds.
+pub(crate) fn face_centre_pins(
+    lo_face: &[u32],
+    component: &[u32],
+    kept: &[bool],
+    positions: &[DVec3],
+    axis: usize,
+) -> Vec<u32> {
+    let lateral = [(axis + 1) % 3, (axis + 2) % 3];
+    let mut pins = vec![];
+    for (c, _) in kept.iter().enumerate().filter(|(_, k)| **k) {
+        let members: Vec<u32> = lo_face
+            .iter()
+            .copied()
+            .filter(|&e| component[e as usize] as usize == c)
+            .collect();
+        let centroid = members
+            .iter()
+            .map(|&e| positions[e as usize])
+            .sum::<DVec3>()
+            / members.len() as f64;
+        let off_axis = |e: u32| {
+            let d = positions[e as usize] - centroid;
+            d[lateral[0]].hypot(d[lateral[1]])
+        };
+        if let Some(centre) = members
+            .iter()
+            .copied()
+            .min_by(|&i, &j| off_axis(i).total_cmp(&off_axis(j)).then(i.cmp(&j)))
+        {
+            pins.push(centre);
         }
     }
+    pins
+}
+
+/// ν_M across each lateral direction of a test along `axis` under axial `strain`: the
+/// opening of the two lateral faces over their width, from the elements `measured` keeps.
+/// `positions` are the unloaded ones; `mean_displacement(set, l)` is the mean displacement
+/// of `set` along `l`.
+///
+/// # Errors
+/// [`SolveError::EmptySet`] when a lateral face has no measured element.
+pub(crate) fn lateral_poisson_ratios(
+    faces: &FaceSets,
+    axis: usize,
+    measured: impl Fn(u32) -> bool,
+    positions: &[DVec3],
+    mean_displacement: impl Fn(&[u32], usize) -> f64,
+    strain: f64,
+) -> Result<[f64; 2], SolveError> {
+    let lateral = [(axis + 1) % 3, (axis + 2) % 3];
+    let mut poisson_ratios = [0.0; 2];
+    for (k, &l) in lateral.iter().enumerate() {
+        let set =
+            |face: &[u32]| -> Vec<u32> { face.iter().copied().filter(|&e| measured(e)).collect() };
+        let (lo, hi) = (set(&faces[2 * l]), set(&faces[2 * l + 1]));
+        if lo.is_empty() || hi.is_empty() {
+            return Err(SolveError::EmptySet {
+                what: "a lateral face set in the measurement region",
+            });
+        }
+        let mean_position = |set: &[u32]| {
+            set.iter().map(|&e| positions[e as usize][l]).sum::<f64>() / set.len() as f64
+        };
+        let width = mean_position(&hi) - mean_position(&lo);
+        let opening = mean_displacement(&hi, l) - mean_displacement(&lo, l);
+        poisson_ratios[k] = -(opening / width) / strain;
+    }
+    Ok(poisson_ratios)
 }
 
 /// Which of the `count` bond-graph components (`component`: each element's) reach both end

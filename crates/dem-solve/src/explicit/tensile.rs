@@ -5,6 +5,7 @@ use super::params::{Boundary, Equilibrium, ExplicitParams, Failure, Motion};
 use super::report::RunReport;
 use super::sim::ExplicitSim;
 use crate::model::BondedModel;
+use crate::tensile::{face_centre_pins, lateral_poisson_ratios};
 use crate::{CrossSection, FaceSets, SolveError, TensileProtocol};
 
 /// A tensile test run with the explicit solver, with the protocol and measurement
@@ -163,32 +164,10 @@ impl ExplicitTensileTest {
         };
         // The pin (AxialEnds only): lateral translations and axial spin of the min-face
         // element nearest the face centre, for each kept component.
-        let mut pins = vec![];
-        if self.protocol == TensileProtocol::AxialEnds {
-            for (c, _) in kept.iter().enumerate().filter(|(_, k)| **k) {
-                let members: Vec<u32> = lo
-                    .iter()
-                    .copied()
-                    .filter(|&e| component[e as usize] as usize == c)
-                    .collect();
-                let centroid = members
-                    .iter()
-                    .map(|&e| base[e as usize])
-                    .sum::<glam::DVec3>()
-                    / members.len() as f64;
-                let off_axis = |e: u32| {
-                    let d = base[e as usize] - centroid;
-                    d[lateral[0]].hypot(d[lateral[1]])
-                };
-                if let Some(centre) = members
-                    .iter()
-                    .copied()
-                    .min_by(|&i, &j| off_axis(i).total_cmp(&off_axis(j)).then(i.cmp(&j)))
-                {
-                    pins.push(centre);
-                }
-            }
-        }
+        let pins = match self.protocol {
+            TensileProtocol::AxialEnds => face_centre_pins(&lo, &component, &kept, &base, a),
+            TensileProtocol::ClampedEnds => vec![],
+        };
         let lo_rest: Vec<u32> = lo.iter().copied().filter(|e| !pins.contains(e)).collect();
         let result = (|| {
             let lo_set = sim.prescribe(Boundary {
@@ -227,29 +206,18 @@ impl ExplicitTensileTest {
             let reactions = [lo_reaction(sim) - r0[0], sim.reaction(hi_set)[a] - r0[1]];
             let now: Vec<glam::DVec3> = sim.poses().iter().map(|p| p.position).collect();
             let strain = (mean(&hi, a, &now) - mean(&lo, a, &now)) / length - 1.0;
-            let in_region = |e: u32| {
+            let measured = |e: u32| {
                 let s = (base[e as usize][a] - bb_lo[a]) / extent[a];
-                s >= self.lateral_region.0 && s <= self.lateral_region.1
+                active(e) && s >= self.lateral_region.0 && s <= self.lateral_region.1
             };
-            let mut poisson_ratios = [0.0; 2];
-            for (k, &l) in lateral.iter().enumerate() {
-                let set = |face: &[u32]| -> Vec<u32> {
-                    face.iter()
-                        .copied()
-                        .filter(|&e| active(e) && in_region(e))
-                        .collect()
-                };
-                let (slo, shi) = (set(&faces[2 * l]), set(&faces[2 * l + 1]));
-                if slo.is_empty() || shi.is_empty() {
-                    return Err(SolveError::EmptySet {
-                        what: "a lateral face set in the measurement region",
-                    });
-                }
-                let width = mean(&shi, l, &base) - mean(&slo, l, &base);
-                let opening = (mean(&shi, l, &now) - mean(&shi, l, &base))
-                    - (mean(&slo, l, &now) - mean(&slo, l, &base));
-                poisson_ratios[k] = -(opening / width) / strain;
-            }
+            let poisson_ratios = lateral_poisson_ratios(
+                faces,
+                a,
+                measured,
+                &base,
+                |set, l| mean(set, l, &now) - mean(set, l, &base),
+                strain,
+            )?;
             let stress = reactions[1] / area;
             Ok(ExplicitTensileResult {
                 young_modulus: stress / strain,
