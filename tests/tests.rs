@@ -8,6 +8,7 @@ mod check;
 mod cli;
 mod corrupt_files;
 mod determinism;
+mod input_errors;
 mod merge;
 mod mutation;
 mod provenance;
