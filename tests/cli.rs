@@ -315,6 +315,7 @@ fn the_sample_config_builds_and_writes_a_sample() {
     );
     let err = dem_err!("run", path(&bad), "--out", path(&d.join("s3")));
     assert!(err.contains("radius_m"), "a missing column is named: {err}");
+    assert!(!d.join("s3").exists(), "a refused sample leaves no folder");
 
     // One bonded element moved 1000 m away is refused, with the file and element named.
     let text = std::fs::read_to_string(d.join("s").join("elements.csv")).unwrap();
@@ -338,6 +339,10 @@ fn the_sample_config_builds_and_writes_a_sample() {
         err.contains("moved.csv") && err.contains("element 0") && err.contains("outside"),
         "{err}"
     );
+    assert!(!d.join("s4").exists(), "a refused sample leaves no folder");
+    // `dem check` reads the sample as a run would.
+    let err = dem_err!("check", path(&far));
+    assert!(err.contains("moved.csv"), "{err}");
 }
 
 #[test]

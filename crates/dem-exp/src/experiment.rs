@@ -203,6 +203,19 @@ impl Experiment {
     }
 
     /// Smaller samples and sweeps, the same pipeline.
+    /// The element and bond CSV files of a sample made elsewhere, if the kind reads one.
+    fn imported_sample(&self) -> Option<(&Path, &Path)> {
+        let sample = match self {
+            Self::Tensile(e) => &e.sample,
+            Self::Sample(e) => &e.sample,
+            _ => return None,
+        };
+        Some((
+            sample.elements_csv.as_deref()?,
+            sample.bonds_csv.as_deref()?,
+        ))
+    }
+
     /// Why `--quick` would leave this experiment as it is, if it would.
     fn quick_ignored(&self) -> Option<&'static str> {
         match self {
@@ -530,6 +543,11 @@ impl Prepared {
         }
         if law.is_some() && !law_used {
             return Err(ExpError::LawNotUsed { kind });
+        }
+        // An imported sample is read and checked here, so that files that are not a bonded
+        // packing are refused before anything is written (the run reads them again).
+        if let Some((elements, bonds)) = experiment.imported_sample() {
+            crate::samples::load_csv(&source, elements, bonds)?;
         }
         let mut warnings = vec![];
         if let Some((protocol, allow_key, allowed)) = experiment.law_protocol() {
