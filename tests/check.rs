@@ -17,6 +17,7 @@ fn check_prints_what_a_run_would_use_and_writes_nothing() {
         "experiment = ",
         "sha256",
         "memory: about",
+        "run time: about",
         "resolved configuration",
         "\"elements\": 5000",
     ] {

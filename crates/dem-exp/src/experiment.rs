@@ -13,6 +13,7 @@ use crate::provenance::{
     Difference, FINGERPRINT_FILE, Fingerprint, GivenIn, InputFile, first_difference,
 };
 use crate::run::{MemoryLimit, RunOptions};
+use crate::runtime::RunTime;
 use crate::samples::SampleInfo;
 use crate::store::{Shard, write_atomic, write_json};
 use crate::tensile::{SampleExperiment, TensileExperiment, TensileOutcome};
@@ -199,6 +200,84 @@ impl Experiment {
             }
             Self::Tensile(e) => Footprint::of(&e.sample, base, None, 0, Solver::StaticTest),
             Self::Sample(e) => e.footprint(base, None),
+        }
+    }
+
+    /// How long the run will take ([`crate::runtime`]), its main sample being of `elements`
+    /// elements.
+    fn run_time(&self, elements: f64) -> RunTime {
+        use crate::config::Shape;
+        use crate::fraction::CoolingSolver;
+        let none = RunTime::default();
+        let count = |n: usize| n as f64;
+        let periodic = |shape: Shape| shape == Shape::Periodic;
+        match self {
+            Self::Calibration(e) => {
+                let s = &e.sweep;
+                let samples = count(s.coordination.len() * s.samples);
+                let tests = samples * count(s.young_modulus_gpa.len() * s.radius_ratio.len());
+                let t = none.packings(samples, elements);
+                if e.test.protocol == crate::protocol::Protocol::Periodic {
+                    t.periodic_stiffnesses(tests, elements)
+                } else {
+                    t.static_tests(tests, elements)
+                }
+            }
+            Self::Validation(e) => {
+                let samples = count(e.coordination.len() * e.samples);
+                let rows = samples * count(e.material.len());
+                let t = none.packings(samples, elements);
+                if e.test.protocol == crate::protocol::Protocol::Periodic {
+                    t.periodic_stiffnesses(rows, elements)
+                } else {
+                    t.static_tests(rows, elements)
+                }
+            }
+            Self::VolumeFraction(e) | Self::Cooling(e) => {
+                let cases = count(e.fractions.len() * e.samples);
+                let halved = count(match e.cooling.halving_check {
+                    false => 0,
+                    true => {
+                        e.samples
+                            .min(e.cooling.halving_samples.unwrap_or(e.samples))
+                            * e.fractions.len()
+                    }
+                });
+                let strength = count(e.material.len());
+                let window = e.cooling.window;
+                let mut t = none
+                    .packings(strength, count(e.strength.elements))
+                    .sequential_runs(strength, count(e.strength.elements), e.strength.window)
+                    .packings(cases, elements);
+                t = match e.cooling.solver {
+                    CoolingSolver::Sequential => t
+                        .sequential_runs(cases, elements, window)
+                        .sequential_runs(halved, elements, window / 2.0),
+                    // The ramp, then as long again to settle and test the frozen sample;
+                    // the halving check ramps twice as long.
+                    CoolingSolver::Explicit => t.explicit_runs(
+                        cases + 2.0 * halved,
+                        2.0 * e.cooling.ramp_steps as f64,
+                        elements,
+                        e.coordination,
+                    ),
+                };
+                // E before and after the cooling.
+                if periodic(e.sample.shape) {
+                    t.periodic_stiffnesses(2.0 * cases, elements)
+                } else {
+                    t.static_tests(2.0 * cases, elements)
+                }
+            }
+            Self::Tensile(e) => {
+                // A direct calibration takes a handful of tests.
+                let tests = match &e.target {
+                    Some(t) if t.method == crate::tensile::TargetMethod::Direct => 5.0,
+                    _ => 1.0,
+                };
+                none.packings(1.0, elements).static_tests(tests, elements)
+            }
+            Self::Sample(_) => none.packings(1.0, elements),
         }
     }
 
@@ -474,6 +553,8 @@ pub struct Prepared {
     pub warnings: Vec<String>,
     /// What the run will hold in memory at its largest.
     pub footprint: Footprint,
+    /// The estimated run time.
+    pub run_time: RunTime,
 }
 
 impl Prepared {
@@ -546,9 +627,12 @@ impl Prepared {
         }
         // An imported sample is read and checked here, so that files that are not a bonded
         // packing are refused before anything is written (the run reads them again).
-        if let Some((elements, bonds)) = experiment.imported_sample() {
-            crate::samples::load_csv(&source, elements, bonds)?;
-        }
+        let imported_elements = match experiment.imported_sample() {
+            Some((elements, bonds)) => {
+                Some(crate::samples::load_csv(&source, elements, bonds)?.len() as f64)
+            }
+            None => None,
+        };
         let mut warnings = vec![];
         if let Some((protocol, allow_key, allowed)) = experiment.law_protocol() {
             for input in inputs.iter().filter(|i| i.key.ends_with(LAW_KEY)) {
@@ -588,6 +672,7 @@ impl Prepared {
         });
         let fingerprint = Fingerprint::new(resolved, shard.to_string());
         let footprint = experiment.footprint(&base);
+        let run_time = experiment.run_time(imported_elements.unwrap_or(footprint.elements));
         Ok(Self {
             path: path.to_path_buf(),
             source,
@@ -596,6 +681,7 @@ impl Prepared {
             fingerprint,
             warnings,
             footprint,
+            run_time,
         })
     }
 
@@ -632,6 +718,10 @@ impl Prepared {
                 ", of {:.1} GB it may use",
                 l / 1e9
             ))
+        ));
+        out.push_str(&format!(
+            "run time: {} on 2 cores (an order of magnitude; a cooling takes as long as it cracks)\n",
+            self.run_time
         ));
         if self.warnings.is_empty() {
             out.push_str("warnings: none\n");

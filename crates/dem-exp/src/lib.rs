@@ -43,6 +43,7 @@ pub mod protocol;
 pub mod provenance;
 pub mod reproduce;
 pub mod run;
+pub mod runtime;
 pub mod samples;
 pub mod specimen;
 pub mod store;
