@@ -10,7 +10,8 @@
 //! ([`BeamBond::failure_stress`]). The model and its sign conventions are stated in the
 //! [`bond`] module. Beside it, the same law for many bonds at once ([`block`]), and the
 //! poses' rotation by rotation vectors, one or many at once ([`rotation`]): kinematics, with
-//! no notion of time or mass.
+//! no notion of time or mass. And the softening law of a bond after its strength, regularised
+//! by a fracture energy ([`softening`]), with its saw-tooth form.
 //!
 //! # Architecture invariant
 //!
@@ -43,11 +44,13 @@ mod lanes;
 mod material;
 mod real;
 pub mod rotation;
+pub mod softening;
 mod vec3;
 
 pub use block::{BLOCK, BlockLoads, BondArrays, KernelIsa};
 pub use bond::{BeamBond, BondLoad, ElementPose, FailureCriterion};
 pub use material::{BeamMaterial, DEFAULT_BEAM_POISSON_RATIO, Section};
+pub use softening::{Softening, Tooth};
 
 /// What can go wrong when a bond is made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -61,6 +64,17 @@ pub enum BeamError {
         value: f64,
         /// What is allowed.
         allowed: &'static str,
+    },
+    /// A bond too long to soften by its fracture energy: its stress would have to fall faster
+    /// than its elastic unloading (snap-back).
+    #[error(
+        "a bond {length} m long cannot soften by its fracture energy: bonds must be shorter than {longest} m (2 E g/σ_f²); use smaller elements"
+    )]
+    SnapBack {
+        /// The bond's length, m.
+        length: f64,
+        /// The longest that can soften, m.
+        longest: f64,
     },
     /// The two elements are at the same place: a bond needs a direction.
     #[error("cannot bond two elements {length} m apart: the centres must be distinct")]

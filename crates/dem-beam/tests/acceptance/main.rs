@@ -14,6 +14,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 mod beam;
 mod block;
+mod softening;
 
 pub(crate) const E: f64 = 70e9;
 pub(crate) const R: f64 = 1.0e-4; // element radius: 0.1 mm, as in a 500 µm inclusion study
