@@ -401,7 +401,7 @@ impl PeriodicTest {
     /// `delta_t` (K).
     ///
     /// # Errors
-    /// As [`PeriodicTest::stiffness_with_bonds`], and [`SolveError::InvalidSetup`] for a
+    /// As [`PeriodicTest::stiffness_with_bonds`], and [`SolveError::OutOfRange`] for a
     /// non-finite strain or ΔT.
     pub fn response(
         &self,
