@@ -99,7 +99,12 @@ impl Experiment {
             Kind::Calibration => Self::Calibration(source.parse_body()?),
             Kind::Validation => Self::Validation(source.parse_body()?),
             Kind::VolumeFraction => Self::VolumeFraction(source.parse_body()?),
-            Kind::Cooling => Self::Cooling(source.parse_body()?),
+            Kind::Cooling => {
+                let mut e: FractionExperiment = source.parse_body()?;
+                // A cooling shows its final state unless told otherwise.
+                e.snapshots.get_or_insert_with(Default::default);
+                Self::Cooling(e)
+            }
             Kind::Tensile => Self::Tensile(source.parse_body()?),
             Kind::Sample => Self::Sample(source.parse_body()?),
         })

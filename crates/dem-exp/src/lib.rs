@@ -44,6 +44,7 @@ pub mod provenance;
 pub mod reproduce;
 pub mod run;
 pub mod samples;
+pub mod snapshots;
 pub mod specimen;
 pub mod store;
 pub mod tensile;

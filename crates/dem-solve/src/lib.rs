@@ -11,6 +11,9 @@
 //!   sample, and [`PeriodicTest`], its homogenised 6×6 stiffness (the bulk response, free
 //!   of the boundary layer of a cube) and the free thermal strain of the cell.
 //!
+//! - Watching runs ([`observe`]): the explicit and sequentially linear loops show their
+//!   state to a caller's observer (snapshots, logs) at the moments it asks for.
+//!
 //! # Architecture invariant
 //!
 //! dem-solve knows nothing of files, configs, TOML or the command line: every result comes
@@ -55,6 +58,7 @@ pub mod cg;
 pub mod direct;
 pub mod explicit;
 mod model;
+pub mod observe;
 pub mod par;
 pub mod periodic;
 pub mod sequential;
@@ -69,6 +73,7 @@ pub use explicit::{
     Motion, Par, RunReport, TimeStep,
 };
 pub use model::{BondedModel, InterfaceRule, face_layers, face_sets};
+pub use observe::{Cadence, EventObserver, EventState, Moment, StepObserver};
 pub use periodic::{
     FreeThermalResponse, IsotropicElasticity, PeriodicCooling, PeriodicModel, PeriodicResponse,
     PeriodicStiffness, PeriodicTest,
@@ -211,5 +216,11 @@ pub enum SolveError {
         kinetic_ratio: f64,
         /// Unbalanced force ratio at the last check.
         force_ratio: f64,
+    },
+    /// The caller's observer ([`observe`]) stopped the run; it holds the reason.
+    #[error("the run was stopped by its observer after step or event {step}")]
+    Stopped {
+        /// Steps (explicit) or events (sequential) done.
+        step: u64,
     },
 }

@@ -26,6 +26,7 @@ use crate::SolveError;
 use crate::amg::Amg;
 use crate::cg::{self, CgParams, CgReport};
 use crate::model::BondedModel;
+use crate::observe::{EventObserver, EventState, Moment};
 use crate::sparse::{BlockMatrix, BlockPattern};
 
 /// The section resultants of bond `b` in the linear response `u` (6 DOFs per element:
@@ -370,6 +371,37 @@ pub fn cool_sequentially(
     model: &BondedModel,
     params: &CoolingParams,
 ) -> Result<CoolingResult, SolveError> {
+    cool_watched(model, params, None)
+}
+
+/// [`cool_sequentially`], showing `observer` the states it asks for after each event and
+/// at the end ([`crate::observe`]).
+pub fn cool_sequentially_observed(
+    model: &BondedModel,
+    params: &CoolingParams,
+    observer: &mut dyn EventObserver,
+) -> Result<CoolingResult, SolveError> {
+    cool_watched(model, params, Some(observer))
+}
+
+/// The displacement and rotation of each element in `u` (6 DOFs per element) scaled by
+/// `lambda`.
+fn scaled_response(u: &[f64], lambda: f64) -> (Vec<DVec3>, Vec<DVec3>) {
+    u.chunks_exact(6)
+        .map(|d| {
+            (
+                DVec3::new(d[0], d[1], d[2]) * lambda,
+                DVec3::new(d[3], d[4], d[5]) * lambda,
+            )
+        })
+        .unzip()
+}
+
+fn cool_watched(
+    model: &BondedModel,
+    params: &CoolingParams,
+    mut observer: Option<&mut dyn EventObserver>,
+) -> Result<CoolingResult, SolveError> {
     let mut state = Breaking::new(model.ends.len(), params)?;
     let sign = state.sign();
     let shifted = mismatch_model(model);
@@ -395,6 +427,10 @@ pub fn cool_sequentially(
     let mut after_break = false;
     let mut stale = false;
     loop {
+        state.observe(&mut observer, None, |lambda| {
+            let (d, r) = scaled_response(&u, lambda);
+            (d, r, None)
+        })?;
         // CG warm-started from the previous event. With multigrid, the hierarchy of an
         // earlier state keeps serving as the preconditioner (still symmetric positive
         // definite on the current free DOFs, only less accurate as bonds break) until a
@@ -455,6 +491,10 @@ pub fn cool_sequentially(
         if let Some(result) =
             state.next_event(&failure_at, params, &stiffness, &mut matrix, rebuilds)?
         {
+            state.observe(&mut observer, Some(&result), |lambda| {
+                let (d, r) = scaled_response(&u, lambda);
+                (d, r, None)
+            })?;
             return Ok(result);
         }
         after_break = true;
@@ -480,6 +520,8 @@ pub(crate) struct Breaking {
     sign: f64,
     target: f64,
     start: Instant,
+    /// The last state offered to an observer.
+    seen: Moment,
 }
 
 impl Breaking {
@@ -497,7 +539,64 @@ impl Breaking {
             sign,
             target,
             start: Instant::now(),
+            seen: Moment {
+                step: 0,
+                time: 0.0,
+                delta_t: 0.0,
+                last: false,
+            },
         })
+    }
+
+    /// The one place a sequentially linear loop shows its state: called at the top of each
+    /// iteration (after the event before it, none at the first) and with the `end` result
+    /// before returning it. Offers the state to `observer` and, if it is due, builds what it
+    /// shows with `response(λ)` (displacements, rotations, cell strain at |ΔT| = λ).
+    /// Without an observer it does nothing.
+    pub(crate) fn observe(
+        &mut self,
+        observer: &mut Option<&mut dyn EventObserver>,
+        end: Option<&CoolingResult>,
+        response: impl FnOnce(f64) -> (Vec<DVec3>, Vec<DVec3>, Option<glam::DMat3>),
+    ) -> Result<(), SolveError> {
+        let Some(o) = observer.as_deref_mut() else {
+            return Ok(());
+        };
+        if self.solves == 0 && end.is_none() {
+            return Ok(());
+        }
+        let lambda = if end.is_some() {
+            self.target
+        } else {
+            self.lambda
+        };
+        let after = Moment {
+            step: self.solves as u64,
+            time: 0.0,
+            delta_t: self.sign * lambda,
+            last: end.is_some(),
+        };
+        let before = std::mem::replace(&mut self.seen, after);
+        if !o.due(&before, &after) {
+            return Ok(());
+        }
+        let (displacement, rotation, cell_strain) = response(lambda);
+        let (active, broken) = match end {
+            Some(r) => (&r.active[..], &r.broken[..]),
+            None => (&self.active[..], &self.broken[..]),
+        };
+        let shown = EventState {
+            moment: after,
+            active,
+            broken,
+            displacement: &displacement,
+            rotation: &rotation,
+            cell_strain,
+        };
+        match o.observe(&shown) {
+            std::ops::ControlFlow::Continue(()) => Ok(()),
+            std::ops::ControlFlow::Break(()) => Err(SolveError::Stopped { step: after.step }),
+        }
     }
 
     /// The sign of ΔT (−1 for a cooling).

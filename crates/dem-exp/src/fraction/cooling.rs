@@ -2,6 +2,7 @@
 //! explicit cooling of a box or a periodic cell it runs.
 
 use super::*;
+use crate::snapshots::Watch;
 
 /// The solver of a cooling (`[cooling] solver`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -123,17 +124,25 @@ impl CoolingConfig {
     }
 
     /// Cools `model` from the stress-free start to the end temperature with failure on.
+    /// With `watch`, its snapshots and log are written as the cooling runs.
     pub(super) fn cool(
         &self,
         model: &BondedModel,
         criterion: FailureCriterion,
+        watch: Option<&mut Watch<'_>>,
     ) -> Result<Damage, ExpError> {
         if self.solver == CoolingSolver::Explicit {
             let density = vec![self.density_kg_m3; model.len()];
             let sim = dem_solve::ExplicitSim::new(model, &density, explicit_params(criterion))?;
-            return self.cool_explicitly(sim);
+            return self.cool_explicitly(sim, watch);
         }
-        Ok(cool_sequentially(model, &self.sequential_params(criterion))?.into())
+        let params = self.sequential_params(criterion);
+        Ok(match watch {
+            None => cool_sequentially(model, &params)?,
+            Some(w) => dem_solve::sequential::cool_sequentially_observed(model, &params, w)
+                .map_err(|e| w.explain(e))?,
+        }
+        .into())
     }
 
     /// Cools a free periodic cell (zero macro stress): sequentially linearly, or with the
@@ -143,17 +152,23 @@ impl CoolingConfig {
         model: &PeriodicModel,
         test: &dem_solve::PeriodicTest,
         criterion: FailureCriterion,
+        watch: Option<&mut Watch<'_>>,
     ) -> Result<Damage, ExpError> {
         if self.solver == CoolingSolver::Explicit {
             let density = vec![self.density_kg_m3; model.len()];
             let sim =
                 dem_solve::ExplicitSim::periodic(model, &density, explicit_params(criterion))?;
-            return self.cool_explicitly(sim);
+            return self.cool_explicitly(sim, watch);
         }
-        Ok(test
-            .cool_sequentially(model, &self.sequential_params(criterion))?
-            .damage
-            .into())
+        let params = self.sequential_params(criterion);
+        Ok(match watch {
+            None => test.cool_sequentially(model, &params)?,
+            Some(w) => test
+                .cool_sequentially_observed(model, &params, w)
+                .map_err(|e| w.explain(e))?,
+        }
+        .damage
+        .into())
     }
 
     /// The explicit cooling of a box or a periodic cell: the ramp over `ramp_steps`, then
@@ -161,6 +176,7 @@ impl CoolingConfig {
     pub(super) fn cool_explicitly(
         &self,
         mut sim: dem_solve::ExplicitSim,
+        watch: Option<&mut Watch<'_>>,
     ) -> Result<Damage, ExpError> {
         use dem_solve::{Damping, Equilibrium};
         // Local damping for the quasi-static ramp, and a weak viscous part that also stops
@@ -178,11 +194,21 @@ impl CoolingConfig {
             rate: delta_t.abs() / (self.ramp_steps as f64 * dt),
             reference: self.start_temperature_c,
         })?;
-        let report = sim.run_schedule(&Equilibrium {
+        let stop = Equilibrium {
             kinetic_ratio: 1e-8,
             force_ratio: 1e-4,
             max_steps: 50 * self.ramp_steps,
-        })?;
+        };
+        let report = match watch {
+            None => sim.run_schedule(&stop)?,
+            Some(w) => {
+                let report = sim
+                    .run_schedule_observed(&stop, w)
+                    .map_err(|e| w.explain(e))?;
+                w.finish_explicit(&mut sim)?;
+                report
+            }
+        };
         let broken = sim
             .broken_bonds()
             .iter()

@@ -27,6 +27,7 @@ use crate::config::{
 use crate::plot::{Chart, Mark, Series};
 use crate::run::{RunOptions, StageTime, Stopwatch, mean_and_std, run_cases};
 use crate::samples;
+use crate::snapshots::{LogConfig, SnapshotConfig, Watch};
 use crate::specimen::Specimen;
 use crate::store::{CaseStore, write_atomic};
 use crate::{Allowed, CsvProblem, ExpError, Problem};
@@ -83,6 +84,13 @@ pub struct FractionExperiment {
     pub test: TestConfig,
     /// Exactly two: the matrix (phase 0) then the inclusion (phase 1).
     pub material: Vec<MaterialConfig>,
+    /// Snapshots of each case's cooling (`cooling` kind: the final state when absent;
+    /// `volume_fraction`: none when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub snapshots: Option<SnapshotConfig>,
+    /// The log CSV of each case's explicit cooling.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log: Option<LogConfig>,
 }
 
 fn three() -> usize {
@@ -390,6 +398,12 @@ impl FractionExperiment {
             Allowed::OpenClosed(0.0, 1e-3),
             Some("looser solves misplace the failures"),
         )?;
+        if let Some(s) = &self.snapshots {
+            s.validate(source, "snapshots")?;
+        }
+        if let Some(l) = &self.log {
+            l.validate(source, "log")?;
+        }
         source.at_least("samples", "samples per fraction", self.samples, 1, None)?;
         source.at_least(
             "strength.elements",
@@ -571,12 +585,36 @@ impl FractionExperiment {
                     }
                     _ => None,
                 };
+                let case = format!("fraction{:.3}_sample{k}", f);
+                let mut watch = (self.snapshots.is_some() || self.log.is_some()).then(|| {
+                    let w = Watch::new(
+                        &sample,
+                        self.snapshots.as_ref(),
+                        self.log
+                            .as_ref()
+                            .map(|l| (l, options.out.join("logs").join(format!("{case}.csv")))),
+                        crate::snapshots::case_dir(&options.out, &case),
+                        self.cooling.start_temperature_c,
+                        criterion,
+                    );
+                    match &cell {
+                        Cell::Box { model, .. }
+                            if self.cooling.solver == CoolingSolver::Sequential =>
+                        {
+                            w.with_box_model(model)
+                        }
+                        _ => w,
+                    }
+                });
                 let t = Instant::now();
-                let cooling = cell.cool(&self.cooling, criterion)?;
+                let cooling = cell.cool(&self.cooling, criterion, watch.as_mut())?;
                 let cooling_wall_s = t.elapsed().as_secs_f64();
                 let (broken_at_half_rate, halving_wall_s) = if halving {
                     let t = Instant::now();
-                    let n = cell.cool(&self.cooling.halved(), criterion)?.broken.len();
+                    let n = cell
+                        .cool(&self.cooling.halved(), criterion, None)?
+                        .broken
+                        .len();
                     (Some(n), t.elapsed().as_secs_f64())
                 } else {
                     (None, 0.0)

@@ -35,10 +35,11 @@ impl Cell<'_> {
         &self,
         cooling: &CoolingConfig,
         criterion: FailureCriterion,
+        watch: Option<&mut crate::snapshots::Watch<'_>>,
     ) -> Result<Damage, ExpError> {
         match self {
-            Cell::Box { model, .. } => cooling.cool(model, criterion),
-            Cell::Periodic { model, test } => cooling.cool_periodic(model, test, criterion),
+            Cell::Box { model, .. } => cooling.cool(model, criterion, watch),
+            Cell::Periodic { model, test } => cooling.cool_periodic(model, test, criterion, watch),
         }
     }
 }

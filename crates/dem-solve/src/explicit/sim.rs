@@ -301,6 +301,32 @@ impl ExplicitSim {
         self.bonds.live
     }
 
+    /// The kinetic-energy and unbalanced-force ratios of the last equilibrium check (every
+    /// `check_interval` steps; [`crate::RunReport`] documents both).
+    pub fn equilibrium_ratios(&self) -> (f64, f64) {
+        self.account.last_ratios
+    }
+
+    /// Each bond's axial force, N (tension positive), and failure ratio under `criterion`
+    /// (its failure stress over its strength, 1 at failure) in the current state, by the
+    /// model's bond index; both 0 for a broken bond.
+    pub fn bond_loads(&self, criterion: dem_beam::FailureCriterion) -> (Vec<f64>, Vec<f64>) {
+        use rayon::prelude::*;
+        let dt = self.thermal.delta_t;
+        (0..self.bonds.index.ends.len())
+            .into_par_iter()
+            .map(|b| {
+                if !self.bonds.index.alive[b] {
+                    return (0.0, 0.0);
+                }
+                let k = self.bonds.index.position_of[b] as usize;
+                let beam = &self.bonds.beams[k];
+                let load = beam.load(self.bonds.pair_poses(&self.state.poses, k), dt);
+                (load.axial_force, beam.failure_ratio(&load, criterion))
+            })
+            .unzip()
+    }
+
     /// Broken bonds in the order they broke.
     pub fn broken_bonds(&self) -> &[BrokenBond] {
         &self.damage.broken

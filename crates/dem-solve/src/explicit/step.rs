@@ -2,6 +2,7 @@
 //! (bond pass, failure, contacts, cell stress, gather), each stage only when the scene needs
 //! it (module documentation, "Stages a step runs").
 
+use std::ops::ControlFlow;
 use std::time::Instant;
 
 use glam::DMat3;
@@ -14,6 +15,7 @@ use super::report::RunReport;
 use super::update::ElementUpdate;
 use super::{ELEMENT_CHUNK, ExplicitSim};
 use crate::SolveError;
+use crate::observe::{Moment, StepObserver};
 
 /// Which stages the next force evaluation needs.
 #[derive(Clone, Copy)]
@@ -31,18 +33,54 @@ pub(super) struct Stages {
 impl ExplicitSim {
     /// Runs `steps` steps.
     pub fn run_steps(&mut self, steps: u64) -> Result<RunReport, SolveError> {
+        self.steps_watched(steps, None)
+    }
+
+    /// Runs `steps` steps, showing `observer` the states it asks for
+    /// ([`crate::observe`]).
+    pub fn run_steps_observed(
+        &mut self,
+        steps: u64,
+        observer: &mut dyn StepObserver,
+    ) -> Result<RunReport, SolveError> {
+        self.steps_watched(steps, Some(observer))
+    }
+
+    fn steps_watched(
+        &mut self,
+        steps: u64,
+        mut observer: Option<&mut dyn StepObserver>,
+    ) -> Result<RunReport, SolveError> {
         let start = Instant::now();
         let (s0, b0) = (self.clock.step, self.damage.broken.len());
         let mut updates = 0u64;
         for k in 0..steps {
             updates += self.bonds.live as u64;
-            self.step_once(k + 1 < steps)?;
+            self.step_watched(k + 1 < steps, &mut observer)?;
         }
         Ok(self.report(start, s0, b0, updates))
     }
 
     /// Runs until the temperature schedule ends, then to equilibrium.
     pub fn run_schedule(&mut self, stop: &Equilibrium) -> Result<RunReport, SolveError> {
+        self.schedule_watched(stop, None)
+    }
+
+    /// [`ExplicitSim::run_schedule`], showing `observer` the states it asks for
+    /// ([`crate::observe`]).
+    pub fn run_schedule_observed(
+        &mut self,
+        stop: &Equilibrium,
+        observer: &mut dyn StepObserver,
+    ) -> Result<RunReport, SolveError> {
+        self.schedule_watched(stop, Some(observer))
+    }
+
+    fn schedule_watched(
+        &mut self,
+        stop: &Equilibrium,
+        mut observer: Option<&mut dyn StepObserver>,
+    ) -> Result<RunReport, SolveError> {
         let start = Instant::now();
         let (s0, b0) = (self.clock.step, self.damage.broken.len());
         let mut updates = 0u64;
@@ -53,12 +91,15 @@ impl ExplicitSim {
             updates += self.bonds.live as u64;
             // Another step follows unless the steps run out: here, or in the first
             // iteration of `run_to_equilibrium`, which checks no equilibrium.
-            self.step_once(self.clock.step + 1 - s0 < stop.max_steps)?;
+            self.step_watched(self.clock.step + 1 - s0 < stop.max_steps, &mut observer)?;
         }
-        let rest = self.run_to_equilibrium(&Equilibrium {
-            max_steps: stop.max_steps - (self.clock.step - s0),
-            ..*stop
-        })?;
+        let rest = self.equilibrium_watched(
+            &Equilibrium {
+                max_steps: stop.max_steps - (self.clock.step - s0),
+                ..*stop
+            },
+            observer,
+        )?;
         updates += (rest.bond_updates_per_second * rest.wall_seconds) as u64;
         Ok(self.report(start, s0, b0, updates))
     }
@@ -67,6 +108,24 @@ impl ExplicitSim {
     /// (checked every `check_interval` steps), or fails with [`SolveError::NoEquilibrium`]
     /// after `max_steps`.
     pub fn run_to_equilibrium(&mut self, stop: &Equilibrium) -> Result<RunReport, SolveError> {
+        self.equilibrium_watched(stop, None)
+    }
+
+    /// [`ExplicitSim::run_to_equilibrium`], showing `observer` the states it asks for
+    /// ([`crate::observe`]).
+    pub fn run_to_equilibrium_observed(
+        &mut self,
+        stop: &Equilibrium,
+        observer: &mut dyn StepObserver,
+    ) -> Result<RunReport, SolveError> {
+        self.equilibrium_watched(stop, Some(observer))
+    }
+
+    fn equilibrium_watched(
+        &mut self,
+        stop: &Equilibrium,
+        mut observer: Option<&mut dyn StepObserver>,
+    ) -> Result<RunReport, SolveError> {
         let start = Instant::now();
         let (s0, b0) = (self.clock.step, self.damage.broken.len());
         let mut updates = 0u64;
@@ -82,11 +141,55 @@ impl ExplicitSim {
             }
             updates += self.bonds.live as u64;
             let next = self.clock.step + 1;
-            self.step_once(
+            self.step_watched(
                 !next.is_multiple_of(self.params.check_interval) && next - s0 < stop.max_steps,
+                &mut observer,
             )?;
         }
         Ok(self.report(start, s0, b0, updates))
+    }
+
+    /// One step of a run loop, and the observer's look at the state after it: the one place
+    /// the run loops show their state. Without an observer, [`ExplicitSim::step_once`].
+    fn step_watched(
+        &mut self,
+        more: bool,
+        observer: &mut Option<&mut dyn StepObserver>,
+    ) -> Result<(), SolveError> {
+        let Some(o) = observer.as_deref_mut() else {
+            return self.step_once(more);
+        };
+        let before = self.moment();
+        let after = Moment {
+            step: before.step + 1,
+            time: before.time + self.clock.dt,
+            delta_t: match self.thermal.schedule {
+                Some((s, t0)) => s.delta_t(before.time + self.clock.dt - t0),
+                None => before.delta_t,
+            },
+            last: false,
+        };
+        if !o.due(&before, &after) {
+            return self.step_once(more);
+        }
+        // The state after the step, complete: no kick and drift of the next step ahead.
+        self.step_once(false)?;
+        match o.observe(self) {
+            ControlFlow::Continue(()) => Ok(()),
+            ControlFlow::Break(()) => Err(SolveError::Stopped {
+                step: self.clock.step,
+            }),
+        }
+    }
+
+    /// Where the run is now.
+    pub fn moment(&self) -> Moment {
+        Moment {
+            step: self.clock.step,
+            time: self.clock.time,
+            delta_t: self.thermal.delta_t,
+            last: false,
+        }
     }
 
     pub(super) fn no_equilibrium(&self, s0: u64) -> SolveError {

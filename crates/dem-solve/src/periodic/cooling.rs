@@ -39,6 +39,26 @@ impl PeriodicTest {
         model: &PeriodicModel,
         params: &crate::CoolingParams,
     ) -> Result<PeriodicCooling, SolveError> {
+        self.cool_watched(model, params, None)
+    }
+
+    /// [`PeriodicTest::cool_sequentially`], showing `observer` the states it asks for after
+    /// each event and at the end ([`crate::observe`]).
+    pub fn cool_sequentially_observed(
+        &self,
+        model: &PeriodicModel,
+        params: &crate::CoolingParams,
+        observer: &mut dyn crate::EventObserver,
+    ) -> Result<PeriodicCooling, SolveError> {
+        self.cool_watched(model, params, Some(observer))
+    }
+
+    fn cool_watched(
+        &self,
+        model: &PeriodicModel,
+        params: &crate::CoolingParams,
+        mut observer: Option<&mut dyn crate::EventObserver>,
+    ) -> Result<PeriodicCooling, SolveError> {
         let mut state = crate::sequential::Breaking::new(model.ends.len(), params)?;
         let sign = state.sign();
         let target = state.target();
@@ -78,7 +98,20 @@ impl PeriodicTest {
             preconditioner: cg::Preconditioning::BlockJacobi,
             ..params.cg
         };
+        // Displacements (fluctuation and affine part E·x) and rotations at |ΔT| = λ.
+        let response = |u: &[f64], strain: &Tensor3, lambda: f64| {
+            let e = glam::DMat3::from_cols_array_2d(strain).transpose() * lambda;
+            let (d, r) = (0..n)
+                .map(|k| {
+                    let at =
+                        |c: usize| DVec3::new(u[6 * k + c], u[6 * k + c + 1], u[6 * k + c + 2]);
+                    (at(0) * lambda + e * model.positions[k], at(3) * lambda)
+                })
+                .unzip();
+            (d, r, Some(e))
+        };
         loop {
+            state.observe(&mut observer, None, |l| response(&u, &strain, l))?;
             let fixed = periodic_supports(model, &state.active);
             let jacobi = cg::BlockJacobi::new(&matrix, &fixed)?;
             let mut corrections = 0;
@@ -136,6 +169,7 @@ impl PeriodicTest {
             if let Some(damage) =
                 state.next_event(&failure_at, params, &stiffness, &mut matrix, 0)?
             {
+                state.observe(&mut observer, Some(&damage), |l| response(&u, &strain, l))?;
                 let mut final_strain = strain;
                 for (a, row) in final_strain.iter_mut().enumerate() {
                     for v in row.iter_mut() {
