@@ -1,0 +1,331 @@
+//! Snapshots and logs of coolings: every `.vtp`, `.pvd` and log file read back by an XML
+//! parser and by hand, with the counts, names and values the run's summary and sample give;
+//! a cooled two-phase sample breaks matrix and interface bonds only, as many of each class
+//! as the summary says; a periodic cell draws no bond longer than the bonding bound.
+
+use std::collections::{BTreeSet, HashMap};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use crate::util::{Dir, path};
+
+const CONFIGS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
+
+/// A quick calibration law (box or periodic protocol), made once for the whole binary.
+fn law(periodic: bool) -> PathBuf {
+    static LAWS: OnceLock<Dir> = OnceLock::new();
+    let d = LAWS.get_or_init(Dir::new);
+    let name = if periodic {
+        "calibration_periodic"
+    } else {
+        "calibration"
+    };
+    let out = d.join(name);
+    let file = out.join("calibration_law.toml");
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = LOCK.lock().unwrap();
+    if !file.exists() {
+        dem_ok!(
+            "run",
+            &format!("{CONFIGS}/{name}.toml"),
+            "--quick",
+            "--out",
+            path(&out)
+        );
+    }
+    file
+}
+
+/// The arrays of a `.vtp` piece by section and name (NaN kept), and its counts.
+struct Vtp {
+    counts: HashMap<String, usize>,
+    arrays: HashMap<(String, String), (usize, Vec<f64>)>,
+}
+
+fn read_vtp(p: &Path) -> Vtp {
+    let text = std::fs::read_to_string(p).unwrap();
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    let piece = doc.descendants().find(|n| n.has_tag_name("Piece")).unwrap();
+    let counts = piece
+        .attributes()
+        .map(|a| (a.name().to_string(), a.value().parse().unwrap()))
+        .collect();
+    let mut arrays = HashMap::new();
+    for section in piece.children().filter(|n| n.is_element()) {
+        for a in section.children().filter(|n| n.has_tag_name("DataArray")) {
+            let values: Vec<f64> = a
+                .text()
+                .unwrap_or("")
+                .split_whitespace()
+                .map(|t| t.parse().unwrap())
+                .collect();
+            let components = a
+                .attribute("NumberOfComponents")
+                .map_or(1, |c| c.parse().unwrap());
+            let name = a.attribute("Name").unwrap_or("").to_string();
+            arrays.insert(
+                (section.tag_name().name().to_string(), name),
+                (components, values),
+            );
+        }
+    }
+    Vtp { counts, arrays }
+}
+
+impl Vtp {
+    fn get(&self, section: &str, name: &str) -> &[f64] {
+        &self
+            .arrays
+            .get(&(section.to_string(), name.to_string()))
+            .unwrap_or_else(|| panic!("no {section} array {name}"))
+            .1
+    }
+    fn count(&self, what: &str) -> usize {
+        self.counts[what]
+    }
+}
+
+/// The `.pvd` entries (time, part, file).
+fn read_pvd(p: &Path) -> Vec<(f64, u32, String)> {
+    let text = std::fs::read_to_string(p).unwrap();
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    doc.descendants()
+        .filter(|n| n.has_tag_name("DataSet"))
+        .map(|n| {
+            (
+                n.attribute("timestep").unwrap().parse().unwrap(),
+                n.attribute("part").unwrap().parse().unwrap(),
+                n.attribute("file").unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
+/// A shipped config with its law, solver and extra sections changed.
+fn config(d: &Dir, name: &str, solver: &str, law: &Path, extra: &str) -> PathBuf {
+    let text = std::fs::read_to_string(format!("{CONFIGS}/{name}.toml")).unwrap();
+    let text: String = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("law = ") {
+                format!("law = {:?}", path(law))
+            } else if l.starts_with("solver = ") {
+                format!("solver = {solver:?}")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let file = d.join(&format!("{name}_{solver}.toml"));
+    std::fs::write(&file, format!("{text}\n{extra}\n")).unwrap();
+    file
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// Checks a series and gives the last snapshot's cracks file and the series' times.
+fn check_series(dir: &Path, elements: usize, bonds: usize, fields: &[&str]) -> (Vtp, Vec<f64>) {
+    let entries = read_pvd(&dir.join("series.pvd"));
+    assert!(!entries.is_empty() && entries.len().is_multiple_of(4));
+    let mut times = vec![];
+    for (k, group) in entries.chunks(4).enumerate() {
+        let parts: Vec<u32> = group.iter().map(|e| e.1).collect();
+        assert_eq!(parts, [0, 1, 2, 3]);
+        assert!(group.iter().all(|e| e.0 == group[0].0 && e.0.is_finite()));
+        times.push(group[0].0);
+        for (stem, e) in ["bonds", "cracks", "spheres", "box"].iter().zip(group) {
+            assert_eq!(e.2, format!("{stem}_{k:04}.vtp"));
+        }
+        let spheres = read_vtp(&dir.join(&group[2].2));
+        assert_eq!(spheres.count("NumberOfPoints"), elements);
+        assert_eq!(spheres.count("NumberOfVerts"), elements);
+        for name in ["radius", "phase", "element", "broken_share", "displacement"] {
+            let v = spheres.get("PointData", name);
+            assert!(v.iter().all(|x| x.is_finite()), "{name}");
+        }
+        for f in fields {
+            let (c, v) = &spheres.arrays[&("PointData".to_string(), f.to_string())];
+            assert_eq!(v.len(), c * elements, "{f}");
+            assert!(v.iter().all(|x| x.is_finite()), "{f}");
+        }
+        let all = read_vtp(&dir.join(&group[0].2));
+        let ids: BTreeSet<u64> = all
+            .get("CellData", "bond")
+            .iter()
+            .map(|&b| b as u64)
+            .collect();
+        assert_eq!(ids.len(), bonds, "every bond drawn");
+        let alive = all.get("CellData", "alive");
+        let broken_at = all.get("CellData", "break_temperature_c");
+        let step = all.get("CellData", "break_step");
+        for c in 0..alive.len() {
+            // A broken bond knows when it broke; an intact one has NaN and -1.
+            assert_eq!(alive[c] == 0.0, broken_at[c].is_finite(), "line {c}");
+            assert_eq!(alive[c] == 0.0, step[c] >= 0.0, "line {c}");
+        }
+        for name in ["axial_force_n", "failure_ratio"] {
+            if let Some((_, v)) = all.arrays.get(&("CellData".to_string(), name.to_string())) {
+                assert!(v.iter().all(|x| x.is_finite()), "{name}");
+            }
+        }
+        let frame = read_vtp(&dir.join(&group[3].2));
+        assert_eq!(
+            (frame.count("NumberOfPoints"), frame.count("NumberOfLines")),
+            (8, 12)
+        );
+    }
+    assert!(times.windows(2).all(|w| w[0] <= w[1]), "{times:?}");
+    let last = &entries[entries.len() - 3].2;
+    (read_vtp(&dir.join(last)), times)
+}
+
+/// Broken bonds by class in a cracks file (matrix, inclusion, interface with bridges),
+/// each bond once however many pieces draw it.
+fn broken_by_class(cracks: &Vtp) -> [u64; 3] {
+    let mut seen = BTreeSet::new();
+    let mut counts = [0; 3];
+    let (bond, class) = (
+        cracks.get("CellData", "bond"),
+        cracks.get("CellData", "class"),
+    );
+    for (b, c) in bond.iter().zip(class) {
+        if seen.insert(*b as u64) {
+            counts[[0, 1, 2, 2][*c as usize]] += 1;
+        }
+    }
+    counts
+}
+
+fn case_counts(summary: &serde_json::Value) -> (usize, usize, [u64; 3]) {
+    let case = &summary["result"]["cases"][0];
+    let by_class: Vec<u64> = case["broken_by_class"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    let bonds: u64 = case["bonds_by_class"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    (
+        case["elements"].as_u64().unwrap() as usize,
+        bonds as usize,
+        [by_class[0], by_class[1], by_class[2]],
+    )
+}
+
+#[test]
+fn a_sequential_cooling_writes_a_series_whose_cracks_are_the_summary() {
+    let d = Dir::new();
+    let file = config(
+        &d,
+        "cooling",
+        "sequential",
+        &law(false),
+        "[snapshots]\nevery_events = 40\nevery_kelvin = 100.0\n",
+    );
+    let out = d.join("out");
+    dem_ok!("run", path(&file), "--quick", "--out", path(&out));
+    let summary = json(&out.join("summary.json"));
+    let (elements, bonds, by_class) = case_counts(&summary);
+    let dir = out.join("snapshots/fraction0.300_sample0");
+    let (cracks, times) = check_series(&dir, elements, bonds, &["rotation_rad", "stress_pa"]);
+    // The physics: glass shrinks onto the alumina; matrix and interface bonds break, no
+    // bond inside an inclusion, and the cracks file has the summary's counts.
+    assert_eq!(broken_by_class(&cracks), by_class);
+    assert_eq!(by_class[1], 0, "no bond inside the alumina breaks");
+    assert!(
+        by_class[0] + by_class[2] > 0,
+        "the cooling cracks the matrix"
+    );
+    // The last time value is the whole |ΔT|, 430 K.
+    assert_eq!(*times.last().unwrap(), 430.0);
+}
+
+#[test]
+fn an_explicit_periodic_cooling_writes_its_series_and_its_log() {
+    let d = Dir::new();
+    let file = config(
+        &d,
+        "cooling_periodic",
+        "explicit",
+        &law(true),
+        "[snapshots]\nevery_kelvin = 150.0\n[log]\nevery_steps = 250\n",
+    );
+    let out = d.join("out");
+    dem_ok!("run", path(&file), "--quick", "--out", path(&out));
+    let summary = json(&out.join("summary.json"));
+    let (elements, bonds, by_class) = case_counts(&summary);
+    let dir = out.join("snapshots/fraction0.300_sample0");
+    let (cracks, times) = check_series(&dir, elements, bonds, &["velocity", "spin", "stress_pa"]);
+    assert_eq!(broken_by_class(&cracks), by_class);
+    assert_eq!(by_class[1], 0, "no bond inside the alumina breaks");
+    // 150 and 300 K on the ramp, and the final state.
+    assert_eq!(times.len(), 3, "{times:?}");
+    // No drawn bond piece is longer than a bond may be: the bonding cutoff (3 (R_i + R_j)
+    // at most), the cell shrunk by the cooling.
+    let last = read_pvd(&dir.join("series.pvd"));
+    let all = read_vtp(&dir.join(&last[last.len() - 4].2));
+    let r_max = all
+        .get("PointData", "radius")
+        .iter()
+        .copied()
+        .fold(0.0, f64::max);
+    let points = all.get("Points", "Points");
+    let conn = all.get("Lines", "connectivity");
+    for (k, line) in conn.chunks(2).enumerate() {
+        let p = |i: f64| &points[3 * i as usize..3 * i as usize + 3];
+        let (a, b) = (p(line[0]), p(line[1]));
+        let len = (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f64>().sqrt();
+        assert!(len <= 3.0 * 2.0 * r_max, "line {k}: {len} m");
+    }
+    // The log: a row every 250 steps, finite numbers, the broken count rising to the
+    // summary's, and the macro stress of the free cell.
+    let log = std::fs::read_to_string(out.join("logs/fraction0.300_sample0.csv")).unwrap();
+    let mut lines = log.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "step,time_s,temperature_c,kinetic_j,elastic_j,dissipated_j,released_j,kinetic_ratio,force_ratio,broken_bonds,sxx_pa,syy_pa,szz_pa,syz_pa,sxz_pa,sxy_pa"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert!(rows.len() >= 4);
+    for (k, r) in rows.iter().enumerate() {
+        assert_eq!(r.len(), 16);
+        assert_eq!(r[0], 250.0 * (k + 1) as f64);
+        assert!(r.iter().all(|v| v.is_finite()), "row {k}: {r:?}");
+        assert!(r[2] <= 450.0 && r[2] >= 20.0 - 1e-9);
+    }
+    assert!(rows.windows(2).all(|w| w[0][9] <= w[1][9]));
+    assert!(rows.last().unwrap()[9] <= by_class.iter().sum::<u64>() as f64);
+}
+
+#[test]
+fn a_cooling_without_snapshots_keys_writes_its_final_state_and_a_bad_interval_is_refused() {
+    let d = Dir::new();
+    let file = config(
+        &d,
+        "heating",
+        "sequential",
+        &law(false),
+        "[snapshots]\nevery_events = 0\n",
+    );
+    let out = d.join("refused");
+    let run = crate::util::run(&["run", path(&file), "--quick", "--out", path(&out)]);
+    assert!(!run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains("snapshots.every_events"), "{err}");
+    assert!(!out.exists(), "no output folder for a refused config");
+    let file = config(&d, "heating", "sequential", &law(false), "");
+    let out = d.join("out");
+    dem_ok!("run", path(&file), "--quick", "--out", path(&out));
+    let entries = read_pvd(&out.join("snapshots/fraction0.300_sample0/series.pvd"));
+    assert_eq!(entries.len(), 4, "the final state alone");
+}
