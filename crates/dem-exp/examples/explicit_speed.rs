@@ -10,6 +10,10 @@
 //! two builds can run side by side, one pinned to each core (`taskset -c 0 …` and
 //! `taskset -c 1 …`, swapped from run to run), so that a before/after comparison sees the
 //! same load from the machine's other tenants.
+//!
+//! `SNAPSHOT_EVERY=N` adds, on one thread, runs with a full snapshot (every field, ASCII and
+//! binary) written every N steps into a temporary folder, as `[snapshots] every_steps`
+//! does, beside the same run without: the cost of a snapshot.
 
 use std::time::Instant;
 
@@ -46,7 +50,7 @@ fn main() {
         .nth(1)
         .unwrap_or_else(|| "10000,100000".into());
     for n in sizes.split(',').filter_map(|s| s.trim().parse().ok()) {
-        let (_, model) = dem_exp::bench::bench_sample(n).unwrap();
+        let (sample, model) = dem_exp::bench::bench_sample(n).unwrap();
         let nb = model.ends.len();
         let gap = model
             .ends
@@ -152,6 +156,12 @@ fn main() {
                 );
             }
         }
+        if let Some(every) = std::env::var("SNAPSHOT_EVERY")
+            .ok()
+            .and_then(|s| s.parse::<u64>().ok())
+        {
+            snapshot_cost(&sample, &model, &density, every, steps.max(2 * every));
+        }
         // The run figures: best of five runs of `steps`, or one timed run of RUN_STEPS (the
         // peers' scripts time one run).
         let (run, reps) = match std::env::var("RUN_STEPS").ok().and_then(|s| s.parse().ok()) {
@@ -191,4 +201,63 @@ fn main() {
             }
         }
     }
+}
+
+/// One thread: `steps` steps without an observer, then with a snapshot every `every` steps
+/// (ASCII, then binary), best of three each.
+fn snapshot_cost(
+    sample: &dem_domain::Sample,
+    model: &dem_solve::BondedModel,
+    density: &[f64],
+    every: u64,
+    steps: u64,
+) {
+    use dem_exp::snapshots::{Encoding, SnapshotConfig, Watch};
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let dir = std::env::temp_dir().join(format!("explicit_speed_snapshots_{}", std::process::id()));
+    let time = |config: Option<&SnapshotConfig>| -> (f64, usize) {
+        pool.install(|| {
+            let mut sim =
+                ExplicitSim::new(model, density, ExplicitParams::default()).unwrap();
+            sim.run_steps(5).unwrap();
+            let mut written = 0;
+            let t = best_of(3, || match config {
+                None => {
+                    sim.run_steps(steps).unwrap();
+                }
+                Some(c) => {
+                    let mut w = Watch::new(
+                        sample,
+                        Some(c),
+                        None,
+                        dir.clone(),
+                        20.0,
+                        dem_beam::FailureCriterion::MaxNormalStress,
+                    );
+                    sim.run_steps_observed(steps, &mut w).unwrap();
+                    written = w.entries().len() / 4;
+                }
+            });
+            (t, written)
+        })
+    };
+    let (plain, _) = time(None);
+    for encoding in [Encoding::Ascii, Encoding::Binary] {
+        let config = SnapshotConfig {
+            every_steps: Some(every),
+            encoding,
+            ..Default::default()
+        };
+        let (t, k) = time(Some(&config));
+        println!(
+            "  1 thread, snapshot every {every} steps ({encoding:?}): {steps} steps {:.3} s against {plain:.3} s without, {:.1} ms per snapshot ({k} written), {:.0} % slower",
+            t,
+            (t - plain) / k.max(1) as f64 * 1e3,
+            (t / plain - 1.0) * 100.0
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -5,7 +5,8 @@
 //! Everything that touches the outside world: reading and validating experiment files
 //! ([`config`]), running experiments ([`calibration`], [`validation`], …) into an output
 //! folder with results written atomically and sweeps that resume and shard ([`store`],
-//! [`run`]), calibration-law files ([`law_file`]), Hashin–Shtrikman bounds for the reports
+//! [`run`]), snapshots and logs written while coolings run ([`snapshots`]), calibration-law
+//! files ([`law_file`]), Hashin–Shtrikman bounds for the reports
 //! ([`bounds`]), and `dem bench` with the sample it times ([`mod@bench`]). The studies of the code
 //! that only the xtasks run (accuracy, stability, size dependence) live in dem-studies.
 //!
