@@ -220,8 +220,7 @@ fn snapshot_cost(
     let dir = std::env::temp_dir().join(format!("explicit_speed_snapshots_{}", std::process::id()));
     let time = |config: Option<&SnapshotConfig>| -> (f64, usize) {
         pool.install(|| {
-            let mut sim =
-                ExplicitSim::new(model, density, ExplicitParams::default()).unwrap();
+            let mut sim = ExplicitSim::new(model, density, ExplicitParams::default()).unwrap();
             sim.run_steps(5).unwrap();
             let mut written = 0;
             let t = best_of(3, || match config {

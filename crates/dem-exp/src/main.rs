@@ -21,6 +21,10 @@ struct Cli {
     /// Worker threads, 1 to 8 per core (default: all cores). Results do not depend on it.
     #[arg(long, global = true)]
     threads: Option<usize>,
+    /// Draw the figures this many times larger than 900 × 640 px, text and lines alike
+    /// (0.5 to 8; 2 gives print resolution).
+    #[arg(long, global = true, default_value_t = 1.0)]
+    figure_scale: f64,
     #[command(subcommand)]
     command: Command,
 }
@@ -206,6 +210,11 @@ fn main() -> ExitCode {
         eprintln!("error: cannot start {n} threads: {e}");
         return ExitCode::FAILURE;
     }
+    if !(0.5..=8.0).contains(&cli.figure_scale) {
+        eprintln!("error: --figure-scale {}: give 0.5 to 8", cli.figure_scale);
+        return ExitCode::FAILURE;
+    }
+    dem_exp::plot::set_scale(cli.figure_scale);
     match execute(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -12,6 +12,34 @@ use plotters::prelude::*;
 use crate::ExpError;
 
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+/// The figures' scale, as f64 bits: 1 draws 900 × 640 px.
+static SCALE: std::sync::atomic::AtomicU64 =
+    std::sync::atomic::AtomicU64::new(0x3FF0_0000_0000_0000);
+
+/// The base size of a figure, px, at scale 1.
+pub const BASE_SIZE: (u32, u32) = (900, 640);
+
+/// Draws every later figure `scale` times larger (size, text, lines and markers alike): the
+/// PNG's resolution; `dem --figure-scale`. 1 by default (900 × 640 px); values outside
+/// [0.5, 8] are clamped.
+pub fn set_scale(scale: f64) {
+    let s = if scale.is_finite() {
+        scale.clamp(0.5, 8.0)
+    } else {
+        1.0
+    };
+    SCALE.store(s.to_bits(), std::sync::atomic::Ordering::Relaxed);
+}
+
+fn scale() -> f64 {
+    f64::from_bits(SCALE.load(std::sync::atomic::Ordering::Relaxed))
+}
+
+/// `v` px at the current scale.
+fn px(v: f64) -> u32 {
+    (v * scale()).round().max(1.0) as u32
+}
 static REGISTER: Once = Once::new();
 
 fn register_font() {
@@ -32,6 +60,9 @@ pub enum Mark {
     Points,
     /// Circles with ± error bars (the third value of each point).
     ErrorBars,
+    /// Open rings with ± error bars, larger than [`Mark::ErrorBars`]' circles: a second
+    /// set of measured points that may fall on the first (Fig. 7 without cracks at f = 0).
+    OpenErrorBars,
 }
 
 /// One named series: (x, y, error) points.
@@ -111,12 +142,14 @@ impl Chart {
             source: e.into(),
         };
         {
-            let root = BitMapBackend::new(&png, (900, 640)).into_drawing_area();
+            let root = BitMapBackend::new(&png, (px(BASE_SIZE.0 as f64), px(BASE_SIZE.1 as f64)))
+                .into_drawing_area();
             self.draw(&root).map_err(|e| fail(&png, e))?;
             root.present().map_err(|e| fail(&png, e.to_string()))?;
         }
         {
-            let root = SVGBackend::new(&svg, (900, 640)).into_drawing_area();
+            let root = SVGBackend::new(&svg, (px(BASE_SIZE.0 as f64), px(BASE_SIZE.1 as f64)))
+                .into_drawing_area();
             self.draw(&root).map_err(|e| fail(&svg, e))?;
             root.present().map_err(|e| fail(&svg, e.to_string()))?;
         }
@@ -131,7 +164,7 @@ impl Chart {
                 if !(x.is_finite() && y.is_finite()) {
                     continue;
                 }
-                let e = if s.mark == Mark::ErrorBars {
+                let e = if matches!(s.mark, Mark::ErrorBars | Mark::OpenErrorBars) {
                     e.abs()
                 } else {
                     0.0
@@ -166,18 +199,23 @@ impl Chart {
             None => self.title.clone(),
         };
         let mut chart = ChartBuilder::on(root)
-            .caption(caption, ("sans-serif", 22))
-            .margin(16)
-            .x_label_area_size(48)
-            .y_label_area_size(72)
+            .caption(caption, ("sans-serif", px(22.0)))
+            .margin(px(16.0))
+            .x_label_area_size(px(48.0))
+            .y_label_area_size(px(72.0))
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(err)?;
+        let (dx, dy) = ((x1 - x0) / 10.0, (y1 - y0) / 10.0);
+        let x_tick = move |v: &f64| tick(*v, dx);
+        let y_tick = move |v: &f64| tick(*v, dy);
         chart
             .configure_mesh()
+            .x_label_formatter(&x_tick)
+            .y_label_formatter(&y_tick)
             .x_desc(self.x_label.as_str())
             .y_desc(self.y_label.as_str())
-            .label_style(("sans-serif", 15))
-            .axis_desc_style(("sans-serif", 17))
+            .label_style(("sans-serif", px(15.0)))
+            .axis_desc_style(("sans-serif", px(17.0)))
             .draw()
             .map_err(err)?;
         for (k, s) in self.series.iter().enumerate() {
@@ -188,44 +226,157 @@ impl Chart {
                 .map(|p| (p.0, p.1))
                 .filter(|p| p.0.is_finite() && p.1.is_finite())
                 .collect();
-            let anno = match s.mark {
-                Mark::Line => chart
-                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                    .map_err(err)?,
-                Mark::Dashed => chart
-                    .draw_series(DashedLineSeries::new(pts, 8, 5, color.stroke_width(2)))
-                    .map_err(err)?,
-                Mark::Points => chart
-                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))
-                    .map_err(err)?,
-                Mark::ErrorBars => {
-                    chart
+            let anno =
+                match s.mark {
+                    Mark::Line => chart
+                        .draw_series(LineSeries::new(pts, color.stroke_width(px(2.0))))
+                        .map_err(err)?,
+                    Mark::Dashed => chart
+                        .draw_series(DashedLineSeries::new(
+                            pts,
+                            px(8.0),
+                            px(5.0),
+                            color.stroke_width(px(2.0)),
+                        ))
+                        .map_err(err)?,
+                    Mark::Points => chart
                         .draw_series(
-                            s.points
-                                .iter()
-                                .filter(|p| p.0.is_finite() && p.1.is_finite())
-                                .map(|&(x, y, e)| {
-                                    ErrorBar::new_vertical(x, y - e, y, y + e, color.filled(), 8)
-                                }),
+                            pts.into_iter()
+                                .map(|p| Circle::new(p, px(4.0) as i32, color.filled())),
                         )
-                        .map_err(err)?;
-                    chart
-                        .draw_series(pts.into_iter().map(|p| Circle::new(p, 4, color.filled())))
-                        .map_err(err)?
-                }
-            };
+                        .map_err(err)?,
+                    Mark::OpenErrorBars => {
+                        chart
+                            .draw_series(
+                                s.points
+                                    .iter()
+                                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                                    .map(|&(x, y, e)| {
+                                        ErrorBar::new_vertical(
+                                            x,
+                                            y - e,
+                                            y,
+                                            y + e,
+                                            color.filled(),
+                                            px(12.0),
+                                        )
+                                    }),
+                            )
+                            .map_err(err)?;
+                        chart
+                            .draw_series(pts.into_iter().map(|p| {
+                                Circle::new(p, px(7.0) as i32, color.stroke_width(px(2.0)))
+                            }))
+                            .map_err(err)?
+                    }
+                    Mark::ErrorBars => {
+                        chart
+                            .draw_series(
+                                s.points
+                                    .iter()
+                                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                                    .map(|&(x, y, e)| {
+                                        ErrorBar::new_vertical(
+                                            x,
+                                            y - e,
+                                            y,
+                                            y + e,
+                                            color.filled(),
+                                            px(8.0),
+                                        )
+                                    }),
+                            )
+                            .map_err(err)?;
+                        chart
+                            .draw_series(
+                                pts.into_iter()
+                                    .map(|p| Circle::new(p, px(4.0) as i32, color.filled())),
+                            )
+                            .map_err(err)?
+                    }
+                };
+            // The legend draws each mark as the plot does: a fit's line, a dashed bound's
+            // dashes, the data's markers.
+            let mark = s.mark;
             anno.label(s.name.as_str()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(3))
+                // Relative to the legend entry's anchor; one element type for every mark:
+                // three dashes (one solid line, or none) and a marker (or none).
+                let stroke = color.stroke_width(px(3.0));
+                let dash = |a: f64, b: f64, on: bool| {
+                    let points = if on {
+                        vec![(px(a) as i32, 0), (px(b) as i32, 0)]
+                    } else {
+                        vec![]
+                    };
+                    PathElement::new(points, stroke)
+                };
+                let (lines, marker) = match mark {
+                    Mark::Line => (
+                        [(0.0, 18.0, true), (0.0, 0.0, false), (0.0, 0.0, false)],
+                        None,
+                    ),
+                    Mark::Dashed => (
+                        [(0.0, 5.0, true), (8.0, 13.0, true), (16.0, 21.0, true)],
+                        None,
+                    ),
+                    Mark::Points | Mark::ErrorBars => {
+                        ([(0.0, 0.0, false); 3], Some((4.0, color.filled())))
+                    }
+                    Mark::OpenErrorBars => (
+                        [(0.0, 0.0, false); 3],
+                        Some((6.0, color.stroke_width(px(2.0)))),
+                    ),
+                };
+                let (r, style) = marker.unwrap_or((0.0, TRANSPARENT.into()));
+                let [a, b, c] = lines.map(|(a, b, on)| dash(a, b, on));
+                EmptyElement::at((x, y))
+                    + a
+                    + b
+                    + c
+                    + Circle::new(
+                        (px(9.0) as i32, 0),
+                        if r > 0.0 { px(r) as i32 } else { 0 },
+                        style,
+                    )
             });
         }
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .label_font(("sans-serif", 15))
+            .label_font(("sans-serif", px(15.0)))
             .position(SeriesLabelPosition::UpperRight)
             .draw()
             .map_err(err)?;
         Ok(())
+    }
+}
+
+/// A tick label with as many decimals as the tick spacing `step` needs, and never `-0`.
+fn tick(v: f64, step: f64) -> String {
+    let decimals = if step > 0.0 && step.is_finite() {
+        (-step.log10().floor()).clamp(0.0, 12.0) as usize
+    } else {
+        3
+    };
+    let s = format!("{v:.decimals$}");
+    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
+        s[1..].to_string()
+    } else {
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick;
+
+    #[test]
+    fn ticks_have_the_decimals_of_their_spacing_and_no_negative_zero() {
+        assert_eq!(tick(-0.0, 0.1), "0.0");
+        assert_eq!(tick(-1e-17, 0.05), "0.00");
+        assert_eq!(tick(0.25, 0.05), "0.25");
+        assert_eq!(tick(-0.5, 0.1), "-0.5");
+        assert_eq!(tick(120.0, 20.0), "120");
     }
 }

@@ -12,6 +12,7 @@ use dem_solve::{BondedModel, InterfaceRule, TensileResult};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{SampleConfig, Source, TestConfig};
+use crate::plot::{Chart, Mark, Series};
 use crate::run::{RunOptions, StageTime, Stopwatch};
 use crate::samples::{self, SampleFormat, SampleInclusions, SampleInfo};
 use crate::store::write_json;
@@ -39,6 +40,50 @@ pub struct TensileExperiment {
     /// Write the sample as ParaView `.vtp` with the bond forces of the test.
     #[serde(default)]
     pub vtp: bool,
+    /// After the elastic test, a sequentially linear test to failure (`[failure]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<FailureTestConfig>,
+}
+
+/// A sequentially linear tensile test to failure (`[failure]`): the stress–strain envelope
+/// of the sample with every bond of strength `bond_strength_mpa`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FailureTestConfig {
+    /// The bonds' tensile strength σ_μf, MPa.
+    pub bond_strength_mpa: f64,
+    /// Bonds within this relative failure load of the next one break in the same event.
+    #[serde(default = "failure_window")]
+    pub window: f64,
+    /// The test stops once the stress falls below this share of the peak.
+    #[serde(default = "failure_drop")]
+    pub drop: f64,
+    /// At most this many events.
+    #[serde(default = "failure_events")]
+    pub max_events: usize,
+}
+
+fn failure_window() -> f64 {
+    0.01
+}
+fn failure_drop() -> f64 {
+    0.7
+}
+fn failure_events() -> usize {
+    5000
+}
+
+/// What a test to failure measured.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct FailureOutcome {
+    /// Peak stress, MPa.
+    pub peak_stress_mpa: f64,
+    /// Strain at the peak.
+    pub peak_strain: f64,
+    /// Bonds broken when the test stopped.
+    pub broken: usize,
+    /// Events (solves).
+    pub events: usize,
 }
 
 /// Beam parameters.
@@ -112,6 +157,9 @@ pub struct TensileOutcome {
     pub reaction_balance: f64,
     /// Elements excluded as not load-bearing.
     pub excluded_elements: usize,
+    /// The test to failure, with `[failure]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<FailureOutcome>,
     /// Stage times.
     pub stages: Vec<StageTime>,
 }
@@ -217,6 +265,33 @@ impl TensileExperiment {
             }
             _ => return Err(source.invalid("beam", Problem::BeamOrTarget)),
         }
+        if let Some(f) = &self.failure {
+            source.check(
+                "failure.bond_strength_mpa",
+                "the bond strength",
+                f.bond_strength_mpa,
+                " MPa",
+                Allowed::Positive,
+                None,
+            )?;
+            source.check(
+                "failure.window",
+                "window",
+                f.window,
+                "",
+                Allowed::ClosedOpen(0.0, 0.1),
+                None,
+            )?;
+            source.check(
+                "failure.drop",
+                "the stop share of the peak",
+                f.drop,
+                "",
+                Allowed::Open(0.0, 1.0),
+                None,
+            )?;
+            source.at_least("failure.max_events", "events", f.max_events, 1, None)?;
+        }
         Ok(())
     }
 
@@ -310,7 +385,97 @@ impl TensileExperiment {
             }
             samples::write_snapshot(&options.out, &snap, &samples::DEFAULT_FORMATS)?;
         }
+        // The curves: the elastic test's line, or the envelope of the test to failure.
+        let a = test.axis;
+        let mean_u = |set: &[u32]| {
+            set.iter()
+                .map(|&e| result.displacement[e as usize][a])
+                .sum::<f64>()
+                / set.len().max(1) as f64
+        };
+        let elongation = mean_u(&faces[2 * a + 1]) - mean_u(&faces[2 * a]);
+        let length = elongation / result.strain;
+        let area = result.reactions[1].abs() / result.stress;
+        let (curve, failure) = match &self.failure {
+            None => (
+                (0..=10)
+                    .map(|k| k as f64 / 10.0)
+                    .map(|t| (t * result.strain, t * result.stress))
+                    .collect::<Vec<_>>(),
+                None,
+            ),
+            Some(f) => {
+                let strong = BondedModel::from_sample(
+                    &sample,
+                    &[BeamMaterial {
+                        strength: f.bond_strength_mpa * 1e6,
+                        ..BeamMaterial::elastic(em, r)
+                    }],
+                    InterfaceRule::Series,
+                )?;
+                let s = dem_solve::tensile_strength_sequentially(
+                    &strong,
+                    &faces,
+                    &test,
+                    dem_beam::FailureCriterion::MaxNormalStress,
+                    f.window,
+                    f.drop,
+                    f.max_events,
+                )?;
+                stages.push(clock.stage("test to failure"));
+                let mut curve = vec![(0.0, 0.0)];
+                curve.extend(&s.curve);
+                let mut csv = String::from("strain,stress_mpa\n");
+                for (e, st) in &curve {
+                    csv.push_str(&format!("{e:e},{:e}\n", st / 1e6));
+                }
+                crate::store::write_atomic(&options.out.join("stress_strain.csv"), csv.as_bytes())?;
+                Chart {
+                    title: "Tensile test to failure (sequentially linear)".into(),
+                    x_label: "axial strain".into(),
+                    y_label: "axial stress (MPa)".into(),
+                    series: vec![Series::new(
+                        "DEM envelope",
+                        Mark::Line,
+                        curve.iter().map(|&(e, st)| (e, st / 1e6)),
+                    )],
+                    note: None,
+                }
+                .save(&options.out.join("stress_strain"))?;
+                (
+                    curve,
+                    Some(FailureOutcome {
+                        peak_stress_mpa: s.peak_stress / 1e6,
+                        peak_strain: s.peak_strain,
+                        broken: s.broken,
+                        events: s.solves,
+                    }),
+                )
+            }
+        };
+        let mut csv = String::from("displacement_m,force_n\n");
+        for (e, st) in &curve {
+            csv.push_str(&format!("{:e},{:e}\n", e * length, st * area));
+        }
+        crate::store::write_atomic(&options.out.join("force_displacement.csv"), csv.as_bytes())?;
+        Chart {
+            title: "Tensile test: force against displacement".into(),
+            x_label: "elongation between the end layers (µm)".into(),
+            y_label: "reaction force (N)".into(),
+            series: vec![Series::new(
+                if failure.is_some() {
+                    "DEM, to failure"
+                } else {
+                    "DEM, elastic test"
+                },
+                Mark::Line,
+                curve.iter().map(|&(e, st)| (e * length * 1e6, st * area)),
+            )],
+            note: None,
+        }
+        .save(&options.out.join("force_displacement"))?;
         let outcome = TensileOutcome {
+            failure,
             sample: info,
             e_m_gpa: em / 1e9,
             r_m: r,

@@ -89,6 +89,7 @@ pub(super) fn write_outputs(
         }
     }
     write_atomic(&out.join("damage_history.csv"), damage.as_bytes())?;
+    damage_figure(out, cases)?;
 
     let hs = |lower: bool| {
         (0..=60).map(|k| k as f64 / 100.0).map(move |f| {
@@ -104,15 +105,24 @@ pub(super) fn write_outputs(
         })
     };
     let mut series = vec![
-        Series::new("HS lower bound (Hv⁻)", Mark::Dashed, hs(true)),
-        Series::new("HS upper bound (Hv⁺)", Mark::Dashed, hs(false)),
+        Series::new(
+            "HS⁻: Hashin–Shtrikman lower bound (matrix around inclusions)",
+            Mark::Dashed,
+            hs(true),
+        ),
+        Series::new(
+            "HS⁺: Hashin–Shtrikman upper bound (inclusion phase as matrix)",
+            Mark::Dashed,
+            hs(false),
+        ),
         Series {
             name: "DEM without cracks".into(),
             points: rows
                 .iter()
                 .map(|r| (r.fraction_actual, r.e_no_cracks_gpa, r.e_no_cracks_std_gpa))
                 .collect(),
-            mark: Mark::ErrorBars,
+            // Open rings, larger: at f = 0 the damaged point falls on this one.
+            mark: Mark::OpenErrorBars,
             group: None,
         },
         Series {
@@ -144,6 +154,54 @@ pub(super) fn write_outputs(
         note,
     }
     .save(&out.join("fig7"))
+}
+
+/// `damage.png/.svg`: the cumulative broken bonds of each class against temperature, for
+/// the first sample of each fraction (every case of a run with at most four).
+fn damage_figure(out: &Path, cases: &[FractionCase]) -> Result<(), ExpError> {
+    let shown: Vec<&FractionCase> = cases
+        .iter()
+        .filter(|c| cases.len() <= 4 || c.sample == 0)
+        .collect();
+    let mut series = vec![];
+    for (k, c) in shown.iter().enumerate() {
+        let Some(&(t_end, _)) = c.damage_history.last() else {
+            continue;
+        };
+        for (class, name) in [(0, "matrix"), (2, "interface"), (1, "inclusion")] {
+            if c.broken_by_class[class] == 0 && class == 1 {
+                continue;
+            }
+            // A step at each event: the count holds until the next one.
+            let mut points = vec![];
+            let mut last = 0;
+            if let Some(&(t0, _)) = c.damage_history.first() {
+                points.push((t0, 0.0));
+            }
+            for &(t, counts) in &c.damage_history {
+                points.push((t, last as f64));
+                points.push((t, counts[class] as f64));
+                last = counts[class];
+            }
+            points.push((t_end, last as f64));
+            let label = if shown.len() > 1 {
+                format!("{name}, f = {:.2} #{}", c.fraction_target, c.sample)
+            } else {
+                name.to_string()
+            };
+            let mark = if k % 2 == 0 { Mark::Line } else { Mark::Dashed };
+            series.push(Series::new(label, mark, points).in_group(class));
+        }
+    }
+    let note = series.is_empty().then(|| "no bond broke".to_string());
+    Chart {
+        title: "Broken bonds by class during the temperature change".into(),
+        x_label: "temperature (°C)".into(),
+        y_label: "broken bonds (cumulative)".into(),
+        series,
+        note,
+    }
+    .save(&out.join("damage"))
 }
 
 #[cfg(test)]
