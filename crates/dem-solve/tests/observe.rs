@@ -149,7 +149,7 @@ fn an_observed_explicit_cooling_has_the_bits_of_an_unobserved_one() {
         fingerprint(&plain) == fingerprint(&watched),
         "observing moved the run"
     );
-    assert!(plain.broken_bonds().len() > 0, "the scene breaks bonds");
+    assert!(!plain.broken_bonds().is_empty(), "the scene breaks bonds");
     // Every 37th step, and each 50 K of the ramp (8 of them: 50 … 400 K), once each.
     let by_steps = a.steps / 37;
     let by_kelvin: Vec<&Moment> = looker
@@ -159,7 +159,7 @@ fn an_observed_explicit_cooling_has_the_bits_of_an_unobserved_one() {
         .collect();
     assert!(looker.seen.iter().all(|m| m.step.is_multiple_of(37) || {
         let k = (m.delta_t.abs() / 50.0).floor();
-        k >= 1.0 && k <= 8.0
+        (1.0..=8.0).contains(&k)
     }));
     assert!(by_kelvin.len() <= 8);
     assert!(looker.seen.len() as u64 >= by_steps);
