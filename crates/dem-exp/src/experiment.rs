@@ -543,10 +543,12 @@ impl Prepared {
         if shard.count > 1 && matches!(kind, Kind::Tensile | Kind::Sample) {
             return Err(ExpError::NothingToShard { kind });
         }
-        // Free text changes no result.
+        // Free text changes no result, nor does what is shown of a run as it goes.
         let mut config = serde_json::to_value(&hashed).map_err(|e| ExpError::json(path, e))?;
         if let Some(c) = config.as_object_mut() {
-            c.remove("description");
+            for key in ["description", "snapshots", "log"] {
+                c.remove(key);
+            }
         }
         let resolved = serde_json::json!({
             "version": crate::VERSION,
