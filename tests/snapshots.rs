@@ -1,7 +1,8 @@
 //! Snapshots and logs of coolings: every `.vtp`, `.pvd` and log file read back by an XML
 //! parser and by hand, with the counts, names and values the run's summary and sample give;
 //! a cooled two-phase sample breaks matrix and interface bonds only, as many of each class
-//! as the summary says; a periodic cell draws no bond longer than the bonding bound.
+//! as the summary says; a periodic cell draws no bond longer than the bonding bound. The
+//! tensile kind's curves, read back against its own result, and the figures' sizes.
 
 use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
@@ -246,6 +247,17 @@ fn a_sequential_cooling_writes_a_series_whose_cracks_are_the_summary() {
     );
     // The last time value is the whole |ΔT|, 430 K.
     assert_eq!(*times.last().unwrap(), 430.0);
+    // The damage figure: a PNG of the base size and an SVG that parses.
+    assert_eq!(png_size(&out.join("damage.png")), (900, 640));
+    let svg = std::fs::read_to_string(out.join("damage.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    for name in ["matrix", "interface"] {
+        assert!(
+            doc.descendants()
+                .any(|n| n.text().map(str::trim) == Some(name)),
+            "no legend entry {name}"
+        );
+    }
 }
 
 #[test]
@@ -328,4 +340,89 @@ fn a_cooling_without_snapshots_keys_writes_its_final_state_and_a_bad_interval_is
     dem_ok!("run", path(&file), "--quick", "--out", path(&out));
     let entries = read_pvd(&out.join("snapshots/fraction0.300_sample0/series.pvd"));
     assert_eq!(entries.len(), 4, "the final state alone");
+}
+
+/// Rows of a numeric CSV with its header checked.
+fn read_curve(p: &Path, header: &str) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(p).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(header));
+    lines
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|t| t.parse().unwrap()).collect();
+            assert_eq!(v.len(), 2);
+            assert!(v.iter().all(|x| x.is_finite()));
+            (v[0], v[1])
+        })
+        .collect()
+}
+
+/// Width and height from a PNG's IHDR chunk.
+fn png_size(p: &Path) -> (u32, u32) {
+    let b = std::fs::read(p).unwrap();
+    assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(&b[12..16], b"IHDR");
+    let at = |k: usize| u32::from_be_bytes([b[k], b[k + 1], b[k + 2], b[k + 3]]);
+    (at(16), at(20))
+}
+
+#[test]
+fn a_tensile_test_to_failure_writes_its_curves_and_figures() {
+    let d = Dir::new();
+    let text = std::fs::read_to_string(format!("{CONFIGS}/tensile.toml")).unwrap();
+    let file = d.join("tensile.toml");
+    std::fs::write(
+        &file,
+        format!("{text}\n[failure]\nbond_strength_mpa = 30.0\n"),
+    )
+    .unwrap();
+    let out = d.join("out");
+    dem_ok!(
+        "run",
+        path(&file),
+        "--quick",
+        "--figure-scale",
+        "2",
+        "--out",
+        path(&out)
+    );
+    let result = json(&out.join("result.json"));
+    let e = result["young_modulus_gpa"].as_f64().unwrap() * 1e9;
+    let curve = read_curve(&out.join("stress_strain.csv"), "strain,stress_mpa");
+    assert_eq!(curve[0], (0.0, 0.0));
+    // The first event is the intact sample's linear response: its slope is the elastic
+    // test's E, from a solve of its own.
+    let (e1, s1) = curve[1];
+    assert!(
+        (s1 * 1e6 / e1 / e - 1.0).abs() < 1e-4,
+        "{} against {e}",
+        s1 * 1e6 / e1
+    );
+    // The peak the result reports is the curve's, and the test went past it.
+    let peak = curve.iter().map(|c| c.1).fold(0.0, f64::max);
+    let failure = &result["failure"];
+    assert!((failure["peak_stress_mpa"].as_f64().unwrap() / peak - 1.0).abs() < 1e-12);
+    assert!(curve.last().unwrap().1 < 0.7 * peak + 1e-12);
+    assert!(failure["broken"].as_u64().unwrap() > 0);
+    // The force–displacement curve is the same envelope, scaled by a length and an area.
+    let fd = read_curve(
+        &out.join("force_displacement.csv"),
+        "displacement_m,force_n",
+    );
+    assert_eq!(fd.len(), curve.len());
+    let (l, a) = (fd[1].0 / curve[1].0, fd[1].1 / (curve[1].1 * 1e6));
+    for (p, q) in fd.iter().zip(&curve).skip(1) {
+        assert!((p.0 / (q.0 * l) - 1.0).abs() < 1e-9);
+        assert!((p.1 / (q.1 * 1e6 * a) - 1.0).abs() < 1e-9);
+    }
+    // A plausible cube: the length and section of a 700-element cube of 0.1 mm spheres.
+    assert!(
+        l > 5e-4 && l < 3e-3 && a > 2.5e-7 && a < 9e-6,
+        "{l} m, {a} m²"
+    );
+    for fig in ["stress_strain", "force_displacement"] {
+        assert_eq!(png_size(&out.join(format!("{fig}.png"))), (1800, 1280));
+        let svg = std::fs::read_to_string(out.join(format!("{fig}.svg"))).unwrap();
+        roxmltree::Document::parse(&svg).unwrap();
+    }
 }
