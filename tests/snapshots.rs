@@ -335,6 +335,20 @@ fn a_cooling_without_snapshots_keys_writes_its_final_state_and_a_bad_interval_is
     let err = String::from_utf8_lossy(&run.stderr);
     assert!(err.contains("snapshots.every_events"), "{err}");
     assert!(!out.exists(), "no output folder for a refused config");
+    for (extra, key) in [
+        ("[snapshots]\nevery_steps = 100\n", "snapshots.every_steps"),
+        ("[log]\nevery_steps = 100\n", "log"),
+    ] {
+        let file = config(&d, "heating", "sequential", &law(false), extra);
+        let run = crate::util::run(&["run", path(&file), "--quick", "--out", path(&out)]);
+        assert!(!run.status.success(), "{key}");
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(
+            err.contains(key) && err.contains("sequentially linear"),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
     let file = config(&d, "heating", "sequential", &law(false), "");
     let out = d.join("out");
     dem_ok!("run", path(&file), "--quick", "--out", path(&out));

@@ -404,6 +404,45 @@ impl FractionExperiment {
         if let Some(l) = &self.log {
             l.validate(source, "log")?;
         }
+        // A cadence the solver has no use for is a mistake, not a default.
+        let sequential = self.cooling.solver == CoolingSolver::Sequential;
+        let not_here = |key: &str, what, advice| {
+            Err(source.invalid(
+                key,
+                Problem::NotUsedHere {
+                    kind: if sequential {
+                        "sequentially linear cooling"
+                    } else {
+                        "explicit cooling"
+                    },
+                    what,
+                    advice,
+                },
+            ))
+        };
+        if let Some(s) = &self.snapshots {
+            if sequential && s.every_steps.is_some() {
+                return not_here(
+                    "snapshots.every_steps",
+                    "time steps",
+                    "give every_events or every_kelvin",
+                );
+            }
+            if !sequential && s.every_events.is_some() {
+                return not_here(
+                    "snapshots.every_events",
+                    "events",
+                    "give every_steps or every_kelvin",
+                );
+            }
+        }
+        if sequential && self.log.is_some() {
+            return not_here(
+                "log",
+                "a step log",
+                "use solver = \"explicit\", or the events of damage_history.csv",
+            );
+        }
         source.at_least("samples", "samples per fraction", self.samples, 1, None)?;
         source.at_least(
             "strength.elements",
