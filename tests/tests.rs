@@ -14,4 +14,5 @@ mod mutation;
 mod provenance;
 mod reproduce;
 mod sample;
+mod snapshots;
 mod specimen;

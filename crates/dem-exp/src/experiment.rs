@@ -100,7 +100,12 @@ impl Experiment {
             Kind::Calibration => Self::Calibration(source.parse_body()?),
             Kind::Validation => Self::Validation(source.parse_body()?),
             Kind::VolumeFraction => Self::VolumeFraction(source.parse_body()?),
-            Kind::Cooling => Self::Cooling(source.parse_body()?),
+            Kind::Cooling => {
+                let mut e: FractionExperiment = source.parse_body()?;
+                // A cooling shows its final state unless told otherwise.
+                e.snapshots.get_or_insert_with(Default::default);
+                Self::Cooling(e)
+            }
             Kind::Tensile => Self::Tensile(source.parse_body()?),
             Kind::Sample => Self::Sample(source.parse_body()?),
         })
@@ -660,10 +665,12 @@ impl Prepared {
         if shard.count > 1 && matches!(kind, Kind::Tensile | Kind::Sample) {
             return Err(ExpError::NothingToShard { kind });
         }
-        // Free text changes no result.
+        // Free text changes no result, nor does what is shown of a run as it goes.
         let mut config = serde_json::to_value(&hashed).map_err(|e| ExpError::json(path, e))?;
         if let Some(c) = config.as_object_mut() {
-            c.remove("description");
+            for key in ["description", "snapshots", "log"] {
+                c.remove(key);
+            }
         }
         let resolved = serde_json::json!({
             "version": crate::VERSION,
