@@ -95,8 +95,11 @@ proptest! {
         if let Err(err) = read {
             let message = err.to_string();
             let file = if in_bonds { "bonds" } else { "elements" };
+            // An elements file cut short is found where a bond names an element it lost:
+            // in the bonds file, saying how many elements the elements file has.
+            let lost = !in_bonds && message.contains("does not exist: the elements CSV has");
             prop_assert!(
-                message.contains(&format!("{file} CSV, line ")),
+                message.contains(&format!("{file} CSV, line ")) || lost,
                 "not placed in the {file} file: {message}"
             );
         }

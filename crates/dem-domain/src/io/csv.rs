@@ -372,7 +372,7 @@ fn read_any<R1: Read, R2: Read>(
                 return Err(csv_err(
                     "bonds",
                     *line,
-                    format!("column `{c}`: element {v} does not exist ({n} elements)"),
+                    format!("column `{c}`: element {v} does not exist: the elements CSV has {n}"),
                 ));
             }
         }
