@@ -156,11 +156,79 @@ impl BeamBond {
         }
         let e0 = chord / length;
         let p0 = e0.any_orthonormal_vector();
-        let mean_radius = 0.5 * (radii[0] + radii[1]);
         let segment_lengths = [
             length * radii[0] / (radii[0] + radii[1]),
             length * radii[1] / (radii[0] + radii[1]),
         ];
+        let frame = |k: usize, v: DVec3| poses[k].orientation.inverse() * v;
+        Ok(Self::with_geometry(
+            segment_lengths,
+            [frame(0, e0), frame(1, e0)],
+            [frame(0, p0), frame(1, p0)],
+            radii,
+            materials,
+        ))
+    }
+
+    /// The beam [`BeamBond::new`] made, from its reference geometry (what a saved sample
+    /// keeps of each bond): the two segment lengths, and the bond direction and torsion
+    /// reference frozen in each element's body frame. The stiffnesses, sections and
+    /// strengths follow from `radii` and `materials` as in [`BeamBond::new`], bit for bit.
+    ///
+    /// # Errors
+    /// [`BeamError::InvalidParameter`] for an invalid material, radius or segment length,
+    /// or a direction that is not finite.
+    pub fn from_reference(
+        segment_lengths: [f64; 2],
+        direction_body: [DVec3; 2],
+        torsion_reference_body: [DVec3; 2],
+        radii: [f64; 2],
+        materials: [&BeamMaterial; 2],
+    ) -> Result<Self, BeamError> {
+        for m in materials {
+            m.validate()?;
+        }
+        for (name, v) in [
+            ("element radius", radii[0]),
+            ("element radius", radii[1]),
+            ("segment length", segment_lengths[0]),
+            ("segment length", segment_lengths[1]),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(BeamError::InvalidParameter {
+                    name,
+                    value: v,
+                    allowed: "a finite value > 0 m",
+                });
+            }
+        }
+        for v in direction_body.iter().chain(&torsion_reference_body) {
+            if !v.is_finite() {
+                return Err(BeamError::InvalidParameter {
+                    name: "body-frame direction",
+                    value: v.length(),
+                    allowed: "a finite unit vector",
+                });
+            }
+        }
+        Ok(Self::with_geometry(
+            segment_lengths,
+            direction_body,
+            torsion_reference_body,
+            radii,
+            materials,
+        ))
+    }
+
+    /// The beam of checked geometry and materials.
+    fn with_geometry(
+        segment_lengths: [f64; 2],
+        direction_body: [DVec3; 2],
+        torsion_reference_body: [DVec3; 2],
+        radii: [f64; 2],
+        materials: [&BeamMaterial; 2],
+    ) -> Self {
+        let mean_radius = 0.5 * (radii[0] + radii[1]);
         let sections = [
             Section::circular(materials[0].radius_ratio * mean_radius),
             Section::circular(materials[1].radius_ratio * mean_radius),
@@ -177,8 +245,7 @@ impl BeamBond {
                 materials[1].young_modulus * sections[1].inertia,
             ],
         );
-        let frame = |k: usize, v: DVec3| poses[k].orientation.inverse() * v;
-        Ok(Self {
+        Self {
             segment_lengths,
             thermal_expansion: [
                 materials[0].thermal_expansion,
@@ -187,11 +254,11 @@ impl BeamBond {
             axial_stiffness,
             torsion_stiffness,
             bending_stiffness,
-            direction_body: [frame(0, e0), frame(1, e0)],
-            torsion_reference_body: [frame(0, p0), frame(1, p0)],
+            direction_body,
+            torsion_reference_body,
             sections,
             strength: [materials[0].strength, materials[1].strength],
-        })
+        }
     }
 
     /// The free length at the reference temperature, L₀, m.

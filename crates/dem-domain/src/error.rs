@@ -142,6 +142,30 @@ pub enum DomainError {
         /// What is wrong and what is accepted.
         reason: String,
     },
+    /// A sample state header of another format or version than this code reads
+    /// ([`crate::io::state`]).
+    #[error(
+        "sample state of format {} version {}: this code reads format `dem-sample-state` version {supported}",
+        format.as_deref().map_or("(none)".to_string(), |f| format!("`{f}`")),
+        version.map_or("(none)".to_string(), |v| v.to_string())
+    )]
+    StateVersion {
+        /// The header's `format`, if it has one.
+        format: Option<String>,
+        /// The header's `version`, if it has one.
+        version: Option<u32>,
+        /// The version this code reads and writes.
+        supported: u32,
+    },
+    /// A sample state's CSV file parses but is not the one its header was written with (its
+    /// checksum differs): corrupted, or from another state.
+    #[error(
+        "sample state {file} CSV does not match the checksum in its header: the file is corrupted or belongs to another state"
+    )]
+    StateChecksum {
+        /// Which file: `elements` or `bonds`.
+        file: &'static str,
+    },
     /// An I/O error from the reader or writer passed in.
     #[error("I/O error: {0}")]
     Io(#[from] std::io::Error),

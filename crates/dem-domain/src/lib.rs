@@ -17,14 +17,17 @@
 //! * element sets for boundary conditions ([`Sample::face_set`], [`Sample::named_set`]) and
 //!   descriptors ([`Sample::coordination_number`], [`Sample::fabric_tensor`], ...);
 //! * sample files over `std::io` ([`write_csv`], [`read_csv`], [`Snapshot`] and
-//!   [`write_pvd`] for ParaView and OVITO, [`write_lammps_data`]).
+//!   [`write_pvd`] for ParaView and OVITO, [`write_lammps_data`]), and sample states with
+//!   the whole state of their bonds ([`SampleState`], [`write_state`], [`read_state`]).
 //!
 //! # Architecture invariants
 //!
 //! * **Geometry only.** This crate knows nothing of mechanics: no stiffness, no material
 //!   parameters, no time, no forces between bonded elements. A bond is a pair of indices;
 //!   per-bond physical quantities travel as opaque named columns
-//!   ([`Sample::bond_fields`]) that other crates fill and read.
+//!   ([`Sample::bond_fields`]) that other crates fill and read. A [`SampleState`] keeps
+//!   what a solver made of a sample as geometry (segment lengths, body-frame directions)
+//!   and opaque named numbers (a phase's parameters).
 //! * **No files, no configuration.** Formats are written to `std::io::Write` and read from
 //!   `std::io::Read`; the crate never opens a path, reads the environment or parses a
 //!   configuration language. Parameter structs are plain Rust with documented defaults.
@@ -66,8 +69,9 @@ pub use inclusions::{
     InclusionBoundary, InclusionParams, InclusionReport, place_inclusions, set_inclusions,
 };
 pub use io::{
-    BondSelection, LammpsBondTypes, LammpsOptions, PvdEntry, Snapshot, VtpFormat, read_csv,
-    read_csv_periodic, write_box, write_csv, write_lammps_data, write_pvd, write_vtp,
+    BondBreak, BondReference, BondSelection, LammpsBondTypes, LammpsOptions, PhaseRecord, Pose,
+    PvdEntry, STATE_VERSION, SampleState, Snapshot, VtpFormat, read_csv, read_csv_periodic,
+    read_state, write_box, write_csv, write_lammps_data, write_pvd, write_state, write_vtp,
     write_vtp_with,
 };
 pub use packing::{ContainerShape, PackingParams, RadiusDistribution, pack};

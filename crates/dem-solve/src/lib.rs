@@ -59,6 +59,7 @@ pub mod par;
 pub mod periodic;
 pub mod sequential;
 pub mod sparse;
+pub mod state;
 mod tensile;
 
 pub use amg::{Amg, AmgParams};
@@ -77,6 +78,7 @@ pub use sequential::{
     CoolingParams, CoolingResult, StrengthResult, cool_sequentially, tensile_strength_sequentially,
     virial_stress,
 };
+pub use state::{StateProblem, record_cooling, record_explicit, save_state};
 pub use tensile::{
     CrossSection, FaceSets, LinearSolver, TensileProtocol, TensileResult, TensileTest,
 };
@@ -84,6 +86,9 @@ pub use tensile::{
 /// What can go wrong in a solve.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SolveError {
+    /// A sample state that cannot be a model here ([`state`]).
+    #[error("sample state: {0}")]
+    State(StateProblem),
     /// The model's arrays do not fit together.
     #[error("invalid model: {0}")]
     InvalidModel(String),
