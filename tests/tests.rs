@@ -13,4 +13,5 @@ mod mutation;
 mod provenance;
 mod reproduce;
 mod sample;
+mod saved;
 mod specimen;

@@ -288,6 +288,11 @@ pub struct SampleConfig {
     /// Bond CSV of a sample made elsewhere.
     #[serde(default)]
     pub bonds_csv: Option<PathBuf>,
+    /// A saved sample state (relative to the experiment file): its `state.json`, with the
+    /// `elements.csv` and `bonds.csv` beside it. The sample with its bonds' reference
+    /// geometry, damage, poses and phase materials, as a cooling saved it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub state: Option<PathBuf>,
 }
 
 fn default_elements() -> usize {
@@ -313,7 +318,7 @@ impl SampleConfig {
     /// Checks ranges; `prefix` is the table the section sits in (for messages).
     pub fn validate(&self, source: &Source, prefix: &str) -> Result<(), ExpError> {
         let key = |k: &str| format!("{prefix}.{k}");
-        if self.elements < 8 && self.elements_csv.is_none() {
+        if self.elements < 8 && self.elements_csv.is_none() && self.state.is_none() {
             return Err(source.invalid(
                 &key("elements"),
                 Problem::TooFew {
@@ -343,6 +348,12 @@ impl SampleConfig {
         if let Some(cn) = self.coordination {
             check_cn(source, &key("coordination"), cn)?;
         }
+        if self.state.is_some() && self.elements_csv.is_some() {
+            return Err(source.invalid(
+                &key("state"),
+                Problem::OneOf("a sample state", "sample CSV files"),
+            ));
+        }
         if self.elements_csv.is_some() != self.bonds_csv.is_some() {
             return Err(source.invalid(
                 &key("elements_csv"),
@@ -357,6 +368,16 @@ impl SampleConfig {
     /// Refuses `elements_csv` and `bonds_csv` in a kind that packs its own samples (each
     /// case makes a new one), which would otherwise ignore them.
     pub fn refuse_imported(&self, source: &Source, kind: &'static str) -> Result<(), ExpError> {
+        if self.state.is_some() {
+            return Err(source.invalid(
+                "sample.state",
+                Problem::NotUsedHere {
+                    kind,
+                    what: "a sample state (each case packs its own sample)",
+                    advice: "test a saved sample with kind = \"tensile\"",
+                },
+            ));
+        }
         if self.elements_csv.is_some() || self.bonds_csv.is_some() {
             let key = if self.elements_csv.is_some() {
                 "sample.elements_csv"

@@ -382,6 +382,11 @@ pub enum Problem {
     /// Two keys of which exactly one is needed, given both or neither.
     #[error("give exactly one of {0} and {1}")]
     OneOf(&'static str, &'static str),
+    /// `[beam]` or `[target]` with a saved sample, whose state holds its materials.
+    #[error(
+        "a saved sample ([sample] state) holds its beams and materials: drop [beam] and [target]"
+    )]
+    StateHasMaterials,
     /// `[beam]` and `[target]` both given, or neither.
     #[error("give either [beam] (E_m, r_m) or [target] (E_M, ν_M), not both or neither")]
     BeamOrTarget,

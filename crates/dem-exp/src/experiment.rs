@@ -69,6 +69,9 @@ impl Kind {
     ];
 }
 
+/// The key of a saved sample state.
+const STATE_KEY: &str = "sample.state";
+
 /// Elements per sample in quick mode: the pipeline runs end to end in seconds.
 pub const QUICK_ELEMENTS: usize = 700;
 
@@ -125,15 +128,18 @@ impl Experiment {
             Self::VolumeFraction(e) | Self::Cooling(e) => vec![
                 (LAW_KEY, Some(&mut e.law)),
                 ("experimental_csv", e.experimental_csv.as_mut()),
+                (STATE_KEY, e.sample.state.as_mut()),
             ],
             Self::Tensile(e) => vec![
                 ("target.law", e.target.as_mut().and_then(|t| t.law.as_mut())),
                 ("sample.elements_csv", e.sample.elements_csv.as_mut()),
                 ("sample.bonds_csv", e.sample.bonds_csv.as_mut()),
+                (STATE_KEY, e.sample.state.as_mut()),
             ],
             Self::Sample(e) => vec![
                 ("sample.elements_csv", e.sample.elements_csv.as_mut()),
                 ("sample.bonds_csv", e.sample.bonds_csv.as_mut()),
+                (STATE_KEY, e.sample.state.as_mut()),
             ],
             Self::Calibration(_) => vec![],
         };
@@ -507,6 +513,23 @@ impl Prepared {
             file.clone_from(&input.absolute);
             *hashed_file = PathBuf::from(format!("sha256:{}", input.sha256));
             inputs.push(input);
+        }
+        // A sample state is read whole here, before any compute: a bad file is refused
+        // with its line, and its CSV files are hashed beside its header.
+        if let Some(header) = inputs.iter().find(|i| i.key == STATE_KEY).cloned() {
+            crate::samples::read_state(&header.absolute)?;
+            let files = crate::samples::state_files(&header.absolute);
+            for (key, file) in [
+                ("sample.state/elements.csv", &files[1]),
+                ("sample.state/bonds.csv", &files[2]),
+            ] {
+                let given = header
+                    .given
+                    .with_file_name(file.file_name().unwrap_or_default());
+                let (input, _) =
+                    InputFile::read(key, &given, GivenIn::ExperimentFile, file, ExpError::io)?;
+                inputs.push(input);
+            }
         }
         if law.is_some() && !law_used {
             return Err(ExpError::LawNotUsed { kind });

@@ -44,6 +44,7 @@ pub mod provenance;
 pub mod reproduce;
 pub mod run;
 pub mod samples;
+pub mod saved;
 pub mod specimen;
 pub mod store;
 pub mod tensile;

@@ -1,7 +1,7 @@
 //! Making samples from experiment settings: packing, inclusions, bonding, CSV samples made
 //! elsewhere, and writing them (CSV, ParaView, LAMMPS).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use dem_domain::{
     BondSelection, BondingParams, ContainerShape, Inclusion, InclusionParams, PackingParams,
@@ -431,4 +431,61 @@ pub fn write_snapshot(
         }
     }
     Ok(files)
+}
+
+/// The files of a sample state: its header (the path an experiment file names), and the
+/// element and bond CSV files beside it.
+pub fn state_files(header: &Path) -> [std::path::PathBuf; 3] {
+    let dir = header.parent().unwrap_or(Path::new("."));
+    [
+        header.to_path_buf(),
+        dir.join(STATE_ELEMENTS),
+        dir.join(STATE_BONDS),
+    ]
+}
+
+/// The header of a sample state folder.
+pub const STATE_HEADER: &str = "state.json";
+/// Its elements file.
+pub const STATE_ELEMENTS: &str = "elements.csv";
+/// Its bonds file.
+pub const STATE_BONDS: &str = "bonds.csv";
+
+/// Reads the sample state whose header is `header` (with `elements.csv` and `bonds.csv`
+/// beside it); an error names the file it is in.
+pub fn read_state(header: &Path) -> Result<dem_domain::SampleState, ExpError> {
+    let files = state_files(header);
+    let open = |p: &Path| {
+        std::fs::File::open(p)
+            .map(std::io::BufReader::new)
+            .map_err(|e| ExpError::io(p, e))
+    };
+    let [h, e, b] = [open(&files[0])?, open(&files[1])?, open(&files[2])?];
+    dem_domain::read_state(h, e, b).map_err(|err| {
+        use dem_domain::DomainError;
+        let k = match &err {
+            DomainError::Csv { file, .. } if file == "elements" => 1,
+            DomainError::Csv { file, .. } if file == "bonds" => 2,
+            DomainError::StateChecksum { file: "elements" } => 1,
+            DomainError::StateChecksum { file: "bonds" } => 2,
+            _ => 0,
+        };
+        ExpError::SampleFile {
+            path: files[k].clone(),
+            source: err,
+        }
+    })
+}
+
+/// Writes `state` into the folder `dir` (`state.json`, `elements.csv`, `bonds.csv`, each
+/// atomically); gives the header's path.
+pub fn write_state(dir: &Path, state: &dem_domain::SampleState) -> Result<PathBuf, ExpError> {
+    let (mut h, mut e, mut b) = (Vec::new(), Vec::new(), Vec::new());
+    dem_domain::write_state(state, &mut h, &mut e, &mut b)?;
+    // The CSV files first: a header is only ever beside the files it checks.
+    write_atomic(&dir.join(STATE_ELEMENTS), &e)?;
+    write_atomic(&dir.join(STATE_BONDS), &b)?;
+    let header = dir.join(STATE_HEADER);
+    write_atomic(&header, &h)?;
+    Ok(header)
 }

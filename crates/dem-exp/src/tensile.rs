@@ -39,6 +39,10 @@ pub struct TensileExperiment {
     /// Write the sample as ParaView `.vtp` with the bond forces of the test.
     #[serde(default)]
     pub vtp: bool,
+    /// A saved sample (`[sample] state`) is tested along each of these axes (the damage of
+    /// a cooled sample is anisotropic where the cracks are); default: the `[test]` axis.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub axes: Vec<crate::config::Axis>,
 }
 
 /// Beam parameters.
@@ -112,6 +116,13 @@ pub struct TensileOutcome {
     pub reaction_balance: f64,
     /// Elements excluded as not load-bearing.
     pub excluded_elements: usize,
+    /// A saved sample's E and ν along each axis tested (the first is `young_modulus_gpa`
+    /// and `poisson_ratio`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub axes: Vec<crate::saved::AxisModulus>,
+    /// What a saved sample had been through.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damage: Option<crate::saved::SavedDamage>,
     /// Stage times.
     pub stages: Vec<StageTime>,
 }
@@ -128,6 +139,12 @@ fn make_sample_with(
     source: &Source,
     decorate: impl FnOnce(&mut Sample) -> Result<(), ExpError>,
 ) -> Result<(Sample, SampleInfo), ExpError> {
+    if let Some(header) = &cfg.state {
+        let base = source.path.parent().unwrap_or(Path::new("."));
+        let s = samples::read_state(&base.join(header))?.sample;
+        let info = SampleInfo::of(&s, 0, s.coordination_number(), 0, f64::NAN);
+        return Ok((s, info));
+    }
     if let (Some(e), Some(b)) = (&cfg.elements_csv, &cfg.bonds_csv) {
         let mut s = samples::load_csv(source, e, b)?;
         decorate(&mut s)?;
@@ -167,6 +184,19 @@ impl TensileExperiment {
     /// Checks the file's values.
     pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
         self.sample.validate(source, "sample")?;
+        if self.sample.state.is_some() {
+            return crate::saved::validate(self, source);
+        }
+        if !self.axes.is_empty() {
+            return Err(source.invalid(
+                "axes",
+                Problem::NotUsedHere {
+                    kind: "tensile",
+                    what: "`axes` without a saved sample",
+                    advice: "pull a packed sample along [test] load_axis, or give [sample] state",
+                },
+            ));
+        }
         self.test.resolve(source, "test", self.sample.shape)?;
         match (&self.beam, &self.target) {
             (Some(b), None) => {
@@ -222,6 +252,9 @@ impl TensileExperiment {
 
     /// Runs the test.
     pub fn run(&self, source: &Source, options: &RunOptions) -> Result<TensileOutcome, ExpError> {
+        if let Some(state) = &self.sample.state {
+            return crate::saved::tensile(self, source, options, state);
+        }
         let clock = Stopwatch::start();
         let test = self.test.resolve(source, "test", self.sample.shape)?;
         let (sample, info) = make_sample(&self.sample, source)?;
@@ -322,6 +355,8 @@ impl TensileExperiment {
             reaction_balance: (result.reactions[0] + result.reactions[1]).abs()
                 / result.reactions[1].abs(),
             excluded_elements: result.excluded_elements,
+            axes: vec![],
+            damage: None,
             stages,
         };
         write_json(&options.out.join("result.json"), &outcome)?;

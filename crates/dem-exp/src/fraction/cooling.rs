@@ -59,6 +59,10 @@ pub struct CoolingConfig {
     /// Sequential solver: the CG preconditioner of each event's solve.
     #[serde(default = "default_cooling_preconditioner")]
     pub preconditioner: Preconditioner,
+    /// Save each cooled sample as a sample state (`states/<case>/state.json` with its
+    /// `elements.csv` and `bonds.csv`), which `[sample] state` of a later run reads.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub save_state: bool,
 }
 
 pub(super) fn default_cooling_tolerance() -> f64 {
@@ -94,20 +98,52 @@ pub(super) fn explicit_params(criterion: FailureCriterion) -> dem_solve::Explici
     }
 }
 
-/// Broken bonds (index, ΔT at the break, K) and the surviving-bond mask of one cooling.
+/// Broken bonds (index, ΔT at the break, K) and the surviving-bond mask of one cooling,
+/// with what a sample state records of it.
 pub(super) struct Damage {
     pub(super) broken: Vec<(usize, f64)>,
     pub(super) active: Vec<bool>,
     pub(super) solves_or_steps: usize,
+    /// The step (explicit) or event (sequential) of each break.
+    pub(super) break_steps: Vec<u64>,
+    /// The explicit run's end, for a sample state (the sequential solver's poses stay the
+    /// reference ones).
+    pub(super) end: Option<ExplicitEnd>,
 }
 
 impl From<dem_solve::CoolingResult> for Damage {
     fn from(r: dem_solve::CoolingResult) -> Self {
         Self {
             broken: r.broken.iter().map(|b| (b.bond, b.delta_t)).collect(),
+            break_steps: r.broken.iter().map(|b| b.event as u64).collect(),
             active: r.active,
             solves_or_steps: r.solves,
+            end: None,
         }
+    }
+}
+
+impl Damage {
+    /// Records the cooling in `state` (the undamaged state of the cooled model): alive
+    /// flags, breaks, and the explicit run's poses, cell and ΔT; `delta_t` is the
+    /// cooling's, K.
+    pub(super) fn record(&self, state: &mut dem_domain::SampleState, delta_t: f64) {
+        if let Some(end) = &self.end {
+            state.poses.clone_from(&end.poses);
+            state.velocities = Some(end.velocities.clone());
+            state.cell_map = end.cell_map;
+        }
+        state.alive.clone_from(&self.active);
+        state.broken.iter_mut().for_each(|b| *b = None);
+        for (order, (&(bond, dt), &step)) in self.broken.iter().zip(&self.break_steps).enumerate() {
+            state.broken[bond] = Some(dem_domain::BondBreak {
+                order: order as u32,
+                delta_t: dt,
+                step,
+            });
+        }
+        state.delta_t = delta_t;
+        state.steps = self.solves_or_steps as u64;
     }
 }
 
@@ -188,10 +224,13 @@ impl CoolingConfig {
             .iter()
             .map(|b| (b.bond as usize, b.delta_t))
             .collect();
+        let end = self.save_state.then(|| explicit_end(&sim));
         Ok(Damage {
             broken,
+            break_steps: sim.broken_bonds().iter().map(|b| b.step).collect(),
             active: sim.alive().to_vec(),
             solves_or_steps: report.steps as usize,
+            end,
         })
     }
 
@@ -214,5 +253,32 @@ impl CoolingConfig {
             },
             ..defaults
         }
+    }
+}
+
+/// The poses, velocities and cell deformation of an explicit run's end.
+pub(super) struct ExplicitEnd {
+    poses: Vec<dem_domain::Pose>,
+    velocities: Vec<[glam::DVec3; 2]>,
+    cell_map: Option<glam::DMat3>,
+}
+
+fn explicit_end(sim: &dem_solve::ExplicitSim) -> ExplicitEnd {
+    ExplicitEnd {
+        poses: sim
+            .poses()
+            .iter()
+            .map(|p| dem_domain::Pose {
+                position: p.position,
+                orientation: p.orientation,
+            })
+            .collect(),
+        velocities: sim
+            .velocities()
+            .iter()
+            .zip(sim.spins())
+            .map(|(&v, &w)| [v, w])
+            .collect(),
+        cell_map: sim.cell_strain().map(|e| e + glam::DMat3::IDENTITY),
     }
 }

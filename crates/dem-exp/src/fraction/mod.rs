@@ -274,6 +274,36 @@ pub struct FractionOutcome {
 }
 
 impl FractionExperiment {
+    /// Writes the cooled sample of case (`fraction`, `k`) as a sample state into
+    /// `states/<case>/` of `out`.
+    fn save_state(
+        &self,
+        out: &Path,
+        fraction: f64,
+        k: u32,
+        sample: &dem_domain::Sample,
+        cell: &Cell<'_>,
+        cooling: &Damage,
+        materials: &[BeamMaterial],
+    ) -> Result<(), ExpError> {
+        let phases: Vec<(&str, BeamMaterial)> = self
+            .material
+            .iter()
+            .zip(materials)
+            .map(|(m, b)| (m.name.as_str(), *b))
+            .collect();
+        let mut state =
+            dem_solve::save_state(sample, cell.beams(), &phases, self.interface.rule())?;
+        let c = &self.cooling;
+        cooling.record(&mut state, c.end_temperature_c - c.start_temperature_c);
+        state.reference_temperature_c = Some(c.start_temperature_c);
+        let dir = out
+            .join("states")
+            .join(format!("fraction{fraction:.3}_sample{k}"));
+        samples::write_state(&dir, &state)?;
+        Ok(())
+    }
+
     /// Checks the file's values.
     pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
         self.sample.validate(source, "sample")?;
@@ -582,6 +612,9 @@ impl FractionExperiment {
                     (None, 0.0)
                 };
                 let damaged = cell.moduli(Some(&cooling.active))?;
+                if self.cooling.save_state {
+                    self.save_state(&options.out, f, k, &sample, &cell, &cooling, &materials)?;
+                }
                 let mut broken_by_class = [0; 3];
                 let mut damage_history = vec![];
                 for &(bond, dt) in &cooling.broken {

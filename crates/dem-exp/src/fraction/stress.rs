@@ -17,6 +17,14 @@ pub(super) enum Cell<'a> {
 }
 
 impl Cell<'_> {
+    /// The beams of the model.
+    pub(super) fn beams(&self) -> &[dem_beam::BeamBond] {
+        match self {
+            Cell::Box { model, .. } => &model.beams,
+            Cell::Periodic { model, .. } => &model.beams,
+        }
+    }
+
     /// (E, ν) with the bonds `active` (all when `None`), Pa.
     pub(super) fn moduli(&self, active: Option<&[bool]>) -> Result<(f64, f64), ExpError> {
         Ok(match self {

@@ -1,0 +1,238 @@
+//! Cool once, test many: a cooling saves its cooled sample, a tensile run reads it back
+//! and measures the bits of E the cooling measured, along x, y and z; the state's files are
+//! recorded with their hashes; a bad state is refused before any compute.
+
+use std::sync::OnceLock;
+
+use crate::util::{Dir, path, sha256sum, summary};
+
+const CONFIGS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
+
+/// A quick law, made once for this module.
+fn law() -> &'static (Dir, std::path::PathBuf) {
+    static LAW: OnceLock<(Dir, std::path::PathBuf)> = OnceLock::new();
+    LAW.get_or_init(|| {
+        let d = Dir::new();
+        let cal = d.join("cal");
+        dem_ok!(
+            "run",
+            &format!("{CONFIGS}/calibration.toml"),
+            "--quick",
+            "--out",
+            path(&cal)
+        );
+        let law = cal.join("calibration_law.toml");
+        (d, law)
+    })
+}
+
+/// `configs/<name>` with `save_state = true` in its `[cooling]`, run in quick mode into
+/// `out`; gives the summary's first case.
+fn cool_and_save(d: &Dir, name: &str, out: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(format!("{CONFIGS}/{name}")).unwrap();
+    // The box law serves the cell too: the damage, not the law, is under test here.
+    let text = text.replace("[cooling]\n", "[cooling]\nsave_state = true\n");
+    let text = format!("allow_protocol_mismatch = true\n{text}");
+    let config = d.file(name, &text);
+    dem_ok!(
+        "run",
+        path(&config),
+        "--quick",
+        "--law",
+        path(&law().1),
+        "--out",
+        path(out)
+    );
+    summary(out)["result"]["cases"][0].clone()
+}
+
+#[test]
+fn a_saved_cooled_box_tests_to_the_bits_the_cooling_measured() {
+    let d = Dir::new();
+    let cool = d.join("cool");
+    let case = cool_and_save(&d, "cooling.toml", &cool);
+    let state = cool.join("states/fraction0.300_sample0/state.json");
+    for f in ["state.json", "elements.csv", "bonds.csv"] {
+        assert!(state.with_file_name(f).is_file(), "{f}");
+    }
+    // The same [test] as the cooling's (configs/cooling.toml).
+    let tensile = d.file(
+        "tensile.toml",
+        &format!(
+            "kind = \"tensile\"\naxes = [\"x\", \"y\", \"z\"]\n[sample]\nstate = \"{}\"\n[test]\nprotocol = \"axial_ends\"\nstrain = 1e-4\ncg_tolerance = 1e-8\n",
+            path(&state)
+        ),
+    );
+    let out = d.join("tensile");
+    dem_ok!("run", path(&tensile), "--out", path(&out));
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    let x = &result["axes"][0];
+    assert_eq!(x["axis"], "x");
+    assert_eq!(
+        x["young_modulus_gpa"].as_f64().unwrap().to_bits(),
+        case["e_cracks_gpa"].as_f64().unwrap().to_bits(),
+        "E along x: {x} against the cooling's {}",
+        case["e_cracks_gpa"]
+    );
+    assert_eq!(
+        x["poisson_ratio"].as_f64().unwrap().to_bits(),
+        case["nu_cracks"].as_f64().unwrap().to_bits()
+    );
+    let undamaged = case["e_no_cracks_gpa"].as_f64().unwrap();
+    for a in 0..3 {
+        let e = result["axes"][a]["young_modulus_gpa"].as_f64().unwrap();
+        assert!(e > 0.0 && e < undamaged, "axis {a}: {e} GPa");
+    }
+    let broken: u64 = case["broken_by_class"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(result["damage"]["broken_bonds"].as_u64(), Some(broken));
+    assert_eq!(result["damage"]["delta_t_k"].as_f64(), Some(-430.0));
+
+    // The state's three files are in the provenance, with their hashes.
+    let inputs = summary(&out)["inputs"].clone();
+    for (key, file) in [
+        ("sample.state", "state.json"),
+        ("sample.state/elements.csv", "elements.csv"),
+        ("sample.state/bonds.csv", "bonds.csv"),
+    ] {
+        let input = inputs
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|i| i["key"] == key)
+            .unwrap_or_else(|| panic!("{key} missing in {inputs}"));
+        let f = state.with_file_name(file);
+        assert_eq!(input["sha256"], sha256sum(&f), "{key}");
+        assert_eq!(
+            input["absolute"].as_str().unwrap(),
+            path(&std::fs::canonicalize(&f).unwrap())
+        );
+    }
+}
+
+#[test]
+fn a_saved_cooled_cell_is_tested_along_each_axis() {
+    let d = Dir::new();
+    let cool = d.join("cool");
+    let case = cool_and_save(&d, "cooling_periodic.toml", &cool);
+    let state = cool.join("states/fraction0.300_sample0/state.json");
+    let header: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&state).unwrap()).unwrap();
+    assert_eq!(header["container"]["shape"], "periodic");
+    assert!(
+        header["cell_map"].is_array(),
+        "an explicit cooling's cell is saved"
+    );
+    let tensile = d.file(
+        "tensile.toml",
+        &format!(
+            "kind = \"tensile\"\naxes = [\"z\", \"x\"]\n[sample]\nstate = \"{}\"\n",
+            path(&state)
+        ),
+    );
+    let out = d.join("tensile");
+    dem_ok!("run", path(&tensile), "--out", path(&out));
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    assert_eq!(result["axes"][0]["axis"], "z");
+    let undamaged = case["e_no_cracks_gpa"].as_f64().unwrap();
+    for a in 0..2 {
+        let e = result["axes"][a]["young_modulus_gpa"].as_f64().unwrap();
+        assert!(e > 0.0 && e < undamaged, "axis {a}: {e} GPa");
+    }
+}
+
+#[test]
+fn a_bad_saved_sample_is_refused_before_any_compute() {
+    let d = Dir::new();
+    // A small state of a box, written by the library.
+    let mut s = dem_domain::pack(&dem_domain::PackingParams {
+        n_elements: 120,
+        seed: 5,
+        ..Default::default()
+    })
+    .unwrap();
+    dem_domain::bond_to_coordination(&mut s, &Default::default()).unwrap();
+    let glass = dem_beam::BeamMaterial::elastic(600e9, 0.4);
+    let model = dem_solve::BondedModel::from_sample(&s, &[glass], dem_solve::InterfaceRule::Series)
+        .unwrap();
+    let state = dem_solve::save_state(
+        &s,
+        &model.beams,
+        &[("glass", glass)],
+        dem_solve::InterfaceRule::Series,
+    )
+    .unwrap();
+    let dir = d.join("state");
+    dem_exp::samples::write_state(&dir, &state).unwrap();
+    let header = dir.join("state.json");
+    let config = |extra: &str| {
+        d.file(
+            "t.toml",
+            &format!(
+                "kind = \"tensile\"\n{extra}[sample]\nstate = \"{}\"\n",
+                path(&header)
+            ),
+        )
+    };
+    // It runs as it is.
+    dem_ok!("run", path(&config("")), "--out", path(&d.join("ok")));
+
+    // Materials given beside a state that has its own.
+    let out = d.join("beam");
+    let err = dem_err!(
+        "run",
+        path(&config(
+            "[beam]\nyoung_modulus_gpa = 1.0\nradius_ratio = 0.5\n"
+        )),
+        "--out",
+        path(&out)
+    );
+    assert!(
+        err.contains("key `beam`") && err.contains("drop [beam]"),
+        "{err}"
+    );
+    assert!(!out.exists());
+
+    // A truncated bonds file: its path and line, no output folder.
+    let bonds = dir.join("bonds.csv");
+    let text = std::fs::read_to_string(&bonds).unwrap();
+    let lines = text.lines().count();
+    let cut = text.trim_end().rfind('\n').unwrap() + 1;
+    std::fs::write(&bonds, &text[..cut]).unwrap();
+    let out = d.join("cut");
+    let err = dem_err!("run", path(&config("")), "--out", path(&out));
+    assert!(
+        err.contains(path(&bonds)) && err.contains(&format!("line {lines}")),
+        "{err}"
+    );
+    assert!(!out.exists());
+
+    // A state of another version.
+    std::fs::write(&bonds, &text).unwrap();
+    let h = std::fs::read_to_string(&header).unwrap();
+    std::fs::write(&header, h.replace("\"version\": 1", "\"version\": 9")).unwrap();
+    let err = dem_err!("run", path(&config("")), "--out", path(&out));
+    assert!(
+        err.contains("version 9") && err.contains(path(&header)),
+        "{err}"
+    );
+    assert!(!out.exists());
+
+    // A kind that packs its own samples.
+    std::fs::write(&header, h).unwrap();
+    let bad = d.file(
+        "cal.toml",
+        &crate::util::SMALL_SWEEP.replace(
+            "[sample]\n",
+            &format!("[sample]\nstate = \"{}\"\n", path(&header)),
+        ),
+    );
+    let err = dem_err!("run", path(&bad), "--out", path(&out));
+    assert!(err.contains("key `sample.state`"), "{err}");
+}
