@@ -65,9 +65,9 @@ mod tensile;
 pub use amg::{Amg, AmgParams};
 pub use cg::{CgParams, CgReport, Preconditioning};
 pub use explicit::{
-    Boundary, BrokenBond, CellControl, ContactParams, CoolingSchedule, Counters, Damping, Energies,
-    Equilibrium, ExplicitParams, ExplicitSim, ExplicitTensileResult, ExplicitTensileTest, Failure,
-    Motion, Par, RunReport, TimeStep,
+    Boundary, BrokenBond, CellControl, CheckpointProblem, Checkpointing, ContactParams,
+    CoolingSchedule, Counters, Damping, Energies, Equilibrium, ExplicitParams, ExplicitSim,
+    ExplicitTensileResult, ExplicitTensileTest, Failure, Motion, Par, RunReport, TimeStep,
 };
 pub use model::{BondedModel, InterfaceRule, face_layers, face_sets};
 pub use periodic::{
@@ -86,6 +86,9 @@ pub use tensile::{
 /// What can go wrong in a solve.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SolveError {
+    /// A checkpoint this simulation cannot go on from ([`ExplicitSim::restore`]).
+    #[error("checkpoint: {0}")]
+    Checkpoint(explicit::CheckpointProblem),
     /// A sample state that cannot be a model here ([`state`]).
     #[error("sample state: {0}")]
     State(StateProblem),

@@ -182,3 +182,20 @@ impl ExplicitSim {
         Some(step_map)
     }
 }
+
+impl CellState {
+    /// The cell's map and stress, for a checkpoint ([`super::checkpoint`]).
+    pub(super) fn save(&self, w: &mut super::checkpoint::Writer) {
+        w.mat3(self.map);
+        w.mat3(self.stress);
+    }
+
+    pub(super) fn load(
+        &mut self,
+        r: &mut super::checkpoint::Reader<'_>,
+    ) -> Result<(), crate::SolveError> {
+        self.map = r.mat3()?;
+        self.stress = r.mat3()?;
+        Ok(())
+    }
+}

@@ -303,3 +303,49 @@ pub(super) fn contact_chord(poses: &[ElementPose], map: Option<DMat3>, c: &Conta
         None => d,
     }
 }
+
+impl Contacts {
+    /// The contact list and what decides its next refresh, for a checkpoint
+    /// ([`super::checkpoint`]).
+    pub(super) fn save(&self, w: &mut super::checkpoint::Writer) {
+        w.bool(self.on);
+        w.bool(self.refresh_due);
+        w.len(self.pairs.len());
+        for c in &self.pairs {
+            w.u32(c.ends[0]);
+            w.u32(c.ends[1]);
+            w.f64(c.stiffness);
+            w.f64(c.rest);
+            w.f64(c.expansion);
+            w.vec3(c.image);
+        }
+        w.vec3s(&self.force);
+        w.u32s(&self.inc_start);
+        w.u32s(&self.incidence);
+        w.vec3s(&self.refresh_positions);
+    }
+
+    pub(super) fn load(
+        &mut self,
+        r: &mut super::checkpoint::Reader<'_>,
+    ) -> Result<(), crate::SolveError> {
+        self.on = r.bool()?;
+        self.refresh_due = r.bool()?;
+        let n = r.len(56)?;
+        self.pairs.clear();
+        for _ in 0..n {
+            self.pairs.push(ContactPair {
+                ends: [r.u32()?, r.u32()?],
+                stiffness: r.f64()?,
+                rest: r.f64()?,
+                expansion: r.f64()?,
+                image: r.vec3()?,
+            });
+        }
+        self.force = r.vec3s()?;
+        self.inc_start = r.u32s()?;
+        self.incidence = r.u32s()?;
+        self.refresh_positions = r.vec3s()?;
+        Ok(())
+    }
+}

@@ -245,3 +245,55 @@ impl ExplicitSim {
         }
     }
 }
+
+impl EnergyAccount {
+    /// The account's sums and peaks, for a checkpoint ([`super::checkpoint`]).
+    pub(super) fn save(&self, w: &mut super::checkpoint::Writer) {
+        let e = &self.energy;
+        for x in [
+            e.kinetic_translational,
+            e.kinetic_rotational,
+            e.bonds,
+            e.contacts,
+            e.dissipated,
+            e.released,
+            e.external_work,
+            e.thermal_work,
+            e.initial,
+            self.peak_elastic,
+            self.peak_internal,
+            self.last_ratios.0,
+            self.last_ratios.1,
+        ] {
+            w.f64(x);
+        }
+        w.bool(self.rebase_pending);
+    }
+
+    pub(super) fn load(
+        &mut self,
+        r: &mut super::checkpoint::Reader<'_>,
+    ) -> Result<(), crate::SolveError> {
+        let mut v = [0.0; 13];
+        for x in &mut v {
+            *x = r.f64()?;
+        }
+        let e = &mut self.energy;
+        [
+            e.kinetic_translational,
+            e.kinetic_rotational,
+            e.bonds,
+            e.contacts,
+            e.dissipated,
+            e.released,
+            e.external_work,
+            e.thermal_work,
+            e.initial,
+        ] = v[..9].try_into().expect("nine");
+        self.peak_elastic = v[9];
+        self.peak_internal = v[10];
+        self.last_ratios = (v[11], v[12]);
+        self.rebase_pending = r.bool()?;
+        Ok(())
+    }
+}

@@ -100,3 +100,40 @@ impl ExplicitSim {
         self.contacts.refresh_due = true;
     }
 }
+
+impl Damage {
+    /// The broken bonds, for a checkpoint ([`super::checkpoint`]).
+    pub(super) fn save(&self, w: &mut super::checkpoint::Writer) {
+        w.len(self.broken.len());
+        for b in &self.broken {
+            w.u32(b.bond);
+            w.u64(b.step);
+            for x in [b.time, b.delta_t, b.ratio, b.energy] {
+                w.f64(x);
+            }
+            w.opt_f64(b.strain);
+        }
+    }
+
+    pub(super) fn load(
+        &mut self,
+        r: &mut super::checkpoint::Reader<'_>,
+    ) -> Result<(), crate::SolveError> {
+        let n = r.len(53)?;
+        self.broken.clear();
+        for _ in 0..n {
+            let (bond, step) = (r.u32()?, r.u64()?);
+            let (time, delta_t, ratio, energy) = (r.f64()?, r.f64()?, r.f64()?, r.f64()?);
+            self.broken.push(BrokenBond {
+                bond,
+                step,
+                time,
+                delta_t,
+                strain: r.opt_f64()?,
+                ratio,
+                energy,
+            });
+        }
+        Ok(())
+    }
+}

@@ -181,6 +181,7 @@
 
 mod bond_pass;
 mod cell;
+mod checkpoint;
 mod contact;
 mod contacts;
 mod counters;
@@ -201,6 +202,7 @@ mod update;
 mod tests;
 
 pub use cell::{CellControl, DEFAULT_CELL_GAIN};
+pub use checkpoint::{CHECKPOINT_VERSION, CheckpointProblem, CheckpointSink, Checkpointing};
 pub use counters::Counters;
 pub use params::{
     Boundary, ContactParams, CoolingSchedule, Damping, Equilibrium, ExplicitParams, Failure,

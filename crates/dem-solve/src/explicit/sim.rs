@@ -85,6 +85,8 @@ pub struct ExplicitSim {
     pub(super) cell: Option<Box<CellState>>,
     pub(super) scratch: Scratch,
     pub(super) counters: Counters,
+    /// The checkpoint schedule and the run loop's position ([`super::checkpoint`]).
+    pub(super) checkpoints: super::checkpoint::CheckpointState,
 }
 
 impl ExplicitSim {
@@ -183,6 +185,7 @@ impl ExplicitSim {
             damage: Damage::default(),
             scratch: Scratch::default(),
             counters: Counters::default(),
+            checkpoints: Default::default(),
             params,
             props,
             state,

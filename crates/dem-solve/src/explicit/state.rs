@@ -450,3 +450,200 @@ impl Clock {
         })
     }
 }
+
+// Checkpoints ([`super::checkpoint`]): each component writes and reads its dynamic part.
+
+use super::checkpoint::{CheckpointProblem, Reader, Writer};
+
+impl ElementState {
+    pub(super) fn save(&self, w: &mut Writer) {
+        w.len(self.poses.len());
+        for p in &self.poses {
+            w.vec3(p.position);
+            w.quat(p.orientation);
+        }
+        w.vec3s(&self.velocity);
+        w.vec3s(&self.spin);
+    }
+
+    pub(super) fn load(&mut self, r: &mut Reader<'_>) -> Result<(), SolveError> {
+        r.len_of(56, self.poses.len(), "element count")?;
+        for p in &mut self.poses {
+            p.position = r.vec3()?;
+            p.orientation = r.quat()?;
+        }
+        r.vec3s_into(&mut self.velocity, "element count")?;
+        r.vec3s_into(&mut self.spin, "element count")
+    }
+}
+
+impl ElementLoads {
+    pub(super) fn save(&self, w: &mut Writer) {
+        for v in [
+            &self.force,
+            &self.torque,
+            &self.internal_force,
+            &self.internal_torque,
+        ] {
+            w.vec3s(v);
+        }
+    }
+
+    pub(super) fn load(&mut self, r: &mut Reader<'_>) -> Result<(), SolveError> {
+        for v in [
+            &mut self.force,
+            &mut self.torque,
+            &mut self.internal_force,
+            &mut self.internal_torque,
+        ] {
+            r.vec3s_into(v, "element count")?;
+        }
+        self.stale = false;
+        Ok(())
+    }
+}
+
+impl Bonds {
+    pub(super) fn save(&self, w: &mut Writer) {
+        w.bools(&self.alive);
+    }
+
+    /// The alive flags, in pass order; the broken bonds are cut from the kernel's arrays.
+    pub(super) fn load(&mut self, r: &mut Reader<'_>) -> Result<(), SolveError> {
+        let mut alive = vec![true; self.alive.len()];
+        r.bools_into(&mut alive, "bond count")?;
+        for (b, &a) in alive.iter().enumerate() {
+            if !a && self.alive[b] {
+                self.alive[b] = false;
+                self.index.alive[self.index.bond_of[b] as usize] = false;
+                self.arrays.cut(b);
+                self.live -= 1;
+            } else if a && !self.alive[b] {
+                return Err(SolveError::Checkpoint(CheckpointProblem::Mismatch {
+                    what: "bonds (one broken here is alive in the checkpoint)",
+                }));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Boundaries {
+    pub(super) fn save(&self, w: &mut Writer) {
+        w.len(self.sets.len());
+        for s in &self.sets {
+            w.f64(s.t0);
+            let rows = s.now.iter().chain(&s.ahead).chain([
+                &s.half_rate,
+                &s.reaction,
+                &s.prev_u,
+                &s.prev_reaction,
+            ]);
+            for row in rows {
+                row.iter().for_each(|&x| w.f64(x));
+            }
+        }
+    }
+
+    pub(super) fn load(&mut self, r: &mut Reader<'_>) -> Result<(), SolveError> {
+        r.len_of(8 * 55, self.sets.len(), "prescribed sets")?;
+        for s in &mut self.sets {
+            s.t0 = r.f64()?;
+            let (now, rest) = (&mut s.now, &mut s.ahead);
+            for row in now.iter_mut().chain(rest.iter_mut()).chain([
+                &mut s.half_rate,
+                &mut s.reaction,
+                &mut s.prev_u,
+                &mut s.prev_reaction,
+            ]) {
+                for x in row.iter_mut() {
+                    *x = r.f64()?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Thermal {
+    pub(super) fn save(&self, w: &mut Writer) {
+        w.bool(self.schedule.is_some());
+        let (s, t0) = self.schedule.unwrap_or((
+            CoolingSchedule {
+                start: 0.0,
+                end: 0.0,
+                rate: 0.0,
+                reference: 0.0,
+            },
+            0.0,
+        ));
+        for x in [
+            s.start,
+            s.end,
+            s.rate,
+            s.reference,
+            t0,
+            self.delta_t,
+            self.sum,
+        ] {
+            w.f64(x);
+        }
+    }
+
+    pub(super) fn load(&mut self, r: &mut Reader<'_>) -> Result<(), SolveError> {
+        let some = r.bool()?;
+        let mut v = [0.0; 7];
+        for x in &mut v {
+            *x = r.f64()?;
+        }
+        self.schedule = some.then_some((
+            CoolingSchedule {
+                start: v[0],
+                end: v[1],
+                rate: v[2],
+                reference: v[3],
+            },
+            v[4],
+        ));
+        self.delta_t = v[5];
+        self.sum = v[6];
+        Ok(())
+    }
+}
+
+impl Clock {
+    pub(super) fn save(&self, w: &mut Writer) {
+        w.f64(self.dt);
+        w.bool(self.critical.is_some());
+        let c = self.critical.unwrap_or(CriticalStep {
+            omega_max: 0.0,
+            limit: 0.0,
+            element: 0,
+            rotational: false,
+        });
+        w.f64(c.omega_max);
+        w.f64(c.limit);
+        w.u64(c.element as u64);
+        w.bool(c.rotational);
+        w.u64(self.reductions as u64);
+        w.u64(self.step);
+        w.f64(self.time);
+    }
+
+    pub(super) fn load(&mut self, r: &mut Reader<'_>) -> Result<(), SolveError> {
+        self.dt = r.f64()?;
+        let some = r.bool()?;
+        let c = CriticalStep {
+            omega_max: r.f64()?,
+            limit: r.f64()?,
+            element: r.u64()? as usize,
+            rotational: r.bool()?,
+        };
+        self.critical = some.then_some(c);
+        self.reductions = r.u64()? as usize;
+        self.step = r.u64()?;
+        self.time = r.f64()?;
+        self.carried = false;
+        Ok(())
+    }
+}

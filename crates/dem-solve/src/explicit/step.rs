@@ -42,25 +42,46 @@ impl ExplicitSim {
     }
 
     /// Runs until the temperature schedule ends, then to equilibrium.
+    ///
+    /// After [`ExplicitSim::restore`], it goes on from where the saved run was (its step
+    /// budget and report count from that run's start).
     pub fn run_schedule(&mut self, stop: &Equilibrium) -> Result<RunReport, SolveError> {
         let start = Instant::now();
-        let (s0, b0) = (self.clock.step, self.damage.broken.len());
+        let (s0, b0, owner) = self.run_origin();
         let mut updates = 0u64;
         while !self.temperature_done() {
             if self.clock.step - s0 >= stop.max_steps {
+                self.end_run(owner);
                 return Err(self.no_equilibrium(s0));
             }
             updates += self.bonds.live as u64;
             // Another step follows unless the steps run out: here, or in the first
             // iteration of `run_to_equilibrium`, which checks no equilibrium.
-            self.step_once(self.clock.step + 1 - s0 < stop.max_steps)?;
+            let more = self.clock.step + 1 - s0 < stop.max_steps;
+            self.step_or_checkpoint(more)?;
         }
+        // The equilibrium loop's budget counts from where it began (in the saved run, for a
+        // run restored inside it).
+        let eq_start = self.checkpoints.resumed_eq.unwrap_or(self.clock.step);
         let rest = self.run_to_equilibrium(&Equilibrium {
-            max_steps: stop.max_steps - (self.clock.step - s0),
+            max_steps: stop.max_steps - (eq_start - s0),
             ..*stop
-        })?;
+        });
+        self.end_run(owner);
+        let rest = rest?;
         updates += (rest.bond_updates_per_second * rest.wall_seconds) as u64;
         Ok(self.report(start, s0, b0, updates))
+    }
+
+    /// One step of a run loop, and the checkpoint after it when one is due: the one place
+    /// where the loops write checkpoints (a checkpoint step is never fused with the next).
+    fn step_or_checkpoint(&mut self, more: bool) -> Result<(), SolveError> {
+        if self.checkpoint_due() {
+            self.step_once(false)?;
+            self.write_scheduled_checkpoint()
+        } else {
+            self.step_once(more)
+        }
     }
 
     /// Runs until the kinetic-energy and unbalanced-force ratios are both below `stop`'s
@@ -68,24 +89,40 @@ impl ExplicitSim {
     /// after `max_steps`.
     pub fn run_to_equilibrium(&mut self, stop: &Equilibrium) -> Result<RunReport, SolveError> {
         let start = Instant::now();
-        let (s0, b0) = (self.clock.step, self.damage.broken.len());
+        // Called by `run_schedule`, the budget counts from here; alone, from the run's
+        // start (the restored one after a checkpoint).
+        let resumed_eq = self.checkpoints.resumed_eq.take();
+        let (s0, b0, owner) = match self.checkpoints.origin {
+            Some(_) => (
+                resumed_eq.unwrap_or(self.clock.step),
+                self.damage.broken.len(),
+                false,
+            ),
+            None => self.run_origin(),
+        };
+        self.checkpoints.eq_origin = Some(s0);
         let mut updates = 0u64;
-        loop {
+        let result = loop {
             if self.clock.step > s0 && self.clock.step.is_multiple_of(self.params.check_interval) {
                 let (k, f) = self.account.last_ratios;
                 if k <= stop.kinetic_ratio && f <= stop.force_ratio {
-                    break;
+                    break Ok(());
                 }
             }
             if self.clock.step - s0 >= stop.max_steps {
-                return Err(self.no_equilibrium(s0));
+                break Err(self.no_equilibrium(s0));
             }
             updates += self.bonds.live as u64;
             let next = self.clock.step + 1;
-            self.step_once(
+            if let Err(e) = self.step_or_checkpoint(
                 !next.is_multiple_of(self.params.check_interval) && next - s0 < stop.max_steps,
-            )?;
-        }
+            ) {
+                break Err(e);
+            }
+        };
+        self.checkpoints.eq_origin = None;
+        self.end_run(owner);
+        result?;
         Ok(self.report(start, s0, b0, updates))
     }
 

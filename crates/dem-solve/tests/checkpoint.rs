@@ -1,0 +1,212 @@
+//! Checkpoints of explicit coolings: a run that writes them has the bits of one that does
+//! not, and a run restored from any of them ends with the bits of the uninterrupted run
+//! (poses, velocities, damage history, energies, report), in a box and in a periodic cell,
+//! on one and two threads; a truncated or corrupted checkpoint is refused.
+
+use std::sync::{Arc, Mutex};
+
+use dem_fixtures::{Inclusions, Recipe, alumina, glass};
+use dem_solve::{
+    BondedModel, CheckpointProblem, Checkpointing, CoolingSchedule, Damping, Equilibrium,
+    ExplicitParams, ExplicitSim, Failure, InterfaceRule, PeriodicModel, RunReport, SolveError,
+    TimeStep,
+};
+
+/// A two-phase sample that cracks on cooling.
+fn sim(periodic: bool) -> ExplicitSim {
+    let s = dem_fixtures::sample(&Recipe {
+        periodic,
+        inclusions: Some(Inclusions {
+            diameter_over_edge: 0.4,
+            volume_fraction: 0.15,
+            seed: 2,
+        }),
+        ..Recipe::new(400, 4, 6.5)
+    });
+    let weak = dem_beam::BeamMaterial {
+        strength: 5e8,
+        ..glass()
+    };
+    let params = ExplicitParams {
+        time_step: TimeStep::Auto { safety: 0.5 },
+        failure: Failure::Brittle {
+            criterion: Default::default(),
+            max_per_step: None,
+        },
+        ..Default::default()
+    };
+    let density = vec![2500.0; s.len()];
+    let mut sim = if periodic {
+        let m = PeriodicModel::from_sample(&s, &[weak, alumina()], InterfaceRule::Series).unwrap();
+        ExplicitSim::periodic(&m, &density, params).unwrap()
+    } else {
+        let m = BondedModel::from_sample(&s, &[weak, alumina()], InterfaceRule::Series).unwrap();
+        ExplicitSim::new(&m, &density, params).unwrap()
+    };
+    let omega = sim.critical_step().unwrap().omega_max;
+    sim.set_damping(Damping::Combined {
+        alpha: 0.7,
+        coefficient: 2e-3 * omega,
+    })
+    .unwrap();
+    let dt = sim.time_step();
+    sim.set_temperature(CoolingSchedule {
+        start: 450.0,
+        end: 20.0,
+        rate: 430.0 / (1000.0 * dt),
+        reference: 450.0,
+    })
+    .unwrap();
+    sim
+}
+
+const STOP: Equilibrium = Equilibrium {
+    kinetic_ratio: 1e-6,
+    force_ratio: 1e-3,
+    max_steps: 100_000,
+};
+
+/// Everything a run ends with, as bits.
+fn end(sim: &mut ExplicitSim, report: &RunReport) -> Vec<u64> {
+    let mut v = vec![
+        sim.steps(),
+        report.steps,
+        report.broken as u64,
+        sim.time().to_bits(),
+    ];
+    for p in sim.poses() {
+        v.extend(p.position.to_array().map(f64::to_bits));
+        v.extend(p.orientation.to_array().map(f64::to_bits));
+    }
+    for (a, b) in sim.velocities().iter().zip(sim.spins()) {
+        v.extend(a.to_array().map(f64::to_bits));
+        v.extend(b.to_array().map(f64::to_bits));
+    }
+    for b in sim.broken_bonds() {
+        v.extend([
+            b.bond as u64,
+            b.step,
+            b.delta_t.to_bits(),
+            b.energy.to_bits(),
+        ]);
+    }
+    let e = sim.energies();
+    v.extend(
+        [
+            e.bonds,
+            e.contacts,
+            e.dissipated,
+            e.released,
+            e.thermal_work,
+            e.external_work,
+        ]
+        .map(f64::to_bits),
+    );
+    if let Some(m) = sim.cell_strain() {
+        v.extend(m.to_cols_array().map(f64::to_bits));
+    }
+    v
+}
+
+fn on_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+fn restart_gives_the_same_bits(periodic: bool) {
+    let (want, broken) = on_threads(1, || {
+        let mut a = sim(periodic);
+        let r = a.run_schedule(&STOP).unwrap();
+        (end(&mut a, &r), a.broken_bonds().len())
+    });
+    assert!(broken > 0, "the cooling must crack the sample");
+    for threads in [1, 2] {
+        let saved: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
+        let got = on_threads(threads, || {
+            let mut b = sim(periodic);
+            let sink = saved.clone();
+            b.set_checkpointing(Checkpointing {
+                every_steps: Some(400),
+                every_seconds: None,
+                sink: Box::new(move |bytes| {
+                    sink.lock().unwrap().push(bytes.to_vec());
+                    Ok(())
+                }),
+            });
+            let r = b.run_schedule(&STOP).unwrap();
+            end(&mut b, &r)
+        });
+        assert!(
+            got == want,
+            "checkpointing changed the run ({threads} threads)"
+        );
+        let saved = saved.lock().unwrap();
+        assert!(saved.len() >= 3, "{} checkpoints", saved.len());
+        // From the first (in the ramp) and the last (in the equilibrium phase).
+        for k in [0, saved.len() - 1] {
+            let got = on_threads(threads, || {
+                let mut c = sim(periodic);
+                c.restore(&saved[k]).unwrap();
+                let r = c
+                    .run_schedule(&STOP)
+                    .unwrap_or_else(|e| panic!("from checkpoint {k} of {}: {e:?}", saved.len()));
+                end(&mut c, &r)
+            });
+            assert!(
+                got == want,
+                "restored from checkpoint {k} of {} ({threads} threads, periodic {periodic})",
+                saved.len()
+            );
+        }
+    }
+}
+
+#[test]
+fn a_box_restored_from_a_checkpoint_ends_with_the_same_bits() {
+    restart_gives_the_same_bits(false);
+}
+
+#[test]
+fn a_cell_restored_from_a_checkpoint_ends_with_the_same_bits() {
+    restart_gives_the_same_bits(true);
+}
+
+#[test]
+fn a_bad_checkpoint_is_refused() {
+    let mut a = sim(false);
+    a.run_steps(50).unwrap();
+    let bytes = a.checkpoint().unwrap();
+    let refused = |b: &[u8]| match sim(false).restore(b) {
+        Err(SolveError::Checkpoint(p)) => p,
+        r => panic!("refused expected, got {r:?}"),
+    };
+    for cut in [0, 7, 19, bytes.len() / 2, bytes.len() - 1] {
+        let p = refused(&bytes[..cut]);
+        assert!(
+            matches!(
+                p,
+                CheckpointProblem::NotACheckpoint | CheckpointProblem::Truncated { .. }
+            ),
+            "{cut}: {p}"
+        );
+    }
+    let mut bad = bytes.clone();
+    bad[100] ^= 1;
+    assert_eq!(refused(&bad), CheckpointProblem::Checksum);
+    let mut other = bytes.clone();
+    other[8] = 2;
+    assert!(matches!(
+        refused(&other),
+        CheckpointProblem::Version { found: 2, .. }
+    ));
+    // Of another simulation: a cell's checkpoint into a box.
+    let mut cell = sim(true);
+    cell.run_steps(10).unwrap();
+    let p = refused(&cell.checkpoint().unwrap());
+    assert!(matches!(p, CheckpointProblem::Mismatch { .. }), "{p}");
+    // A good one still restores.
+    sim(false).restore(&bytes).unwrap();
+}
