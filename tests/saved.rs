@@ -9,7 +9,7 @@ use crate::util::{Dir, path, sha256sum, summary};
 const CONFIGS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
 
 /// A quick law, made once for this module.
-fn law() -> &'static (Dir, std::path::PathBuf) {
+pub(crate) fn law() -> &'static (Dir, std::path::PathBuf) {
     static LAW: OnceLock<(Dir, std::path::PathBuf)> = OnceLock::new();
     LAW.get_or_init(|| {
         let d = Dir::new();

@@ -5,6 +5,7 @@
 mod util;
 
 mod check;
+mod checkpoints;
 mod cli;
 mod corrupt_files;
 mod determinism;

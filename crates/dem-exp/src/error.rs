@@ -235,6 +235,15 @@ pub enum ExpError {
         #[source]
         source: dem_domain::DomainError,
     },
+    /// A checkpoint a resumed run cannot go on from.
+    #[error("{}: {source} (delete it to start the case over)", path.display())]
+    Checkpoint {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: dem_solve::SolveError,
+    },
     /// A sample file that cannot be read.
     #[error("{}: {source}", path.display())]
     SampleFile {

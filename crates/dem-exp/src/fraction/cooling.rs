@@ -63,6 +63,33 @@ pub struct CoolingConfig {
     /// `elements.csv` and `bonds.csv`), which `[sample] state` of a later run reads.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub save_state: bool,
+    /// Explicit solver: write a checkpoint of each cooling after this much wall time,
+    /// minutes (0: none); `--resume` goes on from the last one.
+    #[serde(
+        default = "default_checkpoint_minutes",
+        skip_serializing_if = "is_default_checkpoint_minutes"
+    )]
+    pub checkpoint_minutes: f64,
+    /// Explicit solver: and after this many time steps (none by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_steps: Option<u64>,
+}
+
+/// Checkpoints every 5 minutes: a run shorter than that writes none.
+pub(super) fn default_checkpoint_minutes() -> f64 {
+    5.0
+}
+
+/// The default is left out of summaries and fingerprints, which it changes nothing in.
+fn is_default_checkpoint_minutes(m: &f64) -> bool {
+    *m == default_checkpoint_minutes()
+}
+
+/// Where a cooling keeps its checkpoint, and whether it goes on from one it finds there.
+#[derive(Clone, Debug)]
+pub(super) struct CheckpointFile {
+    pub(super) path: PathBuf,
+    pub(super) resume: bool,
 }
 
 pub(super) fn default_cooling_tolerance() -> f64 {
@@ -109,6 +136,8 @@ pub(super) struct Damage {
     /// The explicit run's end, for a sample state (the sequential solver's poses stay the
     /// reference ones).
     pub(super) end: Option<ExplicitEnd>,
+    /// The step of the checkpoint the cooling went on from, if it did.
+    pub(super) resumed_from_step: Option<u64>,
 }
 
 impl From<dem_solve::CoolingResult> for Damage {
@@ -119,6 +148,7 @@ impl From<dem_solve::CoolingResult> for Damage {
             active: r.active,
             solves_or_steps: r.solves,
             end: None,
+            resumed_from_step: None,
         }
     }
 }
@@ -163,11 +193,12 @@ impl CoolingConfig {
         &self,
         model: &BondedModel,
         criterion: FailureCriterion,
+        checkpoint: Option<&CheckpointFile>,
     ) -> Result<Damage, ExpError> {
         if self.solver == CoolingSolver::Explicit {
             let density = vec![self.density_kg_m3; model.len()];
             let sim = dem_solve::ExplicitSim::new(model, &density, explicit_params(criterion))?;
-            return self.cool_explicitly(sim);
+            return self.cool_explicitly(sim, checkpoint);
         }
         Ok(cool_sequentially(model, &self.sequential_params(criterion))?.into())
     }
@@ -179,12 +210,13 @@ impl CoolingConfig {
         model: &PeriodicModel,
         test: &dem_solve::PeriodicTest,
         criterion: FailureCriterion,
+        checkpoint: Option<&CheckpointFile>,
     ) -> Result<Damage, ExpError> {
         if self.solver == CoolingSolver::Explicit {
             let density = vec![self.density_kg_m3; model.len()];
             let sim =
                 dem_solve::ExplicitSim::periodic(model, &density, explicit_params(criterion))?;
-            return self.cool_explicitly(sim);
+            return self.cool_explicitly(sim, checkpoint);
         }
         Ok(test
             .cool_sequentially(model, &self.sequential_params(criterion))?
@@ -197,6 +229,7 @@ impl CoolingConfig {
     pub(super) fn cool_explicitly(
         &self,
         mut sim: dem_solve::ExplicitSim,
+        checkpoint: Option<&CheckpointFile>,
     ) -> Result<Damage, ExpError> {
         use dem_solve::{Damping, Equilibrium};
         // Local damping for the quasi-static ramp, and a weak viscous part that also stops
@@ -214,11 +247,24 @@ impl CoolingConfig {
             rate: delta_t.abs() / (self.ramp_steps as f64 * dt),
             reference: self.start_temperature_c,
         })?;
+        let sink_error = checkpoint
+            .map(|c| self.checkpoint_into(&mut sim, c))
+            .transpose()?;
+        let resumed_from_step = (sim.steps() > 0).then(|| sim.steps());
         let report = sim.run_schedule(&Equilibrium {
             kinetic_ratio: 1e-8,
             force_ratio: 1e-4,
             max_steps: 50 * self.ramp_steps,
-        })?;
+        });
+        if let Some(e) = sink_error.and_then(|e| e.lock().ok().and_then(|mut e| e.take())) {
+            return Err(e);
+        }
+        let report = report?;
+        if let Some(c) = checkpoint {
+            // The case is done: its checkpoint has served (a kill before the case file is
+            // written only makes the case run again, to the same bits).
+            let _ = std::fs::remove_file(&c.path);
+        }
         let broken = sim
             .broken_bonds()
             .iter()
@@ -231,7 +277,47 @@ impl CoolingConfig {
             active: sim.alive().to_vec(),
             solves_or_steps: report.steps as usize,
             end,
+            resumed_from_step,
         })
+    }
+
+    /// Goes on from the checkpoint in `file` when resuming and there is one, and writes
+    /// checkpoints there (atomically: the previous one stays until the next is whole) on
+    /// the configured schedule; gives where a failed write keeps its error.
+    fn checkpoint_into(
+        &self,
+        sim: &mut dem_solve::ExplicitSim,
+        file: &CheckpointFile,
+    ) -> Result<std::sync::Arc<std::sync::Mutex<Option<ExpError>>>, ExpError> {
+        if file.resume {
+            match std::fs::read(&file.path) {
+                Ok(bytes) => sim.restore(&bytes).map_err(|source| ExpError::Checkpoint {
+                    path: file.path.clone(),
+                    source,
+                })?,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(ExpError::io(&file.path, e)),
+            }
+        }
+        let failed = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let minutes = (self.checkpoint_minutes > 0.0).then_some(60.0 * self.checkpoint_minutes);
+        if minutes.is_none() && self.checkpoint_steps.is_none() {
+            return Ok(failed);
+        }
+        let (path, keep) = (file.path.clone(), failed.clone());
+        sim.set_checkpointing(dem_solve::Checkpointing {
+            every_steps: self.checkpoint_steps,
+            every_seconds: minutes,
+            sink: Box::new(move |bytes| {
+                crate::store::write_atomic(&path, bytes).map_err(|e| {
+                    if let Ok(mut k) = keep.lock() {
+                        *k = Some(e);
+                    }
+                    dem_solve::SolveError::Checkpoint(dem_solve::CheckpointProblem::NotWritten)
+                })
+            }),
+        });
+        Ok(failed)
     }
 
     pub(super) fn sequential_params(&self, criterion: FailureCriterion) -> CoolingParams {

@@ -228,6 +228,10 @@ pub struct FractionCase {
     pub halving_wall_s: f64,
     /// Wall time, s.
     pub wall_s: f64,
+    /// The time step of the checkpoint the cooling went on from (`--resume` after an
+    /// interruption); absent for a cooling run in one go.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resumed_from_step: Option<u64>,
 }
 
 /// One row of fig7.csv.
@@ -420,6 +424,23 @@ impl FractionExperiment {
             Allowed::OpenClosed(0.0, 1e-3),
             Some("looser solves misplace the failures"),
         )?;
+        source.check(
+            "cooling.checkpoint_minutes",
+            "checkpoint interval",
+            c.checkpoint_minutes,
+            " min",
+            Allowed::AtLeast(0.0),
+            Some("0 writes none"),
+        )?;
+        if let Some(n) = c.checkpoint_steps {
+            source.at_least(
+                "cooling.checkpoint_steps",
+                "steps between checkpoints",
+                usize::try_from(n).unwrap_or(usize::MAX),
+                1,
+                None,
+            )?;
+        }
         source.at_least("samples", "samples per fraction", self.samples, 1, None)?;
         source.at_least(
             "strength.elements",
@@ -602,11 +623,21 @@ impl FractionExperiment {
                     _ => None,
                 };
                 let t = Instant::now();
-                let cooling = cell.cool(&self.cooling, criterion)?;
+                let checkpoint = |name: String| CheckpointFile {
+                    path: options.out.join("checkpoints").join(format!("{name}.ckpt")),
+                    resume: options.resume,
+                };
+                let case = format!("fraction{f:.3}_sample{k}");
+                let cooling =
+                    cell.cool(&self.cooling, criterion, Some(&checkpoint(case.clone())))?;
                 let cooling_wall_s = t.elapsed().as_secs_f64();
                 let (broken_at_half_rate, halving_wall_s) = if halving {
                     let t = Instant::now();
-                    let n = cell.cool(&self.cooling.halved(), criterion)?.broken.len();
+                    let half = checkpoint(format!("{case}_half"));
+                    let n = cell
+                        .cool(&self.cooling.halved(), criterion, Some(&half))?
+                        .broken
+                        .len();
                     (Some(n), t.elapsed().as_secs_f64())
                 } else {
                     (None, 0.0)
@@ -650,6 +681,7 @@ impl FractionExperiment {
                     broken_at_half_rate,
                     halving_wall_s,
                     wall_s: start.elapsed().as_secs_f64(),
+                    resumed_from_step: cooling.resumed_from_step,
                 })
             },
             "fig. 7 cases",

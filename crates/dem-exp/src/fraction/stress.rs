@@ -43,10 +43,13 @@ impl Cell<'_> {
         &self,
         cooling: &CoolingConfig,
         criterion: FailureCriterion,
+        checkpoint: Option<&CheckpointFile>,
     ) -> Result<Damage, ExpError> {
         match self {
-            Cell::Box { model, .. } => cooling.cool(model, criterion),
-            Cell::Periodic { model, test } => cooling.cool_periodic(model, test, criterion),
+            Cell::Box { model, .. } => cooling.cool(model, criterion, checkpoint),
+            Cell::Periodic { model, test } => {
+                cooling.cool_periodic(model, test, criterion, checkpoint)
+            }
         }
     }
 }

@@ -51,6 +51,9 @@ pub enum CheckpointProblem {
     /// The payload is not what was written.
     #[error("checkpoint corrupted: its checksum does not match")]
     Checksum,
+    /// The sink could not take a checkpoint (it keeps the reason).
+    #[error("the checkpoint could not be written")]
+    NotWritten,
     /// Of another simulation: another size, other parameters or another set-up.
     #[error("checkpoint of another simulation: its {what} differs")]
     Mismatch {
