@@ -1,4 +1,4 @@
-//! Killed explicit coolings go on from their last checkpoint: `kill -9` at a random point
+//! Killed coolings (explicit, and sequentially linear of a box) go on from their last checkpoint: `kill -9` at a random point
 //! after the first checkpoint, then `dem run --resume`, gives the damage history, the case
 //! (E, ν, broken bonds, steps) and the figure table of the uninterrupted run, byte for byte,
 //! in a box and in a periodic cell, on one and two threads.
@@ -10,26 +10,48 @@ use crate::util::{Dir, path, summary};
 
 const CONFIGS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
 
-/// `configs/<name>` checkpointing every 400 steps.
-fn config(d: &Dir, name: &str) -> std::path::PathBuf {
-    let text = std::fs::read_to_string(format!("{CONFIGS}/{name}")).unwrap();
-    let text = text.replace("[cooling]\n", "[cooling]\ncheckpoint_steps = 400\n");
-    d.file(name, &format!("allow_protocol_mismatch = true\n{text}"))
+/// How a test changes a shipped config, and runs it.
+struct Case {
+    /// The config in `configs/`.
+    name: &'static str,
+    /// Checkpoints every this many steps or events.
+    every: u64,
+    /// The sequentially linear solver instead of the config's explicit one (full size: long
+    /// enough to be killed in).
+    sequential: bool,
 }
 
-fn args<'a>(config: &'a str, law: &'a str, out: &'a str, threads: &'a str) -> Vec<&'a str> {
-    vec![
-        "--quiet",
-        "--threads",
-        threads,
-        "run",
-        config,
-        "--quick",
-        "--law",
-        law,
-        "--out",
-        out,
-    ]
+/// The config of `case`, checkpointing every `case.every` steps or events.
+fn config(d: &Dir, case: &Case) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(format!("{CONFIGS}/{}", case.name)).unwrap();
+    let mut text = text.replace(
+        "[cooling]\n",
+        &format!("[cooling]\ncheckpoint_steps = {}\n", case.every),
+    );
+    if case.sequential {
+        text = text
+            .replace("solver = \"explicit\"", "solver = \"sequential\"")
+            .replace("[strength]\nelements = 3000", "[strength]\nelements = 600");
+    }
+    d.file(
+        case.name,
+        &format!("allow_protocol_mismatch = true\n{text}"),
+    )
+}
+
+fn args<'a>(
+    case: &Case,
+    config: &'a str,
+    law: &'a str,
+    out: &'a str,
+    threads: &'a str,
+) -> Vec<&'a str> {
+    let mut v = vec!["--quiet", "--threads", threads, "run", config];
+    if !case.sequential {
+        v.push("--quick");
+    }
+    v.extend(["--law", law, "--out", out]);
+    v
 }
 
 /// What a run ends with, without its wall times and resume mark.
@@ -59,13 +81,14 @@ fn random_ms(max_ms: u64) -> u64 {
     (nanos.wrapping_mul(6364136223846793005) >> 33) % max_ms
 }
 
-fn killed_and_resumed(name: &str) {
+fn killed_and_resumed(case: Case) {
+    let name = case.name;
     let d = Dir::new();
-    let cfg = config(&d, name);
+    let cfg = config(&d, &case);
     let law = &crate::saved::law().1;
     let whole = d.join("whole");
     let out = Command::new(env!("CARGO_BIN_EXE_dem"))
-        .args(args(path(&cfg), path(law), path(&whole), "1"))
+        .args(args(&case, path(&cfg), path(law), path(&whole), "1"))
         .output()
         .unwrap();
     assert!(
@@ -86,7 +109,7 @@ fn killed_and_resumed(name: &str) {
         let cut = d.join(&format!("cut{threads}"));
         let ckpt = cut.join("checkpoints/fraction0.300_sample0.ckpt");
         let mut child = Command::new(env!("CARGO_BIN_EXE_dem"))
-            .args(args(path(&cfg), path(law), path(&cut), threads))
+            .args(args(&case, path(&cfg), path(law), path(&cut), threads))
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
@@ -110,7 +133,7 @@ fn killed_and_resumed(name: &str) {
             "{name}: the run ended {delay} ms after its first checkpoint"
         );
         assert!(ckpt.exists(), "the last checkpoint stays");
-        let mut resume = args(path(&cfg), path(law), path(&cut), threads);
+        let mut resume = args(&case, path(&cfg), path(law), path(&cut), threads);
         resume.push("--resume");
         let out = Command::new(env!("CARGO_BIN_EXE_dem"))
             .args(&resume)
@@ -126,7 +149,7 @@ fn killed_and_resumed(name: &str) {
         println!(
             "{name}, {threads} threads: killed {delay} ms after the first checkpoint, resumed from step {from}"
         );
-        assert!(from > 0 && from.is_multiple_of(400), "resumed from step {from}");
+        assert!(from > 0, "resumed from step {from}");
         assert!(
             results(&cut) == want,
             "{name}, {threads} threads, killed {delay} ms in"
@@ -137,23 +160,45 @@ fn killed_and_resumed(name: &str) {
 
 #[test]
 fn a_killed_explicit_box_cooling_resumes_to_the_same_bytes() {
-    killed_and_resumed("cooling.toml");
+    killed_and_resumed(Case {
+        name: "cooling.toml",
+        every: 400,
+        sequential: false,
+    });
 }
 
 #[test]
 fn a_killed_explicit_cell_cooling_resumes_to_the_same_bytes() {
-    killed_and_resumed("cooling_periodic.toml");
+    killed_and_resumed(Case {
+        name: "cooling_periodic.toml",
+        every: 400,
+        sequential: false,
+    });
+}
+
+#[test]
+fn a_killed_sequential_box_cooling_resumes_to_the_same_bytes() {
+    killed_and_resumed(Case {
+        name: "cooling.toml",
+        every: 10,
+        sequential: true,
+    });
 }
 
 #[test]
 fn a_corrupted_checkpoint_is_refused_and_kept() {
     let d = Dir::new();
-    let cfg = config(&d, "cooling.toml");
+    let case = Case {
+        name: "cooling.toml",
+        every: 400,
+        sequential: false,
+    };
+    let cfg = config(&d, &case);
     let law = &crate::saved::law().1;
     let out = d.join("run");
     let ckpt = out.join("checkpoints/fraction0.300_sample0.ckpt");
     let mut child = Command::new(env!("CARGO_BIN_EXE_dem"))
-        .args(args(path(&cfg), path(law), path(&out), "1"))
+        .args(args(&case, path(&cfg), path(law), path(&out), "1"))
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -169,7 +214,7 @@ fn a_corrupted_checkpoint_is_refused_and_kept() {
     child.wait().unwrap();
     let bytes = std::fs::read(&ckpt).unwrap();
     std::fs::write(&ckpt, &bytes[..bytes.len() / 2]).unwrap();
-    let mut resume = args(path(&cfg), path(law), path(&out), "1");
+    let mut resume = args(&case, path(&cfg), path(law), path(&out), "1");
     resume.push("--resume");
     let run = Command::new(env!("CARGO_BIN_EXE_dem"))
         .args(&resume)

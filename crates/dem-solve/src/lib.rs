@@ -65,9 +65,10 @@ mod tensile;
 pub use amg::{Amg, AmgParams};
 pub use cg::{CgParams, CgReport, Preconditioning};
 pub use explicit::{
-    Boundary, BrokenBond, CellControl, CheckpointProblem, Checkpointing, ContactParams,
-    CoolingSchedule, Counters, Damping, Energies, Equilibrium, ExplicitParams, ExplicitSim,
-    ExplicitTensileResult, ExplicitTensileTest, Failure, Motion, Par, RunReport, TimeStep,
+    Boundary, BrokenBond, CellControl, CheckpointProblem, CheckpointSink, Checkpointing,
+    ContactParams, CoolingSchedule, Counters, Damping, Energies, Equilibrium, ExplicitParams,
+    ExplicitSim, ExplicitTensileResult, ExplicitTensileTest, Failure, Motion, Par, RunReport,
+    TimeStep,
 };
 pub use model::{BondedModel, InterfaceRule, face_layers, face_sets};
 pub use periodic::{
@@ -75,8 +76,8 @@ pub use periodic::{
     PeriodicStiffness, PeriodicTest,
 };
 pub use sequential::{
-    CoolingParams, CoolingResult, StrengthResult, cool_sequentially, tensile_strength_sequentially,
-    virial_stress,
+    CoolingParams, CoolingResult, SequentialCheckpointing, StrengthResult, cool_sequentially,
+    cool_sequentially_with, tensile_strength_sequentially, virial_stress,
 };
 pub use state::{StateProblem, record_cooling, record_explicit, save_state};
 pub use tensile::{

@@ -363,12 +363,43 @@ pub struct CoolingResult {
     pub final_max_ratio: f64,
     /// Wall time, s.
     pub wall_seconds: f64,
+    /// The event the cooling went on from, when it was restored from a checkpoint
+    /// ([`cool_sequentially_with`]).
+    pub resumed_from_event: Option<usize>,
 }
 
 /// Cools (or heats) `model` from its stress-free state by `params.delta_t`, breaking bonds.
 pub fn cool_sequentially(
     model: &BondedModel,
     params: &CoolingParams,
+) -> Result<CoolingResult, SolveError> {
+    cool_sequentially_with(model, params, None)
+}
+
+/// When a sequentially linear cooling writes checkpoints, where they go, and the one it
+/// goes on from.
+pub struct SequentialCheckpointing {
+    /// A checkpoint after this many events since the last.
+    pub every_events: Option<usize>,
+    /// A checkpoint after this much wall time since the last, s.
+    pub every_seconds: Option<f64>,
+    /// Takes each checkpoint's bytes.
+    pub sink: crate::explicit::CheckpointSink,
+    /// A checkpoint of this cooling (same model and parameters) to go on from.
+    pub resume: Option<Vec<u8>>,
+}
+
+/// [`cool_sequentially`], writing checkpoints on `checkpoints`' schedule and going on from
+/// its `resume` checkpoint, to the bits of the run in one go. With multigrid, a checkpoint
+/// waits for the next rebuild of the hierarchy (which it cannot hold).
+///
+/// # Errors
+/// As [`cool_sequentially`], and [`SolveError::Checkpoint`] for a checkpoint that is not
+/// whole or not of this cooling.
+pub fn cool_sequentially_with(
+    model: &BondedModel,
+    params: &CoolingParams,
+    mut checkpoints: Option<SequentialCheckpointing>,
 ) -> Result<CoolingResult, SolveError> {
     let mut state = Breaking::new(model.ends.len(), params)?;
     let sign = state.sign();
@@ -394,7 +425,29 @@ pub fn cool_sequentially(
     // continued to the tight tolerance and the next failure load is taken from it.
     let mut after_break = false;
     let mut stale = false;
+    let mut last_checkpoint = (0, Instant::now());
+    if let Some(bytes) = checkpoints.as_mut().and_then(|c| c.resume.take()) {
+        (after_break, rebuilds) = state.restore(&bytes, params, &mut u)?;
+        for b in &state.broken {
+            let mut minus = stiffness[b.bond];
+            minus.iter_mut().flatten().for_each(|v| *v = -*v);
+            matrix.add_pair(b.bond, &minus);
+        }
+        last_checkpoint.0 = state.solves;
+    }
     loop {
+        // The one checkpoint spot: between two events, where a hierarchy is (re)built.
+        if let Some(c) = checkpoints.as_mut()
+            && (multigrid.is_none() || stale || hierarchy.is_none())
+            && (c
+                .every_events
+                .is_some_and(|n| state.solves - last_checkpoint.0 >= n)
+                || c.every_seconds
+                    .is_some_and(|t| last_checkpoint.1.elapsed().as_secs_f64() >= t))
+        {
+            (c.sink)(&state.checkpoint(params, &u, after_break, rebuilds))?;
+            last_checkpoint = (state.solves, Instant::now());
+        }
         // CG warm-started from the previous event. With multigrid, the hierarchy of an
         // earlier state keeps serving as the preconditioner (still symmetric positive
         // definite on the current free DOFs, only less accurate as bonds break) until a
@@ -480,9 +533,90 @@ pub(crate) struct Breaking {
     sign: f64,
     target: f64,
     start: Instant,
+    resumed_from_event: Option<usize>,
 }
 
 impl Breaking {
+    /// The cooling between two events as checkpoint bytes: this state, the warm start `u`,
+    /// whether the last event broke bonds, and the hierarchies built.
+    fn checkpoint(
+        &self,
+        params: &CoolingParams,
+        u: &[f64],
+        after_break: bool,
+        rebuilds: usize,
+    ) -> Vec<u8> {
+        use crate::explicit::checkpoint::{Writer, debug_hash, frame};
+        let mut w = Writer::default();
+        w.u64(debug_hash(params));
+        w.bools(&self.active);
+        w.len(self.broken.len());
+        for b in &self.broken {
+            w.u64(b.bond as u64);
+            w.f64(b.delta_t);
+            w.u64(b.event as u64);
+        }
+        w.f64(self.lambda);
+        for n in [
+            self.solves,
+            self.iterations,
+            self.cascade_solves,
+            self.loose_cascade_solves,
+            rebuilds,
+        ] {
+            w.u64(n as u64);
+        }
+        w.bool(after_break);
+        w.f64s(u);
+        frame(&w.buf)
+    }
+
+    /// Goes on from checkpoint bytes ([`Breaking::checkpoint`]): fills this state and `u`,
+    /// gives `after_break` and the hierarchies built.
+    fn restore(
+        &mut self,
+        bytes: &[u8],
+        params: &CoolingParams,
+        u: &mut Vec<f64>,
+    ) -> Result<(bool, usize), SolveError> {
+        use crate::explicit::CheckpointProblem;
+        use crate::explicit::checkpoint::{Reader, debug_hash, unframe};
+        let mismatch = |what| SolveError::Checkpoint(CheckpointProblem::Mismatch { what });
+        let mut r = Reader::new(unframe(bytes)?);
+        if r.u64()? != debug_hash(params) {
+            return Err(mismatch("parameters (CoolingParams)"));
+        }
+        r.bools_into(&mut self.active, "bond count")?;
+        let n = r.len(24)?;
+        self.broken.clear();
+        for _ in 0..n {
+            let bond = r.u64()? as usize;
+            if bond >= self.active.len() {
+                return Err(mismatch("bond count"));
+            }
+            self.broken.push(BrokenBond {
+                bond,
+                delta_t: r.f64()?,
+                event: r.u64()? as usize,
+            });
+        }
+        self.lambda = r.f64()?;
+        let mut v = [0usize; 5];
+        for x in &mut v {
+            *x = r.u64()? as usize;
+        }
+        [
+            self.solves,
+            self.iterations,
+            self.cascade_solves,
+            self.loose_cascade_solves,
+        ] = [v[0], v[1], v[2], v[3]];
+        let after_break = r.bool()?;
+        *u = r.f64s()?;
+        self.resumed_from_event = Some(self.solves);
+        Ok((after_break, v[4]))
+    }
+
     /// Nothing broken yet, for `bonds` bonds and the schedule of `params`.
     pub(crate) fn new(bonds: usize, params: &CoolingParams) -> Result<Self, SolveError> {
         let (sign, target) = params.direction_and_size()?;
@@ -497,6 +631,7 @@ impl Breaking {
             sign,
             target,
             start: Instant::now(),
+            resumed_from_event: None,
         })
     }
 
@@ -538,6 +673,7 @@ impl Breaking {
                 multigrid_builds,
                 final_max_ratio: self.lambda.max(self.target) / next,
                 wall_seconds: self.start.elapsed().as_secs_f64(),
+                resumed_from_event: self.resumed_from_event,
             }));
         }
         if self.solves >= params.max_events {

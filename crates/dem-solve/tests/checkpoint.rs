@@ -210,3 +210,112 @@ fn a_bad_checkpoint_is_refused() {
     // A good one still restores.
     sim(false).restore(&bytes).unwrap();
 }
+
+/// Everything a sequentially linear cooling gives, as bits (but its wall time).
+fn cooled(r: &dem_solve::CoolingResult) -> Vec<u64> {
+    let mut v: Vec<u64> = r.active.iter().map(|&a| a as u64).collect();
+    for b in &r.broken {
+        v.extend([b.bond as u64, b.delta_t.to_bits(), b.event as u64]);
+    }
+    v.extend([
+        r.solves as u64,
+        r.cascade_solves as u64,
+        r.loose_cascade_solves as u64,
+        r.iterations as u64,
+        r.multigrid_builds as u64,
+        r.final_max_ratio.to_bits(),
+    ]);
+    v
+}
+
+#[test]
+fn a_sequential_cooling_restored_from_a_checkpoint_ends_with_the_same_bits() {
+    use dem_solve::{CoolingParams, Preconditioning, SequentialCheckpointing};
+    let s = dem_fixtures::sample(&Recipe {
+        inclusions: Some(Inclusions {
+            diameter_over_edge: 0.4,
+            volume_fraction: 0.15,
+            seed: 2,
+        }),
+        ..Recipe::new(700, 4, 6.5)
+    });
+    let weak = dem_beam::BeamMaterial {
+        strength: 5e8,
+        ..glass()
+    };
+    let model = BondedModel::from_sample(&s, &[weak, alumina()], InterfaceRule::Series).unwrap();
+    for preconditioner in [
+        Preconditioning::BlockJacobi,
+        Preconditioning::Multigrid(CoolingParams::multigrid()),
+    ] {
+        let mut params = CoolingParams::default();
+        params.cg.preconditioner = preconditioner;
+        let want = cooled(&dem_solve::cool_sequentially(&model, &params).unwrap());
+        let saved: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
+        let sink = saved.clone();
+        let with = dem_solve::cool_sequentially_with(
+            &model,
+            &params,
+            Some(SequentialCheckpointing {
+                every_events: Some(3),
+                every_seconds: None,
+                sink: Box::new(move |b| {
+                    sink.lock().unwrap().push(b.to_vec());
+                    Ok(())
+                }),
+                resume: None,
+            }),
+        )
+        .unwrap();
+        assert!(cooled(&with) == want, "checkpointing changed the cooling");
+        let saved = saved.lock().unwrap();
+        // With multigrid, only where the hierarchy is rebuilt.
+        assert!(
+            !saved.is_empty(),
+            "{} checkpoints, {} events ({preconditioner:?})",
+            saved.len(),
+            with.solves
+        );
+        for k in [0, saved.len() / 2, saved.len() - 1] {
+            let r = dem_solve::cool_sequentially_with(
+                &model,
+                &params,
+                Some(SequentialCheckpointing {
+                    every_events: None,
+                    every_seconds: None,
+                    sink: Box::new(|_| Ok(())),
+                    resume: Some(saved[k].clone()),
+                }),
+            )
+            .unwrap();
+            assert!(
+                cooled(&r) == want,
+                "restored from checkpoint {k} of {} ({preconditioner:?})",
+                saved.len()
+            );
+        }
+        // Another cooling's checkpoint is refused.
+        let other = CoolingParams {
+            window: 0.01,
+            ..params
+        };
+        let err = dem_solve::cool_sequentially_with(
+            &model,
+            &other,
+            Some(SequentialCheckpointing {
+                every_events: None,
+                every_seconds: None,
+                sink: Box::new(|_| Ok(())),
+                resume: Some(saved[0].clone()),
+            }),
+        )
+        .unwrap_err();
+        assert!(
+            matches!(
+                err,
+                SolveError::Checkpoint(CheckpointProblem::Mismatch { .. })
+            ),
+            "{err}"
+        );
+    }
+}

@@ -63,14 +63,14 @@ pub struct CoolingConfig {
     /// `elements.csv` and `bonds.csv`), which `[sample] state` of a later run reads.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub save_state: bool,
-    /// Explicit solver: write a checkpoint of each cooling after this much wall time,
-    /// minutes (0: none); `--resume` goes on from the last one.
+    /// Write a checkpoint of each cooling (explicit, or sequential of a box) after this much
+    /// wall time, minutes (0: none); `--resume` goes on from the last one.
     #[serde(
         default = "default_checkpoint_minutes",
         skip_serializing_if = "is_default_checkpoint_minutes"
     )]
     pub checkpoint_minutes: f64,
-    /// Explicit solver: and after this many time steps (none by default).
+    /// And after this many time steps (explicit) or events (sequential); none by default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub checkpoint_steps: Option<u64>,
 }
@@ -200,7 +200,68 @@ impl CoolingConfig {
             let sim = dem_solve::ExplicitSim::new(model, &density, explicit_params(criterion))?;
             return self.cool_explicitly(sim, checkpoint);
         }
-        Ok(cool_sequentially(model, &self.sequential_params(criterion))?.into())
+        let params = self.sequential_params(criterion);
+        let Some(file) = checkpoint else {
+            return Ok(cool_sequentially(model, &params)?.into());
+        };
+        let resume = if file.resume {
+            match std::fs::read(&file.path) {
+                Ok(bytes) => Some(bytes),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+                Err(e) => return Err(ExpError::io(&file.path, e)),
+            }
+        } else {
+            None
+        };
+        let (sink, failed) = self.checkpoint_sink(&file.path);
+        let minutes = (self.checkpoint_minutes > 0.0).then_some(60.0 * self.checkpoint_minutes);
+        let result = dem_solve::cool_sequentially_with(
+            model,
+            &params,
+            Some(dem_solve::SequentialCheckpointing {
+                every_events: self.checkpoint_steps.map(|n| n as usize),
+                every_seconds: minutes,
+                sink,
+                resume,
+            }),
+        );
+        if let Some(e) = failed.lock().ok().and_then(|mut e| e.take()) {
+            return Err(e);
+        }
+        let result = result.map_err(|source| match source {
+            dem_solve::SolveError::Checkpoint(_) => ExpError::Checkpoint {
+                path: file.path.clone(),
+                source,
+            },
+            other => other.into(),
+        })?;
+        let _ = std::fs::remove_file(&file.path);
+        let resumed = result.resumed_from_event;
+        let mut damage: Damage = result.into();
+        damage.resumed_from_step = resumed.map(|e| e as u64);
+        Ok(damage)
+    }
+
+    /// A sink that writes each checkpoint to `path` atomically (the previous one stays
+    /// until the next is whole), and where a failed write keeps its error.
+    fn checkpoint_sink(
+        &self,
+        path: &std::path::Path,
+    ) -> (
+        dem_solve::CheckpointSink,
+        std::sync::Arc<std::sync::Mutex<Option<ExpError>>>,
+    ) {
+        let failed = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let (path, keep) = (path.to_path_buf(), failed.clone());
+        let sink: dem_solve::CheckpointSink = Box::new(move |bytes| {
+            crate::store::write_atomic(&path, bytes).map_err(|e| {
+                if let Ok(mut k) = keep.lock() {
+                    *k = Some(e);
+                }
+                dem_solve::SolveError::Checkpoint(dem_solve::CheckpointProblem::NotWritten)
+            })
+        });
+        (sink, failed)
     }
 
     /// Cools a free periodic cell (zero macro stress): sequentially linearly, or with the
@@ -299,24 +360,15 @@ impl CoolingConfig {
                 Err(e) => return Err(ExpError::io(&file.path, e)),
             }
         }
-        let failed = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let (sink, failed) = self.checkpoint_sink(&file.path);
         let minutes = (self.checkpoint_minutes > 0.0).then_some(60.0 * self.checkpoint_minutes);
-        if minutes.is_none() && self.checkpoint_steps.is_none() {
-            return Ok(failed);
+        if minutes.is_some() || self.checkpoint_steps.is_some() {
+            sim.set_checkpointing(dem_solve::Checkpointing {
+                every_steps: self.checkpoint_steps,
+                every_seconds: minutes,
+                sink,
+            });
         }
-        let (path, keep) = (file.path.clone(), failed.clone());
-        sim.set_checkpointing(dem_solve::Checkpointing {
-            every_steps: self.checkpoint_steps,
-            every_seconds: minutes,
-            sink: Box::new(move |bytes| {
-                crate::store::write_atomic(&path, bytes).map_err(|e| {
-                    if let Ok(mut k) = keep.lock() {
-                        *k = Some(e);
-                    }
-                    dem_solve::SolveError::Checkpoint(dem_solve::CheckpointProblem::NotWritten)
-                })
-            }),
-        });
         Ok(failed)
     }
 

@@ -228,8 +228,8 @@ pub struct FractionCase {
     pub halving_wall_s: f64,
     /// Wall time, s.
     pub wall_s: f64,
-    /// The time step of the checkpoint the cooling went on from (`--resume` after an
-    /// interruption); absent for a cooling run in one go.
+    /// The time step (explicit) or event (sequential) of the checkpoint the cooling went on
+    /// from (`--resume` after an interruption); absent for a cooling run in one go.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resumed_from_step: Option<u64>,
 }

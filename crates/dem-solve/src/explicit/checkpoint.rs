@@ -76,72 +76,135 @@ fn fnv1a64(bytes: &[u8]) -> u64 {
     h
 }
 
+/// A checkpoint's bytes around `payload`: magic, version, length, payload, checksum.
+pub(crate) fn frame(payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(payload.len() + 28);
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&CHECKPOINT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(payload);
+    out.extend_from_slice(&fnv1a64(payload).to_le_bytes());
+    out
+}
+
+/// The payload of a checkpoint's bytes, checked: magic, version, length and checksum.
+pub(crate) fn unframe(checkpoint: &[u8]) -> Result<&[u8], SolveError> {
+    if checkpoint.len() < 8 || &checkpoint[..8] != MAGIC {
+        return Err(problem(CheckpointProblem::NotACheckpoint));
+    }
+    let mut r = Reader {
+        bytes: checkpoint,
+        at: 8,
+    };
+    let version = r.u32()?;
+    if version != CHECKPOINT_VERSION {
+        return Err(problem(CheckpointProblem::Version {
+            found: version,
+            supported: CHECKPOINT_VERSION,
+        }));
+    }
+    let n = r.u64()?;
+    let needed = 20u64.saturating_add(n).saturating_add(8);
+    if (checkpoint.len() as u64) < needed {
+        return Err(problem(CheckpointProblem::Truncated {
+            needed,
+            found: checkpoint.len() as u64,
+        }));
+    }
+    let payload = &checkpoint[20..20 + n as usize];
+    let sum = u64::from_le_bytes(
+        checkpoint[20 + n as usize..28 + n as usize]
+            .try_into()
+            .expect("8 bytes"),
+    );
+    if fnv1a64(payload) != sum || checkpoint.len() as u64 != needed {
+        return Err(problem(CheckpointProblem::Checksum));
+    }
+    Ok(payload)
+}
+
+/// The FNV-1a 64 of a value's `Debug` text: what a checkpoint keeps of the parameters it
+/// must be restored under.
+pub(crate) fn debug_hash(value: &impl std::fmt::Debug) -> u64 {
+    fnv1a64(format!("{value:?}").as_bytes())
+}
+
 /// Little-endian writer of a checkpoint's payload.
 #[derive(Default)]
-pub(super) struct Writer {
-    pub(super) buf: Vec<u8>,
+pub(crate) struct Writer {
+    pub(crate) buf: Vec<u8>,
 }
 
 impl Writer {
-    pub(super) fn u8(&mut self, v: u8) {
+    pub(crate) fn u8(&mut self, v: u8) {
         self.buf.push(v);
     }
-    pub(super) fn bool(&mut self, v: bool) {
+    pub(crate) fn bool(&mut self, v: bool) {
         self.u8(u8::from(v));
     }
-    pub(super) fn u32(&mut self, v: u32) {
+    pub(crate) fn u32(&mut self, v: u32) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
-    pub(super) fn u64(&mut self, v: u64) {
+    pub(crate) fn u64(&mut self, v: u64) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
-    pub(super) fn f64(&mut self, v: f64) {
+    pub(crate) fn f64(&mut self, v: f64) {
         self.u64(v.to_bits());
     }
-    pub(super) fn vec3(&mut self, v: DVec3) {
+    pub(crate) fn vec3(&mut self, v: DVec3) {
         self.f64(v.x);
         self.f64(v.y);
         self.f64(v.z);
     }
-    pub(super) fn quat(&mut self, q: DQuat) {
+    pub(crate) fn quat(&mut self, q: DQuat) {
         for c in q.to_array() {
             self.f64(c);
         }
     }
-    pub(super) fn mat3(&mut self, m: DMat3) {
+    pub(crate) fn mat3(&mut self, m: DMat3) {
         for c in m.to_cols_array() {
             self.f64(c);
         }
     }
-    pub(super) fn len(&mut self, n: usize) {
+    pub(crate) fn len(&mut self, n: usize) {
         self.u64(n as u64);
     }
-    pub(super) fn vec3s(&mut self, v: &[DVec3]) {
+    pub(crate) fn f64s(&mut self, v: &[f64]) {
+        self.len(v.len());
+        self.buf.reserve(8 * v.len());
+        v.iter().for_each(|&x| self.f64(x));
+    }
+    pub(crate) fn vec3s(&mut self, v: &[DVec3]) {
         self.len(v.len());
         self.buf.reserve(24 * v.len());
         v.iter().for_each(|&x| self.vec3(x));
     }
-    pub(super) fn u32s(&mut self, v: &[u32]) {
+    pub(crate) fn u32s(&mut self, v: &[u32]) {
         self.len(v.len());
         v.iter().for_each(|&x| self.u32(x));
     }
-    pub(super) fn bools(&mut self, v: &[bool]) {
+    pub(crate) fn bools(&mut self, v: &[bool]) {
         self.len(v.len());
         self.buf.extend(v.iter().map(|&b| u8::from(b)));
     }
-    pub(super) fn opt_f64(&mut self, v: Option<f64>) {
+    pub(crate) fn opt_f64(&mut self, v: Option<f64>) {
         self.bool(v.is_some());
         self.f64(v.unwrap_or(0.0));
     }
 }
 
 /// Reader of a checkpoint's payload: every read is checked against its end.
-pub(super) struct Reader<'a> {
+pub(crate) struct Reader<'a> {
     bytes: &'a [u8],
     at: usize,
 }
 
 impl<'a> Reader<'a> {
+    /// A reader of `bytes` from their start.
+    pub(crate) fn new(bytes: &'a [u8]) -> Self {
+        Self { bytes, at: 0 }
+    }
+
     fn take(&mut self, n: usize) -> Result<&'a [u8], SolveError> {
         let end = self.at.checked_add(n).filter(|&e| e <= self.bytes.len());
         let Some(end) = end else {
@@ -154,29 +217,29 @@ impl<'a> Reader<'a> {
         self.at = end;
         Ok(s)
     }
-    pub(super) fn u8(&mut self) -> Result<u8, SolveError> {
+    pub(crate) fn u8(&mut self) -> Result<u8, SolveError> {
         Ok(self.take(1)?[0])
     }
-    pub(super) fn bool(&mut self) -> Result<bool, SolveError> {
+    pub(crate) fn bool(&mut self) -> Result<bool, SolveError> {
         Ok(self.u8()? != 0)
     }
-    pub(super) fn u32(&mut self) -> Result<u32, SolveError> {
+    pub(crate) fn u32(&mut self) -> Result<u32, SolveError> {
         Ok(u32::from_le_bytes(
             self.take(4)?.try_into().expect("4 bytes"),
         ))
     }
-    pub(super) fn u64(&mut self) -> Result<u64, SolveError> {
+    pub(crate) fn u64(&mut self) -> Result<u64, SolveError> {
         Ok(u64::from_le_bytes(
             self.take(8)?.try_into().expect("8 bytes"),
         ))
     }
-    pub(super) fn f64(&mut self) -> Result<f64, SolveError> {
+    pub(crate) fn f64(&mut self) -> Result<f64, SolveError> {
         Ok(f64::from_bits(self.u64()?))
     }
-    pub(super) fn vec3(&mut self) -> Result<DVec3, SolveError> {
+    pub(crate) fn vec3(&mut self) -> Result<DVec3, SolveError> {
         Ok(DVec3::new(self.f64()?, self.f64()?, self.f64()?))
     }
-    pub(super) fn quat(&mut self) -> Result<DQuat, SolveError> {
+    pub(crate) fn quat(&mut self) -> Result<DQuat, SolveError> {
         Ok(DQuat::from_array([
             self.f64()?,
             self.f64()?,
@@ -184,7 +247,7 @@ impl<'a> Reader<'a> {
             self.f64()?,
         ]))
     }
-    pub(super) fn mat3(&mut self) -> Result<DMat3, SolveError> {
+    pub(crate) fn mat3(&mut self) -> Result<DMat3, SolveError> {
         let mut a = [0.0; 9];
         for c in &mut a {
             *c = self.f64()?;
@@ -192,7 +255,7 @@ impl<'a> Reader<'a> {
         Ok(DMat3::from_cols_array(&a))
     }
     /// A length, checked against what the rest of the payload can hold at `item` bytes each.
-    pub(super) fn len(&mut self, item: usize) -> Result<usize, SolveError> {
+    pub(crate) fn len(&mut self, item: usize) -> Result<usize, SolveError> {
         let n = self.u64()?;
         let left = (self.bytes.len() - self.at) as u64;
         if n.saturating_mul(item as u64) > left {
@@ -204,7 +267,7 @@ impl<'a> Reader<'a> {
         Ok(n as usize)
     }
     /// A length that must be `want` (the simulation's own size of `what`).
-    pub(super) fn len_of(
+    pub(crate) fn len_of(
         &mut self,
         item: usize,
         want: usize,
@@ -216,7 +279,7 @@ impl<'a> Reader<'a> {
         }
         Ok(n)
     }
-    pub(super) fn vec3s_into(
+    pub(crate) fn vec3s_into(
         &mut self,
         v: &mut [DVec3],
         what: &'static str,
@@ -227,15 +290,19 @@ impl<'a> Reader<'a> {
         }
         Ok(())
     }
-    pub(super) fn vec3s(&mut self) -> Result<Vec<DVec3>, SolveError> {
+    pub(crate) fn f64s(&mut self) -> Result<Vec<f64>, SolveError> {
+        let n = self.len(8)?;
+        (0..n).map(|_| self.f64()).collect()
+    }
+    pub(crate) fn vec3s(&mut self) -> Result<Vec<DVec3>, SolveError> {
         let n = self.len(24)?;
         (0..n).map(|_| self.vec3()).collect()
     }
-    pub(super) fn u32s(&mut self) -> Result<Vec<u32>, SolveError> {
+    pub(crate) fn u32s(&mut self) -> Result<Vec<u32>, SolveError> {
         let n = self.len(4)?;
         (0..n).map(|_| self.u32()).collect()
     }
-    pub(super) fn bools_into(
+    pub(crate) fn bools_into(
         &mut self,
         v: &mut [bool],
         what: &'static str,
@@ -246,7 +313,7 @@ impl<'a> Reader<'a> {
         }
         Ok(())
     }
-    pub(super) fn opt_f64(&mut self) -> Result<Option<f64>, SolveError> {
+    pub(crate) fn opt_f64(&mut self) -> Result<Option<f64>, SolveError> {
         let some = self.bool()?;
         let v = self.f64()?;
         Ok(some.then_some(v))
@@ -397,14 +464,7 @@ impl ExplicitSim {
         if let Some(c) = &self.cell {
             c.save(&mut w);
         }
-        let payload = w.buf;
-        let mut out = Vec::with_capacity(payload.len() + 28);
-        out.extend_from_slice(MAGIC);
-        out.extend_from_slice(&CHECKPOINT_VERSION.to_le_bytes());
-        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        out.extend_from_slice(&payload);
-        out.extend_from_slice(&fnv1a64(&payload).to_le_bytes());
-        Ok(out)
+        Ok(frame(&w.buf))
     }
 
     /// Goes on from `checkpoint`: this simulation must be built from the same model,
@@ -417,42 +477,9 @@ impl ExplicitSim {
     /// [`SolveError::Checkpoint`] for bytes that are not a whole checkpoint of this version,
     /// or one of another simulation.
     pub fn restore(&mut self, checkpoint: &[u8]) -> Result<(), SolveError> {
-        if checkpoint.len() < 8 || &checkpoint[..8] != MAGIC {
-            return Err(problem(CheckpointProblem::NotACheckpoint));
-        }
-        let mut r = Reader {
-            bytes: checkpoint,
-            at: 8,
-        };
-        let version = r.u32()?;
-        if version != CHECKPOINT_VERSION {
-            return Err(problem(CheckpointProblem::Version {
-                found: version,
-                supported: CHECKPOINT_VERSION,
-            }));
-        }
-        let n = r.u64()?;
-        let needed = 20u64.saturating_add(n).saturating_add(8);
-        if (checkpoint.len() as u64) < needed {
-            return Err(problem(CheckpointProblem::Truncated {
-                needed,
-                found: checkpoint.len() as u64,
-            }));
-        }
-        let payload = &checkpoint[20..20 + n as usize];
-        let sum = u64::from_le_bytes(
-            checkpoint[20 + n as usize..28 + n as usize]
-                .try_into()
-                .expect("8 bytes"),
-        );
-        if fnv1a64(payload) != sum || checkpoint.len() as u64 != needed {
-            return Err(problem(CheckpointProblem::Checksum));
-        }
-        let mut r = Reader {
-            bytes: payload,
-            at: 0,
-        };
-        if r.u64()? != fnv1a64(format!("{:?}", self.params).as_bytes()) {
+        let payload = unframe(checkpoint)?;
+        let mut r = Reader::new(payload);
+        if r.u64()? != debug_hash(&self.params) {
             return Err(problem(CheckpointProblem::Mismatch {
                 what: "parameters (ExplicitParams, damping, failure)",
             }));

@@ -181,7 +181,7 @@
 
 mod bond_pass;
 mod cell;
-mod checkpoint;
+pub(crate) mod checkpoint;
 mod contact;
 mod contacts;
 mod counters;
