@@ -5,6 +5,7 @@
 mod util;
 
 mod check;
+mod checkpoints;
 mod cli;
 mod corrupt_files;
 mod determinism;
@@ -14,5 +15,6 @@ mod mutation;
 mod provenance;
 mod reproduce;
 mod sample;
+mod saved;
 mod snapshots;
 mod specimen;

@@ -46,6 +46,7 @@ pub mod reproduce;
 pub mod run;
 pub mod runtime;
 pub mod samples;
+pub mod saved;
 pub mod snapshots;
 pub mod specimen;
 pub mod store;

@@ -63,14 +63,16 @@ pub mod par;
 pub mod periodic;
 pub mod sequential;
 pub mod sparse;
+pub mod state;
 mod tensile;
 
 pub use amg::{Amg, AmgParams};
 pub use cg::{CgParams, CgReport, Preconditioning};
 pub use explicit::{
-    Boundary, BrokenBond, CellControl, ContactParams, CoolingSchedule, Counters, Damping, Energies,
-    Equilibrium, ExplicitParams, ExplicitSim, ExplicitTensileResult, ExplicitTensileTest, Failure,
-    Motion, Par, RunReport, TimeStep,
+    Boundary, BrokenBond, CellControl, CheckpointProblem, CheckpointSink, Checkpointing,
+    ContactParams, CoolingSchedule, Counters, Damping, Energies, Equilibrium, ExplicitParams,
+    ExplicitSim, ExplicitTensileResult, ExplicitTensileTest, Failure, Motion, Par, RunReport,
+    TimeStep,
 };
 pub use model::{BondedModel, InterfaceRule, face_layers, face_sets};
 pub use observe::{Cadence, EventObserver, EventState, Moment, StepObserver};
@@ -79,9 +81,10 @@ pub use periodic::{
     PeriodicStiffness, PeriodicTest,
 };
 pub use sequential::{
-    CoolingParams, CoolingResult, StrengthResult, cool_sequentially, tensile_strength_sequentially,
-    virial_stress,
+    CoolingParams, CoolingResult, SequentialCheckpointing, StrengthResult, cool_sequentially,
+    cool_sequentially_with, tensile_strength_sequentially, virial_stress,
 };
+pub use state::{StateProblem, record_cooling, record_explicit, save_state};
 pub use tensile::{
     CrossSection, FaceSets, LinearSolver, TensileProtocol, TensileResult, TensileTest,
 };
@@ -169,6 +172,12 @@ pub enum Symptom {
 /// What can go wrong in a solve.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SolveError {
+    /// A checkpoint this simulation cannot go on from ([`ExplicitSim::restore`]).
+    #[error("checkpoint: {0}")]
+    Checkpoint(explicit::CheckpointProblem),
+    /// A sample state that cannot be a model here ([`state`]).
+    #[error("sample state: {0}")]
+    State(StateProblem),
     /// The model's arrays do not fit together.
     #[error("invalid model: {0}")]
     InvalidModel(ModelDefect),

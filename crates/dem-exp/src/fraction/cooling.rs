@@ -60,6 +60,37 @@ pub struct CoolingConfig {
     /// Sequential solver: the CG preconditioner of each event's solve.
     #[serde(default = "default_cooling_preconditioner")]
     pub preconditioner: Preconditioner,
+    /// Save each cooled sample as a sample state (`states/<case>/state.json` with its
+    /// `elements.csv` and `bonds.csv`), which `[sample] state` of a later run reads.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub save_state: bool,
+    /// Write a checkpoint of each cooling (explicit, or sequential of a box) after this much
+    /// wall time, minutes (0: none); `--resume` goes on from the last one.
+    #[serde(
+        default = "default_checkpoint_minutes",
+        skip_serializing_if = "is_default_checkpoint_minutes"
+    )]
+    pub checkpoint_minutes: f64,
+    /// And after this many time steps (explicit) or events (sequential); none by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_steps: Option<u64>,
+}
+
+/// Checkpoints every 5 minutes: a run shorter than that writes none.
+pub(super) fn default_checkpoint_minutes() -> f64 {
+    5.0
+}
+
+/// The default is left out of summaries and fingerprints, which it changes nothing in.
+fn is_default_checkpoint_minutes(m: &f64) -> bool {
+    *m == default_checkpoint_minutes()
+}
+
+/// Where a cooling keeps its checkpoint, and whether it goes on from one it finds there.
+#[derive(Clone, Debug)]
+pub(super) struct CheckpointFile {
+    pub(super) path: PathBuf,
+    pub(super) resume: bool,
 }
 
 pub(super) fn default_cooling_tolerance() -> f64 {
@@ -95,20 +126,55 @@ pub(super) fn explicit_params(criterion: FailureCriterion) -> dem_solve::Explici
     }
 }
 
-/// Broken bonds (index, ΔT at the break, K) and the surviving-bond mask of one cooling.
+/// Broken bonds (index, ΔT at the break, K) and the surviving-bond mask of one cooling,
+/// with what a sample state records of it.
 pub(super) struct Damage {
     pub(super) broken: Vec<(usize, f64)>,
     pub(super) active: Vec<bool>,
     pub(super) solves_or_steps: usize,
+    /// The step (explicit) or event (sequential) of each break.
+    pub(super) break_steps: Vec<u64>,
+    /// The explicit run's end, for a sample state (the sequential solver's poses stay the
+    /// reference ones).
+    pub(super) end: Option<ExplicitEnd>,
+    /// The step of the checkpoint the cooling went on from, if it did.
+    pub(super) resumed_from_step: Option<u64>,
 }
 
 impl From<dem_solve::CoolingResult> for Damage {
     fn from(r: dem_solve::CoolingResult) -> Self {
         Self {
             broken: r.broken.iter().map(|b| (b.bond, b.delta_t)).collect(),
+            break_steps: r.broken.iter().map(|b| b.event as u64).collect(),
             active: r.active,
             solves_or_steps: r.solves,
+            end: None,
+            resumed_from_step: None,
         }
+    }
+}
+
+impl Damage {
+    /// Records the cooling in `state` (the undamaged state of the cooled model): alive
+    /// flags, breaks, and the explicit run's poses, cell and ΔT; `delta_t` is the
+    /// cooling's, K.
+    pub(super) fn record(&self, state: &mut dem_domain::SampleState, delta_t: f64) {
+        if let Some(end) = &self.end {
+            state.poses.clone_from(&end.poses);
+            state.velocities = Some(end.velocities.clone());
+            state.cell_map = end.cell_map;
+        }
+        state.alive.clone_from(&self.active);
+        state.broken.iter_mut().for_each(|b| *b = None);
+        for (order, (&(bond, dt), &step)) in self.broken.iter().zip(&self.break_steps).enumerate() {
+            state.broken[bond] = Some(dem_domain::BondBreak {
+                order: order as u32,
+                delta_t: dt,
+                step,
+            });
+        }
+        state.delta_t = delta_t;
+        state.steps = self.solves_or_steps as u64;
     }
 }
 
@@ -130,19 +196,87 @@ impl CoolingConfig {
         model: &BondedModel,
         criterion: FailureCriterion,
         watch: Option<&mut Watch<'_>>,
+        checkpoint: Option<&CheckpointFile>,
     ) -> Result<Damage, ExpError> {
         if self.solver == CoolingSolver::Explicit {
             let density = vec![self.density_kg_m3; model.len()];
             let sim = dem_solve::ExplicitSim::new(model, &density, explicit_params(criterion))?;
-            return self.cool_explicitly(sim, watch);
+            return self.cool_explicitly(sim, watch, checkpoint);
         }
         let params = self.sequential_params(criterion);
-        Ok(match watch {
-            None => cool_sequentially(model, &params)?,
-            Some(w) => dem_solve::sequential::cool_sequentially_observed(model, &params, w)
-                .map_err(|e| w.explain(e))?,
+        let Some(file) = checkpoint else {
+            return Ok(match watch {
+                None => cool_sequentially(model, &params)?,
+                Some(w) => dem_solve::sequential::cool_sequentially_observed(model, &params, w)
+                    .map_err(|e| w.explain(e))?,
+            }
+            .into());
+        };
+        let resume = if file.resume {
+            match std::fs::read(&file.path) {
+                Ok(bytes) => Some(bytes),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+                Err(e) => return Err(ExpError::io(&file.path, e)),
+            }
+        } else {
+            None
+        };
+        let (sink, failed) = self.checkpoint_sink(&file.path);
+        let minutes = (self.checkpoint_minutes > 0.0).then_some(60.0 * self.checkpoint_minutes);
+        let mut watch = watch;
+        let result = dem_solve::sequential::cool_sequentially_observed_with(
+            model,
+            &params,
+            watch
+                .as_deref_mut()
+                .map(|w| w as &mut dyn dem_solve::observe::EventObserver),
+            Some(dem_solve::SequentialCheckpointing {
+                every_events: self.checkpoint_steps.map(|n| n as usize),
+                every_seconds: minutes,
+                sink,
+                resume,
+            }),
+        );
+        if let Some(e) = failed.lock().ok().and_then(|mut e| e.take()) {
+            return Err(e);
         }
-        .into())
+        let result = result.map_err(|source| match source {
+            dem_solve::SolveError::Checkpoint(_) => ExpError::Checkpoint {
+                path: file.path.clone(),
+                source,
+            },
+            other => match watch.as_deref_mut() {
+                Some(w) => w.explain(other),
+                None => other.into(),
+            },
+        })?;
+        let _ = std::fs::remove_file(&file.path);
+        let resumed = result.resumed_from_event;
+        let mut damage: Damage = result.into();
+        damage.resumed_from_step = resumed.map(|e| e as u64);
+        Ok(damage)
+    }
+
+    /// A sink that writes each checkpoint to `path` atomically (the previous one stays
+    /// until the next is whole), and where a failed write keeps its error.
+    fn checkpoint_sink(
+        &self,
+        path: &std::path::Path,
+    ) -> (
+        dem_solve::CheckpointSink,
+        std::sync::Arc<std::sync::Mutex<Option<ExpError>>>,
+    ) {
+        let failed = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let (path, keep) = (path.to_path_buf(), failed.clone());
+        let sink: dem_solve::CheckpointSink = Box::new(move |bytes| {
+            crate::store::write_atomic(&path, bytes).map_err(|e| {
+                if let Ok(mut k) = keep.lock() {
+                    *k = Some(e);
+                }
+                dem_solve::SolveError::Checkpoint(dem_solve::CheckpointProblem::NotWritten)
+            })
+        });
+        (sink, failed)
     }
 
     /// Cools a free periodic cell (zero macro stress): sequentially linearly, or with the
@@ -153,12 +287,13 @@ impl CoolingConfig {
         test: &dem_solve::PeriodicTest,
         criterion: FailureCriterion,
         watch: Option<&mut Watch<'_>>,
+        checkpoint: Option<&CheckpointFile>,
     ) -> Result<Damage, ExpError> {
         if self.solver == CoolingSolver::Explicit {
             let density = vec![self.density_kg_m3; model.len()];
             let sim =
                 dem_solve::ExplicitSim::periodic(model, &density, explicit_params(criterion))?;
-            return self.cool_explicitly(sim, watch);
+            return self.cool_explicitly(sim, watch, checkpoint);
         }
         let params = self.sequential_params(criterion);
         Ok(match watch {
@@ -177,6 +312,7 @@ impl CoolingConfig {
         &self,
         mut sim: dem_solve::ExplicitSim,
         watch: Option<&mut Watch<'_>>,
+        checkpoint: Option<&CheckpointFile>,
     ) -> Result<Damage, ExpError> {
         use dem_solve::{Damping, Equilibrium};
         // Local damping for the quasi-static ramp, and a weak viscous part that also stops
@@ -194,31 +330,80 @@ impl CoolingConfig {
             rate: delta_t.abs() / (self.ramp_steps as f64 * dt),
             reference: self.start_temperature_c,
         })?;
+        let sink_error = checkpoint
+            .map(|c| self.checkpoint_into(&mut sim, c))
+            .transpose()?;
+        let resumed_from_step = (sim.steps() > 0).then(|| sim.steps());
         let stop = Equilibrium {
             kinetic_ratio: 1e-8,
             force_ratio: 1e-4,
             max_steps: 50 * self.ramp_steps,
         };
-        let report = match watch {
-            None => sim.run_schedule(&stop)?,
-            Some(w) => {
-                let report = sim
-                    .run_schedule_observed(&stop, w)
-                    .map_err(|e| w.explain(e))?;
-                w.finish_explicit(&mut sim)?;
-                report
-            }
+        let mut watch = watch;
+        let report = match watch.as_deref_mut() {
+            None => sim.run_schedule(&stop),
+            Some(w) => sim.run_schedule_observed(&stop, w),
         };
+        if let Some(e) = sink_error.and_then(|e| e.lock().ok().and_then(|mut e| e.take())) {
+            return Err(e);
+        }
+        let report = match (report, watch.as_deref_mut()) {
+            (Ok(r), _) => r,
+            (Err(e), Some(w)) => return Err(w.explain(e)),
+            (Err(e), None) => return Err(e.into()),
+        };
+        if let Some(w) = watch {
+            w.finish_explicit(&mut sim)?;
+        }
+        if let Some(c) = checkpoint {
+            // The case is done: its checkpoint has served (a kill before the case file is
+            // written only makes the case run again, to the same bits).
+            let _ = std::fs::remove_file(&c.path);
+        }
         let broken = sim
             .broken_bonds()
             .iter()
             .map(|b| (b.bond as usize, b.delta_t))
             .collect();
+        let end = self.save_state.then(|| explicit_end(&sim));
         Ok(Damage {
             broken,
+            break_steps: sim.broken_bonds().iter().map(|b| b.step).collect(),
             active: sim.alive().to_vec(),
             solves_or_steps: report.steps as usize,
+            end,
+            resumed_from_step,
         })
+    }
+
+    /// Goes on from the checkpoint in `file` when resuming and there is one, and writes
+    /// checkpoints there (atomically: the previous one stays until the next is whole) on
+    /// the configured schedule; gives where a failed write keeps its error.
+    fn checkpoint_into(
+        &self,
+        sim: &mut dem_solve::ExplicitSim,
+        file: &CheckpointFile,
+    ) -> Result<std::sync::Arc<std::sync::Mutex<Option<ExpError>>>, ExpError> {
+        if file.resume {
+            match std::fs::read(&file.path) {
+                Ok(bytes) => sim.restore(&bytes).map_err(|source| ExpError::Checkpoint {
+                    path: file.path.clone(),
+                    source,
+                })?,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(ExpError::io(&file.path, e)),
+            }
+        }
+        let (sink, failed) = self.checkpoint_sink(&file.path);
+        let minutes = (self.checkpoint_minutes > 0.0).then_some(60.0 * self.checkpoint_minutes);
+        if minutes.is_some() || self.checkpoint_steps.is_some() {
+            sim.set_checkpointing(dem_solve::Checkpointing {
+                every_steps: self.checkpoint_steps,
+                every_seconds: minutes,
+                sink,
+            });
+        }
+        Ok(failed)
     }
 
     pub(super) fn sequential_params(&self, criterion: FailureCriterion) -> CoolingParams {
@@ -240,5 +425,32 @@ impl CoolingConfig {
             },
             ..defaults
         }
+    }
+}
+
+/// The poses, velocities and cell deformation of an explicit run's end.
+pub(super) struct ExplicitEnd {
+    poses: Vec<dem_domain::Pose>,
+    velocities: Vec<[glam::DVec3; 2]>,
+    cell_map: Option<glam::DMat3>,
+}
+
+fn explicit_end(sim: &dem_solve::ExplicitSim) -> ExplicitEnd {
+    ExplicitEnd {
+        poses: sim
+            .poses()
+            .iter()
+            .map(|p| dem_domain::Pose {
+                position: p.position,
+                orientation: p.orientation,
+            })
+            .collect(),
+        velocities: sim
+            .velocities()
+            .iter()
+            .zip(sim.spins())
+            .map(|(&v, &w)| [v, w])
+            .collect(),
+        cell_map: sim.cell_strain().map(|e| e + glam::DMat3::IDENTITY),
     }
 }

@@ -236,6 +236,10 @@ pub struct FractionCase {
     pub halving_wall_s: f64,
     /// Wall time, s.
     pub wall_s: f64,
+    /// The time step (explicit) or event (sequential) of the checkpoint the cooling went on
+    /// from (`--resume` after an interruption); absent for a cooling run in one go.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resumed_from_step: Option<u64>,
 }
 
 /// One row of fig7.csv.
@@ -282,6 +286,36 @@ pub struct FractionOutcome {
 }
 
 impl FractionExperiment {
+    /// Writes the cooled sample of case (`fraction`, `k`) as a sample state into
+    /// `states/<case>/` of `out`.
+    fn save_state(
+        &self,
+        out: &Path,
+        fraction: f64,
+        k: u32,
+        sample: &dem_domain::Sample,
+        cell: &Cell<'_>,
+        cooling: &Damage,
+        materials: &[BeamMaterial],
+    ) -> Result<(), ExpError> {
+        let phases: Vec<(&str, BeamMaterial)> = self
+            .material
+            .iter()
+            .zip(materials)
+            .map(|(m, b)| (m.name.as_str(), *b))
+            .collect();
+        let mut state =
+            dem_solve::save_state(sample, cell.beams(), &phases, self.interface.rule())?;
+        let c = &self.cooling;
+        cooling.record(&mut state, c.end_temperature_c - c.start_temperature_c);
+        state.reference_temperature_c = Some(c.start_temperature_c);
+        let dir = out
+            .join("states")
+            .join(format!("fraction{fraction:.3}_sample{k}"));
+        samples::write_state(&dir, &state)?;
+        Ok(())
+    }
+
     /// Checks the file's values.
     pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
         self.sample.validate(source, "sample")?;
@@ -442,6 +476,23 @@ impl FractionExperiment {
                 "a step log",
                 "use solver = \"explicit\", or the events of damage_history.csv",
             );
+        }
+        source.check(
+            "cooling.checkpoint_minutes",
+            "checkpoint interval",
+            c.checkpoint_minutes,
+            " min",
+            Allowed::AtLeast(0.0),
+            Some("0 writes none"),
+        )?;
+        if let Some(n) = c.checkpoint_steps {
+            source.at_least(
+                "cooling.checkpoint_steps",
+                "steps between checkpoints",
+                usize::try_from(n).unwrap_or(usize::MAX),
+                1,
+                None,
+            )?;
         }
         source.at_least("samples", "samples per fraction", self.samples, 1, None)?;
         source.at_least(
@@ -646,12 +697,22 @@ impl FractionExperiment {
                     }
                 });
                 let t = Instant::now();
-                let cooling = cell.cool(&self.cooling, criterion, watch.as_mut())?;
+                let checkpoint = |name: String| CheckpointFile {
+                    path: options.out.join("checkpoints").join(format!("{name}.ckpt")),
+                    resume: options.resume,
+                };
+                let cooling = cell.cool(
+                    &self.cooling,
+                    criterion,
+                    watch.as_mut(),
+                    Some(&checkpoint(case.clone())),
+                )?;
                 let cooling_wall_s = t.elapsed().as_secs_f64();
                 let (broken_at_half_rate, halving_wall_s) = if halving {
                     let t = Instant::now();
+                    let half = checkpoint(format!("{case}_half"));
                     let n = cell
-                        .cool(&self.cooling.halved(), criterion, None)?
+                        .cool(&self.cooling.halved(), criterion, None, Some(&half))?
                         .broken
                         .len();
                     (Some(n), t.elapsed().as_secs_f64())
@@ -659,6 +720,9 @@ impl FractionExperiment {
                     (None, 0.0)
                 };
                 let damaged = cell.moduli(Some(&cooling.active))?;
+                if self.cooling.save_state {
+                    self.save_state(&options.out, f, k, &sample, &cell, &cooling, &materials)?;
+                }
                 let mut broken_by_class = [0; 3];
                 let mut damage_history = vec![];
                 for &(bond, dt) in &cooling.broken {
@@ -694,6 +758,7 @@ impl FractionExperiment {
                     broken_at_half_rate,
                     halving_wall_s,
                     wall_s: start.elapsed().as_secs_f64(),
+                    resumed_from_step: cooling.resumed_from_step,
                 })
             },
             "fig. 7 cases",

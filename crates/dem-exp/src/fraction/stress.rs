@@ -17,6 +17,14 @@ pub(super) enum Cell<'a> {
 }
 
 impl Cell<'_> {
+    /// The beams of the model.
+    pub(super) fn beams(&self) -> &[dem_beam::BeamBond] {
+        match self {
+            Cell::Box { model, .. } => &model.beams,
+            Cell::Periodic { model, .. } => &model.beams,
+        }
+    }
+
     /// (E, ν) with the bonds `active` (all when `None`), Pa.
     pub(super) fn moduli(&self, active: Option<&[bool]>) -> Result<(f64, f64), ExpError> {
         Ok(match self {
@@ -36,10 +44,13 @@ impl Cell<'_> {
         cooling: &CoolingConfig,
         criterion: FailureCriterion,
         watch: Option<&mut crate::snapshots::Watch<'_>>,
+        checkpoint: Option<&CheckpointFile>,
     ) -> Result<Damage, ExpError> {
         match self {
-            Cell::Box { model, .. } => cooling.cool(model, criterion, watch),
-            Cell::Periodic { model, test } => cooling.cool_periodic(model, test, criterion, watch),
+            Cell::Box { model, .. } => cooling.cool(model, criterion, watch, checkpoint),
+            Cell::Periodic { model, test } => {
+                cooling.cool_periodic(model, test, criterion, watch, checkpoint)
+            }
         }
     }
 }

@@ -85,6 +85,8 @@ pub struct ExplicitSim {
     pub(super) cell: Option<Box<CellState>>,
     pub(super) scratch: Scratch,
     pub(super) counters: Counters,
+    /// The checkpoint schedule and the run loop's position ([`super::checkpoint`]).
+    pub(super) checkpoints: super::checkpoint::CheckpointState,
 }
 
 impl ExplicitSim {
@@ -183,6 +185,7 @@ impl ExplicitSim {
             damage: Damage::default(),
             scratch: Scratch::default(),
             counters: Counters::default(),
+            checkpoints: Default::default(),
             params,
             props,
             state,
@@ -313,15 +316,17 @@ impl ExplicitSim {
     pub fn bond_loads(&self, criterion: dem_beam::FailureCriterion) -> (Vec<f64>, Vec<f64>) {
         use rayon::prelude::*;
         let dt = self.thermal.delta_t;
-        (0..self.bonds.index.ends.len())
+        // The components read, not the whole simulation (its checkpoint sink is not Sync).
+        let (bonds, poses) = (&self.bonds, &self.state.poses);
+        (0..bonds.index.ends.len())
             .into_par_iter()
             .map(|b| {
-                if !self.bonds.index.alive[b] {
+                if !bonds.index.alive[b] {
                     return (0.0, 0.0);
                 }
-                let k = self.bonds.index.position_of[b] as usize;
-                let beam = &self.bonds.beams[k];
-                let load = beam.load(self.bonds.pair_poses(&self.state.poses, k), dt);
+                let k = bonds.index.position_of[b] as usize;
+                let beam = &bonds.beams[k];
+                let load = beam.load(bonds.pair_poses(poses, k), dt);
                 (load.axial_force, beam.failure_ratio(&load, criterion))
             })
             .unzip()

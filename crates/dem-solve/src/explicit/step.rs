@@ -56,12 +56,15 @@ impl ExplicitSim {
         let mut updates = 0u64;
         for k in 0..steps {
             updates += self.bonds.live as u64;
-            self.step_watched(k + 1 < steps, &mut observer)?;
+            self.step_observed(k + 1 < steps, &mut observer)?;
         }
         Ok(self.report(start, s0, b0, updates))
     }
 
     /// Runs until the temperature schedule ends, then to equilibrium.
+    ///
+    /// After [`ExplicitSim::restore`], it goes on from where the saved run was (its step
+    /// budget and report count from that run's start).
     pub fn run_schedule(&mut self, stop: &Equilibrium) -> Result<RunReport, SolveError> {
         self.schedule_watched(stop, None)
     }
@@ -82,24 +85,31 @@ impl ExplicitSim {
         mut observer: Option<&mut dyn StepObserver>,
     ) -> Result<RunReport, SolveError> {
         let start = Instant::now();
-        let (s0, b0) = (self.clock.step, self.damage.broken.len());
+        let (s0, b0, owner) = self.run_origin();
         let mut updates = 0u64;
         while !self.temperature_done() {
             if self.clock.step - s0 >= stop.max_steps {
+                self.end_run(owner);
                 return Err(self.no_equilibrium(s0));
             }
             updates += self.bonds.live as u64;
             // Another step follows unless the steps run out: here, or in the first
             // iteration of `run_to_equilibrium`, which checks no equilibrium.
-            self.step_watched(self.clock.step + 1 - s0 < stop.max_steps, &mut observer)?;
+            let more = self.clock.step + 1 - s0 < stop.max_steps;
+            self.step_watched(more, &mut observer)?;
         }
+        // The equilibrium loop's budget counts from where it began (in the saved run, for a
+        // run restored inside it).
+        let eq_start = self.checkpoints.resumed_eq.unwrap_or(self.clock.step);
         let rest = self.equilibrium_watched(
             &Equilibrium {
-                max_steps: stop.max_steps - (self.clock.step - s0),
+                max_steps: stop.max_steps - (eq_start - s0),
                 ..*stop
             },
             observer,
-        )?;
+        );
+        self.end_run(owner);
+        let rest = rest?;
         updates += (rest.bond_updates_per_second * rest.wall_seconds) as u64;
         Ok(self.report(start, s0, b0, updates))
     }
@@ -127,31 +137,63 @@ impl ExplicitSim {
         mut observer: Option<&mut dyn StepObserver>,
     ) -> Result<RunReport, SolveError> {
         let start = Instant::now();
-        let (s0, b0) = (self.clock.step, self.damage.broken.len());
+        // Called by `run_schedule`, the budget counts from here; alone, from the run's
+        // start (the restored one after a checkpoint).
+        let resumed_eq = self.checkpoints.resumed_eq.take();
+        let (s0, b0, owner) = match self.checkpoints.origin {
+            Some(_) => (
+                resumed_eq.unwrap_or(self.clock.step),
+                self.damage.broken.len(),
+                false,
+            ),
+            None => self.run_origin(),
+        };
+        self.checkpoints.eq_origin = Some(s0);
         let mut updates = 0u64;
-        loop {
+        let result = loop {
             if self.clock.step > s0 && self.clock.step.is_multiple_of(self.params.check_interval) {
                 let (k, f) = self.account.last_ratios;
                 if k <= stop.kinetic_ratio && f <= stop.force_ratio {
-                    break;
+                    break Ok(());
                 }
             }
             if self.clock.step - s0 >= stop.max_steps {
-                return Err(self.no_equilibrium(s0));
+                break Err(self.no_equilibrium(s0));
             }
             updates += self.bonds.live as u64;
             let next = self.clock.step + 1;
-            self.step_watched(
+            if let Err(e) = self.step_watched(
                 !next.is_multiple_of(self.params.check_interval) && next - s0 < stop.max_steps,
                 &mut observer,
-            )?;
-        }
+            ) {
+                break Err(e);
+            }
+        };
+        self.checkpoints.eq_origin = None;
+        self.end_run(owner);
+        result?;
         Ok(self.report(start, s0, b0, updates))
     }
 
-    /// One step of a run loop, and the observer's look at the state after it: the one place
-    /// the run loops show their state. Without an observer, [`ExplicitSim::step_once`].
+    /// One step of the schedule and equilibrium loops, the checkpoint after it when one is
+    /// due, and the observer's look at the state after it: the one place where the loops
+    /// write checkpoints and show their state (neither step is fused with the next).
     fn step_watched(
+        &mut self,
+        more: bool,
+        observer: &mut Option<&mut dyn StepObserver>,
+    ) -> Result<(), SolveError> {
+        let checkpoint = self.checkpoint_due();
+        self.step_observed(more && !checkpoint, observer)?;
+        if checkpoint {
+            self.write_scheduled_checkpoint()?;
+        }
+        Ok(())
+    }
+
+    /// One step, and the observer's look at the state after it when it asks for one.
+    /// Without an observer, [`ExplicitSim::step_once`].
+    fn step_observed(
         &mut self,
         more: bool,
         observer: &mut Option<&mut dyn StepObserver>,
