@@ -245,7 +245,7 @@ impl CoolingConfig {
                 path: file.path.clone(),
                 source,
             },
-            other => match watch.as_deref_mut() {
+            other => match watch {
                 Some(w) => w.explain(other),
                 None => other.into(),
             },
