@@ -10,8 +10,16 @@
 //! and frozen (`explicit_speed`, best of five short runs, and the solver's stage counters on
 //! one thread); the static tensile test at each size (`dem bench`); one explicit box cooling
 //! (`dem run configs/cooling.toml`, with the law of a quick calibration made first, untimed).
-//! The peer codes are not run: `docs/peers/` has their scripts, run by hand where they are
-//! installed.
+//! This machine's memory bandwidth (the `memory_bandwidth` example: STREAM triad, one thread
+//! and all), and the ceiling it sets on the explicit step: bandwidth over the bytes the bond
+//! pass streams per bond update (80 frozen, 120 with the failure test; the gathers of both
+//! ends' poses and the write-back of their loads come on top, so the true ceiling is lower).
+//!
+//! LAMMPS, where its Python module imports (the PyPI wheel `lammps`, with its BPM package): the
+//! same packing at each explicit size (`peer_export`), `docs/peers/lammps_bpm_break.in` on one
+//! process (`bpm/rotational` with its breaking test on), bond-updates per second from the
+//! "Loop time" of its timed run, beside `dem`'s one-thread failure-test figure. Yade and
+//! ESyS-Particle are not run: `docs/peers/` has their scripts, run by hand.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -27,6 +35,10 @@ pub(crate) struct Plan {
     /// Whether to time the cooling of `configs/cooling.toml`.
     pub(crate) cooling: bool,
 }
+
+/// Bytes the bond pass streams per bond update, frozen and with the failure test (bonds made at
+/// the identity orientation; docs/performance.md, "Cost of one step per bond").
+const STREAMED_BYTES: [(&str, f64); 2] = [("frozen", 80.0), ("failure test", 120.0)];
 
 /// One explicit figure: M bond-updates/s.
 struct ExplicitRow {
@@ -47,6 +59,18 @@ pub(crate) fn bench(root: &Path, plan: &Plan) -> Result<String, String> {
             .args(["build", "--release", "-p", "dem-exp", "--bin", "dem"])
             .args(["--example", "explicit_speed"]),
     )?;
+    run_ok(Command::new(env!("CARGO")).current_dir(root).args([
+        "build",
+        "--release",
+        "-p",
+        "dem-solve",
+        "--example",
+        "memory_bandwidth",
+    ]))?;
+    eprintln!("memory bandwidth");
+    let bandwidth = bandwidth_rows(&run_ok(&mut Command::new(
+        root.join("target/release/examples/memory_bandwidth"),
+    ))?);
     let dem = root.join("target/release/dem");
     let speed = root.join("target/release/examples/explicit_speed");
     let mut explicit = Vec::new();
@@ -86,6 +110,23 @@ pub(crate) fn bench(root: &Path, plan: &Plan) -> Result<String, String> {
             json_number(line, "threads")?,
         ));
     }
+    let mut peers = Vec::new();
+    if lammps_imports() {
+        run_ok(Command::new(env!("CARGO")).current_dir(root).args([
+            "build",
+            "--release",
+            "-p",
+            "dem-exp",
+            "--example",
+            "peer_export",
+        ]))?;
+        for &n in &plan.explicit_sizes {
+            eprintln!("LAMMPS, {n} elements");
+            peers.push((n, lammps_rate(root, n)?));
+        }
+    } else {
+        eprintln!("LAMMPS not run: python3 cannot start it (pip install lammps mpich)");
+    }
     let cooling = if plan.cooling {
         eprintln!("cooling of configs/cooling.toml");
         let out = std::env::temp_dir().join(format!("dem-bench-cooling-{}", std::process::id()));
@@ -117,7 +158,16 @@ pub(crate) fn bench(root: &Path, plan: &Plan) -> Result<String, String> {
     } else {
         None
     };
-    let table = render(plan, &explicit, &stages, &statics, cooling, &host(root));
+    let table = render(
+        plan,
+        &explicit,
+        &stages,
+        &statics,
+        &peers,
+        &bandwidth,
+        cooling,
+        &host(root),
+    );
     let page = root.join("docs/performance.md");
     let text = std::fs::read_to_string(&page).map_err(|e| format!("{}: {e}", page.display()))?;
     let replaced = replace_between(&text, "<!-- bench:start -->", "<!-- bench:end -->", &table)
@@ -127,6 +177,91 @@ pub(crate) fn bench(root: &Path, plan: &Plan) -> Result<String, String> {
         ))?;
     std::fs::write(&page, replaced).map_err(|e| format!("{}: {e}", page.display()))?;
     Ok(table)
+}
+
+/// `python3`, with the `lib` folder of its prefix on the library path: the `mpich` wheel that
+/// the `lammps` wheel loads puts `libmpi` there, where the loader does not look by itself.
+fn python() -> Command {
+    let mut cmd = Command::new("python3");
+    if let Ok(out) = Command::new("python3")
+        .args(["-c", "import sys; print(sys.prefix)"])
+        .output()
+    {
+        let lib = format!("{}/lib", String::from_utf8_lossy(&out.stdout).trim());
+        let path = match std::env::var("LD_LIBRARY_PATH") {
+            Ok(p) if !p.is_empty() => format!("{lib}:{p}"),
+            _ => lib,
+        };
+        cmd.env("LD_LIBRARY_PATH", path);
+    }
+    cmd
+}
+
+/// `(threads, GB/s)` of the `memory_bandwidth` example's `threads N: X GB/s` lines.
+fn bandwidth_rows(out: &str) -> Vec<(usize, f64)> {
+    out.lines()
+        .filter_map(|l| {
+            let rest = l.strip_prefix("threads ")?;
+            let (threads, gb) = rest.split_once(": ")?;
+            Some((
+                threads.parse().ok()?,
+                gb.strip_suffix(" GB/s")?.parse().ok()?,
+            ))
+        })
+        .collect()
+}
+
+/// Whether `python3` can start LAMMPS.
+fn lammps_imports() -> bool {
+    python()
+        .args([
+            "-c",
+            "import lammps; lammps.lammps(cmdargs=['-screen', 'none', '-log', 'none']).close()",
+        ])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// LAMMPS's M bond-updates/s on the packing of `n` elements: bonds × steps over the loop time
+/// of the break script's timed (last) run.
+fn lammps_rate(root: &Path, n: usize) -> Result<f64, String> {
+    let dir = std::env::temp_dir().join(format!("dem-bench-lammps-{n}-{}", std::process::id()));
+    run_ok(
+        Command::new(root.join("target/release/examples/peer_export"))
+            .arg(n.to_string())
+            .arg(&dir),
+    )?;
+    let script = "lammps_bpm_break.in";
+    std::fs::copy(root.join("docs/peers").join(script), dir.join(script))
+        .map_err(|e| format!("{script}: {e}"))?;
+    run_ok(python().current_dir(&dir).args([
+        "-c",
+        &format!(
+            "import lammps; L = lammps.lammps(cmdargs=['-screen', 'none', '-log', 'log.lammps']); L.file('{script}'); L.close()"
+        ),
+    ]))?;
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).map_err(|e| format!("{f}: {e}"));
+    let rate = loop_rate(&read("data.lmp")?, &read("log.lammps")?);
+    let _ = std::fs::remove_dir_all(&dir);
+    rate.ok_or(format!(
+        "LAMMPS at {n} elements: no bond count in data.lmp or no loop time in log.lammps"
+    ))
+}
+
+/// M bond-updates/s from a LAMMPS data file's bond count and the last "Loop time of T on P
+/// procs for S steps" of its log.
+fn loop_rate(data: &str, log: &str) -> Option<f64> {
+    // The header's `N bonds` line (the title line above it may end in "bonds" too).
+    let bonds: f64 = data.lines().find_map(|l| {
+        let mut words = l.split_whitespace();
+        let count = words.next()?.parse().ok()?;
+        (words.next() == Some("bonds") && words.next().is_none()).then_some(count)
+    })?;
+    let line = log.lines().rev().find(|l| l.starts_with("Loop time of "))?;
+    let words: Vec<&str> = line.split_whitespace().collect();
+    let seconds: f64 = words.get(3)?.parse().ok()?;
+    let steps: f64 = words.get(8)?.parse().ok()?;
+    Some(bonds * steps / seconds / 1e6)
 }
 
 /// Runs `cmd`, its standard output if it succeeds.
@@ -234,6 +369,8 @@ fn render(
     explicit: &[ExplicitRow],
     stages: &[(usize, String)],
     statics: &[(usize, f64, f64, f64)],
+    peers: &[(usize, f64)],
+    bandwidth: &[(usize, f64)],
     cooling: Option<f64>,
     host: &Host,
 ) -> String {
@@ -275,6 +412,64 @@ fn render(
         t.push_str("Stages of the step inside a run, one thread (the solver's counters; the bond pass includes the sweep's element updates):\n\n");
         for (n, line) in stages {
             let _ = writeln!(t, "- {n} elements: {line}");
+        }
+        t.push('\n');
+    }
+    if !bandwidth.is_empty() {
+        let list: Vec<String> = bandwidth
+            .iter()
+            .map(|(th, gb)| format!("{th} thread(s) {gb:.1} GB/s"))
+            .collect();
+        let _ = writeln!(
+            t,
+            "Memory bandwidth (STREAM triad, `memory_bandwidth`): {}. The ceiling it sets on the explicit step, from the bytes the bond pass streams alone (80 per bond update frozen, 120 with the failure test; the poses gathered and the loads written back come on top), and the share of it reached:\n",
+            list.join(", ")
+        );
+        t.push_str("| elements | threads | failure test: ceiling, M/s (reached) | frozen: ceiling, M/s (reached) |\n|---:|---:|---:|---:|\n");
+        let mut keys: Vec<(usize, usize)> =
+            explicit.iter().map(|r| (r.elements, r.threads)).collect();
+        keys.dedup();
+        for (n, th) in keys {
+            let Some(&(_, gb)) = bandwidth.iter().find(|(t, _)| *t == th) else {
+                continue;
+            };
+            let cell = |failure: &str| {
+                let bytes = STREAMED_BYTES
+                    .iter()
+                    .find(|(f, _)| *f == failure)
+                    .map_or(f64::NAN, |(_, b)| *b);
+                let ceiling = gb * 1e9 / bytes / 1e6;
+                let reached = explicit
+                    .iter()
+                    .find(|r| r.elements == n && r.threads == th && r.failure == failure)
+                    .map_or("–".into(), |r| {
+                        format!("{:.0} %", 100.0 * r.rate / ceiling)
+                    });
+                format!("{ceiling:.0} ({reached})")
+            };
+            let _ = writeln!(
+                t,
+                "| {n} | {th} | {} | {} |",
+                cell("failure test"),
+                cell("frozen")
+            );
+        }
+        t.push('\n');
+    }
+    if !peers.is_empty() {
+        t.push_str("LAMMPS (`bpm/rotational`, breaking test on, no pair forces, one process; `docs/peers/lammps_bpm_break.in` on the same packing) against `dem` on one thread with its failure test, M bond-updates/s:\n\n");
+        t.push_str("| elements | LAMMPS | dem | ratio |\n|---:|---:|---:|---:|\n");
+        for &(n, rate) in peers {
+            let ours = explicit
+                .iter()
+                .find(|r| r.elements == n && r.threads == 1 && r.failure == "failure test")
+                .map(|r| r.rate);
+            let _ = writeln!(
+                t,
+                "| {n} | {rate:.2} | {} | {} |",
+                ours.map_or("–".into(), |r| format!("{r:.1}")),
+                ours.map_or("–".into(), |r| format!("{:.1}×", r / rate))
+            );
         }
         t.push('\n');
     }
@@ -324,5 +519,14 @@ mod tests {
             "a\n<!-- s -->\nnew\n<!-- e -->\nb\n"
         );
         assert!(replace_between("no markers", "<!-- s -->", "<!-- e -->", "x").is_none());
+        // LAMMPS's data header and log lines, as its 2025 release writes them: 32,500 bonds
+        // for 2000 steps in 20 s are 3.25 M bond-updates/s.
+        let data =
+            "dem sample, 10000 elements, 32500 bonds\n\n10000 atoms\n32500 bonds\n1 bond types\n";
+        let log = "Loop time of 2.5 on 1 procs for 200 steps with 10000 atoms\n\nLoop time of 20 on 1 procs for 2000 steps with 10000 atoms\n";
+        assert_eq!(loop_rate(data, log), Some(3.25));
+        assert_eq!(loop_rate(data, "no run"), None);
+        let out = "arrays of 256 MB (check 1.0)\nthreads 1: 12.50 GB/s\nthreads 2: 20.00 GB/s\n";
+        assert_eq!(bandwidth_rows(out), vec![(1, 12.5), (2, 20.0)]);
     }
 }
