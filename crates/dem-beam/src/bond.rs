@@ -266,6 +266,50 @@ impl BeamBond {
         self.segment_lengths[0] + self.segment_lengths[1]
     }
 
+    /// The coefficients of LAMMPS's `bond_style bpm/rotational` for this beam, in
+    /// `bond_coeff` order: `Kr Ks Kt Kb Fcr Fcs Tct Tcb γn γs γr γt`.
+    ///
+    /// Stiffnesses: Kr = k_n (= E S / L), Kt = k_t (= G J / L), and from the end-rotation
+    /// stiffnesses, which for a uniform beam are K₁₁ = K₂₂ = 4 E I / L and K₁₂ = 2 E I / L,
+    /// Kb = (K₁₁ − K₁₂) / 2 (= E I / L) and Ks = 2 (K₁₁ + K₁₂) / L² (= 12 E I / L³); a beam
+    /// of two phases gets the same expressions of its own K₁₁ and K₁₂. Thresholds: Fcr = min_k
+    /// σ_f,k S_k (the axial force that breaks the weaker segment in pure tension) and Tcb =
+    /// min_k σ_f,k I_k / r_k (likewise in pure bending); Fcs and Tct are 1e30, never reached,
+    /// because the beam's criterion ([`FailureCriterion::MaxNormalStress`]) has no shear or
+    /// torsion term. LAMMPS combines the four as Fr/Fcr + (Fs/Fcs)² + Tt/Tct + (Tb/Tcb)² > 1,
+    /// so a bond loaded in tension and bending at once breaks later there than here: the
+    /// thresholds are the pure-mode ones, not the same criterion. The damping coefficients
+    /// are 0 (this crate's damping is the solver's, not the bond's). An unbreakable
+    /// segment's thresholds are 1e30 too.
+    pub fn bpm_rotational_coefficients(&self) -> [f64; 12] {
+        const NEVER: f64 = 1e30;
+        let l = self.reference_length();
+        let [k11, k12, _] = self.bending_stiffness;
+        let finite_or_never = |v: f64| if v.is_finite() { v.min(NEVER) } else { NEVER };
+        let fcr = finite_or_never(
+            (self.strength[0] * self.sections[0].area)
+                .min(self.strength[1] * self.sections[1].area),
+        );
+        let tcb = finite_or_never(
+            (self.strength[0] * self.sections[0].inertia / self.sections[0].radius)
+                .min(self.strength[1] * self.sections[1].inertia / self.sections[1].radius),
+        );
+        [
+            self.axial_stiffness,
+            2.0 * (k11 + k12) / (l * l),
+            self.torsion_stiffness,
+            0.5 * (k11 - k12),
+            fcr,
+            NEVER,
+            NEVER,
+            tcb,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ]
+    }
+
     /// The free length L_f = Σ_k l_k (1 + α_k ΔT) after a uniform temperature change
     /// `delta_t` (K) from the reference: each half expands with its own phase's CTE.
     #[inline]

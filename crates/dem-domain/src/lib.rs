@@ -69,9 +69,10 @@ pub use inclusions::{
     InclusionBoundary, InclusionParams, InclusionReport, place_inclusions, set_inclusions,
 };
 pub use io::{
-    BondBreak, BondReference, BondSelection, LammpsBondTypes, LammpsOptions, PhaseRecord, Pose,
-    PvdEntry, STATE_VERSION, SampleState, Snapshot, VtpFormat, read_csv, read_csv_periodic,
-    read_state, write_box, write_csv, write_lammps_data, write_pvd, write_state, write_vtp,
+    BondBreak, BondReference, BondSelection, LammpsBondCoeffs, LammpsBondTypes, LammpsOptions,
+    PhaseRecord, Pose, PvdEntry, STATE_VERSION, SampleState, Snapshot, VtpFormat, read_csv,
+    read_csv_periodic, read_state, write_box, write_csv, write_lammps_data,
+    write_lammps_dump_atoms, write_lammps_dump_bonds, write_pvd, write_state, write_vtp,
     write_vtp_with,
 };
 pub use packing::{ContainerShape, PackingParams, RadiusDistribution, pack};

@@ -760,3 +760,155 @@ fn a_stretched_cell_draws_the_stretched_sample() {
         Err(DomainError::FieldShape { .. })
     ));
 }
+
+#[test]
+fn lammps_data_file_leaves_out_broken_bonds_and_carries_coefficients() {
+    let s = hand_sample();
+    let rows = vec![vec![1.0, 2.0], vec![3.0, 4.5]];
+    let types = [1, 2];
+    let x = text(|out| {
+        write_lammps_data(
+            &s,
+            &LammpsOptions {
+                bond_types: LammpsBondTypes::PerBond(&types),
+                bond_coeffs: Some(LammpsBondCoeffs {
+                    style: "bpm/rotational",
+                    rows: &rows,
+                }),
+                alive: Some(&[false, true]),
+                ..Default::default()
+            },
+            out,
+        )
+        .unwrap()
+    });
+    assert!(x.contains("\n1 bonds\n2 bond types\n"));
+    assert!(x.contains("\nBond Coeffs # bpm/rotational\n\n1 1.0 2.0\n2 3.0 4.5\n"));
+    // The one intact bond, renumbered from 1, keeps its type and ends.
+    assert!(x.ends_with("\nBonds\n\n1 2 2 3\n"), "{x}");
+    let bad = |rows: &[Vec<f64>]| {
+        write_lammps_data(
+            &s,
+            &LammpsOptions {
+                bond_types: LammpsBondTypes::PerBond(&types),
+                bond_coeffs: Some(LammpsBondCoeffs {
+                    style: "bpm/rotational",
+                    rows,
+                }),
+                ..Default::default()
+            },
+            Vec::new(),
+        )
+    };
+    assert!(matches!(
+        bad(&[vec![1.0]]),
+        Err(DomainError::FieldLength { .. })
+    ));
+    assert!(matches!(
+        bad(&[vec![1.0], vec![f64::NAN]]),
+        Err(DomainError::FieldShape { .. })
+    ));
+    assert!(matches!(
+        bad(&[vec![1.0], vec![1.0, 2.0]]),
+        Err(DomainError::FieldShape { .. })
+    ));
+}
+
+#[test]
+fn lammps_dump_frames_hold_every_element_and_the_selected_bonds() {
+    let mut s = pack(&PackingParams {
+        n_elements: 200,
+        container: ContainerShape::periodic_cube(),
+        seed: 5,
+        ..Default::default()
+    })
+    .unwrap();
+    bond_to_coordination(&mut s, &BondingParams::default()).unwrap();
+    let l = s.periodic_cell().unwrap().lengths();
+    let m = s.bonds.len();
+    let alive: Vec<bool> = (0..m).map(|b| b % 3 != 0).collect();
+    let velocity: Vec<f64> = (0..3 * s.len()).map(|k| k as f64).collect();
+    let force: Vec<f64> = (0..m).map(|b| -(b as f64)).collect();
+    let snap = Snapshot::new(&s)
+        .with_alive(&alive)
+        .unwrap()
+        .point_field("velocity", 3, &velocity)
+        .unwrap()
+        .bond_field("axial_force_n", 1, &force)
+        .unwrap();
+    let atoms = text(|out| write_lammps_dump_atoms(&snap, 42, out).unwrap());
+    let lines: Vec<&str> = atoms.lines().collect();
+    assert_eq!(
+        lines[..5],
+        [
+            "ITEM: TIMESTEP",
+            "42",
+            "ITEM: NUMBER OF ATOMS",
+            &s.len().to_string(),
+            "ITEM: BOX BOUNDS pp pp pp"
+        ]
+    );
+    assert_eq!(
+        lines[8],
+        "ITEM: ATOMS id mol type radius x y z broken_share vx vy vz"
+    );
+    let rows: Vec<Vec<f64>> = lines[9..]
+        .iter()
+        .map(|l| l.split(' ').map(|t| t.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), s.len());
+    for (e, r) in rows.iter().enumerate() {
+        assert_eq!(r.len(), 11);
+        assert_eq!((r[0], r[3]), ((e + 1) as f64, s.radii[e]));
+        assert!(
+            (0..3).all(|a| r[4 + a] >= 0.0 && r[4 + a] < l[a]),
+            "inside the cell"
+        );
+        assert_eq!(r[8..], velocity[3 * e..3 * e + 3]);
+    }
+    // broken_share from the alive flags, counted here by hand.
+    let mut per = vec![(0, 0); s.len()];
+    for (b, bond) in s.bonds.iter().enumerate() {
+        for e in [bond.i as usize, bond.j as usize] {
+            per[e].0 += usize::from(!alive[b]);
+            per[e].1 += 1;
+        }
+    }
+    for (e, r) in rows.iter().enumerate() {
+        let want = if per[e].1 == 0 {
+            0.0
+        } else {
+            per[e].0 as f64 / per[e].1 as f64
+        };
+        assert_eq!(r[7], want);
+    }
+    for (which, keep) in [
+        (BondSelection::Intact, true),
+        (BondSelection::Broken, false),
+    ] {
+        let bonds = text(|out| write_lammps_dump_bonds(&snap, 42, which, out).unwrap());
+        let lines: Vec<&str> = bonds.lines().collect();
+        let want: Vec<usize> = (0..m).filter(|&b| alive[b] == keep).collect();
+        assert_eq!(lines[3], want.len().to_string());
+        assert_eq!(
+            lines[8],
+            "ITEM: ENTRIES index batom1 batom2 bclass alive axial_force_n"
+        );
+        for (line, &b) in lines[9..].iter().zip(&want) {
+            let v: Vec<f64> = line.split(' ').map(|t| t.parse().unwrap()).collect();
+            let bond = s.bonds[b];
+            assert_eq!(
+                v,
+                [
+                    b as f64,
+                    f64::from(bond.i + 1),
+                    f64::from(bond.j + 1),
+                    0.0,
+                    f64::from(u8::from(keep)),
+                    -(b as f64)
+                ]
+            );
+        }
+        assert_eq!(lines.len(), 9 + want.len());
+    }
+}

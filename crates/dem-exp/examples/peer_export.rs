@@ -39,17 +39,12 @@ fn main() {
     .unwrap();
     let nb = model.ends.len() as f64;
     let mean = |f: &dyn Fn(&dem_beam::BeamBond) -> f64| model.beams.iter().map(f).sum::<f64>() / nb;
-    // Cohesive beam onto bpm/rotational: Kr = k_n = E S / L, Ks = 12 E I / L³,
-    // Kt = k_t = G J / L, Kb = E I / L. From the end-rotation stiffnesses of a uniform beam,
-    // K₁₁ = 4 E I / L and K₁₂ = 2 E I / L: E I / L = (K₁₁ − K₁₂) / 2 and 12 E I / L³ =
-    // 2 (K₁₁ + K₁₂) / L².
-    let kr = mean(&|b| b.axial_stiffness);
-    let kt = mean(&|b| b.torsion_stiffness);
-    let kb = mean(&|b| 0.5 * (b.bending_stiffness[0] - b.bending_stiffness[1]));
-    let ks = mean(&|b| {
-        let l = b.reference_length();
-        (b.bending_stiffness[0] + b.bending_stiffness[1]) * 2.0 / (l * l)
-    });
+    // The cohesive beam onto bpm/rotational (`BeamBond::bpm_rotational_coefficients`), one
+    // bond type with the sample's mean stiffnesses.
+    let kr = mean(&|b| b.bpm_rotational_coefficients()[0]);
+    let ks = mean(&|b| b.bpm_rotational_coefficients()[1]);
+    let kt = mean(&|b| b.bpm_rotational_coefficients()[2]);
+    let kb = mean(&|b| b.bpm_rotational_coefficients()[3]);
     let (lo, hi) = sim.sphere_bounding_box();
     let one_type = vec![1; sample.bonds.len()];
     let mut data = Vec::new();
@@ -63,6 +58,7 @@ fn main() {
                 sample.len(),
                 sample.bonds.len()
             ),
+            ..Default::default()
         },
         &mut data,
     )

@@ -20,7 +20,10 @@ mod vtk;
 pub mod vtp;
 
 pub use csv::{read_csv, read_csv_periodic, write_csv};
-pub use lammps::{LammpsBondTypes, LammpsOptions, write_lammps_data};
+pub use lammps::{
+    LammpsBondCoeffs, LammpsBondTypes, LammpsOptions, write_lammps_data, write_lammps_dump_atoms,
+    write_lammps_dump_bonds,
+};
 pub use pvd::{PvdEntry, write_pvd};
 pub use snapshot::{BondSelection, Snapshot, write_box};
 pub use state::{

@@ -226,7 +226,7 @@ impl<'a> Snapshot<'a> {
     }
 
     /// The periodic cell the snapshot is drawn in, if the sample is periodic.
-    fn periodic_cell(&self) -> Option<PeriodicCell> {
+    pub(super) fn periodic_cell(&self) -> Option<PeriodicCell> {
         self.cell.or(self.sample.periodic_cell().copied())
     }
 
@@ -242,12 +242,68 @@ impl<'a> Snapshot<'a> {
         }
     }
 
+    /// The share of each element's bonds that are broken (0 for an element without
+    /// bonds), when the alive flags are given.
+    pub(super) fn broken_share(&self) -> Option<Vec<f64>> {
+        let alive = self.alive?;
+        let s = self.sample;
+        let (mut broken, mut total) = (vec![0u32; s.len()], vec![0u32; s.len()]);
+        for (b, bond) in s.bonds.iter().enumerate() {
+            for e in [bond.i as usize, bond.j as usize] {
+                total[e] += 1;
+                broken[e] += u32::from(!alive[b]);
+            }
+        }
+        Some(
+            broken
+                .iter()
+                .zip(&total)
+                .map(|(&b, &t)| {
+                    if t == 0 {
+                        0.0
+                    } else {
+                        f64::from(b) / f64::from(t)
+                    }
+                })
+                .collect(),
+        )
+    }
+
+    /// Whether bond `b` is alive (every bond without alive flags).
+    pub(super) fn is_alive(&self, b: usize) -> bool {
+        self.alive.is_none_or(|a| a[b])
+    }
+
+    /// Whether alive flags were given.
+    pub(super) fn has_alive(&self) -> bool {
+        self.alive.is_some()
+    }
+
+    /// The current − reference position of element `e`, when current positions are given.
+    pub(super) fn displacement(&self, e: usize) -> Option<DVec3> {
+        self.positions.map(|p| p[e] - self.sample.positions[e])
+    }
+
+    /// The caller's point fields: name, components, values.
+    pub(super) fn point_fields(&self) -> impl Iterator<Item = (&str, usize, &[f64])> {
+        self.point_fields
+            .iter()
+            .map(|f| (f.name.as_str(), f.components, f.values))
+    }
+
+    /// The caller's bond fields: name, components, values.
+    pub(super) fn bond_fields(&self) -> impl Iterator<Item = (&str, usize, &[f64])> {
+        self.bond_fields
+            .iter()
+            .map(|f| (f.name.as_str(), f.components, f.values))
+    }
+
     fn position(&self, e: usize) -> DVec3 {
         self.positions.map_or(self.sample.positions[e], |p| p[e])
     }
 
     /// Where element `e` is drawn: inside the cell in a periodic sample.
-    fn drawn_position(&self, e: usize) -> DVec3 {
+    pub(super) fn drawn_position(&self, e: usize) -> DVec3 {
         match self.periodic_cell() {
             Some(cell) => cell.wrap(self.position(e)),
             None => self.position(e),
@@ -290,22 +346,8 @@ impl<'a> Snapshot<'a> {
                 ),
             ));
         }
-        if let Some(alive) = self.alive {
-            let (mut broken, mut total) = (vec![0u32; s.len()], vec![0u32; s.len()]);
-            for (b, bond) in s.bonds.iter().enumerate() {
-                for e in [bond.i as usize, bond.j as usize] {
-                    total[e] += 1;
-                    broken[e] += u32::from(!alive[b]);
-                }
-            }
-            let share = |e: usize| {
-                if total[e] == 0 {
-                    0.0
-                } else {
-                    f64::from(broken[e]) / f64::from(total[e])
-                }
-            };
-            out.push(Array::new("broken_share", 1, Data::F64(per(&share))));
+        if let Some(share) = self.broken_share() {
+            out.push(Array::new("broken_share", 1, Data::F64(per(&|e| share[e]))));
         }
         for f in &self.point_fields {
             let c = f.components;
