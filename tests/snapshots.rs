@@ -440,3 +440,263 @@ fn a_tensile_test_to_failure_writes_its_curves_and_figures() {
         roxmltree::Document::parse(&svg).unwrap();
     }
 }
+
+/// A LAMMPS text file's `ITEM:` frame: the items' header lines and the rows after the last.
+struct Frame {
+    timestep: u64,
+    count: usize,
+    periodic: bool,
+    columns: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+fn read_frame(p: &Path, count_item: &str, rows_item: &str) -> Frame {
+    let text = std::fs::read_to_string(p).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "ITEM: TIMESTEP", "{}", p.display());
+    let timestep = lines[1].parse().unwrap();
+    assert_eq!(lines[2], format!("ITEM: NUMBER OF {count_item}"));
+    let count: usize = lines[3].parse().unwrap();
+    let bounds = lines[4].strip_prefix("ITEM: BOX BOUNDS ").unwrap();
+    assert!(bounds == "pp pp pp" || bounds == "ff ff ff", "{bounds}");
+    for l in &lines[5..8] {
+        let v: Vec<f64> = l.split(' ').map(|t| t.parse().unwrap()).collect();
+        assert!(v.len() == 2 && v[0] < v[1]);
+    }
+    let columns: Vec<String> = lines[8]
+        .strip_prefix(&format!("ITEM: {rows_item} "))
+        .unwrap()
+        .split(' ')
+        .map(String::from)
+        .collect();
+    let rows: Vec<Vec<f64>> = lines[9..]
+        .iter()
+        .map(|l| l.split(' ').map(|t| t.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), count);
+    assert!(rows.iter().all(|r| r.len() == columns.len()));
+    Frame {
+        timestep,
+        count,
+        periodic: bounds == "pp pp pp",
+        columns,
+        rows,
+    }
+}
+
+impl Frame {
+    fn column(&self, name: &str) -> Vec<f64> {
+        let c = self.columns.iter().position(|n| n == name).unwrap();
+        self.rows.iter().map(|r| r[c]).collect()
+    }
+}
+
+/// A LAMMPS data file's header counts and its `Atoms`, `Bond Coeffs` and `Bonds` rows.
+struct Data {
+    counts: HashMap<String, usize>,
+    sections: HashMap<String, Vec<Vec<f64>>>,
+    coeff_style: Option<String>,
+}
+
+fn read_data(p: &Path) -> Data {
+    let text = std::fs::read_to_string(p).unwrap();
+    let mut counts = HashMap::new();
+    let mut sections: HashMap<String, Vec<Vec<f64>>> = HashMap::new();
+    let mut current: Option<String> = None;
+    let mut coeff_style = None;
+    for line in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {
+        let head = line.split('#').next().unwrap().trim();
+        if ["Atoms", "Bonds", "Bond Coeffs"].contains(&head) {
+            if head == "Bond Coeffs" {
+                coeff_style = line.split('#').nth(1).map(|s| s.trim().to_string());
+            }
+            current = Some(head.to_string());
+            continue;
+        }
+        match &current {
+            None => {
+                let words: Vec<&str> = head.split(' ').collect();
+                if let Ok(n) = words[0].parse::<usize>() {
+                    counts.insert(words[1..].join(" "), n);
+                }
+            }
+            Some(s) => sections
+                .entry(s.clone())
+                .or_default()
+                .push(head.split(' ').map(|t| t.parse().unwrap()).collect()),
+        }
+    }
+    Data {
+        counts,
+        sections,
+        coeff_style,
+    }
+}
+
+#[test]
+fn a_tensile_test_to_failure_writes_snapshots_and_lammps_files() {
+    let d = Dir::new();
+    let text = std::fs::read_to_string(format!("{CONFIGS}/tensile.toml")).unwrap();
+    let file = d.join("tensile.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "{text}\n[failure]\nbond_strength_mpa = 30.0\n\n[snapshots]\nevery_events = 4\nformats = [\"vtk\", \"lammps\"]\n"
+        ),
+    )
+    .unwrap();
+    let out = d.join("out");
+    dem_ok!("run", path(&file), "--quick", "--out", path(&out));
+    let result = json(&out.join("result.json"));
+    let failure = &result["failure"];
+    let (broken, events) = (
+        failure["broken"].as_u64().unwrap() as usize,
+        failure["events"].as_u64().unwrap() as usize,
+    );
+    let dir = out.join("snapshots").join("failure");
+    let entries = read_pvd(&dir.join("series.pvd"));
+    // One snapshot every 4 events (those that break bonds) and the final state.
+    let snapshots = entries.len() / 4;
+    assert_eq!(entries.len() % 4, 0);
+    assert!(
+        snapshots >= 2 && snapshots <= events / 4 + 1,
+        "{snapshots} of {events} events"
+    );
+    // The time value is the applied strain: it never decreases and stays on the curve.
+    let curve = read_curve(&out.join("stress_strain.csv"), "strain,stress_mpa");
+    let max_strain = curve.iter().map(|c| c.0).fold(0.0, f64::max);
+    let times: Vec<f64> = entries.chunks(4).map(|g| g[0].0).collect();
+    assert!(times.windows(2).all(|w| w[0] <= w[1]) && times[0] > 0.0);
+    assert!(*times.last().unwrap() <= max_strain * (1.0 + 1e-12));
+    let mut last_broken = 0;
+    for k in 0..snapshots {
+        let bonds = read_vtp(&dir.join(format!("bonds_{k:04}.vtp")));
+        let cracks = read_vtp(&dir.join(format!("cracks_{k:04}.vtp")));
+        let total = bonds.count("NumberOfLines");
+        let n = bonds.count("NumberOfPoints");
+        // The cracks grow; the LAMMPS frames hold the same bonds, split intact / broken.
+        let c = cracks.count("NumberOfLines");
+        assert!(c >= last_broken);
+        last_broken = c;
+        let atoms = read_frame(&dir.join(format!("atoms_{k:04}.dump")), "ATOMS", "ATOMS");
+        let intact = read_frame(
+            &dir.join(format!("bonds_{k:04}.dump")),
+            "ENTRIES",
+            "ENTRIES",
+        );
+        let gone = read_frame(
+            &dir.join(format!("cracks_{k:04}.dump")),
+            "ENTRIES",
+            "ENTRIES",
+        );
+        assert_eq!(atoms.count, n);
+        assert!(!atoms.periodic);
+        assert_eq!((intact.count + gone.count, gone.count), (total, c));
+        assert_eq!(intact.timestep, atoms.timestep);
+        assert!(intact.column("alive").iter().all(|a| *a == 1.0));
+        assert!(gone.column("alive").iter().all(|a| *a == 0.0));
+        assert!(atoms.rows.iter().flatten().all(|v| v.is_finite()));
+        // The dump's positions are the vtp's points (the deformed sample).
+        let share = atoms.column("broken_share");
+        assert_eq!(share, bonds.get("PointData", "broken_share"));
+        for col in ["displacement[1]", "rotation_rad[3]", "stress_pa[9]"] {
+            assert_eq!(atoms.column(col).len(), n, "{col}");
+        }
+        for col in ["axial_force_n", "failure_ratio", "break_step"] {
+            assert_eq!(gone.column(col).len(), c, "{col}");
+        }
+        assert!(gone.column("break_step").iter().all(|e| *e >= 1.0));
+    }
+    assert_eq!(last_broken, broken);
+    // Watching does not change the test: the same curve, bit for bit, without snapshots.
+    let plain = d.join("plain.toml");
+    std::fs::write(
+        &plain,
+        format!("{text}\n[failure]\nbond_strength_mpa = 30.0\n"),
+    )
+    .unwrap();
+    let unwatched = d.join("unwatched");
+    dem_ok!("run", path(&plain), "--quick", "--out", path(&unwatched));
+    assert_eq!(
+        std::fs::read(out.join("stress_strain.csv")).unwrap(),
+        std::fs::read(unwatched.join("stress_strain.csv")).unwrap()
+    );
+    // The data file of the last snapshot: the intact bonds, one type per bond with the
+    // coefficients of the beam, checked against the beam formulas from the file's own
+    // geometry and the calibrated E_μ, r_μ.
+    let data = read_data(&dir.join(format!("sample_{:04}.data", snapshots - 1)));
+    let atoms = &data.sections["Atoms"];
+    let bonds = &data.sections["Bonds"];
+    let coeffs = &data.sections["Bond Coeffs"];
+    let total = read_vtp(&dir.join("bonds_0000.vtp")).count("NumberOfLines");
+    assert_eq!(data.coeff_style.as_deref(), Some("bpm/rotational"));
+    assert_eq!(data.counts["atoms"], atoms.len());
+    assert_eq!(data.counts["bonds"], total - broken);
+    assert_eq!(bonds.len(), total - broken);
+    assert_eq!((data.counts["bond types"], coeffs.len()), (total, total));
+    let (em, rm) = (
+        result["e_m_gpa"].as_f64().unwrap() * 1e9,
+        result["r_m"].as_f64().unwrap(),
+    );
+    let sigma = 30e6;
+    let pi = std::f64::consts::PI;
+    for row in bonds {
+        let (ty, i, j) = (row[1] as usize, row[2] as usize - 1, row[3] as usize - 1);
+        let c = &coeffs[ty - 1];
+        assert_eq!((c.len(), c[0] as usize), (13, ty));
+        let centre = |a: usize| glam::DVec3::new(atoms[a][5], atoms[a][6], atoms[a][7]);
+        let l = (centre(j) - centre(i)).length();
+        let r = rm * 0.25 * (atoms[i][3] + atoms[j][3]);
+        let (s, inertia) = (pi * r * r, pi * r.powi(4) / 4.0);
+        let close = |a: f64, b: f64| (a / b - 1.0).abs() < 1e-9;
+        assert!(
+            close(c[1], em * s / l),
+            "Kr {} against {}",
+            c[1],
+            em * s / l
+        );
+        assert!(close(c[2], 12.0 * em * inertia / l.powi(3)), "Ks");
+        assert!(close(c[4], em * inertia / l), "Kb");
+        assert!(close(c[5], sigma * s) && close(c[8], sigma * inertia / r));
+        assert!(c[6] >= 1e30 && c[7] >= 1e30 && c[9..].iter().all(|g| *g == 0.0));
+    }
+}
+
+#[test]
+fn tensile_snapshots_a_test_cannot_show_are_refused_before_any_compute() {
+    let d = Dir::new();
+    let text = std::fs::read_to_string(format!("{CONFIGS}/tensile.toml")).unwrap();
+    let failure = "\n[failure]\nbond_strength_mpa = 30.0\n";
+    for (name, extra, key) in [
+        (
+            "nofailure",
+            "\n[snapshots]\nevery_events = 2\n",
+            "key `snapshots`",
+        ),
+        (
+            "kelvin",
+            &format!("{failure}\n[snapshots]\nevery_kelvin = 5.0\n") as &str,
+            "key `snapshots.every_kelvin`",
+        ),
+        (
+            "temperature",
+            &format!("{failure}\n[snapshots]\ntime_value = \"temperature_c\"\n"),
+            "key `snapshots.time_value`",
+        ),
+        (
+            "fields",
+            &format!("{failure}\n[snapshots]\nfields = [\"velocity\"]\n"),
+            "key `snapshots.fields`",
+        ),
+    ] {
+        let file = d.join(&format!("{name}.toml"));
+        std::fs::write(&file, format!("{text}{extra}")).unwrap();
+        let out = d.join(name);
+        let err = dem_err!("run", path(&file), "--quick", "--out", path(&out));
+        assert!(
+            err.contains(&format!("{name}.toml")) && err.contains(key),
+            "{err}"
+        );
+        assert!(!out.exists(), "{name}: no output folder");
+    }
+}

@@ -1,6 +1,7 @@
 //! Snapshots and logs of the runs that change a sample (`[snapshots]` and `[log]`): `.vtp`
-//! series indexed by a `.pvd`, written while a cooling or heating runs, and the explicit
-//! run's log CSV.
+//! series indexed by a `.pvd` (and, on request, LAMMPS dump frames and data files), written
+//! while a cooling or heating runs or a tensile test to failure breaks bonds, and the
+//! explicit run's log CSV.
 //!
 //! A [`Watch`] is the runs' observer ([`dem_solve::observe`]): the explicit loops ask it
 //! before every step, the sequentially linear ones after every event, whether the state is
@@ -11,7 +12,11 @@
 //! (the broken bonds alone), `spheres_k.vtp` (the elements) and `box_k.vtp` (the container
 //! or the current periodic cell), `k` with four digits; `series.pvd` indexes them as parts
 //! 0–3 of each time value and is rewritten after every snapshot, so an interrupted run
-//! leaves a readable series.
+//! leaves a readable series. With the `lammps` format, snapshot `k` also writes
+//! `atoms_k.dump` and `bonds_k.dump` / `cracks_k.dump` (LAMMPS `dump custom` and `dump local`
+//! frames of the elements, the intact and the broken bonds, for OVITO) and `sample_k.data`
+//! (a LAMMPS data file of the damaged sample: reference positions, the intact bonds, one bond
+//! type per bond with its `bpm/rotational` coefficients).
 
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -24,7 +29,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::Source;
 use crate::store::write_atomic;
-use crate::{Allowed, ExpError};
+use crate::{Allowed, ExpError, Problem};
 
 /// When and what to write (`[snapshots]`). Without the section a `cooling` run writes its
 /// final state and a `volume_fraction` run writes none.
@@ -50,9 +55,28 @@ pub struct SnapshotConfig {
     /// How the arrays are stored.
     #[serde(default)]
     pub encoding: Encoding,
-    /// What the `.pvd` gives as each snapshot's time value.
+    /// What the `.pvd` gives as each snapshot's time value; by default |ΔT| in a cooling,
+    /// the applied strain in a tensile test.
     #[serde(default)]
-    pub time_value: TimeValue,
+    pub time_value: Option<TimeValue>,
+    /// The files of each snapshot: `vtk` (the `.vtp` files and the `.pvd`, always) and
+    /// `lammps` (dump frames and a data file).
+    #[serde(default = "vtk_only")]
+    pub formats: Vec<SnapshotFormat>,
+}
+
+fn vtk_only() -> Vec<SnapshotFormat> {
+    vec![SnapshotFormat::Vtk]
+}
+
+/// A file family of the snapshots (`[snapshots] formats`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SnapshotFormat {
+    /// ParaView `.vtp` files indexed by `series.pvd` (always written).
+    Vtk,
+    /// LAMMPS `dump custom` / `dump local` frames and a data file, for OVITO and LAMMPS.
+    Lammps,
 }
 
 fn yes() -> bool {
@@ -69,7 +93,8 @@ impl Default for SnapshotConfig {
             final_state: true,
             fields: None,
             encoding: Encoding::default(),
-            time_value: TimeValue::default(),
+            time_value: None,
+            formats: vtk_only(),
         }
     }
 }
@@ -126,6 +151,9 @@ pub enum TimeValue {
     Step,
     /// Simulated time, s (0 in a sequentially linear run).
     TimeS,
+    /// The applied axial strain of a tensile test to failure (its default; tensile tests
+    /// only).
+    Strain,
 }
 
 /// The explicit run's log (`[log]`).
@@ -169,6 +197,71 @@ impl SnapshotConfig {
         Ok(())
     }
 
+    /// Checks what a tensile test to failure cannot show: a cadence in steps or kelvin, a
+    /// time value of temperature or time, fields of temperature or explicit runs.
+    pub fn validate_for_tensile(&self, source: &Source, key: &str) -> Result<(), ExpError> {
+        self.validate(source, key)?;
+        let not_here = |k: &str, what, advice| {
+            Err(source.invalid(
+                &format!("{key}.{k}"),
+                Problem::NotUsedHere {
+                    kind: "tensile test to failure",
+                    what,
+                    advice,
+                },
+            ))
+        };
+        if self.every_steps.is_some() {
+            return not_here("every_steps", "time steps", "give every_events");
+        }
+        if self.every_kelvin.is_some() {
+            return not_here("every_kelvin", "a temperature", "give every_events");
+        }
+        if self
+            .time_value
+            .is_some_and(|t| !matches!(t, TimeValue::Strain | TimeValue::Step))
+        {
+            return not_here(
+                "time_value",
+                "a temperature or time",
+                "give \"strain\" (default) or \"step\" (the event)",
+            );
+        }
+        for f in self.fields.iter().flatten() {
+            if matches!(
+                f,
+                SnapshotField::Velocity | SnapshotField::Spin | SnapshotField::BreakTemperature
+            ) {
+                return not_here(
+                    "fields",
+                    "velocity, spin or break_temperature",
+                    "a sequentially linear test has no velocities and runs at one temperature",
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks what a cooling cannot show: the time value of a tensile test.
+    pub fn validate_for_cooling(&self, source: &Source, key: &str) -> Result<(), ExpError> {
+        self.validate(source, key)?;
+        if self.time_value == Some(TimeValue::Strain) {
+            return Err(source.invalid(
+                &format!("{key}.time_value"),
+                Problem::NotUsedHere {
+                    kind: "cooling",
+                    what: "an applied strain",
+                    advice: "give temperature_change_k, temperature_c, step or time_s",
+                },
+            ));
+        }
+        Ok(())
+    }
+
+    fn lammps(&self) -> bool {
+        self.formats.contains(&SnapshotFormat::Lammps)
+    }
+
     fn wants(&self, f: SnapshotField) -> bool {
         self.fields.as_ref().is_none_or(|l| l.contains(&f))
     }
@@ -200,8 +293,12 @@ pub struct Watch<'a> {
     snapshots: Option<&'a SnapshotConfig>,
     log: Option<(u64, PathBuf, String)>,
     dir: PathBuf,
-    start_c: f64,
+    /// The stress-free temperature of a cooling, °C; `None` for a tensile test, which has
+    /// no temperature.
+    start_c: Option<f64>,
     criterion: FailureCriterion,
+    /// Each bond's `bpm/rotational` coefficients, for the LAMMPS data files.
+    lammps_coeffs: Option<Vec<Vec<f64>>>,
     /// The mismatch model of a sequentially linear box, for its bond loads and stresses.
     box_model: Option<BondedModel>,
     entries: Vec<PvdEntry>,
@@ -225,13 +322,49 @@ impl<'a> Watch<'a> {
             snapshots,
             log: log.map(|(c, p)| (c.every_steps, p, format!("{LOG_HEADER}\n"))),
             dir,
-            start_c,
+            start_c: Some(start_c),
             criterion,
+            lammps_coeffs: None,
             box_model: None,
             entries: Vec::new(),
             due: (false, false),
             error: None,
         }
+    }
+
+    /// An observer of a sequentially linear tensile test to failure of `model` (built from
+    /// `sample`), writing its snapshots into `dir`.
+    pub fn for_tensile(
+        sample: &'a Sample,
+        snapshots: &'a SnapshotConfig,
+        dir: PathBuf,
+        model: &BondedModel,
+        criterion: FailureCriterion,
+    ) -> Self {
+        let mut w =
+            Self::new(sample, Some(snapshots), None, dir, 0.0, criterion).with_beams(&model.beams);
+        w.start_c = None;
+        if snapshots.wants(SnapshotField::Stress)
+            || snapshots.wants(SnapshotField::AxialForce)
+            || snapshots.wants(SnapshotField::FailureRatio)
+        {
+            w.box_model = Some(model.clone());
+        }
+        w
+    }
+
+    /// The run's beams, for the per-bond coefficients of the LAMMPS data files (needed only
+    /// with the `lammps` format).
+    pub fn with_beams(mut self, beams: &[dem_beam::BeamBond]) -> Self {
+        if self.snapshots.is_some_and(SnapshotConfig::lammps) {
+            self.lammps_coeffs = Some(
+                beams
+                    .iter()
+                    .map(|b| b.bpm_rotational_coefficients().to_vec())
+                    .collect(),
+            );
+        }
+        self
     }
 
     /// For a sequentially linear cooling of a box: its model, for the bond loads and
@@ -299,12 +432,18 @@ impl<'a> Watch<'a> {
         Ok(())
     }
 
-    fn time_value(&self, m: &Moment) -> f64 {
-        match self.snapshots.map(|s| s.time_value).unwrap_or_default() {
+    fn time_value(&self, m: &Moment, strain: Option<f64>) -> f64 {
+        let default = if self.start_c.is_some() {
+            TimeValue::TemperatureChangeK
+        } else {
+            TimeValue::Strain
+        };
+        match self.snapshots.and_then(|s| s.time_value).unwrap_or(default) {
             TimeValue::TemperatureChangeK => m.delta_t.abs(),
-            TimeValue::TemperatureC => self.start_c + m.delta_t,
+            TimeValue::TemperatureC => self.start_c.unwrap_or(0.0) + m.delta_t,
             TimeValue::Step => m.step as f64,
             TimeValue::TimeS => m.time,
+            TimeValue::Strain => strain.unwrap_or(0.0),
         }
     }
 
@@ -344,8 +483,9 @@ impl<'a> Watch<'a> {
         }
         let m = sim.alive().len();
         let (mut at_c, mut at_step) = (vec![f64::NAN; m], vec![-1.0; m]);
+        let start_c = self.start_c.unwrap_or(0.0);
         for b in sim.broken_bonds() {
-            at_c[b.bond as usize] = self.start_c + b.delta_t;
+            at_c[b.bond as usize] = start_c + b.delta_t;
             at_step[b.bond as usize] = b.step as f64;
         }
         if cfg.wants(SnapshotField::BreakTemperature) {
@@ -360,7 +500,15 @@ impl<'a> Watch<'a> {
         )?;
         let alive = sim.alive().to_vec();
         let positions = cfg.wants(SnapshotField::Displacement).then_some(positions);
-        self.write(moment, positions.as_deref(), &alive, &points, &bonds, cell)
+        self.write(
+            moment,
+            None,
+            positions.as_deref(),
+            &alive,
+            &points,
+            &bonds,
+            cell,
+        )
     }
 
     /// The periodic cell stretched by `stretch` along its axes, for a periodic sample.
@@ -375,9 +523,11 @@ impl<'a> Watch<'a> {
     }
 
     /// Writes snapshot number `entries.len()` and rewrites the `.pvd`.
+    #[allow(clippy::too_many_arguments)]
     fn write(
         &mut self,
         moment: Moment,
+        strain: Option<f64>,
         positions: Option<&[DVec3]>,
         alive: &[bool],
         points: &[(&str, usize, Vec<f64>)],
@@ -400,7 +550,7 @@ impl<'a> Watch<'a> {
         }
         let k = self.entries.len() / 4;
         let format = cfg.format();
-        let time = self.time_value(&moment);
+        let time = self.time_value(&moment, strain);
         let mut files = Vec::new();
         for (part, stem) in ["bonds", "cracks", "spheres", "box"]
             .into_iter()
@@ -422,9 +572,59 @@ impl<'a> Watch<'a> {
             });
         }
         self.entries.extend(files);
+        if cfg.lammps() {
+            self.write_lammps(&snap, k, moment.step, alive)?;
+        }
         let mut pvd = Vec::new();
         dem_domain::write_pvd(&self.entries, &mut pvd)?;
         write_atomic(&self.dir.join("series.pvd"), &pvd)
+    }
+
+    /// Snapshot `k`'s LAMMPS files: the dump frames at `step` and the data file of the
+    /// sample with the bonds `alive`.
+    fn write_lammps(
+        &self,
+        snap: &Snapshot<'_>,
+        k: usize,
+        step: u64,
+        alive: &[bool],
+    ) -> Result<(), ExpError> {
+        let mut bytes = Vec::new();
+        dem_domain::write_lammps_dump_atoms(snap, step, &mut bytes)?;
+        write_atomic(&self.dir.join(format!("atoms_{k:04}.dump")), &bytes)?;
+        for (stem, which) in [
+            ("bonds", BondSelection::Intact),
+            ("cracks", BondSelection::Broken),
+        ] {
+            bytes.clear();
+            dem_domain::write_lammps_dump_bonds(snap, step, which, &mut bytes)?;
+            write_atomic(&self.dir.join(format!("{stem}_{k:04}.dump")), &bytes)?;
+        }
+        let m = self.sample.bonds.len();
+        let types: Vec<u32> = (1..=m as u32).collect();
+        bytes.clear();
+        dem_domain::write_lammps_data(
+            self.sample,
+            &dem_domain::LammpsOptions {
+                bond_types: dem_domain::LammpsBondTypes::PerBond(&types),
+                bond_coeffs: self
+                    .lammps_coeffs
+                    .as_ref()
+                    .map(|rows| dem_domain::LammpsBondCoeffs {
+                        style: "bpm/rotational",
+                        rows,
+                    }),
+                alive: Some(alive),
+                title: format!(
+                    "dem snapshot {k} (step or event {step}): {} elements, {} of {m} bonds intact; bond type b+1 is bond b of bonds.csv, coefficients of bpm/rotational, SI",
+                    self.sample.len(),
+                    alive.iter().filter(|a| **a).count()
+                ),
+                ..Default::default()
+            },
+            &mut bytes,
+        )?;
+        write_atomic(&self.dir.join(format!("sample_{k:04}.data")), &bytes)
     }
 
     fn log_row(&mut self, sim: &mut ExplicitSim) {
@@ -448,7 +648,7 @@ impl<'a> Watch<'a> {
             "{},{:e},{},{:e},{:e},{:e},{:e},{:e},{:e},{},{stress}\n",
             m.step,
             m.time,
-            self.start_c + m.delta_t,
+            self.start_c.unwrap_or(0.0) + m.delta_t,
             e.kinetic_translational + e.kinetic_rotational,
             e.bonds + e.contacts,
             e.dissipated,
@@ -535,10 +735,10 @@ impl<'a> Watch<'a> {
         let m = state.active.len();
         let (mut at_c, mut at_step) = (vec![f64::NAN; m], vec![-1.0; m]);
         for b in state.broken {
-            at_c[b.bond] = self.start_c + b.delta_t;
+            at_c[b.bond] = self.start_c.unwrap_or(0.0) + b.delta_t;
             at_step[b.bond] = b.event as f64;
         }
-        if cfg.wants(SnapshotField::BreakTemperature) {
+        if cfg.wants(SnapshotField::BreakTemperature) && self.start_c.is_some() {
             bonds.push(("break_temperature_c", 1, at_c));
         }
         if cfg.wants(SnapshotField::BreakStep) {
@@ -552,6 +752,7 @@ impl<'a> Watch<'a> {
         let positions = cfg.wants(SnapshotField::Displacement).then_some(positions);
         self.write(
             moment,
+            state.strain,
             positions.as_deref(),
             state.active,
             &points,

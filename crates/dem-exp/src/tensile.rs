@@ -47,6 +47,10 @@ pub struct TensileExperiment {
     /// a cooled sample is anisotropic where the cracks are); default: the `[test]` axis.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub axes: Vec<crate::config::Axis>,
+    /// Snapshots of the test to failure (`[snapshots]`, with `[failure]`): every n events
+    /// and the final state, into `snapshots/failure/`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub snapshots: Option<crate::snapshots::SnapshotConfig>,
 }
 
 /// A sequentially linear tensile test to failure (`[failure]`): the stress–strain envelope
@@ -232,6 +236,29 @@ impl TensileExperiment {
     /// Checks the file's values.
     pub fn validate(&self, source: &Source) -> Result<(), ExpError> {
         self.sample.validate(source, "sample")?;
+        if let Some(s) = &self.snapshots {
+            if self.sample.state.is_some() {
+                return Err(source.invalid(
+                    "snapshots",
+                    Problem::NotUsedHere {
+                        kind: "tensile test of a saved sample",
+                        what: "snapshots",
+                        advice: "its frozen test breaks no bond: leave out [snapshots]",
+                    },
+                ));
+            }
+            if self.failure.is_none() {
+                return Err(source.invalid(
+                    "snapshots",
+                    Problem::Missing {
+                        key: "[failure]",
+                        needed_by: "[snapshots] (they show a test to failure; vtp = true writes the elastic test's deformed sample)",
+                        of: None,
+                    },
+                ));
+            }
+            s.validate_for_tensile(source, "snapshots")?;
+        }
         if self.sample.state.is_some() {
             if self.failure.is_some() {
                 return Err(source.invalid(
@@ -456,15 +483,38 @@ impl TensileExperiment {
                     }],
                     InterfaceRule::Series,
                 )?;
-                let s = dem_solve::tensile_strength_sequentially(
-                    &strong,
-                    &faces,
-                    &test,
-                    dem_beam::FailureCriterion::MaxNormalStress,
-                    f.window,
-                    f.drop,
-                    f.max_events,
-                )?;
+                let criterion = dem_beam::FailureCriterion::MaxNormalStress;
+                let s = match &self.snapshots {
+                    None => dem_solve::tensile_strength_sequentially(
+                        &strong,
+                        &faces,
+                        &test,
+                        criterion,
+                        f.window,
+                        f.drop,
+                        f.max_events,
+                    )?,
+                    Some(cfg) => {
+                        let mut watch = crate::snapshots::Watch::for_tensile(
+                            &sample,
+                            cfg,
+                            crate::snapshots::case_dir(&options.out, "failure"),
+                            &strong,
+                            criterion,
+                        );
+                        dem_solve::tensile_strength_sequentially_observed(
+                            &strong,
+                            &faces,
+                            &test,
+                            criterion,
+                            f.window,
+                            f.drop,
+                            f.max_events,
+                            &mut watch,
+                        )
+                        .map_err(|e| watch.explain(e))?
+                    }
+                };
                 stages.push(clock.stage("test to failure"));
                 let mut curve = vec![(0.0, 0.0)];
                 curve.extend(&s.curve);

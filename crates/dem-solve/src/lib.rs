@@ -82,7 +82,8 @@ pub use periodic::{
 };
 pub use sequential::{
     CoolingParams, CoolingResult, SequentialCheckpointing, StrengthResult, cool_sequentially,
-    cool_sequentially_with, tensile_strength_sequentially, virial_stress,
+    cool_sequentially_with, tensile_strength_sequentially, tensile_strength_sequentially_observed,
+    virial_stress,
 };
 pub use state::{StateProblem, record_cooling, record_explicit, save_state};
 pub use tensile::{

@@ -30,7 +30,7 @@ use glam::{DMat3, DVec3};
 use crate::sequential::BrokenBond;
 
 /// Where a run is.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Moment {
     /// Explicit: steps done since the simulation was made. Sequential: events (solves) done.
     pub step: u64,
@@ -85,7 +85,8 @@ pub trait StepObserver {
     fn observe(&mut self, sim: &mut crate::ExplicitSim) -> ControlFlow<()>;
 }
 
-/// The state of a sequentially linear cooling after an event, or at the end.
+/// The state of a sequentially linear cooling, or tensile test to failure, after an event,
+/// or at the end.
 #[derive(Clone, Copy, Debug)]
 pub struct EventState<'a> {
     /// Events done and the temperature change reached (λ with its sign).
@@ -103,6 +104,10 @@ pub struct EventState<'a> {
     /// A periodic cell's macro strain at `moment.delta_t` (beyond the same free expansion;
     /// included in `displacement`); `None` for a box.
     pub cell_strain: Option<DMat3>,
+    /// The applied axial strain of a tensile test to failure at this event (then
+    /// `moment.delta_t` is 0 and `displacement` the test's, without thermal part); `None` in
+    /// a cooling.
+    pub strain: Option<f64>,
 }
 
 /// A caller's view of a sequentially linear cooling, event by event (see the

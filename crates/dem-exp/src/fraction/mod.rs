@@ -433,7 +433,7 @@ impl FractionExperiment {
             Some("looser solves misplace the failures"),
         )?;
         if let Some(s) = &self.snapshots {
-            s.validate(source, "snapshots")?;
+            s.validate_for_cooling(source, "snapshots")?;
         }
         if let Some(l) = &self.log {
             l.validate(source, "log")?;
@@ -686,7 +686,8 @@ impl FractionExperiment {
                         crate::snapshots::case_dir(&options.out, &case),
                         self.cooling.start_temperature_c,
                         criterion,
-                    );
+                    )
+                    .with_beams(cell.beams());
                     match &cell {
                         Cell::Box { model, .. }
                             if self.cooling.solver == CoolingSolver::Sequential =>

@@ -31,7 +31,10 @@ use crate::sparse::{BlockMatrix, BlockPattern};
 
 mod checkpoint;
 mod strength;
-pub use strength::{StrengthResult, tensile_strength_sequentially, virial_stress};
+pub use strength::{
+    StrengthResult, tensile_strength_sequentially, tensile_strength_sequentially_observed,
+    virial_stress,
+};
 
 /// The section resultants of bond `b` in the linear response `u` (6 DOFs per element:
 /// displacement then rotation) about the reference state, after a uniform ΔT.
@@ -667,6 +670,7 @@ impl Breaking {
             displacement: &displacement,
             rotation: &rotation,
             cell_strain,
+            strain: None,
         };
         match o.observe(&shown) {
             std::ops::ControlFlow::Continue(()) => Ok(()),

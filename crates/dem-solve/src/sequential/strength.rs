@@ -33,14 +33,65 @@ pub fn tensile_strength_sequentially(
     drop: f64,
     max_events: usize,
 ) -> Result<StrengthResult, SolveError> {
+    pull_to_failure(
+        model, faces, test, criterion, window, drop, max_events, None,
+    )
+}
+
+/// [`tensile_strength_sequentially`], showing `observer` each event (the state at the load
+/// that breaks the event's bonds, those bonds shown broken; [`EventState::strain`] the
+/// applied strain, [`Moment::delta_t`] 0) and, at the end, the last event's state with
+/// [`Moment::last`] set. The result has the same bits as without an observer.
+///
+/// # Errors
+/// As [`tensile_strength_sequentially`], and [`SolveError::Stopped`] when the observer
+/// stops the test.
+#[allow(clippy::too_many_arguments)]
+pub fn tensile_strength_sequentially_observed(
+    model: &BondedModel,
+    faces: &crate::FaceSets,
+    test: &crate::TensileTest,
+    criterion: FailureCriterion,
+    window: f64,
+    drop: f64,
+    max_events: usize,
+    observer: &mut dyn EventObserver,
+) -> Result<StrengthResult, SolveError> {
+    pull_to_failure(
+        model,
+        faces,
+        test,
+        criterion,
+        window,
+        drop,
+        max_events,
+        Some(observer),
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn pull_to_failure(
+    model: &BondedModel,
+    faces: &crate::FaceSets,
+    test: &crate::TensileTest,
+    criterion: FailureCriterion,
+    window: f64,
+    drop: f64,
+    max_events: usize,
+    mut observer: Option<&mut dyn EventObserver>,
+) -> Result<StrengthResult, SolveError> {
     let nb = model.ends.len();
     let stiffness = model.reference_stiffnesses();
     let base = reference_loads(model, 0.0);
     let mut active = vec![true; nb];
+    let mut broken = vec![];
     let mut curve = vec![];
     let (mut peak_stress, mut peak_strain) = (0.0f64, 0.0);
     let mut lambda: f64 = 0.0;
     let mut solves = 0;
+    let mut seen = Moment::default();
+    // The last event's response at its load, kept for the end state an observer is shown.
+    let mut last_shown: Option<(Vec<DVec3>, Vec<DVec3>, f64)> = None;
     loop {
         let r = match test.run_with_bonds(model, faces, Some(&active)) {
             Ok(r) => r,
@@ -71,17 +122,68 @@ pub fn tensile_strength_sequentially(
         for (b, &at) in failure_at.iter().enumerate() {
             if at <= lambda * (1.0 + window) {
                 active[b] = false;
+                broken.push(BrokenBond {
+                    bond: b,
+                    delta_t: 0.0,
+                    event: solves,
+                });
             }
         }
+        if let Some(o) = observer.as_deref_mut() {
+            let after = Moment {
+                step: solves as u64,
+                ..Moment::default()
+            };
+            let before = std::mem::replace(&mut seen, after);
+            let scaled = |v: &[DVec3]| v.iter().map(|x| *x * lambda).collect::<Vec<_>>();
+            let (displacement, rotation) = (scaled(&r.displacement), scaled(&r.rotation));
+            if o.due(&before, &after) {
+                show(o, after, &active, &broken, &displacement, &rotation, strain)?;
+            }
+            last_shown = Some((displacement, rotation, strain));
+        }
     }
-    let broken = active.iter().filter(|a| !**a).count();
+    if let (Some(o), Some((displacement, rotation, strain))) = (observer, &last_shown) {
+        let after = Moment {
+            step: solves as u64,
+            last: true,
+            ..Moment::default()
+        };
+        if o.due(&seen, &after) {
+            show(o, after, &active, &broken, displacement, rotation, *strain)?;
+        }
+    }
     Ok(StrengthResult {
         peak_stress,
         peak_strain,
         curve,
-        broken,
+        broken: broken.len(),
         solves,
     })
+}
+
+fn show(
+    observer: &mut dyn EventObserver,
+    moment: Moment,
+    active: &[bool],
+    broken: &[BrokenBond],
+    displacement: &[DVec3],
+    rotation: &[DVec3],
+    strain: f64,
+) -> Result<(), SolveError> {
+    let state = EventState {
+        moment,
+        active,
+        broken,
+        displacement,
+        rotation,
+        cell_strain: None,
+        strain: Some(strain),
+    };
+    match observer.observe(&state) {
+        std::ops::ControlFlow::Continue(()) => Ok(()),
+        std::ops::ControlFlow::Break(()) => Err(SolveError::Stopped { step: moment.step }),
+    }
 }
 
 /// The Love–Weber (virial) stress tensor of each element from bond loads, Pa:
