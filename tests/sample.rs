@@ -1,52 +1,9 @@
 //! `dem sample` on every kind: inclusions placed or listed, phases and bond classes in the
 //! files, CSV / ParaView / LAMMPS formats; each file read back by a reader of its own.
 
-use std::collections::HashMap;
 use std::path::Path;
 
-use crate::util::{Dir, path};
-
-/// The arrays of a `.vtp` file, by section and name, with the piece's counts.
-struct Vtp {
-    counts: HashMap<String, usize>,
-    arrays: HashMap<(String, String), Vec<f64>>,
-}
-
-fn read_vtp(p: &Path) -> Vtp {
-    let text = std::fs::read_to_string(p).unwrap();
-    let doc = roxmltree::Document::parse(&text).unwrap();
-    let piece = doc.descendants().find(|n| n.has_tag_name("Piece")).unwrap();
-    let counts = piece
-        .attributes()
-        .map(|a| (a.name().to_string(), a.value().parse().unwrap()))
-        .collect();
-    let mut arrays = HashMap::new();
-    for section in piece.children().filter(|n| n.is_element()) {
-        for a in section.children().filter(|n| n.has_tag_name("DataArray")) {
-            let values: Vec<f64> = a
-                .text()
-                .unwrap_or("")
-                .split_whitespace()
-                .map(|t| t.parse().unwrap())
-                .collect();
-            assert!(values.iter().all(|v| v.is_finite()));
-            arrays.insert(
-                (
-                    section.tag_name().name().to_string(),
-                    a.attribute("Name").unwrap().to_string(),
-                ),
-                values,
-            );
-        }
-    }
-    Vtp { counts, arrays }
-}
-
-impl Vtp {
-    fn get(&self, section: &str, name: &str) -> &[f64] {
-        &self.arrays[&(section.to_string(), name.to_string())]
-    }
-}
+use crate::util::{Dir, path, read_vtp};
 
 /// Element rows `x, y, z, radius, phase` and bonds `(i, j)` from the CSV files.
 fn read_csv(dir: &Path) -> (Vec<[f64; 5]>, Vec<(usize, usize)>) {
@@ -97,6 +54,7 @@ fn a_fig7_config_gives_its_composite_with_phases_and_bond_classes() {
     assert!(info["inclusions"].as_u64().unwrap() > 1);
     // Bond classes in the bonds file against the phases of the bonds' ends.
     let vtp = read_vtp(&out.join("sample.vtp"));
+    assert!(vtp.all_finite());
     assert_eq!(vtp.counts["NumberOfLines"], bonds.len());
     let class = vtp.get("CellData", "class");
     let mut by_class = [0usize; 4];
@@ -124,6 +82,7 @@ fn a_fig7_config_gives_its_composite_with_phases_and_bond_classes() {
     assert!(by_class[0] > 0 && by_class[1] > 0 && by_class[2] > 0);
     // Phases per element in the spheres file, one vertex each.
     let spheres = read_vtp(&out.join("sample_spheres.vtp"));
+    assert!(spheres.all_finite());
     assert_eq!(spheres.counts["NumberOfVerts"], 3000);
     let phases: Vec<f64> = elements.iter().map(|e| e[4]).collect();
     assert_eq!(spheres.get("PointData", "phase"), &phases[..]);
@@ -158,6 +117,7 @@ fn one_listed_inclusion_sits_at_the_centre_of_the_box() {
     dem_ok!("run", path(&config), "--out", path(&out));
     let (elements, _) = read_csv(&out);
     let cell = read_vtp(&out.join("sample_box.vtp"));
+    assert!(cell.all_finite());
     let pts = cell.get("Points", "Points");
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for p in pts.chunks(3) {
@@ -242,6 +202,7 @@ fn lammps_format_has_the_sample_atoms_and_bonds() {
         path(&d.join("v"))
     );
     let v = read_vtp(&d.join("v").join("sample.vtp"));
+    assert!(v.all_finite());
     let box_edge = {
         let l = text.lines().find(|l| l.ends_with("xlo xhi")).unwrap();
         let w: Vec<f64> = l

@@ -8,7 +8,7 @@ use std::collections::{BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use crate::util::{Dir, path};
+use crate::util::{Dir, Vtp, path, read_pvd, read_vtp};
 
 const CONFIGS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
 
@@ -35,71 +35,6 @@ fn law(periodic: bool) -> PathBuf {
         );
     }
     file
-}
-
-/// The arrays of a `.vtp` piece by section and name (NaN kept), and its counts.
-struct Vtp {
-    counts: HashMap<String, usize>,
-    arrays: HashMap<(String, String), (usize, Vec<f64>)>,
-}
-
-fn read_vtp(p: &Path) -> Vtp {
-    let text = std::fs::read_to_string(p).unwrap();
-    let doc = roxmltree::Document::parse(&text).unwrap();
-    let piece = doc.descendants().find(|n| n.has_tag_name("Piece")).unwrap();
-    let counts = piece
-        .attributes()
-        .map(|a| (a.name().to_string(), a.value().parse().unwrap()))
-        .collect();
-    let mut arrays = HashMap::new();
-    for section in piece.children().filter(|n| n.is_element()) {
-        for a in section.children().filter(|n| n.has_tag_name("DataArray")) {
-            let values: Vec<f64> = a
-                .text()
-                .unwrap_or("")
-                .split_whitespace()
-                .map(|t| t.parse().unwrap())
-                .collect();
-            let components = a
-                .attribute("NumberOfComponents")
-                .map_or(1, |c| c.parse().unwrap());
-            let name = a.attribute("Name").unwrap_or("").to_string();
-            arrays.insert(
-                (section.tag_name().name().to_string(), name),
-                (components, values),
-            );
-        }
-    }
-    Vtp { counts, arrays }
-}
-
-impl Vtp {
-    fn get(&self, section: &str, name: &str) -> &[f64] {
-        &self
-            .arrays
-            .get(&(section.to_string(), name.to_string()))
-            .unwrap_or_else(|| panic!("no {section} array {name}"))
-            .1
-    }
-    fn count(&self, what: &str) -> usize {
-        self.counts[what]
-    }
-}
-
-/// The `.pvd` entries (time, part, file).
-fn read_pvd(p: &Path) -> Vec<(f64, u32, String)> {
-    let text = std::fs::read_to_string(p).unwrap();
-    let doc = roxmltree::Document::parse(&text).unwrap();
-    doc.descendants()
-        .filter(|n| n.has_tag_name("DataSet"))
-        .map(|n| {
-            (
-                n.attribute("timestep").unwrap().parse().unwrap(),
-                n.attribute("part").unwrap().parse().unwrap(),
-                n.attribute("file").unwrap().to_string(),
-            )
-        })
-        .collect()
 }
 
 /// A shipped config with its law, solver and extra sections changed.

@@ -1,5 +1,6 @@
 //! Test utilities: a temporary project folder and the `dem` binary.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -119,4 +120,75 @@ pub(crate) fn csv_without(path: &Path, drop: &[&str]) -> Vec<Vec<String>> {
 
 pub(crate) fn path(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
+}
+
+/// The arrays of an ASCII `.vtp` piece, read by an XML parser, by section and name (NaN kept), and its counts.
+pub(crate) struct Vtp {
+    pub(crate) counts: HashMap<String, usize>,
+    pub(crate) arrays: HashMap<(String, String), (usize, Vec<f64>)>,
+}
+
+pub(crate) fn read_vtp(p: &Path) -> Vtp {
+    let text = std::fs::read_to_string(p).unwrap();
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    let piece = doc.descendants().find(|n| n.has_tag_name("Piece")).unwrap();
+    let counts = piece
+        .attributes()
+        .map(|a| (a.name().to_string(), a.value().parse().unwrap()))
+        .collect();
+    let mut arrays = HashMap::new();
+    for section in piece.children().filter(|n| n.is_element()) {
+        for a in section.children().filter(|n| n.has_tag_name("DataArray")) {
+            let values: Vec<f64> = a
+                .text()
+                .unwrap_or("")
+                .split_whitespace()
+                .map(|t| t.parse().unwrap())
+                .collect();
+            let components = a
+                .attribute("NumberOfComponents")
+                .map_or(1, |c| c.parse().unwrap());
+            let name = a.attribute("Name").unwrap_or("").to_string();
+            arrays.insert(
+                (section.tag_name().name().to_string(), name),
+                (components, values),
+            );
+        }
+    }
+    Vtp { counts, arrays }
+}
+
+impl Vtp {
+    pub(crate) fn get(&self, section: &str, name: &str) -> &[f64] {
+        &self
+            .arrays
+            .get(&(section.to_string(), name.to_string()))
+            .unwrap_or_else(|| panic!("no {section} array {name}"))
+            .1
+    }
+    pub(crate) fn count(&self, what: &str) -> usize {
+        self.counts[what]
+    }
+    /// Whether every value of every array is finite.
+    pub(crate) fn all_finite(&self) -> bool {
+        self.arrays
+            .values()
+            .all(|(_, v)| v.iter().all(|x| x.is_finite()))
+    }
+}
+
+/// The `.pvd` entries (time, part, file).
+pub(crate) fn read_pvd(p: &Path) -> Vec<(f64, u32, String)> {
+    let text = std::fs::read_to_string(p).unwrap();
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    doc.descendants()
+        .filter(|n| n.has_tag_name("DataSet"))
+        .map(|n| {
+            (
+                n.attribute("timestep").unwrap().parse().unwrap(),
+                n.attribute("part").unwrap().parse().unwrap(),
+                n.attribute("file").unwrap().to_string(),
+            )
+        })
+        .collect()
 }
