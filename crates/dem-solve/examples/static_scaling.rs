@@ -27,8 +27,14 @@ fn main() {
             for &e in &faces[0] {
                 fixed[6 * e as usize..6 * e as usize + 6].fill(true);
             }
+            let t = Instant::now();
             let amg =
                 dem_solve::Amg::new(&k, &fixed, &model.positions, &Default::default()).unwrap();
+            eprintln!(
+                "amg setup {:.2} s, {:?}",
+                t.elapsed().as_secs_f64(),
+                amg.report()
+            );
             let r: Vec<f64> = (0..fixed.len())
                 .map(|i| {
                     if fixed[i] {

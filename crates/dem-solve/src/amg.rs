@@ -217,46 +217,90 @@ impl BlockCsr {
         }
     }
 
-    /// C = A B, rows in parallel. Each output block is summed in the order its products are
-    /// generated (A's row order, then B's), whatever the thread count; a per-worker marker
-    /// array maps columns to slots so no row sorts its products.
+    /// C = A B, rows in parallel, in two phases: a symbolic one that finds each row's
+    /// sorted columns, and a numeric one that sums the products straight into C's arrays
+    /// (so C is never held twice, as per-row vectors and packed). Each output block is summed
+    /// in the order its products are generated (A's row order, then B's), whatever the thread
+    /// count; a per-worker marker array maps columns to slots so no row sorts its products.
     fn matmul(&self, b: &BlockCsr) -> BlockCsr {
         debug_assert_eq!(self.cols, b.rows);
-        let rows: Vec<(Vec<u32>, Vec<Block>)> = (0..self.rows)
+        let unset = u32::MAX;
+        let pattern: Vec<Vec<u32>> = (0..self.rows)
             .into_par_iter()
             .map_init(
-                || vec![u32::MAX; b.cols],
+                || vec![unset; b.cols],
                 |slot, i| {
-                    let (acols, avals) = self.row(i);
                     let mut cols: Vec<u32> = vec![];
-                    let mut vals: Vec<Block> = vec![];
-                    for (&k, a) in acols.iter().zip(avals) {
-                        let (bcols, bvals) = b.row(k as usize);
-                        for (&j, bb) in bcols.iter().zip(bvals) {
-                            let product = mul_block(a, bb);
-                            match slot[j as usize] {
-                                u32::MAX => {
-                                    slot[j as usize] = cols.len() as u32;
-                                    cols.push(j);
-                                    vals.push(product);
-                                }
-                                s => add_block(&mut vals[s as usize], &product),
+                    for &k in self.row(i).0 {
+                        for &j in b.row(k as usize).0 {
+                            if slot[j as usize] == unset {
+                                slot[j as usize] = 0;
+                                cols.push(j);
                             }
                         }
                     }
                     for &j in &cols {
-                        slot[j as usize] = u32::MAX;
+                        slot[j as usize] = unset;
                     }
-                    let mut order: Vec<usize> = (0..cols.len()).collect();
-                    order.sort_unstable_by_key(|&k| cols[k]);
-                    (
-                        order.iter().map(|&k| cols[k]).collect(),
-                        order.iter().map(|&k| vals[k]).collect(),
-                    )
+                    cols.sort_unstable();
+                    cols
                 },
             )
             .collect();
-        BlockCsr::from_rows(b.cols, rows)
+        let mut row_start = Vec::with_capacity(self.rows + 1);
+        row_start.push(0);
+        for cols in &pattern {
+            row_start.push(row_start.last().copied().unwrap_or(0) + cols.len());
+        }
+        let nnz = row_start[self.rows];
+        let mut col = Vec::with_capacity(nnz);
+        for cols in &pattern {
+            col.extend_from_slice(cols);
+        }
+        drop(pattern);
+        let mut val = vec![ZERO; nnz];
+        let mut rows: Vec<&mut [Block]> = Vec::with_capacity(self.rows);
+        let mut rest = &mut val[..];
+        for i in 0..self.rows {
+            let (row, tail) = rest.split_at_mut(row_start[i + 1] - row_start[i]);
+            rows.push(row);
+            rest = tail;
+        }
+        rows.into_par_iter().enumerate().for_each_init(
+            || (vec![unset; b.cols], Vec::new()),
+            |(slot, touched), (i, out)| {
+                let cols = &col[row_start[i]..row_start[i + 1]];
+                for (k, &j) in cols.iter().enumerate() {
+                    slot[j as usize] = k as u32;
+                }
+                touched.clear();
+                touched.resize(cols.len(), false);
+                let (acols, avals) = self.row(i);
+                for (&k, a) in acols.iter().zip(avals) {
+                    let (bcols, bvals) = b.row(k as usize);
+                    for (&j, bb) in bcols.iter().zip(bvals) {
+                        let s = slot[j as usize] as usize;
+                        let product = mul_block(a, bb);
+                        if touched[s] {
+                            add_block(&mut out[s], &product);
+                        } else {
+                            out[s] = product;
+                            touched[s] = true;
+                        }
+                    }
+                }
+                for &j in cols {
+                    slot[j as usize] = unset;
+                }
+            },
+        );
+        BlockCsr {
+            rows: self.rows,
+            cols: b.cols,
+            row_start,
+            col,
+            val,
+        }
     }
 
     fn diagonal(&self, i: usize) -> Block {
@@ -438,8 +482,14 @@ impl Amg {
                 })
                 .collect();
             let p = BlockCsr::from_rows(count, p_rows);
+            // A T and T are the largest temporaries of a level: gone before R A is formed.
+            drop(at);
+            drop(tentative);
             let r = p.transpose();
-            let mut coarse = r.matmul(&matrix.matmul(&p));
+            // A_c = (R A) P: R A has a row per aggregate, A P one per fine node, so the
+            // intermediate is several times smaller this way round (and takes fewer block
+            // products).
+            let mut coarse = r.matmul(&matrix).matmul(&p);
             // Dropped modes leave empty rows: give them a unit diagonal (decoupled DOFs).
             for i in 0..coarse.rows {
                 let k = coarse.row_start[i]
