@@ -1,5 +1,5 @@
-//! Killed coolings (explicit, and sequentially linear of a box) go on from their last checkpoint: `kill -9` at a random point
-//! after the first checkpoint, then `dem run --resume`, gives the damage history, the case
+//! Killed coolings (explicit and sequentially linear, of a box and of a periodic cell) go on
+//! from their last checkpoint: `kill -9` at a random point after the first checkpoint, then `dem run --resume`, gives the damage history, the case
 //! (E, ν, broken bonds, steps) and the figure table of the uninterrupted run, byte for byte,
 //! in a box and in a periodic cell, on one and two threads.
 
@@ -19,6 +19,8 @@ struct Case {
     /// The sequentially linear solver instead of the config's explicit one (full size: long
     /// enough to be killed in).
     sequential: bool,
+    /// Elements of the cooled sample instead of the config's.
+    elements: Option<usize>,
 }
 
 /// The config of `case`, checkpointing every `case.every` steps or events.
@@ -32,6 +34,9 @@ fn config(d: &Dir, case: &Case) -> std::path::PathBuf {
         text = text
             .replace("solver = \"explicit\"", "solver = \"sequential\"")
             .replace("[strength]\nelements = 3000", "[strength]\nelements = 600");
+    }
+    if let Some(n) = case.elements {
+        text = text.replace("elements = 3000\nshape", &format!("elements = {n}\nshape"));
     }
     d.file(
         case.name,
@@ -164,6 +169,7 @@ fn a_killed_explicit_box_cooling_resumes_to_the_same_bytes() {
         name: "cooling.toml",
         every: 400,
         sequential: false,
+        elements: None,
     });
 }
 
@@ -173,6 +179,7 @@ fn a_killed_explicit_cell_cooling_resumes_to_the_same_bytes() {
         name: "cooling_periodic.toml",
         every: 400,
         sequential: false,
+        elements: None,
     });
 }
 
@@ -182,6 +189,19 @@ fn a_killed_sequential_box_cooling_resumes_to_the_same_bytes() {
         name: "cooling.toml",
         every: 10,
         sequential: true,
+        elements: None,
+    });
+}
+
+/// 600 elements: about 110 events of 30 ms (debug build), so a kill within 300 ms of the
+/// first checkpoint (event 5) always lands inside the cooling.
+#[test]
+fn a_killed_sequential_cell_cooling_resumes_to_the_same_bytes() {
+    killed_and_resumed(Case {
+        name: "cooling_periodic.toml",
+        every: 5,
+        sequential: true,
+        elements: Some(600),
     });
 }
 
@@ -192,6 +212,7 @@ fn a_corrupted_checkpoint_is_refused_and_kept() {
         name: "cooling.toml",
         every: 400,
         sequential: false,
+        elements: None,
     };
     let cfg = config(&d, &case);
     let law = &crate::saved::law().1;

@@ -24,6 +24,27 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExpError> {
     std::fs::rename(&tmp, path).map_err(io)
 }
 
+/// [`write_atomic`], and on disk before the rename: the temporary file is synced, then
+/// renamed over `path`, then the folder is synced, so that after a crash or a power cut
+/// `path` holds the old bytes or the new ones, whole.
+pub fn write_durable(path: &Path, bytes: &[u8]) -> Result<(), ExpError> {
+    use std::io::Write;
+    let io = |e| ExpError::io(path, e);
+    let dir = path.parent().unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let tmp = path.with_extension(format!("tmp.{}", std::process::id()));
+    let mut file = std::fs::File::create(&tmp).map_err(io)?;
+    file.write_all(bytes).map_err(io)?;
+    file.sync_all().map_err(io)?;
+    drop(file);
+    std::fs::rename(&tmp, path).map_err(io)?;
+    // A folder cannot be opened for syncing everywhere; the rename is done either way.
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
 /// Serialises `value` as pretty JSON, atomically.
 pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), ExpError> {
     let text = serde_json::to_string_pretty(value).map_err(|e| ExpError::json(path, e))?;

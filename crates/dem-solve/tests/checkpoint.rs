@@ -319,3 +319,133 @@ fn a_sequential_cooling_restored_from_a_checkpoint_ends_with_the_same_bits() {
         );
     }
 }
+
+/// Everything a sequentially linear cooling of a cell gives, as bits (but its wall time).
+fn cell_cooled(r: &dem_solve::PeriodicCooling) -> Vec<u64> {
+    let mut v = cooled(&r.damage);
+    v.extend(r.final_strain.iter().flatten().map(|x| x.to_bits()));
+    v.push(r.worst_macro_stress.to_bits());
+    v
+}
+
+#[test]
+fn a_sequential_cell_cooling_restored_from_a_checkpoint_ends_with_the_same_bits() {
+    use dem_solve::{CoolingParams, PeriodicTest, SequentialCheckpointing};
+    let s = dem_fixtures::sample(&Recipe {
+        periodic: true,
+        inclusions: Some(Inclusions {
+            diameter_over_edge: 0.4,
+            volume_fraction: 0.15,
+            seed: 2,
+        }),
+        ..Recipe::new(500, 4, 6.5)
+    });
+    let weak = dem_beam::BeamMaterial {
+        strength: 5e8,
+        ..glass()
+    };
+    let model = PeriodicModel::from_sample(&s, &[weak, alumina()], InterfaceRule::Series).unwrap();
+    let test = PeriodicTest::default();
+    let params = CoolingParams::default();
+    let want = on_threads(1, || {
+        cell_cooled(&test.cool_sequentially(&model, &params).unwrap())
+    });
+    let resume_from = |bytes: Vec<u8>, p: &CoolingParams| {
+        test.cool_sequentially_with(
+            &model,
+            p,
+            Some(SequentialCheckpointing {
+                every_events: None,
+                every_seconds: None,
+                sink: Box::new(|_| Ok(())),
+                resume: Some(bytes),
+            }),
+        )
+    };
+    for threads in [1, 2] {
+        let saved: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
+        let sink = saved.clone();
+        let with = on_threads(threads, || {
+            test.cool_sequentially_with(
+                &model,
+                &params,
+                Some(SequentialCheckpointing {
+                    every_events: Some(3),
+                    every_seconds: None,
+                    sink: Box::new(move |b| {
+                        sink.lock().unwrap().push(b.to_vec());
+                        Ok(())
+                    }),
+                    resume: None,
+                }),
+            )
+            .unwrap()
+        });
+        assert!(
+            with.damage.broken.len() > 3,
+            "the cooling must crack the cell: {} bonds",
+            with.damage.broken.len()
+        );
+        assert!(
+            cell_cooled(&with) == want,
+            "checkpointing changed the cooling ({threads} threads)"
+        );
+        let saved = saved.lock().unwrap();
+        assert!(saved.len() >= 3, "{} checkpoints", saved.len());
+        for k in [0, saved.len() / 2, saved.len() - 1] {
+            let r = on_threads(threads, || resume_from(saved[k].clone(), &params).unwrap());
+            assert_eq!(r.damage.resumed_from_event, Some(3 * (k + 1)));
+            assert!(
+                cell_cooled(&r) == want,
+                "restored from checkpoint {k} of {} ({threads} threads)",
+                saved.len()
+            );
+        }
+        // A truncated one, another cooling's, and a box's are refused.
+        let last = saved[saved.len() - 1].clone();
+        let p = refused_cell(resume_from(last[..last.len() / 2].to_vec(), &params));
+        assert!(matches!(p, CheckpointProblem::Truncated { .. }), "{p}");
+        let other = CoolingParams {
+            window: 0.01,
+            ..params
+        };
+        let p = refused_cell(resume_from(last.clone(), &other));
+        assert!(matches!(p, CheckpointProblem::Mismatch { .. }), "{p}");
+    }
+    let cube = dem_fixtures::sample(&Recipe {
+        inclusions: Some(Inclusions {
+            diameter_over_edge: 0.4,
+            volume_fraction: 0.15,
+            seed: 2,
+        }),
+        ..Recipe::new(300, 4, 6.5)
+    });
+    let box_model =
+        BondedModel::from_sample(&cube, &[weak, alumina()], InterfaceRule::Series).unwrap();
+    let saved: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
+    let sink = saved.clone();
+    dem_solve::cool_sequentially_with(
+        &box_model,
+        &params,
+        Some(SequentialCheckpointing {
+            every_events: Some(1),
+            every_seconds: None,
+            sink: Box::new(move |b| {
+                sink.lock().unwrap().push(b.to_vec());
+                Ok(())
+            }),
+            resume: None,
+        }),
+    )
+    .unwrap();
+    let boxed = saved.lock().unwrap()[0].clone();
+    let p = refused_cell(resume_from(boxed, &params));
+    assert!(matches!(p, CheckpointProblem::Mismatch { .. }), "{p}");
+}
+
+fn refused_cell(r: Result<dem_solve::PeriodicCooling, SolveError>) -> CheckpointProblem {
+    match r {
+        Err(SolveError::Checkpoint(p)) => p,
+        r => panic!("refused expected, got {:?}", r.map(|c| c.damage.solves)),
+    }
+}

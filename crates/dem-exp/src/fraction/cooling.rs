@@ -64,7 +64,7 @@ pub struct CoolingConfig {
     /// `elements.csv` and `bonds.csv`), which `[sample] state` of a later run reads.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub save_state: bool,
-    /// Write a checkpoint of each cooling (explicit, or sequential of a box) after this much
+    /// Write a checkpoint of each cooling (explicit or sequential) after this much
     /// wall time, minutes (0: none); `--resume` goes on from the last one.
     #[serde(
         default = "default_checkpoint_minutes",
@@ -204,13 +204,42 @@ impl CoolingConfig {
             return self.cool_explicitly(sim, watch, checkpoint);
         }
         let params = self.sequential_params(criterion);
+        self.sequentially(watch, checkpoint, |observer, checkpoints| {
+            let r = dem_solve::sequential::cool_sequentially_observed_with(
+                model,
+                &params,
+                observer,
+                checkpoints,
+            )?;
+            Ok((r.resumed_from_event, r))
+        })
+    }
+
+    /// Runs a sequentially linear cooling (`run`, given the observer and the checkpoints
+    /// it shows its state to and writes) with the checkpoints of `checkpoint`: it goes on
+    /// from the one there when resuming, writes them on the configured schedule, and
+    /// removes the last once the cooling is done.
+    fn sequentially(
+        &self,
+        watch: Option<&mut Watch<'_>>,
+        checkpoint: Option<&CheckpointFile>,
+        run: impl FnOnce(
+            Option<&mut dyn dem_solve::observe::EventObserver>,
+            Option<dem_solve::SequentialCheckpointing>,
+        )
+            -> Result<(Option<usize>, dem_solve::CoolingResult), dem_solve::SolveError>,
+    ) -> Result<Damage, ExpError> {
+        let mut watch = watch;
+        let observer = watch
+            .as_deref_mut()
+            .map(|w| w as &mut dyn dem_solve::observe::EventObserver);
         let Some(file) = checkpoint else {
-            return Ok(match watch {
-                None => cool_sequentially(model, &params)?,
-                Some(w) => dem_solve::sequential::cool_sequentially_observed(model, &params, w)
-                    .map_err(|e| w.explain(e))?,
-            }
-            .into());
+            let result = run(observer, None);
+            return match (result, watch) {
+                (Ok((_, r)), _) => Ok(r.into()),
+                (Err(e), Some(w)) => Err(w.explain(e)),
+                (Err(e), None) => Err(e.into()),
+            };
         };
         let resume = if file.resume {
             match std::fs::read(&file.path) {
@@ -223,13 +252,8 @@ impl CoolingConfig {
         };
         let (sink, failed) = self.checkpoint_sink(&file.path);
         let minutes = (self.checkpoint_minutes > 0.0).then_some(60.0 * self.checkpoint_minutes);
-        let mut watch = watch;
-        let result = dem_solve::sequential::cool_sequentially_observed_with(
-            model,
-            &params,
-            watch
-                .as_deref_mut()
-                .map(|w| w as &mut dyn dem_solve::observe::EventObserver),
+        let result = run(
+            observer,
             Some(dem_solve::SequentialCheckpointing {
                 every_events: self.checkpoint_steps.map(|n| n as usize),
                 every_seconds: minutes,
@@ -240,7 +264,7 @@ impl CoolingConfig {
         if let Some(e) = failed.lock().ok().and_then(|mut e| e.take()) {
             return Err(e);
         }
-        let result = result.map_err(|source| match source {
+        let (resumed, result) = result.map_err(|source| match source {
             dem_solve::SolveError::Checkpoint(_) => ExpError::Checkpoint {
                 path: file.path.clone(),
                 source,
@@ -251,7 +275,6 @@ impl CoolingConfig {
             },
         })?;
         let _ = std::fs::remove_file(&file.path);
-        let resumed = result.resumed_from_event;
         let mut damage: Damage = result.into();
         damage.resumed_from_step = resumed.map(|e| e as u64);
         Ok(damage)
@@ -269,7 +292,7 @@ impl CoolingConfig {
         let failed = std::sync::Arc::new(std::sync::Mutex::new(None));
         let (path, keep) = (path.to_path_buf(), failed.clone());
         let sink: dem_solve::CheckpointSink = Box::new(move |bytes| {
-            crate::store::write_atomic(&path, bytes).map_err(|e| {
+            crate::store::write_durable(&path, bytes).map_err(|e| {
                 if let Ok(mut k) = keep.lock() {
                     *k = Some(e);
                 }
@@ -296,14 +319,10 @@ impl CoolingConfig {
             return self.cool_explicitly(sim, watch, checkpoint);
         }
         let params = self.sequential_params(criterion);
-        Ok(match watch {
-            None => test.cool_sequentially(model, &params)?,
-            Some(w) => test
-                .cool_sequentially_observed(model, &params, w)
-                .map_err(|e| w.explain(e))?,
-        }
-        .damage
-        .into())
+        self.sequentially(watch, checkpoint, |observer, checkpoints| {
+            let r = test.cool_sequentially_observed_with(model, &params, observer, checkpoints)?;
+            Ok((r.damage.resumed_from_event, r.damage))
+        })
     }
 
     /// The explicit cooling of a box or a periodic cell: the ramp over `ramp_steps`, then

@@ -15,8 +15,7 @@ use dem_beam::{BeamMaterial, FailureCriterion};
 use dem_domain::InclusionParams;
 use dem_solve::sequential::{free_thermal_response, linear_bond_load};
 use dem_solve::{
-    BondedModel, CoolingParams, InterfaceRule, PeriodicModel, cool_sequentially,
-    tensile_strength_sequentially,
+    BondedModel, CoolingParams, InterfaceRule, PeriodicModel, tensile_strength_sequentially,
 };
 use serde::{Deserialize, Serialize};
 

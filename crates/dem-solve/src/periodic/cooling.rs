@@ -39,7 +39,7 @@ impl PeriodicTest {
         model: &PeriodicModel,
         params: &crate::CoolingParams,
     ) -> Result<PeriodicCooling, SolveError> {
-        self.cool_watched(model, params, None)
+        self.cool_watched(model, params, None, None)
     }
 
     /// [`PeriodicTest::cool_sequentially`], showing `observer` the states it asks for after
@@ -50,7 +50,39 @@ impl PeriodicTest {
         params: &crate::CoolingParams,
         observer: &mut dyn crate::EventObserver,
     ) -> Result<PeriodicCooling, SolveError> {
-        self.cool_watched(model, params, Some(observer))
+        self.cool_watched(model, params, Some(observer), None)
+    }
+
+    /// [`PeriodicTest::cool_sequentially`], writing checkpoints on `checkpoints`' schedule
+    /// and going on from its `resume` checkpoint, to the bits of the run in one go (as
+    /// [`crate::cool_sequentially_with`] does a box). A checkpoint holds, beside the damage
+    /// and the warm start, the cell's macro strain at the unit load and the worst macro
+    /// stress left so far.
+    ///
+    /// # Errors
+    /// As [`PeriodicTest::cool_sequentially`], and [`SolveError::Checkpoint`] for a
+    /// checkpoint that is not whole or not of this cooling (a box's included).
+    pub fn cool_sequentially_with(
+        &self,
+        model: &PeriodicModel,
+        params: &crate::CoolingParams,
+        checkpoints: Option<crate::SequentialCheckpointing>,
+    ) -> Result<PeriodicCooling, SolveError> {
+        self.cool_watched(model, params, None, checkpoints)
+    }
+
+    /// [`PeriodicTest::cool_sequentially`] with an observer and checkpoints, either or both.
+    ///
+    /// # Errors
+    /// As [`PeriodicTest::cool_sequentially_with`].
+    pub fn cool_sequentially_observed_with(
+        &self,
+        model: &PeriodicModel,
+        params: &crate::CoolingParams,
+        observer: Option<&mut dyn crate::EventObserver>,
+        checkpoints: Option<crate::SequentialCheckpointing>,
+    ) -> Result<PeriodicCooling, SolveError> {
+        self.cool_watched(model, params, observer, checkpoints)
     }
 
     fn cool_watched(
@@ -58,6 +90,7 @@ impl PeriodicTest {
         model: &PeriodicModel,
         params: &crate::CoolingParams,
         mut observer: Option<&mut dyn crate::EventObserver>,
+        mut checkpoints: Option<crate::SequentialCheckpointing>,
     ) -> Result<PeriodicCooling, SolveError> {
         let mut state = crate::sequential::Breaking::new(model.ends.len(), params)?;
         let sign = state.sign();
@@ -110,8 +143,46 @@ impl PeriodicTest {
                 .unzip();
             (d, r, Some(e))
         };
+        // A cell's checkpoint is told from a box's by what its parameters are hashed with.
+        let hash = || crate::explicit::checkpoint::debug_hash(&("periodic cell", params));
+        let mut last_checkpoint = (0, std::time::Instant::now());
+        if let Some(bytes) = checkpoints.as_mut().and_then(|c| c.resume.take()) {
+            state.restore(&bytes, hash(), &mut u, |r| {
+                for row in &mut strain {
+                    for v in row {
+                        *v = r.f64()?;
+                    }
+                }
+                worst_macro_stress = r.f64()?;
+                Ok(())
+            })?;
+            if u.len() != 6 * n {
+                return Err(SolveError::Checkpoint(
+                    crate::explicit::CheckpointProblem::Mismatch {
+                        what: "element count",
+                    },
+                ));
+            }
+            for b in state.broken_bonds() {
+                let mut minus = stiffness[b];
+                minus.iter_mut().flatten().for_each(|v| *v = -*v);
+                matrix.add_pair(b, &minus);
+            }
+            last_checkpoint.0 = state.solves;
+        }
         loop {
             state.observe(&mut observer, None, |l| response(&u, &strain, l))?;
+            // The one checkpoint spot: between two events.
+            if let Some(c) = checkpoints.as_mut()
+                && state.checkpoint_due(c, &last_checkpoint)
+            {
+                let bytes = state.checkpoint(hash(), &u, false, 0, |w| {
+                    strain.iter().flatten().for_each(|&v| w.f64(v));
+                    w.f64(worst_macro_stress);
+                });
+                (c.sink)(&bytes)?;
+                last_checkpoint = (state.solves, std::time::Instant::now());
+            }
             let fixed = periodic_supports(model, &state.active);
             let jacobi = cg::BlockJacobi::new(&matrix, &fixed)?;
             let mut corrections = 0;

@@ -478,8 +478,9 @@ fn cool_watched(
     let mut after_break = false;
     let mut stale = false;
     let mut last_checkpoint = (0, Instant::now());
+    let hash = || crate::explicit::checkpoint::debug_hash(params);
     if let Some(bytes) = checkpoints.as_mut().and_then(|c| c.resume.take()) {
-        (after_break, rebuilds) = state.restore(&bytes, params, &mut u)?;
+        (after_break, rebuilds) = state.restore(&bytes, hash(), &mut u, |_| Ok(()))?;
         for b in &state.broken {
             let mut minus = stiffness[b.bond];
             minus.iter_mut().flatten().for_each(|v| *v = -*v);
@@ -495,13 +496,9 @@ fn cool_watched(
         // The one checkpoint spot: between two events, where a hierarchy is (re)built.
         if let Some(c) = checkpoints.as_mut()
             && (multigrid.is_none() || stale || hierarchy.is_none())
-            && (c
-                .every_events
-                .is_some_and(|n| state.solves - last_checkpoint.0 >= n)
-                || c.every_seconds
-                    .is_some_and(|t| last_checkpoint.1.elapsed().as_secs_f64() >= t))
+            && state.checkpoint_due(c, &last_checkpoint)
         {
-            (c.sink)(&state.checkpoint(params, &u, after_break, rebuilds))?;
+            (c.sink)(&state.checkpoint(hash(), &u, after_break, rebuilds, |_| {}))?;
             last_checkpoint = (state.solves, Instant::now());
         }
         // CG warm-started from the previous event. With multigrid, the hierarchy of an
@@ -672,6 +669,11 @@ impl Breaking {
             std::ops::ControlFlow::Continue(()) => Ok(()),
             std::ops::ControlFlow::Break(()) => Err(SolveError::Stopped { step: after.step }),
         }
+    }
+
+    /// The bonds broken so far, in the order they broke.
+    pub(crate) fn broken_bonds(&self) -> impl Iterator<Item = usize> + '_ {
+        self.broken.iter().map(|b| b.bond)
     }
 
     /// The sign of ΔT (−1 for a cooling).
