@@ -236,3 +236,75 @@ fn a_bad_saved_sample_is_refused_before_any_compute() {
     let err = dem_err!("run", path(&bad), "--out", path(&out));
     assert!(err.contains("key `sample.state`"), "{err}");
 }
+
+/// The volume-fraction study saves every cooled case; re-testing each saved case with the
+/// tensile kind, without cooling again, gives the bits of E and ν the study reported for it
+/// (the recipe of docs/experiments.md, "Re-testing a study's saved samples").
+#[test]
+fn every_case_of_a_saved_study_retests_to_the_bits_it_reported() {
+    let d = Dir::new();
+    let text = std::fs::read_to_string(format!("{CONFIGS}/fig7.toml")).unwrap();
+    let text = text
+        .replace(
+            "fractions = [0.0, 0.15, 0.30, 0.45]",
+            "fractions = [0.0, 0.30]",
+        )
+        .replace("halving_check = true", "halving_check = false")
+        .replace("[cooling]\n", "[cooling]\nsave_state = true\n");
+    let config = d.file(
+        "fig7.toml",
+        &format!("allow_protocol_mismatch = true\n{text}"),
+    );
+    let study = d.join("fig7");
+    dem_ok!(
+        "run",
+        path(&config),
+        "--quick",
+        "--law",
+        path(&law().1),
+        "--out",
+        path(&study)
+    );
+    let cases = summary(&study)["result"]["cases"].clone();
+    let cases = cases.as_array().unwrap();
+    assert_eq!(cases.len(), 2);
+    for case in cases {
+        let name = format!(
+            "fraction{:.3}_sample{}",
+            case["fraction_target"].as_f64().unwrap(),
+            case["sample"]
+        );
+        // The study's [test] (configs/fig7.toml), on the saved case.
+        let retest = d.file(
+            &format!("{name}.toml"),
+            &format!(
+                "kind = \"tensile\"\n[sample]\nstate = \"{}\"\n[test]\nprotocol = \"axial_ends\"\nstrain = 1e-4\ncg_tolerance = 1e-8\n",
+                path(&study.join("states").join(&name).join("state.json"))
+            ),
+        );
+        let out = d.join(&format!("retest_{name}"));
+        dem_ok!("run", path(&retest), "--out", path(&out));
+        let result: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap())
+                .unwrap();
+        for (got, want) in [
+            ("young_modulus_gpa", "e_cracks_gpa"),
+            ("poisson_ratio", "nu_cracks"),
+        ] {
+            assert_eq!(
+                result[got].as_f64().unwrap().to_bits(),
+                case[want].as_f64().unwrap().to_bits(),
+                "{name}: {got} {} against the study's {want} {}",
+                result[got],
+                case[want]
+            );
+        }
+        let broken: u64 = case["broken_by_class"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .sum();
+        assert_eq!(result["damage"]["broken_bonds"].as_u64(), Some(broken));
+    }
+}

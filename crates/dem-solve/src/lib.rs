@@ -81,10 +81,11 @@ pub use periodic::{
     PeriodicStiffness, PeriodicTest,
 };
 pub use sequential::{
-    CoolingParams, CoolingResult, SequentialCheckpointing, StrengthResult, cool_sequentially,
-    cool_sequentially_with, tensile_strength_sequentially, virial_stress,
+    CoolingParams, CoolingResult, SequentialCheckpointing, SequentialStart, StrengthResult,
+    cool_sequentially, cool_sequentially_from, cool_sequentially_with,
+    tensile_strength_sequentially, virial_stress,
 };
-pub use state::{StateProblem, record_cooling, record_explicit, save_state};
+pub use state::{StateProblem, record_cooling, record_explicit, save_state, sequential_start};
 pub use tensile::{
     CrossSection, FaceSets, LinearSolver, TensileProtocol, TensileResult, TensileTest,
 };

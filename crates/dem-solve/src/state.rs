@@ -209,6 +209,37 @@ pub fn record_cooling(
     Ok(())
 }
 
+/// Where a sequentially linear cooling of `state`'s sample starts
+/// ([`crate::sequential::cool_sequentially_from`]): its temperature change, alive flags,
+/// breaks in their order and step count. Its poses are not used: the frozen model is
+/// linear from the stress-free state.
+pub fn sequential_start(state: &SampleState) -> crate::sequential::SequentialStart {
+    let mut broken: Vec<(u32, crate::sequential::BrokenBond)> = state
+        .broken
+        .iter()
+        .enumerate()
+        .filter_map(|(bond, b)| {
+            b.map(|b| {
+                (
+                    b.order,
+                    crate::sequential::BrokenBond {
+                        bond,
+                        delta_t: b.delta_t,
+                        event: b.step as usize,
+                    },
+                )
+            })
+        })
+        .collect();
+    broken.sort_by_key(|(order, b)| (*order, b.bond));
+    crate::sequential::SequentialStart {
+        delta_t: state.delta_t,
+        active: state.alive.clone(),
+        broken: broken.into_iter().map(|(_, b)| b).collect(),
+        events: state.steps as usize,
+    }
+}
+
 /// Records the state of an explicit run in `state` (the state of the model the run was
 /// made from): poses, velocities and spins, alive flags and breaks, the temperature change,
 /// the step count and, in a periodic cell, the current cell.

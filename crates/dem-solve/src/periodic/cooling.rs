@@ -85,14 +85,44 @@ impl PeriodicTest {
         self.cool_watched(model, params, observer, checkpoints)
     }
 
+    /// [`PeriodicTest::cool_sequentially`] from `start` (a damaged cell at a temperature
+    /// change, [`crate::sequential::SequentialStart`]) to `params.delta_t`, which may be 0
+    /// here, with an observer and checkpoints, either or both. The cell's macro strain
+    /// starts from the damaged cell's free response.
+    ///
+    /// # Errors
+    /// As [`PeriodicTest::cool_sequentially_with`], and [`SolveError::LengthMismatch`]
+    /// when `start` is not of the model's bonds.
+    pub fn cool_sequentially_from(
+        &self,
+        model: &PeriodicModel,
+        params: &crate::CoolingParams,
+        start: &crate::sequential::SequentialStart,
+        observer: Option<&mut dyn crate::EventObserver>,
+        checkpoints: Option<crate::SequentialCheckpointing>,
+    ) -> Result<PeriodicCooling, SolveError> {
+        self.cool_watched_from(model, params, observer, checkpoints, Some(start))
+    }
+
     fn cool_watched(
+        &self,
+        model: &PeriodicModel,
+        params: &crate::CoolingParams,
+        observer: Option<&mut dyn crate::EventObserver>,
+        checkpoints: Option<crate::SequentialCheckpointing>,
+    ) -> Result<PeriodicCooling, SolveError> {
+        self.cool_watched_from(model, params, observer, checkpoints, None)
+    }
+
+    fn cool_watched_from(
         &self,
         model: &PeriodicModel,
         params: &crate::CoolingParams,
         mut observer: Option<&mut dyn crate::EventObserver>,
         mut checkpoints: Option<crate::SequentialCheckpointing>,
+        start: Option<&crate::sequential::SequentialStart>,
     ) -> Result<PeriodicCooling, SolveError> {
-        let mut state = crate::sequential::Breaking::new(model.ends.len(), params)?;
+        let mut state = crate::sequential::Breaking::starting(model.ends.len(), params, start)?;
         let sign = state.sign();
         let target = state.target();
         let mut shifted = model.clone();
@@ -103,7 +133,13 @@ impl PeriodicTest {
         // The intact cell: C₀ and the free strain at the unit load.
         let free = self.free_thermal_response(model, None, sign)?;
         let c0 = free.stiffness.stiffness;
-        let mut strain = free.strain;
+        let mut strain = match start {
+            None => free.strain,
+            Some(s) => {
+                self.free_thermal_response(model, Some(&s.active), sign)?
+                    .strain
+            }
+        };
         let stress_scale = free
             .clamped_stress
             .iter()
@@ -125,6 +161,11 @@ impl PeriodicTest {
         for (b, k) in stiffness.iter().enumerate() {
             matrix.add_pair(b, k);
         }
+        for b in state.start_broken(start) {
+            let mut minus = stiffness[b];
+            minus.iter_mut().flatten().for_each(|v| *v = -*v);
+            matrix.add_pair(b, &minus);
+        }
         let mut u = vec![0.0; 6 * n];
         let mut worst_macro_stress = 0.0f64;
         let cg_params = CgParams {
@@ -144,7 +185,8 @@ impl PeriodicTest {
             (d, r, Some(e))
         };
         // A cell's checkpoint is told from a box's by what its parameters are hashed with.
-        let hash = || crate::explicit::checkpoint::debug_hash(&("periodic cell", params));
+        let hash = crate::sequential::start_hash(params, start);
+        let hash = || crate::explicit::checkpoint::debug_hash(&("periodic cell", hash));
         let mut last_checkpoint = (0, std::time::Instant::now());
         if let Some(bytes) = checkpoints.as_mut().and_then(|c| c.resume.take()) {
             state.restore(&bytes, hash(), &mut u, |r| {

@@ -405,6 +405,46 @@ pub struct SequentialCheckpointing {
     pub resume: Option<Vec<u8>>,
 }
 
+/// Where a sequentially linear cooling (or heating) starts when that is not the intact,
+/// stress-free sample: a damaged sample at a temperature change from its stress-free state,
+/// as a saved sample state holds it ([`crate::state::sequential_start`]).
+///
+/// The frozen model is linear from the stress-free state whatever its bonds, so the start
+/// needs no displacements: the run goes from `delta_t` to [`CoolingParams::delta_t`].
+/// Towards a larger |ΔT| of the same sign it is the cooling going on, from λ = |`delta_t`|;
+/// back towards the stress-free state nothing more can break (every survivor is loaded in
+/// proportion to ΔT), but a bond already over strength at `delta_t` breaks there; past the
+/// stress-free state, to the other sign, the load starts again from λ = 0.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SequentialStart {
+    /// The temperature change from the stress-free state the sample is at, K.
+    pub delta_t: f64,
+    /// Which bonds survive.
+    pub active: Vec<bool>,
+    /// The bonds broken before, in the order they broke: the head of the result's
+    /// [`CoolingResult::broken`].
+    pub broken: Vec<BrokenBond>,
+    /// Events done before: the events of this run are numbered after them.
+    pub events: usize,
+}
+
+/// [`cool_sequentially`] from `start` (a damaged sample at a temperature change) to
+/// `params.delta_t`, with an observer and checkpoints, either or both. `params.delta_t` may
+/// be 0 here: back to the stress-free state.
+///
+/// # Errors
+/// As [`cool_sequentially_with`], and [`SolveError::LengthMismatch`] when `start` is not of
+/// the model's bonds.
+pub fn cool_sequentially_from(
+    model: &BondedModel,
+    params: &CoolingParams,
+    start: &SequentialStart,
+    observer: Option<&mut dyn EventObserver>,
+    checkpoints: Option<SequentialCheckpointing>,
+) -> Result<CoolingResult, SolveError> {
+    cool_watched_from(model, params, observer, checkpoints, Some(start))
+}
+
 /// [`cool_sequentially`], writing checkpoints on `checkpoints`' schedule and going on from
 /// its `resume` checkpoint, to the bits of the run in one go. With multigrid, a checkpoint
 /// waits for the next rebuild of the hierarchy (which it cannot hold).
@@ -450,10 +490,20 @@ fn scaled_response(u: &[f64], lambda: f64) -> (Vec<DVec3>, Vec<DVec3>) {
 fn cool_watched(
     model: &BondedModel,
     params: &CoolingParams,
+    observer: Option<&mut dyn EventObserver>,
+    checkpoints: Option<SequentialCheckpointing>,
+) -> Result<CoolingResult, SolveError> {
+    cool_watched_from(model, params, observer, checkpoints, None)
+}
+
+fn cool_watched_from(
+    model: &BondedModel,
+    params: &CoolingParams,
     mut observer: Option<&mut dyn EventObserver>,
     mut checkpoints: Option<SequentialCheckpointing>,
+    start: Option<&SequentialStart>,
 ) -> Result<CoolingResult, SolveError> {
-    let mut state = Breaking::new(model.ends.len(), params)?;
+    let mut state = Breaking::starting(model.ends.len(), params, start)?;
     let sign = state.sign();
     let shifted = mismatch_model(model);
     let model = &shifted;
@@ -477,8 +527,14 @@ fn cool_watched(
     // continued to the tight tolerance and the next failure load is taken from it.
     let mut after_break = false;
     let mut stale = false;
+    for b in state.start_broken(start) {
+        let mut minus = stiffness[b];
+        minus.iter_mut().flatten().for_each(|v| *v = -*v);
+        matrix.add_pair(b, &minus);
+    }
     let mut last_checkpoint = (0, Instant::now());
-    let hash = || crate::explicit::checkpoint::debug_hash(params);
+    let hash = start_hash(params, start);
+    let hash = || hash;
     if let Some(bytes) = checkpoints.as_mut().and_then(|c| c.resume.take()) {
         (after_break, rebuilds) = state.restore(&bytes, hash(), &mut u, |_| Ok(()))?;
         for b in &state.broken {
@@ -571,6 +627,15 @@ fn cool_watched(
     }
 }
 
+/// What a checkpoint keeps of the parameters and the start it must be restored under.
+pub(crate) fn start_hash(params: &CoolingParams, start: Option<&SequentialStart>) -> u64 {
+    use crate::explicit::checkpoint::debug_hash;
+    match start {
+        None => debug_hash(params),
+        Some(s) => debug_hash(&(params, s)),
+    }
+}
+
 /// The state of a sequentially linear cooling between events, and the one rule that moves
 /// it on, shared by the box ([`cool_sequentially`]) and the periodic
 /// ([`crate::PeriodicTest::cool_sequentially`]) solvers: which bonds survive, which broke at
@@ -593,6 +658,8 @@ pub(crate) struct Breaking {
     /// The last state offered to an observer.
     seen: Moment,
     resumed_from_event: Option<usize>,
+    /// Events done before the start: the events of this run are numbered after them.
+    event_offset: usize,
 }
 
 impl Breaking {
@@ -617,7 +684,90 @@ impl Breaking {
                 last: false,
             },
             resumed_from_event: None,
+            event_offset: 0,
         })
+    }
+
+    /// [`Breaking::new`], or from `start` when given: its alive flags and breaks, the load
+    /// factor it is at towards `params.delta_t` ([`SequentialStart`]), and its events; with
+    /// a start, `params.delta_t` may be 0.
+    pub(crate) fn starting(
+        bonds: usize,
+        params: &CoolingParams,
+        start: Option<&SequentialStart>,
+    ) -> Result<Self, SolveError> {
+        let Some(start) = start else {
+            return Self::new(bonds, params);
+        };
+        if start.active.len() != bonds {
+            return Err(SolveError::LengthMismatch {
+                what: "alive flags of the start",
+                expected: bonds,
+                got: start.active.len(),
+            });
+        }
+        if let Some(b) = start.broken.iter().find(|b| b.bond >= bonds) {
+            return Err(SolveError::LengthMismatch {
+                what: "a broken bond of the start",
+                expected: bonds,
+                got: b.bond,
+            });
+        }
+        let from = start.delta_t;
+        if !from.is_finite() {
+            return Err(SolveError::OutOfRange {
+                name: "SequentialStart::delta_t",
+                value: from,
+                expected: "finite, K",
+            });
+        }
+        let mut state = if params.delta_t == 0.0 {
+            // Back to the stress-free state: no load left to scale; λ runs down to 0.
+            let mut s = Self::new(
+                bonds,
+                &CoolingParams {
+                    delta_t: if from == 0.0 { -1.0 } else { from },
+                    ..*params
+                },
+            )?;
+            s.target = 0.0;
+            s
+        } else {
+            Self::new(bonds, params)?
+        };
+        state.lambda = if from * state.sign > 0.0 {
+            from.abs()
+        } else {
+            0.0
+        };
+        state.seen.delta_t = state.sign * state.lambda;
+        state.active.clone_from(&start.active);
+        state.broken.clone_from(&start.broken);
+        state.event_offset = start.events;
+        Ok(state)
+    }
+
+    /// The bonds of `start` that are not alive, in the order they broke (then any not
+    /// recorded as broken, in bond order): what the intact matrix loses before the first
+    /// event.
+    pub(crate) fn start_broken(&self, start: Option<&SequentialStart>) -> Vec<usize> {
+        let Some(start) = start else {
+            return vec![];
+        };
+        let mut seen = vec![false; start.active.len()];
+        let mut out = vec![];
+        for b in &start.broken {
+            if !start.active[b.bond] && !seen[b.bond] {
+                seen[b.bond] = true;
+                out.push(b.bond);
+            }
+        }
+        for (b, &a) in start.active.iter().enumerate() {
+            if !a && !seen[b] {
+                out.push(b);
+            }
+        }
+        out
     }
 
     /// The one place a sequentially linear loop shows its state: called at the top of each
@@ -703,7 +853,9 @@ impl Breaking {
         multigrid_builds: usize,
     ) -> Result<Option<CoolingResult>, SolveError> {
         let next = failure_at.iter().copied().fold(f64::INFINITY, f64::min);
-        if next > self.target {
+        // λ exceeds the target only from a start beyond it (unloading), whose survivors
+        // over strength break at the start's load first.
+        if next > self.target.max(self.lambda) {
             return Ok(Some(CoolingResult {
                 active: std::mem::take(&mut self.active),
                 broken: std::mem::take(&mut self.broken),
@@ -712,7 +864,8 @@ impl Breaking {
                 loose_cascade_solves: self.loose_cascade_solves,
                 iterations: self.iterations,
                 multigrid_builds,
-                final_max_ratio: self.lambda.max(self.target) / next,
+                // At the end of the schedule (a start beyond it, unloading, included).
+                final_max_ratio: self.target / next,
                 wall_seconds: self.start.elapsed().as_secs_f64(),
                 resumed_from_event: self.resumed_from_event,
             }));
@@ -767,7 +920,7 @@ impl Breaking {
                 self.broken.push(BrokenBond {
                     bond: b,
                     delta_t: delta_t.signum() * delta_t.abs().max(at),
-                    event: self.solves - 1,
+                    event: self.event_offset + self.solves - 1,
                 });
                 let mut minus = stiffness[b];
                 minus.iter_mut().flatten().for_each(|v| *v = -*v);
