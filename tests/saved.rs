@@ -308,3 +308,156 @@ fn every_case_of_a_saved_study_retests_to_the_bits_it_reported() {
         assert_eq!(result["damage"]["broken_bonds"].as_u64(), Some(broken));
     }
 }
+
+/// `configs/cooling.toml` cooled sequentially in quick mode to `end_c`, saving its sample.
+fn cool_sequentially_to(d: &Dir, end_c: f64, out: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(format!("{CONFIGS}/cooling.toml")).unwrap();
+    let text = text
+        .replace(
+            "solver = \"explicit\"",
+            "solver = \"sequential\"\nsave_state = true",
+        )
+        .replace(
+            "end_temperature_c = 20.0",
+            &format!("end_temperature_c = {end_c:?}"),
+        );
+    let config = d.file(
+        &format!("cool{end_c}.toml"),
+        &format!("allow_protocol_mismatch = true\n{text}"),
+    );
+    dem_ok!(
+        "run",
+        path(&config),
+        "--quick",
+        "--law",
+        path(&law().1),
+        "--out",
+        path(out)
+    );
+    summary(out)["result"]["cases"][0].clone()
+}
+
+/// A `cooling` of the saved sample `state` from `start_c` to `end_c`.
+fn cooling_of(
+    d: &Dir,
+    name: &str,
+    state: &std::path::Path,
+    start_c: f64,
+    end_c: f64,
+    extra: &str,
+) -> std::path::PathBuf {
+    d.file(
+        name,
+        &format!(
+            "kind = \"cooling\"\n[sample]\nstate = \"{}\"\n[cooling]\nstart_temperature_c = {start_c:?}\nend_temperature_c = {end_c:?}\nwindow = 0.01\nsave_state = true\n{extra}[test]\nprotocol = \"axial_ends\"\nstrain = 1e-4\ncg_tolerance = 1e-8\n",
+            path(state)
+        ),
+    )
+}
+
+fn result(out: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap()
+}
+
+/// 450 → 100 °C saved, then the `cooling` kind on the saved sample 100 → 20 °C, against
+/// 450 → 20 °C in one go; then heated back to the stress-free 450 °C. The restarted first
+/// solve has no warm start, so the split need not give the bits of one go: the broken
+/// bonds agree to 2 % and E to 0.1 %. Heating breaks nothing and leaves E to the bit.
+#[test]
+fn a_saved_sample_cooled_again_and_heated_back() {
+    let d = Dir::new();
+    let whole = cool_sequentially_to(&d, 20.0, &d.join("whole"));
+    let part = cool_sequentially_to(&d, 100.0, &d.join("part"));
+    let count = |c: &serde_json::Value| -> u64 {
+        c["broken_by_class"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .sum()
+    };
+    let (all, early) = (count(&whole), count(&part));
+    assert!(
+        early > 0 && early < all,
+        "{early} of {all} broken by 100 °C"
+    );
+    let saved = d.join("part/states/fraction0.300_sample0/state.json");
+    let again = d.join("again");
+    dem_ok!(
+        "run",
+        path(&cooling_of(&d, "again.toml", &saved, 100.0, 20.0, "")),
+        "--out",
+        path(&again)
+    );
+    let r = result(&again);
+    assert_eq!(r["before"]["broken_bonds"].as_u64(), Some(early));
+    let split = r["after"]["broken_bonds"].as_u64().unwrap();
+    assert_eq!(r["newly_broken"].as_u64(), Some(split - early));
+    assert!(
+        split.abs_diff(all) as f64 <= 0.02 * all as f64,
+        "{split} bonds broken in two goes, {all} in one"
+    );
+    let (e_split, e_whole) = (
+        r["e_after_gpa"].as_f64().unwrap(),
+        whole["e_cracks_gpa"].as_f64().unwrap(),
+    );
+    assert!(
+        (e_split - e_whole).abs() <= 1e-3 * e_whole,
+        "E {e_split} GPa in two goes, {e_whole} in one"
+    );
+    println!("two goes: {split} bonds, E {e_split} GPa; one go: {all} bonds, E {e_whole} GPa");
+    // The E before is that of the saved sample, as its cooling measured it.
+    assert_eq!(
+        r["e_before_gpa"].as_f64().unwrap().to_bits(),
+        part["e_cracks_gpa"].as_f64().unwrap().to_bits()
+    );
+
+    // Back to the stress-free temperature: the load only falls.
+    let heat = d.join("heat");
+    dem_ok!(
+        "run",
+        path(&cooling_of(
+            &d,
+            "heat.toml",
+            &again.join("state/state.json"),
+            20.0,
+            450.0,
+            ""
+        )),
+        "--out",
+        path(&heat)
+    );
+    let h = result(&heat);
+    assert_eq!(h["newly_broken"].as_u64(), Some(0));
+    assert_eq!(h["after"]["broken_bonds"].as_u64(), Some(split));
+    assert_eq!(h["after"]["delta_t_k"].as_f64(), Some(0.0));
+    assert_eq!(
+        h["e_after_gpa"].as_f64().unwrap().to_bits(),
+        r["e_after_gpa"].as_f64().unwrap().to_bits()
+    );
+
+    // A schedule that does not start where the sample is, and the explicit solver, are
+    // refused with their key, before anything is written.
+    for (name, start, extra, key) in [
+        ("late.toml", 30.0, "", "cooling.start_temperature_c"),
+        (
+            "explicit.toml",
+            20.0,
+            "solver = \"explicit\"\n",
+            "cooling.solver",
+        ),
+    ] {
+        let cfg = cooling_of(
+            &d,
+            name,
+            &again.join("state/state.json"),
+            start,
+            450.0,
+            extra,
+        );
+        let out = d.join(&format!("refused_{name}"));
+        let err = dem_err!("run", path(&cfg), "--out", path(&out));
+        assert!(err.contains(name) && err.contains(key), "{err}");
+        assert!(!out.exists());
+    }
+}

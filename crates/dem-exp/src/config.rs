@@ -374,7 +374,7 @@ impl SampleConfig {
                 Problem::NotUsedHere {
                     kind,
                     what: "a sample state (each case packs its own sample)",
-                    advice: "test a saved sample with kind = \"tensile\"",
+                    advice: "test a saved sample with kind = \"tensile\", cool or heat it with kind = \"cooling\"",
                 },
             ));
         }

@@ -439,6 +439,23 @@ pub enum Problem {
         /// The start and end temperature, °C.
         temperature_c: f64,
     },
+    /// A schedule that does not start where the saved sample is.
+    #[error(
+        "the saved sample is at {state_c} °C (its stress-free {reference_c} °C and ΔT {delta_t_k} K): start the schedule there"
+    )]
+    StartsElsewhere {
+        /// Where the state is, °C.
+        state_c: f64,
+        /// Its stress-free temperature, °C.
+        reference_c: f64,
+        /// Its temperature change, K.
+        delta_t_k: f64,
+    },
+    /// A saved sample without the stress-free temperature a schedule is placed against.
+    #[error(
+        "the saved sample records no stress-free temperature (reference_temperature_c): a schedule in °C cannot be placed on it"
+    )]
+    NoReferenceTemperature,
     /// A table the file needs.
     #[error("no [{0}] table")]
     MissingTable(&'static str),

@@ -8,7 +8,9 @@ use crate::ExpError;
 use crate::calibration::{CalibrationExperiment, CalibrationOutcome};
 use crate::config::Source;
 use crate::footprint::Footprint;
-use crate::fraction::{FractionExperiment, FractionOutcome};
+use crate::fraction::{
+    FractionExperiment, FractionOutcome, SavedCoolingExperiment, SavedCoolingOutcome,
+};
 use crate::provenance::{
     Difference, FINGERPRINT_FILE, Fingerprint, GivenIn, InputFile, first_difference,
 };
@@ -76,6 +78,15 @@ impl Kind {
 /// The key of a saved sample state.
 const STATE_KEY: &str = "sample.state";
 
+/// Whether an experiment file sets `[sample] state` (a `cooling` of a saved sample).
+fn names_a_state(source: &Source) -> bool {
+    toml::from_str::<toml::Table>(&source.text).is_ok_and(|t| {
+        t.get("sample")
+            .and_then(|s| s.as_table())
+            .is_some_and(|s| s.contains_key("state"))
+    })
+}
+
 /// Elements per sample in quick mode: the pipeline runs end to end in seconds.
 pub const QUICK_ELEMENTS: usize = 700;
 
@@ -93,6 +104,10 @@ pub enum Experiment {
     /// A volume-fraction study of one fraction, usually with the explicit solver to compare
     /// with the sequentially linear one: the same pipeline.
     Cooling(FractionExperiment),
+    /// A cooling (or heating) of a saved sample (`kind = "cooling"` with `[sample] state`):
+    /// serialised as a `cooling`, and parsed by [`Experiment::parse`] only.
+    #[serde(rename = "cooling", skip_deserializing)]
+    CoolingFromState(SavedCoolingExperiment),
     /// One tensile test.
     Tensile(TensileExperiment),
     /// Making (or converting) one sample.
@@ -106,6 +121,7 @@ impl Experiment {
             Kind::Calibration => Self::Calibration(source.parse_body()?),
             Kind::Validation => Self::Validation(source.parse_body()?),
             Kind::VolumeFraction => Self::VolumeFraction(source.parse_body()?),
+            Kind::Cooling if names_a_state(source) => Self::CoolingFromState(source.parse_body()?),
             Kind::Cooling => {
                 let mut e: FractionExperiment = source.parse_body()?;
                 // A cooling shows its final state unless told otherwise.
@@ -123,7 +139,7 @@ impl Experiment {
             Self::Calibration(_) => Kind::Calibration,
             Self::Validation(_) => Kind::Validation,
             Self::VolumeFraction(_) => Kind::VolumeFraction,
-            Self::Cooling(_) => Kind::Cooling,
+            Self::Cooling(_) | Self::CoolingFromState(_) => Kind::Cooling,
             Self::Tensile(_) => Kind::Tensile,
             Self::Sample(_) => Kind::Sample,
         }
@@ -139,6 +155,7 @@ impl Experiment {
                 ("experimental_csv", e.experimental_csv.as_mut()),
                 (STATE_KEY, e.sample.state.as_mut()),
             ],
+            Self::CoolingFromState(e) => vec![(STATE_KEY, Some(&mut e.sample.state))],
             Self::Tensile(e) => vec![
                 ("target.law", e.target.as_mut().and_then(|t| t.law.as_mut())),
                 ("sample.elements_csv", e.sample.elements_csv.as_mut()),
@@ -180,7 +197,7 @@ impl Experiment {
                     t.allow_protocol_mismatch,
                 )
             }),
-            Self::Calibration(_) | Self::Sample(_) => None,
+            Self::Calibration(_) | Self::Sample(_) | Self::CoolingFromState(_) => None,
         }
     }
 
@@ -190,6 +207,7 @@ impl Experiment {
             Self::Calibration(e) => Study::validate(e, source),
             Self::Validation(e) => Study::validate(e, source),
             Self::VolumeFraction(e) | Self::Cooling(e) => Study::validate(e, source),
+            Self::CoolingFromState(e) => Study::validate(e, source),
             Self::Tensile(e) => Study::validate(e, source),
             Self::Sample(e) => Study::validate(e, source),
         }
@@ -213,6 +231,13 @@ impl Experiment {
                 )
             }
             Self::Tensile(e) => Footprint::of(&e.sample, base, None, 0, Solver::StaticTest),
+            Self::CoolingFromState(_) => Footprint::of(
+                &crate::config::SampleConfig::default(),
+                base,
+                None,
+                0,
+                Solver::StaticTest,
+            ),
             Self::Sample(e) => e.footprint(base, None),
         }
     }
@@ -291,6 +316,10 @@ impl Experiment {
                 };
                 none.packings(1.0, elements).static_tests(tests, elements)
             }
+            // One cooling and the tests before and after.
+            Self::CoolingFromState(e) => none
+                .sequential_runs(1.0, elements, e.cooling.window)
+                .static_tests(2.0, elements),
             Self::Sample(_) => none.packings(1.0, elements),
         }
     }
@@ -315,6 +344,9 @@ impl Experiment {
             Self::Sample(_) => {
                 Some("writes the sample it is asked for; set a smaller `[sample] elements` instead")
             }
+            Self::CoolingFromState(_) => Some(
+                "cools the saved sample it reads, which has nothing to shrink; quick mode makes smaller samples",
+            ),
             Self::Tensile(e) if e.sample.elements_csv.is_some() => Some(
                 "on a sample read from `[sample] elements_csv` has nothing to shrink; quick mode makes smaller samples",
             ),
@@ -327,6 +359,7 @@ impl Experiment {
             Self::Calibration(e) => e.shrink(),
             Self::Validation(e) => e.shrink(),
             Self::VolumeFraction(e) | Self::Cooling(e) => e.shrink(),
+            Self::CoolingFromState(e) => e.shrink(),
             Self::Tensile(e) => e.shrink(),
             Self::Sample(e) => e.shrink(),
         }
@@ -342,6 +375,7 @@ impl Experiment {
             Self::Calibration(e) => execute(e, source, options),
             Self::Validation(e) => execute(e, source, options),
             Self::VolumeFraction(e) | Self::Cooling(e) => execute(e, source, options),
+            Self::CoolingFromState(e) => execute(e, source, options),
             Self::Tensile(e) => execute(e, source, options),
             Self::Sample(e) => execute(e, source, options),
         }
@@ -465,6 +499,29 @@ impl Study for FractionExperiment {
             })
             .collect();
         format!("volume fraction study: {}", rows.join("; "))
+    }
+}
+
+impl Study for SavedCoolingExperiment {
+    type Outcome = SavedCoolingOutcome;
+    fn validate(&self, source: &Source) -> Result<(), ExpError> {
+        SavedCoolingExperiment::validate(self, source)
+    }
+    fn shrink(&mut self) {}
+    fn run(&self, source: &Source, options: &RunOptions) -> Result<SavedCoolingOutcome, ExpError> {
+        SavedCoolingExperiment::run(self, source, options)
+    }
+    fn line(&self, out: &SavedCoolingOutcome, _options: &RunOptions) -> String {
+        format!(
+            "cooling of a saved sample: {} → {} °C, {} more bonds broken ({} of {} in all), E {:.1} → {:.1} GPa",
+            out.start_temperature_c,
+            out.end_temperature_c,
+            out.newly_broken,
+            out.after.broken_bonds,
+            out.after.bonds,
+            out.e_before_gpa,
+            out.e_after_gpa
+        )
     }
 }
 

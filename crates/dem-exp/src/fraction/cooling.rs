@@ -219,7 +219,7 @@ impl CoolingConfig {
     /// it shows its state to and writes) with the checkpoints of `checkpoint`: it goes on
     /// from the one there when resuming, writes them on the configured schedule, and
     /// removes the last once the cooling is done.
-    fn sequentially(
+    pub(super) fn sequentially(
         &self,
         watch: Option<&mut Watch<'_>>,
         checkpoint: Option<&CheckpointFile>,

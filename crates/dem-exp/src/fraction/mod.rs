@@ -31,10 +31,12 @@ use crate::specimen::Specimen;
 use crate::store::{CaseStore, write_atomic};
 use crate::{Allowed, CsvProblem, ExpError, Problem};
 
+mod again;
 mod cooling;
 mod output;
 mod stress;
 
+pub use again::{SavedCoolingExperiment, SavedCoolingOutcome, SavedSample};
 use cooling::*;
 pub use cooling::{CoolingConfig, CoolingSolver, Preconditioner};
 pub use output::FIG7_HEADER;
