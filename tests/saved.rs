@@ -311,7 +311,17 @@ fn every_case_of_a_saved_study_retests_to_the_bits_it_reported() {
 
 /// `configs/cooling.toml` cooled sequentially in quick mode to `end_c`, saving its sample.
 fn cool_sequentially_to(d: &Dir, end_c: f64, out: &std::path::Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(format!("{CONFIGS}/cooling.toml")).unwrap();
+    cool_config_sequentially_to(d, "cooling.toml", end_c, out)
+}
+
+/// `configs/<name>` cooled sequentially in quick mode to `end_c`, saving its sample.
+fn cool_config_sequentially_to(
+    d: &Dir,
+    name: &str,
+    end_c: f64,
+    out: &std::path::Path,
+) -> serde_json::Value {
+    let text = std::fs::read_to_string(format!("{CONFIGS}/{name}")).unwrap();
     let text = text
         .replace(
             "solver = \"explicit\"",
@@ -322,7 +332,7 @@ fn cool_sequentially_to(d: &Dir, end_c: f64, out: &std::path::Path) -> serde_jso
             &format!("end_temperature_c = {end_c:?}"),
         );
     let config = d.file(
-        &format!("cool{end_c}.toml"),
+        &format!("cool{end_c}_{name}"),
         &format!("allow_protocol_mismatch = true\n{text}"),
     );
     dem_ok!(
@@ -460,4 +470,47 @@ fn a_saved_sample_cooled_again_and_heated_back() {
         assert!(err.contains(name) && err.contains(key), "{err}");
         assert!(!out.exists());
     }
+}
+
+/// A result folder's `result.json` without its stage times, and its `damage_history.csv`.
+fn cooled_again(out: &std::path::Path) -> (serde_json::Value, String) {
+    let mut r = result(out);
+    r.as_object_mut().unwrap().remove("stages");
+    let history = std::fs::read_to_string(out.join("damage_history.csv")).unwrap();
+    (r, history)
+}
+
+/// A saved periodic cell cooled again, on one and two threads: the same results, and the
+/// damage of the saved one kept at the head.
+#[test]
+fn a_saved_cell_cooled_again_gives_the_same_results_on_one_and_two_threads() {
+    let d = Dir::new();
+    let part = cool_config_sequentially_to(&d, "cooling_periodic.toml", 100.0, &d.join("part"));
+    let saved = d.join("part/states/fraction0.300_sample0/state.json");
+    let cfg = d.file(
+        "again.toml",
+        &format!(
+            "kind = \"cooling\"\n[sample]\nstate = \"{}\"\n[cooling]\nstart_temperature_c = 100.0\nend_temperature_c = 20.0\n[test]\nprotocol = \"periodic\"\n",
+            path(&saved)
+        ),
+    );
+    let runs = ["1", "2"].map(|threads| {
+        let out = d.join(&format!("again{threads}"));
+        dem_ok!("--threads", threads, "run", path(&cfg), "--out", path(&out));
+        cooled_again(&out)
+    });
+    assert!(runs[0] == runs[1], "1 and 2 threads differ");
+    let r = &runs[0].0;
+    let early: u64 = part["broken_by_class"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(r["before"]["broken_bonds"].as_u64(), Some(early));
+    assert!(r["after"]["broken_bonds"].as_u64().unwrap() > early);
+    assert_eq!(
+        r["e_before_gpa"].as_f64().unwrap().to_bits(),
+        part["e_cracks_gpa"].as_f64().unwrap().to_bits()
+    );
 }
