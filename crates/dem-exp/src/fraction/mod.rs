@@ -15,8 +15,7 @@ use dem_beam::{BeamMaterial, FailureCriterion};
 use dem_domain::InclusionParams;
 use dem_solve::sequential::{free_thermal_response, linear_bond_load};
 use dem_solve::{
-    BondedModel, CoolingParams, InterfaceRule, PeriodicModel, cool_sequentially,
-    tensile_strength_sequentially,
+    BondedModel, CoolingParams, InterfaceRule, PeriodicModel, tensile_strength_sequentially,
 };
 use serde::{Deserialize, Serialize};
 
@@ -32,10 +31,12 @@ use crate::specimen::Specimen;
 use crate::store::{CaseStore, write_atomic};
 use crate::{Allowed, CsvProblem, ExpError, Problem};
 
+mod again;
 mod cooling;
 mod output;
 mod stress;
 
+pub use again::{SavedCoolingExperiment, SavedCoolingOutcome, SavedSample};
 use cooling::*;
 pub use cooling::{CoolingConfig, CoolingSolver, Preconditioner};
 pub use output::FIG7_HEADER;

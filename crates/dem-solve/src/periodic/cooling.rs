@@ -39,7 +39,7 @@ impl PeriodicTest {
         model: &PeriodicModel,
         params: &crate::CoolingParams,
     ) -> Result<PeriodicCooling, SolveError> {
-        self.cool_watched(model, params, None)
+        self.cool_watched(model, params, None, None)
     }
 
     /// [`PeriodicTest::cool_sequentially`], showing `observer` the states it asks for after
@@ -50,16 +50,79 @@ impl PeriodicTest {
         params: &crate::CoolingParams,
         observer: &mut dyn crate::EventObserver,
     ) -> Result<PeriodicCooling, SolveError> {
-        self.cool_watched(model, params, Some(observer))
+        self.cool_watched(model, params, Some(observer), None)
+    }
+
+    /// [`PeriodicTest::cool_sequentially`], writing checkpoints on `checkpoints`' schedule
+    /// and going on from its `resume` checkpoint, to the bits of the run in one go (as
+    /// [`crate::cool_sequentially_with`] does a box). A checkpoint holds, beside the damage
+    /// and the warm start, the cell's macro strain at the unit load and the worst macro
+    /// stress left so far.
+    ///
+    /// # Errors
+    /// As [`PeriodicTest::cool_sequentially`], and [`SolveError::Checkpoint`] for a
+    /// checkpoint that is not whole or not of this cooling (a box's included).
+    pub fn cool_sequentially_with(
+        &self,
+        model: &PeriodicModel,
+        params: &crate::CoolingParams,
+        checkpoints: Option<crate::SequentialCheckpointing>,
+    ) -> Result<PeriodicCooling, SolveError> {
+        self.cool_watched(model, params, None, checkpoints)
+    }
+
+    /// [`PeriodicTest::cool_sequentially`] with an observer and checkpoints, either or both.
+    ///
+    /// # Errors
+    /// As [`PeriodicTest::cool_sequentially_with`].
+    pub fn cool_sequentially_observed_with(
+        &self,
+        model: &PeriodicModel,
+        params: &crate::CoolingParams,
+        observer: Option<&mut dyn crate::EventObserver>,
+        checkpoints: Option<crate::SequentialCheckpointing>,
+    ) -> Result<PeriodicCooling, SolveError> {
+        self.cool_watched(model, params, observer, checkpoints)
+    }
+
+    /// [`PeriodicTest::cool_sequentially`] from `start` (a damaged cell at a temperature
+    /// change, [`crate::sequential::SequentialStart`]) to `params.delta_t`, which may be 0
+    /// here, with an observer and checkpoints, either or both. The cell's macro strain
+    /// starts from the damaged cell's free response.
+    ///
+    /// # Errors
+    /// As [`PeriodicTest::cool_sequentially_with`], and [`SolveError::LengthMismatch`]
+    /// when `start` is not of the model's bonds.
+    pub fn cool_sequentially_from(
+        &self,
+        model: &PeriodicModel,
+        params: &crate::CoolingParams,
+        start: &crate::sequential::SequentialStart,
+        observer: Option<&mut dyn crate::EventObserver>,
+        checkpoints: Option<crate::SequentialCheckpointing>,
+    ) -> Result<PeriodicCooling, SolveError> {
+        self.cool_watched_from(model, params, observer, checkpoints, Some(start))
     }
 
     fn cool_watched(
         &self,
         model: &PeriodicModel,
         params: &crate::CoolingParams,
-        mut observer: Option<&mut dyn crate::EventObserver>,
+        observer: Option<&mut dyn crate::EventObserver>,
+        checkpoints: Option<crate::SequentialCheckpointing>,
     ) -> Result<PeriodicCooling, SolveError> {
-        let mut state = crate::sequential::Breaking::new(model.ends.len(), params)?;
+        self.cool_watched_from(model, params, observer, checkpoints, None)
+    }
+
+    fn cool_watched_from(
+        &self,
+        model: &PeriodicModel,
+        params: &crate::CoolingParams,
+        mut observer: Option<&mut dyn crate::EventObserver>,
+        mut checkpoints: Option<crate::SequentialCheckpointing>,
+        start: Option<&crate::sequential::SequentialStart>,
+    ) -> Result<PeriodicCooling, SolveError> {
+        let mut state = crate::sequential::Breaking::starting(model.ends.len(), params, start)?;
         let sign = state.sign();
         let target = state.target();
         let mut shifted = model.clone();
@@ -70,7 +133,13 @@ impl PeriodicTest {
         // The intact cell: C₀ and the free strain at the unit load.
         let free = self.free_thermal_response(model, None, sign)?;
         let c0 = free.stiffness.stiffness;
-        let mut strain = free.strain;
+        let mut strain = match start {
+            None => free.strain,
+            Some(s) => {
+                self.free_thermal_response(model, Some(&s.active), sign)?
+                    .strain
+            }
+        };
         let stress_scale = free
             .clamped_stress
             .iter()
@@ -92,6 +161,11 @@ impl PeriodicTest {
         for (b, k) in stiffness.iter().enumerate() {
             matrix.add_pair(b, k);
         }
+        for b in state.start_broken(start) {
+            let mut minus = stiffness[b];
+            minus.iter_mut().flatten().for_each(|v| *v = -*v);
+            matrix.add_pair(b, &minus);
+        }
         let mut u = vec![0.0; 6 * n];
         let mut worst_macro_stress = 0.0f64;
         let cg_params = CgParams {
@@ -110,8 +184,47 @@ impl PeriodicTest {
                 .unzip();
             (d, r, Some(e))
         };
+        // A cell's checkpoint is told from a box's by what its parameters are hashed with.
+        let hash = crate::sequential::start_hash(params, start);
+        let hash = || crate::explicit::checkpoint::debug_hash(&("periodic cell", hash));
+        let mut last_checkpoint = (0, std::time::Instant::now());
+        if let Some(bytes) = checkpoints.as_mut().and_then(|c| c.resume.take()) {
+            state.restore(&bytes, hash(), &mut u, |r| {
+                for row in &mut strain {
+                    for v in row {
+                        *v = r.f64()?;
+                    }
+                }
+                worst_macro_stress = r.f64()?;
+                Ok(())
+            })?;
+            if u.len() != 6 * n {
+                return Err(SolveError::Checkpoint(
+                    crate::explicit::CheckpointProblem::Mismatch {
+                        what: "element count",
+                    },
+                ));
+            }
+            for b in state.broken_bonds() {
+                let mut minus = stiffness[b];
+                minus.iter_mut().flatten().for_each(|v| *v = -*v);
+                matrix.add_pair(b, &minus);
+            }
+            last_checkpoint.0 = state.solves;
+        }
         loop {
             state.observe(&mut observer, None, |l| response(&u, &strain, l))?;
+            // The one checkpoint spot: between two events.
+            if let Some(c) = checkpoints.as_mut()
+                && state.checkpoint_due(c, &last_checkpoint)
+            {
+                let bytes = state.checkpoint(hash(), &u, false, 0, |w| {
+                    strain.iter().flatten().for_each(|&v| w.f64(v));
+                    w.f64(worst_macro_stress);
+                });
+                (c.sink)(&bytes)?;
+                last_checkpoint = (state.solves, std::time::Instant::now());
+            }
             let fixed = periodic_supports(model, &state.active);
             let jacobi = cg::BlockJacobi::new(&matrix, &fixed)?;
             let mut corrections = 0;
