@@ -489,6 +489,31 @@ impl BondArrays {
         }
     }
 
+    /// Scales bond `b`'s stiffnesses to `factor` (in [0, 1]) times those of `bond` (the
+    /// intact beam it was made from): a softening bond's secant ([`crate::Softening`]), whose
+    /// loads and energy are then `factor` times the intact ones at the same deformation. Its
+    /// failure ratio becomes zero: a solver that softens a bond follows it by its own
+    /// measure, and the ratio test of the intact bonds need not skip it.
+    ///
+    /// # Panics
+    ///
+    /// If `b` is out of range.
+    pub fn soften(&mut self, b: usize, bond: &BeamBond, factor: f64) {
+        assert!(b < self.len, "bond {b} of {}", self.len);
+        let lanes = self.lanes_of(b);
+        let block = &mut self.blocks[b / BLOCK];
+        block.axial[lanes.clone()].fill(bond.axial_stiffness * factor);
+        block.torsion[lanes.clone()].fill(bond.torsion_stiffness * factor);
+        for c in 0..3 {
+            block.bending[c][lanes.clone()].fill(bond.bending_stiffness[c] * factor);
+        }
+        let failure = &mut self.failure[b / BLOCK];
+        failure.first.inv_strength[lanes.clone()].fill(0.0);
+        if let Some(k) = failure.second {
+            self.failure_second[k as usize].inv_strength[lanes].fill(0.0);
+        }
+    }
+
     /// The world offset on end 2 of bond `b` ([`BondArrays::set_image_offsets`]; zero when
     /// none was set).
     pub fn image_offset(&self, b: usize) -> DVec3 {

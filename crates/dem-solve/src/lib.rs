@@ -172,6 +172,23 @@ pub enum Symptom {
 /// What can go wrong in a solve.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SolveError {
+    /// Bonds too long to soften by their phase's fracture energy
+    /// ([`BondedModel::set_fracture_energies`]).
+    #[error(
+        "phase {phase}: a fracture energy of {fracture_energy} J/m² cannot soften bonds {length} m long (elements of mean diameter {element_size} m): they would snap back; it needs at least {smallest} J/m², or smaller elements"
+    )]
+    SnapBack {
+        /// The phase whose fracture energy is too small.
+        phase: u8,
+        /// Its fracture energy, J/m².
+        fracture_energy: f64,
+        /// The length of the bond that needs the most, m.
+        length: f64,
+        /// The sample's mean element diameter, m.
+        element_size: f64,
+        /// The smallest fracture energy that softens every bond of the phase, J/m².
+        smallest: f64,
+    },
     /// A checkpoint this simulation cannot go on from ([`ExplicitSim::restore`]).
     #[error("checkpoint: {0}")]
     Checkpoint(explicit::CheckpointProblem),

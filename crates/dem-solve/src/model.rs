@@ -21,6 +21,10 @@ pub struct BondedModel {
     pub ends: Vec<[u32; 2]>,
     /// The beam of each bond, made in the reference state.
     pub beams: Vec<BeamBond>,
+    /// The energy each bond dissipates from its strength to full failure when it softens
+    /// ([`BondedModel::set_fracture_energies`]), J; 0 for a bond that breaks brittle. Empty
+    /// (the default): every bond breaks brittle, by the paper's stress criterion.
+    pub fracture_work: Vec<f64>,
 }
 
 impl BondedModel {
@@ -52,6 +56,7 @@ impl BondedModel {
             radii,
             ends,
             beams,
+            fracture_work: Vec::new(),
         })
     }
 
@@ -102,6 +107,171 @@ impl BondedModel {
     pub fn active_components(&self, active: Option<&[bool]>) -> (Vec<u32>, usize) {
         bond_components(self.len(), &self.ends, active)
     }
+}
+
+/// The regularised softening of the bonds ([`dem_beam::softening`]): the energy a bond
+/// dissipates to full failure from the material's fracture energy G_f.
+///
+/// A plane cuts the bonds of a network with an isotropic orientation distribution at
+/// Σ_b L_b |cos θ_b| / V = Σ_b L_b / 2V per unit area; if each bond it cuts dissipates g per
+/// unit of its section S_b, the plane dissipates g Σ_b S_b L_b / 2V per unit area. Asking for
+/// G_f gives one g for the whole sample, g = 2 V G_f / Σ_b S_b L_b: a bond's share of a crack
+/// plane is proportional to its section, and the bonds' total section per unit of crack area
+/// does not depend on the element size (the crack-band argument of Bažant & Oh 1983 applied
+/// to the band of bonds a crack cuts). A bond between two phases takes the smaller G_f of the
+/// two, and breaks brittle when either phase has none.
+impl BondedModel {
+    /// Sets [`BondedModel::fracture_work`] from the fracture energy of each phase
+    /// (`energies[p]`, J/m², `None`: brittle), for the bonds of `sample` (the sample this model
+    /// was made from); the sample's container gives V. A bond's section S_b is that of its
+    /// weaker segment (the smaller S σ_f) and its work g S_b.
+    ///
+    /// # Errors
+    /// [`SolveError::SnapBack`] when a bond is too long to soften with its phase's G_f (its
+    /// work to failure would not exceed the elastic energy it holds at its strength in
+    /// tension), naming the phase, the element size and the smallest G_f that works;
+    /// [`SolveError::OutOfRange`] for a G_f that is not finite and positive;
+    /// [`SolveError::LengthMismatch`] for a sample of other bonds.
+    pub fn set_fracture_energies(
+        &mut self,
+        sample: &dem_domain::Sample,
+        energies: &[Option<f64>],
+    ) -> Result<(), SolveError> {
+        if sample.bonds.len() != self.beams.len() {
+            return Err(SolveError::LengthMismatch {
+                what: "sample bonds",
+                expected: self.beams.len(),
+                got: sample.bonds.len(),
+            });
+        }
+        if let Some(&g) = energies
+            .iter()
+            .flatten()
+            .find(|g| !(g.is_finite() && **g > 0.0))
+        {
+            return Err(SolveError::OutOfRange {
+                name: "fracture energy (J/m²)",
+                value: g,
+                expected: "finite and > 0",
+            });
+        }
+        self.fracture_work.clear();
+        if energies.iter().all(Option::is_none) {
+            return Ok(());
+        }
+        let energy_of = |e: u32| {
+            energies
+                .get(sample.phases[e as usize] as usize)
+                .copied()
+                .flatten()
+        };
+        // Each bond's governing phase and fracture energy.
+        let per_bond: Vec<Option<(u8, f64)>> = (0..self.beams.len())
+            .map(|b| {
+                let bond = sample.bonds[b];
+                if sample.is_bridge(b) {
+                    return energies.first().copied().flatten().map(|g| (0, g));
+                }
+                let (pi, pj) = (
+                    sample.phases[bond.i as usize],
+                    sample.phases[bond.j as usize],
+                );
+                match (energy_of(bond.i), energy_of(bond.j)) {
+                    (Some(gi), Some(gj)) if gi <= gj => Some((pi, gi)),
+                    (Some(_), Some(gj)) => Some((pj, gj)),
+                    _ => None,
+                }
+            })
+            .collect();
+        let section_length: f64 = self
+            .beams
+            .iter()
+            .map(|b| weaker_section(b) * b.reference_length())
+            .sum();
+        let share = 2.0 * sample.container.volume() / section_length;
+        let mut work = vec![0.0; self.beams.len()];
+        // The worst bond (largest G_f it needs) of each phase that fails.
+        let mut worst: Option<(u8, f64, f64, f64)> = None;
+        for (b, beam) in self.beams.iter().enumerate() {
+            let Some((phase, g)) = per_bond[b] else {
+                continue;
+            };
+            let section = weaker_section(beam);
+            // The elastic energy at the strength in pure tension, N_f²/(2 k_n).
+            let peak = peak_tension(beam);
+            let held = 0.5 * peak * peak / beam.axial_stiffness;
+            work[b] = g * share * section;
+            if work[b] <= held {
+                let needed = held / (share * section);
+                if worst.is_none_or(|w| needed > w.2) {
+                    worst = Some((phase, g, needed, beam.reference_length()));
+                }
+            }
+        }
+        if let Some((phase, g, smallest, length)) = worst {
+            return Err(SolveError::SnapBack {
+                phase,
+                fracture_energy: g,
+                length,
+                element_size: 2.0 * sample.mean_radius(),
+                smallest,
+            });
+        }
+        self.fracture_work = work;
+        Ok(())
+    }
+
+    /// A model whose beams are those of this one with their stiffnesses scaled by
+    /// `factors[b]` (a softened bond's secant, [`crate::ExplicitSim::stiffness_factors`]): what
+    /// a frozen test of a damaged sample solves with.
+    ///
+    /// # Errors
+    /// [`SolveError::LengthMismatch`] for a slice that is not one factor per bond.
+    pub fn with_secant_stiffness(&self, factors: &[f64]) -> Result<Self, SolveError> {
+        if factors.len() != self.beams.len() {
+            return Err(SolveError::LengthMismatch {
+                what: "stiffness factors",
+                expected: self.beams.len(),
+                got: factors.len(),
+            });
+        }
+        let mut secant = self.clone();
+        for (beam, &f) in secant.beams.iter_mut().zip(factors) {
+            if f != 1.0 {
+                *beam = scaled_beam(beam, f);
+            }
+        }
+        Ok(secant)
+    }
+}
+
+/// `beam` with its stiffnesses times `factor`: the secant of a softened bond.
+pub(crate) fn scaled_beam(beam: &BeamBond, factor: f64) -> BeamBond {
+    let mut b = *beam;
+    b.axial_stiffness *= factor;
+    b.torsion_stiffness *= factor;
+    for k in &mut b.bending_stiffness {
+        *k *= factor;
+    }
+    b
+}
+
+/// The axial force at which `beam` reaches its strength in pure tension, min_k S_k σ_f,k, N.
+pub(crate) fn peak_tension(beam: &BeamBond) -> f64 {
+    (0..2)
+        .map(|k| beam.sections[k].area * beam.strength[k])
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The section of `beam`'s segment that reaches its strength first in tension, m².
+pub(crate) fn weaker_section(beam: &BeamBond) -> f64 {
+    let k = if beam.sections[0].area * beam.strength[0] <= beam.sections[1].area * beam.strength[1]
+    {
+        0
+    } else {
+        1
+    };
+    beam.sections[k].area
 }
 
 /// How a bond between two phases gets its beam (the interface bonds of a composite).

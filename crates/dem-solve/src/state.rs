@@ -10,7 +10,10 @@
 //!
 //! [`save_state`] gives the state of an undamaged model; [`record_cooling`] and
 //! [`record_explicit`] add what a sequentially linear or an explicit run did to it (alive
-//! flags, breaks, poses, the cell, the temperature). The files are dem-domain's
+//! flags, breaks, poses, the cell, the temperature, and the secant stiffness factors of
+//! softened bonds). A phase's fracture energy is one of its named numbers,
+//! `fracture_energy_j_m2` ([`record_fracture_energies`]), written only when it has one: a
+//! state of brittle phases is the file it was before softening existed. The files are dem-domain's
 //! ([`dem_domain::write_state`], [`dem_domain::read_state`]).
 
 use std::collections::BTreeMap;
@@ -54,6 +57,29 @@ const POISSON: &str = "poisson_ratio";
 const RADIUS_RATIO: &str = "radius_ratio";
 const CTE: &str = "thermal_expansion_per_k";
 const STRENGTH: &str = "strength_pa";
+/// A phase's fracture energy, written only for a phase that has one (its bonds soften).
+const FRACTURE_ENERGY: &str = "fracture_energy_j_m2";
+
+/// Records the fracture energy of each phase (`energies[p]`, J/m²; `None`: brittle) in the
+/// phases of `state` (as `fracture_energy_j_m2`, left out for a brittle phase), for
+/// [`BondedModel::from_state`] to soften the bonds again.
+pub fn record_fracture_energies(state: &mut SampleState, energies: &[Option<f64>]) {
+    for (record, g) in state.phases.iter_mut().zip(energies) {
+        match g {
+            Some(g) => record.parameters.insert(FRACTURE_ENERGY.to_string(), *g),
+            None => record.parameters.remove(FRACTURE_ENERGY),
+        };
+    }
+}
+
+/// The fracture energy of each phase of `state` (J/m²; `None` for a brittle phase).
+pub fn fracture_energies(state: &SampleState) -> Vec<Option<f64>> {
+    state
+        .phases
+        .iter()
+        .map(|r| r.parameters.get(FRACTURE_ENERGY).copied())
+        .collect()
+}
 
 /// A phase's beam material as a state records it: `young_modulus_pa`, `poisson_ratio`,
 /// `radius_ratio`, `thermal_expansion_per_k` and `strength_pa` (left out for unbreakable
@@ -240,6 +266,7 @@ pub fn record_explicit(state: &mut SampleState, sim: &ExplicitSim) -> Result<(),
             .collect(),
     );
     state.alive = sim.alive().to_vec();
+    state.stiffness_factors = sim.fracture_softens().then(|| sim.stiffness_factors());
     state.broken.iter_mut().for_each(|b| *b = None);
     for (order, b) in sim.broken_bonds().iter().enumerate() {
         state.broken[b.bond as usize] = Some(BondBreak {
@@ -318,15 +345,18 @@ impl BondedModel {
         let (beams, phases) = beams_of(state)?;
         let s = &state.sample;
         crate::model::check_topology(&s.positions, &s.radii, &ends(s))?;
-        Ok((
-            Self {
-                positions: s.positions.clone(),
-                radii: s.radii.clone(),
-                ends: ends(s),
-                beams,
-            },
-            phases,
-        ))
+        let mut model = Self {
+            positions: s.positions.clone(),
+            radii: s.radii.clone(),
+            ends: ends(s),
+            beams,
+            fracture_work: Vec::new(),
+        };
+        let energies = fracture_energies(state);
+        if energies.iter().any(Option::is_some) {
+            model.set_fracture_energies(s, &energies)?;
+        }
+        Ok((model, phases))
     }
 }
 

@@ -296,6 +296,64 @@ fn a_cut_bond_carries_nothing_and_the_others_are_unchanged() {
     }
 }
 
+#[test]
+fn a_softened_bond_carries_its_factor_of_the_intact_loads_and_no_ratio() {
+    // Two-phase bonds, deformed and heated, in one and a half blocks; the last one softened
+    // too (its padding lanes copy it).
+    let count = BLOCK + BLOCK / 2;
+    let stiff = BeamMaterial {
+        thermal_expansion: 4e-6,
+        ..BeamMaterial::elastic(3400e9, 0.8)
+    };
+    let soft = BeamMaterial {
+        thermal_expansion: 1e-5,
+        ..glass()
+    };
+    let (mut bonds, mut poses, mut ends) = (vec![], vec![], vec![]);
+    for b in 0..count {
+        let (bond, _, deformed) = random_case(7000 + b as u64, 2e-2, [&soft, &stiff]);
+        bonds.push(bond);
+        ends.push([poses.len() as u32, poses.len() as u32 + 1]);
+        poses.extend(deformed);
+    }
+    let whole = BondArrays::new(&bonds, &ends);
+    let mut softened = whole.clone();
+    let factors = [(2, 0.6), (BLOCK + 3, 0.05), (count - 1, 0.3)];
+    for (b, f) in factors {
+        softened.soften(b, &bonds[b], f);
+    }
+    let (mut a, mut c) = (BlockLoads::default(), BlockLoads::default());
+    let mut ratios = [[0.0; BLOCK]; 2];
+    for block in 0..whole.blocks() {
+        whole.load_block_with_energy(block, &poses, -80.0, &mut a);
+        softened.load_block_with_energy(block, &poses, -80.0, &mut c);
+        whole.failure_ratios(block, &a, FailureCriterion::MaxNormalStress, &mut ratios[0]);
+        softened.failure_ratios(block, &c, FailureCriterion::MaxNormalStress, &mut ratios[1]);
+        for l in 0..BLOCK {
+            let b = (block * BLOCK + l).min(count - 1);
+            let factor = factors.iter().find(|(k, _)| *k == b).map(|(_, f)| *f);
+            let (got, was) = (c.load(l), a.load(l));
+            match factor {
+                None => {
+                    assert_eq!(ratios[0][l].to_bits(), ratios[1][l].to_bits(), "bond {b}");
+                    assert_eq!(got.axial_force.to_bits(), was.axial_force.to_bits());
+                }
+                Some(f) => {
+                    assert_eq!(ratios[1][l], 0.0, "bond {b}");
+                    assert_rel(got.axial_force, f * was.axial_force, 1e-9, "axial force");
+                    assert_rel(c.energy[l], f * a.energy[l], 1e-9, "energy");
+                    for k in 0..2 {
+                        let (g, w) = (got.force[k], was.force[k] * f);
+                        assert!((g - w).length() <= 1e-9 * w.length(), "bond {b}: {g} {w}");
+                        let (g, w) = (got.torque[k], was.torque[k] * f);
+                        assert!((g - w).length() <= 1e-9 * w.length(), "bond {b}: {g} {w}");
+                    }
+                }
+            }
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
     #[test]

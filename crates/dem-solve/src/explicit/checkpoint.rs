@@ -23,7 +23,7 @@ use super::ExplicitSim;
 use crate::SolveError;
 
 /// The checkpoint version this code writes and reads.
-pub const CHECKPOINT_VERSION: u32 = 1;
+pub const CHECKPOINT_VERSION: u32 = 2;
 const MAGIC: &[u8; 8] = b"DEMCKPT\0";
 
 /// Why bytes are not a checkpoint this simulation can go on from.
@@ -465,6 +465,10 @@ impl ExplicitSim {
         if let Some(c) = &self.cell {
             c.save(&mut w);
         }
+        w.bool(self.softening.is_some());
+        if let Some(s) = &self.softening {
+            s.save(&mut w);
+        }
         Ok(frame(&w.buf))
     }
 
@@ -520,6 +524,19 @@ impl ExplicitSim {
                     .iter()
                     .map(|&(b, reference)| (b as usize, map * reference)),
             );
+        }
+        if r.bool()? != self.softening.is_some() {
+            return Err(problem(CheckpointProblem::Mismatch {
+                what: "softening (fracture works)",
+            }));
+        }
+        if let Some(s) = self.softening.as_deref_mut() {
+            s.load(&mut r)?;
+            for (b, &phi) in s.factor.iter().enumerate() {
+                if phi != 1.0 && self.bonds.alive[b] {
+                    self.bonds.arrays.soften(b, &self.bonds.beams[b], phi);
+                }
+            }
         }
         self.checkpoints.resumed_origin = has_origin.then_some((s0, b0));
         self.checkpoints.resumed_eq = has_eq.then_some(eq);

@@ -96,6 +96,24 @@ impl ExplicitSim {
         );
         let arrays = &self.bonds.arrays;
         let dt = self.thermal.delta_t;
+        if let Some(soft) = self.softening.as_deref() {
+            // A softened bond holds φ times the intact energy.
+            let factor = &soft.factor;
+            self.scratch.sums[..chunks]
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(c, out)| {
+                    let mut s = 0.0;
+                    for b in c * BOND_CHUNK..((c + 1) * BOND_CHUNK).min(beams.len()) {
+                        if alive[b] {
+                            s +=
+                                factor[b] * beams[b].energy(pair_poses(poses, arrays, ends, b), dt);
+                        }
+                    }
+                    *out = s;
+                });
+            return self.scratch.sums[..chunks].iter().sum();
+        }
         self.scratch.sums[..chunks]
             .par_iter_mut()
             .enumerate()

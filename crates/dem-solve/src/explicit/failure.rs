@@ -1,12 +1,10 @@
 //! Brittle bond failure: the bonds a step takes over their strength are removed, the largest
 //! failure ratios first, and recorded with the state they broke in.
 
-use dem_beam::{BLOCK, BlockLoads};
-
+use super::ExplicitSim;
 use super::params::Failure;
 use super::report::BrokenBond;
 use super::state::{BondSlot, pair_poses};
-use super::{BOND_CHUNK, ExplicitSim};
 
 /// The damage record: the broken bonds in the order they broke, and the strain gauge that
 /// labels them.
@@ -29,40 +27,10 @@ impl ExplicitSim {
         else {
             return false;
         };
-        self.damage.candidates.clear();
-        // Only the chunks with a live bond over 1 (usually none) are scanned, their ratios
-        // evaluated again from the same poses (the same bits): the bond pass keeps only
-        // each chunk's largest, sparing a ratio written and read per bond and step.
-        let (mut out, mut ratios) = (BlockLoads::default(), [0.0; BLOCK]);
-        for (c, p) in self.sums.bond_chunks.iter().enumerate() {
-            if p[1] > 1.0 {
-                let first = c * (BOND_CHUNK / BLOCK);
-                let last = (first + BOND_CHUNK / BLOCK).min(self.bonds.arrays.blocks());
-                for block in first..last {
-                    self.bonds.arrays.load_block(
-                        block,
-                        &self.state.poses,
-                        self.thermal.delta_t,
-                        &mut out,
-                    );
-                    self.bonds
-                        .arrays
-                        .failure_ratios(block, &out, criterion, &mut ratios);
-                    for (l, &r) in ratios[..out.len].iter().enumerate() {
-                        let b = block * BLOCK + l;
-                        if r > 1.0 && self.bonds.alive[b] {
-                            self.damage.candidates.push((r, b as u32));
-                        }
-                    }
-                }
-            }
-        }
+        self.collect_candidates(criterion);
         if self.damage.candidates.is_empty() {
             return false;
         }
-        self.damage
-            .candidates
-            .sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         let cap = max_per_step
             .unwrap_or(usize::MAX)
             .min(self.damage.candidates.len());
@@ -75,10 +43,16 @@ impl ExplicitSim {
 
     pub(super) fn remove_bond(&mut self, b: u32, ratio: f64) {
         let bu = b as usize;
-        let energy = self.bonds.beams[bu].energy(
+        let mut energy = self.bonds.beams[bu].energy(
             pair_poses(&self.state.poses, &self.bonds.arrays, &self.bonds.ends, bu),
             self.thermal.delta_t,
         );
+        if let Some(s) = self.softening.as_deref_mut() {
+            // A softened bond holds φ times the intact energy; one removed by hand stops
+            // softening.
+            energy *= s.factor[bu];
+            s.active.retain(|&a| a != b);
+        }
         self.bonds.alive[bu] = false;
         self.bonds.index.alive[self.bonds.index.bond_of[bu] as usize] = false;
         // From now on the kernel gives it zero loads and ratio: the bond passes add them

@@ -191,6 +191,7 @@ mod gather;
 mod params;
 mod report;
 mod sim;
+mod softening;
 mod state;
 mod step;
 mod sweep;

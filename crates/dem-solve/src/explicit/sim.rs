@@ -13,6 +13,7 @@ use super::energy::EnergyAccount;
 use super::failure::Damage;
 use super::params::{Boundary, CoolingSchedule, Damping, ExplicitParams, Failure};
 use super::report::{BrokenBond, Energies};
+use super::softening::SofteningState;
 use super::state::pair_poses;
 use super::state::{
     Bonds, Boundaries, Clock, ElementLoads, ElementProps, ElementState, PassSums, Scratch,
@@ -30,6 +31,8 @@ struct Parts<'a> {
     radii: &'a [f64],
     ends: &'a [[u32; 2]],
     beams: &'a [BeamBond],
+    /// Each bond's work to failure when it softens (empty: every bond brittle).
+    fracture_work: &'a [f64],
     cell: Option<(dem_domain::PeriodicCell, &'a [dem_domain::ImageShift])>,
 }
 
@@ -40,6 +43,7 @@ impl<'a> Parts<'a> {
             radii: &model.radii,
             ends: &model.ends,
             beams: &model.beams,
+            fracture_work: &model.fracture_work,
             cell: None,
         }
     }
@@ -50,6 +54,7 @@ impl<'a> Parts<'a> {
             radii: &model.radii,
             ends: &model.ends,
             beams: &model.beams,
+            fracture_work: &[],
             cell: Some((model.cell, &model.shifts)),
         }
     }
@@ -83,6 +88,8 @@ pub struct ExplicitSim {
     pub(super) damage: Damage,
     /// The periodic cell, if the sample is one.
     pub(super) cell: Option<Box<CellState>>,
+    /// The softening bonds' state, if any bond softens ([`super::softening`]).
+    pub(super) softening: Option<Box<SofteningState>>,
     pub(super) scratch: Scratch,
     pub(super) counters: Counters,
     /// The checkpoint schedule and the run loop's position ([`super::checkpoint`]).
@@ -158,6 +165,21 @@ impl ExplicitSim {
                 .map(|(k, &b)| (k as u32, cell.offset(shifts[b as usize])))
                 .collect()
         });
+        if !model.fracture_work.is_empty() && model.fracture_work.len() != model.ends.len() {
+            return Err(SolveError::LengthMismatch {
+                what: "fracture works",
+                expected: model.ends.len(),
+                got: model.fracture_work.len(),
+            });
+        }
+        let softening = model.fracture_work.iter().any(|&w| w > 0.0).then(|| {
+            Box::new(SofteningState::new(
+                bond_of
+                    .iter()
+                    .map(|&b| model.fracture_work[b as usize])
+                    .collect(),
+            ))
+        });
         let bonds = Bonds::new(n, model.ends, bond_of, ends, beams, crossing.as_deref());
         let bond_rows = timestep::gershgorin_rows(
             n,
@@ -192,6 +214,7 @@ impl ExplicitSim {
             bonds,
             clock,
             cell,
+            softening,
         };
         sim.rebase_energy();
         Ok(sim)
@@ -318,6 +341,7 @@ impl ExplicitSim {
         let dt = self.thermal.delta_t;
         // The components read, not the whole simulation (its checkpoint sink is not Sync).
         let (bonds, poses) = (&self.bonds, &self.state.poses);
+        let softening = self.softening.as_deref();
         (0..bonds.index.ends.len())
             .into_par_iter()
             .map(|b| {
@@ -327,9 +351,43 @@ impl ExplicitSim {
                 let k = bonds.index.position_of[b] as usize;
                 let beam = &bonds.beams[k];
                 let load = beam.load(bonds.pair_poses(poses, k), dt);
-                (load.axial_force, beam.failure_ratio(&load, criterion))
+                let phi = softening.map_or(1.0, |s| s.factor[k]);
+                (
+                    phi * load.axial_force,
+                    phi * beam.failure_ratio(&load, criterion),
+                )
             })
             .unzip()
+    }
+
+    /// Each bond's secant stiffness factor φ by the model's bond index: 1 for a bond that
+    /// has not softened (and in a simulation without softening), 0 for one broken by
+    /// softening ([`super::softening`]). What a frozen test of the damaged sample scales its
+    /// beams by ([`BondedModel::with_secant_stiffness`]).
+    pub fn stiffness_factors(&self) -> Vec<f64> {
+        let index = &self.bonds.index;
+        match &self.softening {
+            None => vec![1.0; index.ends.len()],
+            Some(s) => (0..index.ends.len())
+                .map(|b| s.factor[index.position_of[b] as usize])
+                .collect(),
+        }
+    }
+
+    /// The energy released by softening bonds, and at the final break of softened ones, J
+    /// (part of [`Energies::released`]; 0 without softening).
+    pub fn fracture_dissipation(&self) -> f64 {
+        self.softening.as_ref().map_or(0.0, |s| s.dissipated)
+    }
+
+    /// Whether any bond of this simulation softens (the model has fracture works).
+    pub fn fracture_softens(&self) -> bool {
+        self.softening.is_some()
+    }
+
+    /// How many bonds are softening now (past their strength, not yet broken).
+    pub fn softening_bonds(&self) -> usize {
+        self.softening.as_ref().map_or(0, |s| s.active.len())
     }
 
     /// Broken bonds in the order they broke.

@@ -397,7 +397,17 @@ impl ExplicitSim {
         };
         self.sums.bond_energy = measure.then(|| self.sums.bond_chunks.iter().map(|p| p[2]).sum());
         let t = self.counters.start();
-        if criterion.is_some() && self.break_over_one() {
+        if let Some(crit) = criterion.filter(|_| self.softening.is_some()) {
+            let (changed, broke) = self.soften_step(crit);
+            if changed || broke {
+                self.sums.bond_energy = None;
+            }
+            if broke {
+                // Both passes start over from the bonds and factors now: the gather, and
+                // the cell stress the servo reads, see the same loads in every variant.
+                self.fill_slots(PassWants::LOADS);
+            }
+        } else if criterion.is_some() && self.break_over_one() {
             // The energy includes the bonds that just broke (released now).
             self.sums.bond_energy = None;
             if self.sums.scattered || self.cell.is_some() {

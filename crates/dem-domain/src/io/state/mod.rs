@@ -30,7 +30,12 @@
 //! * bonds (`bonds.csv`): `i,j,shift_x,shift_y,shift_z`, `segment_i_m,segment_j_m`,
 //!   `direction_i_{x,y,z}`, `direction_j_{x,y,z}`, `torsion_i_{x,y,z}`,
 //!   `torsion_j_{x,y,z}`, `alive` (1 or 0), and for a broken bond `broken_order`,
-//!   `broken_delta_t_k`, `broken_step` (empty for a live one).
+//!   `broken_delta_t_k`, `broken_step` (empty for a live one), and, when a solver softened
+//!   bonds (the header's `stiffness_factors` is `true`), `stiffness_factor` (in [0, 1]).
+//!
+//! A state without softened bonds is written as before softening existed, without the
+//! header key and the column: files of version 1 written before it read unchanged, and
+//! those that have it are refused by a reader that predates it (unknown header key).
 //!
 //! Bonds keep their order: a bond's index is its row. Every float is written in Rust's
 //! shortest round-trip form, so a reload gives the very bits saved, and saving again gives
@@ -136,6 +141,9 @@ pub struct SampleState {
     /// How bonds between phases get their parameters: the solver's name for its rule,
     /// opaque to this crate.
     pub interface: String,
+    /// Each bond's stiffness factor (a softened bond's secant over its intact stiffness, in
+    /// [0, 1]), when a solver softened bonds; `None`: every live bond is intact.
+    pub stiffness_factors: Option<Vec<f64>>,
 }
 
 impl SampleState {
@@ -170,6 +178,7 @@ impl SampleState {
             sample,
             references,
             alive: vec![true; m],
+            stiffness_factors: None,
             broken: vec![None; m],
             poses,
             velocities: None,
@@ -228,6 +237,22 @@ impl SampleState {
                 reason: "a sample state needs one velocity per element",
             });
         }
+        if let Some(f) = &self.stiffness_factors {
+            if f.len() != m {
+                return Err(DomainError::InvalidCount {
+                    name: "stiffness_factors",
+                    value: f.len(),
+                    reason: "a sample state needs one stiffness factor per bond",
+                });
+            }
+            if let Some(&phi) = f.iter().find(|phi| !(0.0..=1.0).contains(*phi)) {
+                return Err(crate::error::invalid(
+                    "stiffness_factors",
+                    phi,
+                    "must be in [0, 1]",
+                ));
+            }
+        }
         if !self.delta_t.is_finite() {
             return Err(crate::error::invalid(
                 "delta_t",
@@ -284,6 +309,9 @@ const BOND_COLUMNS: [&str; 23] = [
     "broken_step",
 ];
 
+/// The bonds' optional last column ([`SampleState::stiffness_factors`]).
+const FACTOR_COLUMN: &str = "stiffness_factor";
+
 fn bond_columns() -> &'static [&'static str] {
     &BOND_COLUMNS
 }
@@ -308,6 +336,9 @@ struct Header {
     cell_map: Option<[[f64; 3]; 3]>,
     phases: Vec<PhaseRecord>,
     inclusions: Vec<InclusionRecord>,
+    /// Whether bonds.csv has the `stiffness_factor` column.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    stiffness_factors: bool,
     elements_fnv1a64: String,
     bonds_fnv1a64: String,
 }
@@ -403,6 +434,10 @@ pub fn write_state<W1: Write, W2: Write, W3: Write>(
     }
     let mut b = Vec::with_capacity(400 * s.bonds.len());
     b.extend_from_slice(bond_columns().join(",").as_bytes());
+    if state.stiffness_factors.is_some() {
+        b.extend_from_slice(b",");
+        b.extend_from_slice(FACTOR_COLUMN.as_bytes());
+    }
     b.push(b'\n');
     for (k, bond) in s.bonds.iter().enumerate() {
         let r = &state.references[k];
@@ -422,6 +457,9 @@ pub fn write_state<W1: Write, W2: Write, W3: Write>(
                 x.step
             )?,
             None => write!(b, ",{},,,", u8::from(state.alive[k]))?,
+        }
+        if let Some(f) = &state.stiffness_factors {
+            write!(b, ",{:?}", f[k])?;
         }
         b.push(b'\n');
     }
@@ -470,6 +508,7 @@ pub fn write_state<W1: Write, W2: Write, W3: Write>(
                 radius_m: i.radius,
             })
             .collect(),
+        stiffness_factors: state.stiffness_factors.is_some(),
         elements_fnv1a64: fnv1a64(&e),
         bonds_fnv1a64: fnv1a64(&b),
     };

@@ -212,8 +212,13 @@ pub fn read_state<R1: Read, R2: Read, R3: Read>(
     }
 
     let m = h.bonds;
-    let columns = bond_columns();
+    let mut columns: Vec<&str> = bond_columns().to_vec();
+    if h.stiffness_factors {
+        columns.push(FACTOR_COLUMN);
+    }
+    let columns = &columns[..];
     let rows_b = rows("bonds", &b_text, columns, m)?;
+    let mut factors = Vec::with_capacity(if h.stiffness_factors { m } else { 0 });
     let file = "bonds";
     let mut list = Vec::with_capacity(m);
     let mut references = Vec::with_capacity(m);
@@ -261,6 +266,17 @@ pub fn read_state<R1: Read, R2: Read, R3: Read>(
             }
         };
         alive.push(a);
+        if h.stiffness_factors {
+            let phi = real(file, line, columns, f, 23)?;
+            if !(0.0..=1.0).contains(&phi) {
+                return Err(csv_err(
+                    file,
+                    line,
+                    format!("column `{FACTOR_COLUMN}`: {phi} is not in [0, 1]"),
+                ));
+            }
+            factors.push(phi);
+        }
         let empty = f[20..23].iter().all(|s| s.is_empty());
         broken.push(if empty {
             None
@@ -370,5 +386,6 @@ pub fn read_state<R1: Read, R2: Read, R3: Read>(
         steps: h.steps,
         phases: h.phases,
         interface: h.interface,
+        stiffness_factors: h.stiffness_factors.then_some(factors),
     })
 }
