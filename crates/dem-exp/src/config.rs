@@ -437,6 +437,11 @@ pub struct MaterialConfig {
     /// Linear thermal expansion coefficient α_M, 1/K.
     #[serde(default)]
     pub thermal_expansion_per_k: Option<f64>,
+    /// Fracture energy G_f, J/m²: the phase's bonds soften after their strength and
+    /// dissipate G_f per unit of crack area (`dem_solve::BondedModel::set_fracture_energies`).
+    /// Absent: they break brittle at their strength, the paper's criterion.
+    #[serde(default)]
+    pub fracture_energy_j_m2: Option<f64>,
 }
 
 /// Checks the `[[material]]` tables: each one's values, and names that are unique and safe
@@ -514,6 +519,16 @@ impl MaterialConfig {
                 " /K",
                 Allowed::Open(-1e-3, 1e-3),
                 Some("a solid's is far smaller"),
+            )?;
+        }
+        if let Some(g) = self.fracture_energy_j_m2 {
+            source.check(
+                &k("fracture_energy_j_m2"),
+                "fracture energy",
+                g,
+                " J/m²",
+                Allowed::Open(0.0, 1e6),
+                Some("a ceramic's or a glass's is 1 to 100 J/m²"),
             )?;
         }
         Ok(())

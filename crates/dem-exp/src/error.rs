@@ -467,6 +467,20 @@ pub enum Problem {
         /// The decimals values are told apart to.
         decimals: usize,
     },
+    /// A fracture energy too small for the sample's elements: its bonds would snap back.
+    #[error(
+        "a fracture energy of {fracture_energy} J/m² cannot soften bonds {length_um:.1} µm long (elements of mean diameter {element_size_um:.1} µm): give at least {smallest:.4} J/m², or use smaller elements"
+    )]
+    SnapBack {
+        /// The fracture energy given, J/m².
+        fracture_energy: f64,
+        /// The bond that needs the most, µm.
+        length_um: f64,
+        /// The sample's mean element diameter, µm.
+        element_size_um: f64,
+        /// The smallest fracture energy that softens every bond, J/m².
+        smallest: f64,
+    },
     /// A key a kind reads nothing from.
     #[error("{kind} experiments do not read {what}: {advice}")]
     NotUsedHere {

@@ -122,6 +122,20 @@ impl ValidationExperiment {
             None,
         )?;
         check_materials(source, &self.material)?;
+        if let Some(k) = self
+            .material
+            .iter()
+            .position(|m| m.fracture_energy_j_m2.is_some())
+        {
+            return Err(source.invalid(
+                &format!("material.{k}.fracture_energy_j_m2"),
+                crate::Problem::NotUsedHere {
+                    kind: "validation",
+                    what: "fracture energies",
+                    advice: "it measures elastic moduli: leave fracture_energy_j_m2 out",
+                },
+            ));
+        }
         source.at_least("samples", "samples per row", self.samples, 1, None)?;
         Ok(())
     }

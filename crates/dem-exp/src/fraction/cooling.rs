@@ -139,6 +139,9 @@ pub(super) struct Damage {
     pub(super) end: Option<ExplicitEnd>,
     /// The step of the checkpoint the cooling went on from, if it did.
     pub(super) resumed_from_step: Option<u64>,
+    /// Each bond's secant stiffness factor, when bonds softened (explicit, with fracture
+    /// energies).
+    pub(super) stiffness_factors: Option<Vec<f64>>,
 }
 
 impl From<dem_solve::CoolingResult> for Damage {
@@ -150,6 +153,7 @@ impl From<dem_solve::CoolingResult> for Damage {
             solves_or_steps: r.solves,
             end: None,
             resumed_from_step: None,
+            stiffness_factors: None,
         }
     }
 }
@@ -165,6 +169,7 @@ impl Damage {
             state.cell_map = end.cell_map;
         }
         state.alive.clone_from(&self.active);
+        state.stiffness_factors.clone_from(&self.stiffness_factors);
         state.broken.iter_mut().for_each(|b| *b = None);
         for (order, (&(bond, dt), &step)) in self.broken.iter().zip(&self.break_steps).enumerate() {
             state.broken[bond] = Some(dem_domain::BondBreak {
@@ -373,6 +378,7 @@ impl CoolingConfig {
             solves_or_steps: report.steps as usize,
             end,
             resumed_from_step,
+            stiffness_factors: sim.fracture_softens().then(|| sim.stiffness_factors()),
         })
     }
 

@@ -288,6 +288,47 @@ pub struct FractionOutcome {
 impl FractionExperiment {
     /// Writes the cooled sample of case (`fraction`, `k`) as a sample state into
     /// `states/<case>/` of `out`.
+    /// Each phase's fracture energy, J/m² (`None`: brittle).
+    fn fracture_energies(&self) -> Vec<Option<f64>> {
+        self.material
+            .iter()
+            .map(|m| m.fracture_energy_j_m2)
+            .collect()
+    }
+
+    /// `model` with its bonds softening by the phases' fracture energies, if any has one;
+    /// a bond too long for its phase's is the config's mistake, named by its key.
+    fn softened(
+        &self,
+        source: &Source,
+        sample: &dem_domain::Sample,
+        mut model: BondedModel,
+    ) -> Result<BondedModel, ExpError> {
+        let energies = self.fracture_energies();
+        if energies.iter().all(Option::is_none) {
+            return Ok(model);
+        }
+        match model.set_fracture_energies(sample, &energies) {
+            Ok(()) => Ok(model),
+            Err(dem_solve::SolveError::SnapBack {
+                phase,
+                fracture_energy,
+                length,
+                element_size,
+                smallest,
+            }) => Err(source.invalid(
+                &format!("material.{phase}.fracture_energy_j_m2"),
+                Problem::SnapBack {
+                    fracture_energy,
+                    length_um: length * 1e6,
+                    element_size_um: element_size * 1e6,
+                    smallest,
+                },
+            )),
+            Err(e) => Err(e.into()),
+        }
+    }
+
     fn save_state(
         &self,
         out: &Path,
@@ -306,6 +347,7 @@ impl FractionExperiment {
             .collect();
         let mut state =
             dem_solve::save_state(sample, cell.beams(), &phases, self.interface.rule())?;
+        dem_solve::state::record_fracture_energies(&mut state, &self.fracture_energies());
         let c = &self.cooling;
         cooling.record(&mut state, c.end_temperature_c - c.start_temperature_c);
         state.reference_temperature_c = Some(c.start_temperature_c);
@@ -349,6 +391,25 @@ impl FractionExperiment {
             }
             if m.tensile_strength_mpa.is_none() {
                 return Err(missing("tensile_strength_mpa", "brittle failure"));
+            }
+            // Softening bonds run in the explicit solver on a box; the sequentially linear
+            // one would need its saw-tooth form, a periodic cell its own fracture works.
+            if m.fracture_energy_j_m2.is_some()
+                && (self.cooling.solver == CoolingSolver::Sequential
+                    || self.sample.shape == Shape::Periodic)
+            {
+                return Err(source.invalid(
+                    &format!("material.{k}.fracture_energy_j_m2"),
+                    Problem::NotUsedHere {
+                        kind: if self.sample.shape == Shape::Periodic {
+                            "periodic-cell cooling"
+                        } else {
+                            "sequentially linear cooling"
+                        },
+                        what: "fracture energies",
+                        advice: "softening bonds need [cooling] solver = \"explicit\" on a box sample; leave fracture_energy_j_m2 out for brittle bonds",
+                    },
+                ));
             }
         }
         self.sample
@@ -659,7 +720,11 @@ impl FractionExperiment {
                 let halving = self.cooling.halving_check && checked && f > 0.0;
                 let cell = match &specimen {
                     Specimen::Box(_) => Cell::Box {
-                        model: BondedModel::from_sample(&sample, &materials, rule)?,
+                        model: self.softened(
+                            source,
+                            &sample,
+                            BondedModel::from_sample(&sample, &materials, rule)?,
+                        )?,
                         faces: test.faces(&sample),
                         test: &test,
                     },
@@ -668,7 +733,7 @@ impl FractionExperiment {
                         test: cell_test,
                     },
                 };
-                let undamaged = cell.moduli(None)?;
+                let undamaged = cell.moduli(None, None)?;
                 let stress = match &cell {
                     Cell::Box { model, .. } if !sample.inclusions.is_empty() => {
                         Some(shell_stress(model, &sample, delta_t, &self.test)?)
@@ -719,7 +784,8 @@ impl FractionExperiment {
                 } else {
                     (None, 0.0)
                 };
-                let damaged = cell.moduli(Some(&cooling.active))?;
+                let damaged =
+                    cell.moduli(Some(&cooling.active), cooling.stiffness_factors.as_deref())?;
                 if self.cooling.save_state {
                     self.save_state(&options.out, f, k, &sample, &cell, &cooling, &materials)?;
                 }

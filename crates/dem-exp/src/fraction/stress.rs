@@ -25,11 +25,21 @@ impl Cell<'_> {
         }
     }
 
-    /// (E, ν) with the bonds `active` (all when `None`), Pa.
-    pub(super) fn moduli(&self, active: Option<&[bool]>) -> Result<(f64, f64), ExpError> {
+    /// (E, ν) with the bonds `active` (all when `None`), Pa; a box's softened bonds by their
+    /// secant stiffness, `factors` times the intact one (`None`: all intact).
+    pub(super) fn moduli(
+        &self,
+        active: Option<&[bool]>,
+        factors: Option<&[f64]>,
+    ) -> Result<(f64, f64), ExpError> {
         Ok(match self {
             Cell::Box { model, faces, test } => {
-                let r = test.run_with_bonds(model, faces, active)?;
+                let r = match factors {
+                    None => test.run_with_bonds(model, faces, active)?,
+                    Some(f) => {
+                        test.run_with_bonds(&model.with_secant_stiffness(f)?, faces, active)?
+                    }
+                };
                 (r.young_modulus, r.poisson_ratio)
             }
             Cell::Periodic { model, test } => {
