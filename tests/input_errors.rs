@@ -549,3 +549,59 @@ fn a_thread_count_far_above_the_cores_is_refused() {
         "340,0.24"
     );
 }
+
+#[test]
+fn a_fracture_energy_is_checked_and_refused_where_bonds_cannot_soften() {
+    let d = Dir::new();
+    let config = |name: &str| {
+        std::fs::read_to_string(format!(
+            "{}/../../configs/{name}",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .unwrap()
+    };
+    let with_energy = |text: &str, key: &str, g: &str| {
+        text.replacen(key, &format!("{key}fracture_energy_j_m2 = {g}\n"), 1)
+    };
+    let validation = config("validation.toml");
+    let bad = with_energy(&validation, "poisson_ratio = 0.23\n", "-4.0");
+    let line = bad
+        .lines()
+        .position(|l| l.contains("fracture_energy_j_m2"))
+        .unwrap()
+        + 1;
+    let f = d.file("v.toml", &bad);
+    let err = dem_err!("run", path(&f), "--out", path(&d.join("out")));
+    assert!(err.contains(&format!("v.toml:{line}")), "{err}");
+    assert!(
+        err.contains("key `material.0.fracture_energy_j_m2`") && err.contains("-4 J/m²"),
+        "{err}"
+    );
+    let f = d.file(
+        "v2.toml",
+        &with_energy(&validation, "poisson_ratio = 0.23\n", "8.0"),
+    );
+    let err = dem_err!("run", path(&f), "--out", path(&d.join("out")));
+    assert!(
+        err.contains("material.0.fracture_energy_j_m2")
+            && err.contains("validation experiments do not read fracture energies"),
+        "{err}"
+    );
+    // The sequentially linear cooling (fig7's) and a periodic cell have no softening bonds.
+    for (file, kind) in [
+        ("fig7.toml", "sequentially linear cooling"),
+        ("cooling_periodic.toml", "periodic-cell cooling"),
+    ] {
+        let f = d.file(
+            file,
+            &with_energy(&config(file), "thermal_expansion_per_k = 11.6e-6\n", "8.0"),
+        );
+        let err = dem_err!("run", path(&f), "--out", path(&d.join("out")));
+        assert!(
+            err.contains("material.0.fracture_energy_j_m2")
+                && err.contains(&format!("{kind} experiments do not read fracture energies")),
+            "{err}"
+        );
+        assert!(!d.join("out").exists(), "nothing is written");
+    }
+}

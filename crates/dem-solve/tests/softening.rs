@@ -132,3 +132,94 @@ fn a_bond_too_long_for_its_fracture_energy_is_refused_with_the_smallest_that_wor
             .is_err()
     );
 }
+
+/// A notched bar of a few hundred elements pulled apart (`examples/notched_fracture`, where
+/// the same bar at 2000 to 15 000 elements is the resolution study): the work done on it
+/// balances what the softening law dissipated and what damping took, and its work of
+/// fracture over the ligament is the fracture energy its bonds were given, to the
+/// tolerance of a ligament a few elements wide.
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "about a minute in a debug build: cargo test --release -p dem-solve --test softening"
+)]
+fn a_tiny_notched_bar_gives_back_its_fracture_energy() {
+    let g = 200.0;
+    let bar = bar::notched_bar(500, 2, g).unwrap();
+    let f = bar::pull(&bar, 40.0, 0.4).unwrap();
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    // The load–displacement curve's work is the solver's external work.
+    assert!(rel(f.work, f.external_work) < 1e-2, "{f:?}");
+    // Work done = dissipated by the law + by damping + still held.
+    let fracture = f.external_work - f.left - f.damped;
+    assert!(rel(fracture, f.law_dissipation) < 1e-3, "{f:?}");
+    let per_area = fracture / bar.ligament_area();
+    assert!(
+        rel(per_area, g) < 0.25,
+        "work of fracture {per_area} J/m² for G_f = {g}"
+    );
+}
+
+/// The softening step gives the same bits on one thread (the serial bond pass and its sweep)
+/// and on two (the slot pass and the gather), through onsets, softening and breaks.
+#[test]
+fn softening_gives_the_same_bits_on_one_and_two_threads() {
+    let bar = bar::notched_bar(300, 4, 200.0).unwrap();
+    let run = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let (mut sim, _, _) = bar::pulled_bar(&bar, 400.0, 0.4).unwrap();
+                sim.run_steps(3000).unwrap();
+                let bits = |v: Vec<f64>| v.into_iter().map(f64::to_bits).collect::<Vec<_>>();
+                (
+                    sim.poses()
+                        .iter()
+                        .flat_map(|p| p.position.to_array())
+                        .map(f64::to_bits)
+                        .collect::<Vec<_>>(),
+                    bits(sim.stiffness_factors()),
+                    sim.fracture_dissipation().to_bits(),
+                    sim.broken_bonds().len(),
+                    sim.softening_bonds(),
+                )
+            })
+    };
+    let (one, two) = (run(1), run(2));
+    assert!(
+        one.3 > bar.notch.len() && one.4 > 0,
+        "the scene breaks and softens bonds: {} broken, {} softening",
+        one.3,
+        one.4
+    );
+    assert!(one == two, "softening runs differ between 1 and 2 threads");
+}
+
+/// A checkpoint taken while bonds soften holds their state: a simulation set up the same
+/// way and restored from it goes on to the same bits.
+#[test]
+fn a_restored_softening_run_goes_on_to_the_same_bits() {
+    let bar = bar::notched_bar(300, 4, 200.0).unwrap();
+    let (mut sim, _, _) = bar::pulled_bar(&bar, 400.0, 0.4).unwrap();
+    sim.run_steps(1500).unwrap();
+    assert!(sim.softening_bonds() > 0, "bonds soften at the checkpoint");
+    let checkpoint = sim.checkpoint().unwrap();
+    sim.run_steps(1500).unwrap();
+    let (mut restored, _, _) = bar::pulled_bar(&bar, 400.0, 0.4).unwrap();
+    restored.restore(&checkpoint).unwrap();
+    restored.run_steps(1500).unwrap();
+    let bits = |s: &ExplicitSim| {
+        let mut v: Vec<u64> = s
+            .poses()
+            .iter()
+            .flat_map(|p| p.position.to_array())
+            .map(f64::to_bits)
+            .collect();
+        v.extend(s.stiffness_factors().into_iter().map(f64::to_bits));
+        v.push(s.fracture_dissipation().to_bits());
+        v
+    };
+    assert!(bits(&sim) == bits(&restored), "the restored run differs");
+}

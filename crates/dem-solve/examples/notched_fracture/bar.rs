@@ -140,6 +140,8 @@ pub(crate) struct Fracture {
     pub(crate) law_dissipation: f64,
     /// Energy balance error of the run, relative.
     pub(crate) balance: f64,
+    /// Each bond's secant factor at the end (0: broken by softening).
+    pub(crate) factors: Vec<f64>,
     /// Bonds broken (notch included) and time steps.
     pub(crate) broken: usize,
     pub(crate) steps: u64,
@@ -152,25 +154,7 @@ pub(crate) fn pull(
     strain_rate: f64,
     safety: f64,
 ) -> Result<Fracture, Box<dyn std::error::Error>> {
-    let params = ExplicitParams {
-        time_step: TimeStep::Auto { safety },
-        damping: Damping::Local { alpha: 0.7 },
-        failure: Failure::Brittle {
-            criterion: FailureCriterion::MaxNormalStress,
-            max_per_step: None,
-        },
-        ..ExplicitParams::default()
-    };
-    let density = vec![DENSITY; bar.model.len()];
-    let mut sim = ExplicitSim::new(&bar.model, &density, params)?;
-    sim.break_bonds(&bar.notch);
-    sim.prescribe(Boundary::fixed(bar.ends[0].clone()))?;
-    let speed = strain_rate * bar.length;
-    let pulled = sim.prescribe(Boundary {
-        elements: bar.ends[1].clone(),
-        dofs: [true; 6],
-        motion: Motion::Velocity([speed, 0.0, 0.0, 0.0, 0.0, 0.0]),
-    })?;
+    let (mut sim, pulled, speed) = pulled_bar(bar, strain_rate, safety)?;
     let record = 50;
     let mut curve = vec![(0.0, 0.0)];
     let (mut peak, mut below_since) = (0.0f64, None::<f64>);
@@ -207,9 +191,39 @@ pub(crate) fn pull(
         law_dissipation: sim.fracture_dissipation(),
         balance: e.relative_balance_error(),
         broken: sim.broken_bonds().len(),
+        factors: sim.stiffness_factors(),
         steps: sim.steps(),
         curve,
     })
+}
+
+/// The simulation of `bar` with its notch cut and its ends held, the x_max one moving at
+/// `strain_rate` times the bar length per second: (simulation, the pulled set, the speed).
+pub(crate) fn pulled_bar(
+    bar: &Bar,
+    strain_rate: f64,
+    safety: f64,
+) -> Result<(ExplicitSim, usize, f64), Box<dyn std::error::Error>> {
+    let params = ExplicitParams {
+        time_step: TimeStep::Auto { safety },
+        damping: Damping::Local { alpha: 0.7 },
+        failure: Failure::Brittle {
+            criterion: FailureCriterion::MaxNormalStress,
+            max_per_step: None,
+        },
+        ..ExplicitParams::default()
+    };
+    let density = vec![DENSITY; bar.model.len()];
+    let mut sim = ExplicitSim::new(&bar.model, &density, params)?;
+    sim.break_bonds(&bar.notch);
+    sim.prescribe(Boundary::fixed(bar.ends[0].clone()))?;
+    let speed = strain_rate * bar.length;
+    let pulled = sim.prescribe(Boundary {
+        elements: bar.ends[1].clone(),
+        dofs: [true; 6],
+        motion: Motion::Velocity([speed, 0.0, 0.0, 0.0, 0.0, 0.0]),
+    })?;
+    Ok((sim, pulled, speed))
 }
 
 /// The peak load of linear elastic fracture mechanics for the bar's single-edge notch in

@@ -3,6 +3,8 @@
 //!
 //! `cargo run --release -p dem-solve --example notched_fracture [-- N1 N2 ...]` (default
 //! 2000, 6000 and 15000 elements; the bar is the same 4 × 1 × 1 mm at each, see `bar.rs`).
+//! `RATE` (the strain rate, 1/s, default 40) and `SAFETY` (the time step over its bound,
+//! default 0.4) in the environment change the loading.
 
 mod bar;
 
@@ -27,11 +29,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let rate: f64 = std::env::var("RATE")
             .ok()
             .and_then(|r| r.parse().ok())
-            .unwrap_or(20.0);
+            .unwrap_or(40.0);
         let safety: f64 = std::env::var("SAFETY")
             .ok()
             .and_then(|r| r.parse().ok())
-            .unwrap_or(0.3);
+            .unwrap_or(0.4);
         let f = bar::pull(&bar, rate, safety)?;
         let area = bar.ligament_area();
         let fracture = f.external_work - f.left - f.damped;
@@ -58,7 +60,31 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "    work from the curve {:.4e} J, external work {:.4e} J, left {:.2e} J, damped {:.3e} J, broken {}",
             f.work, f.external_work, f.left, f.damped, f.broken
         );
+        // Where the energy went: the bonds the softening broke, against those that cross
+        // the ligament's plane.
         let (lo, hi) = bar.model.bounding_box();
+        let mid = 0.5 * (lo.x + hi.x);
+        let m = &bar.model;
+        let crossing = (0..m.ends.len())
+            .filter(|&b| {
+                let [i, j] = m.ends[b];
+                let (p, q) = (m.positions[i as usize], m.positions[j as usize]);
+                (p.x - mid) * (q.x - mid) < 0.0 && !bar.notch.contains(&(b as u32))
+            })
+            .collect::<Vec<_>>();
+        let broken: Vec<usize> = (0..m.ends.len()).filter(|&b| f.factors[b] == 0.0).collect();
+        let work_of = |set: &[usize]| set.iter().map(|&b| m.fracture_work[b]).sum::<f64>();
+        let partial: f64 = (0..m.ends.len())
+            .filter(|&b| f.factors[b] > 0.0 && f.factors[b] < 1.0)
+            .count() as f64;
+        println!(
+            "    broken by softening {} (their work {:.1} J/m² of ligament), crossing the ligament plane {} (their work {:.1} J/m²), partly softened {}",
+            broken.len(),
+            work_of(&broken) / area,
+            crossing.len(),
+            work_of(&crossing) / area,
+            partial
+        );
         let at_peak = f
             .curve
             .iter()

@@ -15,7 +15,7 @@
 //! bond's energy is φ U₀ = φ U_p κ², and the energy it dissipates, −∫ U₀ dφ = U_p ∫ κ² (−φ′) dκ,
 //! is U_p κ_u = W_b to full failure, on any loading path and in any mix of tension, bending
 //! and torsion (the failure ratio alone would give mode-dependent energies: a bond failing in
-//! bending holds a quarter of the energy of one failing in tension). A bond whose W_b does
+//! bending holds at most a quarter of the energy of one failing in tension). A bond whose W_b does
 //! not exceed U_p at its onset (in practice a bond twisted hard, which the normal-stress
 //! criterion does not see) breaks brittle.
 //!
