@@ -197,10 +197,11 @@ fn a_bad_checkpoint_is_refused() {
     bad[100] ^= 1;
     assert_eq!(refused(&bad), CheckpointProblem::Checksum);
     let mut other = bytes.clone();
-    other[8] = 2;
+    let next = dem_solve::explicit::CHECKPOINT_VERSION + 1;
+    other[8..12].copy_from_slice(&next.to_le_bytes());
     assert!(matches!(
         refused(&other),
-        CheckpointProblem::Version { found: 2, .. }
+        CheckpointProblem::Version { found, .. } if found == next
     ));
     // Of another simulation: a cell's checkpoint into a box.
     let mut cell = sim(true);
