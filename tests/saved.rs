@@ -47,6 +47,56 @@ fn cool_and_save(d: &Dir, name: &str, out: &std::path::Path) -> serde_json::Valu
 }
 
 #[test]
+fn a_saved_softened_box_tests_by_its_secant_stiffness_to_the_bits_the_cooling_measured() {
+    let d = Dir::new();
+    let text = std::fs::read_to_string(format!("{CONFIGS}/cooling.toml")).unwrap();
+    // The quick sample's elements need G_f above ~94 J/m² for the glass (below, a bond
+    // would snap back); alumina bonds stay brittle.
+    let text = text
+        .replace("[cooling]\n", "[cooling]\nsave_state = true\n")
+        .replace(
+            "thermal_expansion_per_k = 11.6e-6",
+            "thermal_expansion_per_k = 11.6e-6\nfracture_energy_j_m2 = 200.0",
+        );
+    let config = d.file(
+        "soft.toml",
+        &format!("allow_protocol_mismatch = true\n{text}"),
+    );
+    let cool = d.join("cool");
+    dem_ok!(
+        "run",
+        path(&config),
+        "--quick",
+        "--law",
+        path(&law().1),
+        "--out",
+        path(&cool)
+    );
+    let case = summary(&cool)["result"]["cases"][0].clone();
+    let state = cool.join("states/fraction0.300_sample0/state.json");
+    let bonds = std::fs::read_to_string(state.with_file_name("bonds.csv")).unwrap();
+    assert!(bonds.lines().next().unwrap().ends_with("stiffness_factor"));
+    let tensile = d.file(
+        "tensile.toml",
+        &format!(
+            "kind = \"tensile\"\n[sample]\nstate = \"{}\"\n[test]\nprotocol = \"axial_ends\"\nstrain = 1e-4\ncg_tolerance = 1e-8\n",
+            path(&state)
+        ),
+    );
+    let out = d.join("tensile");
+    dem_ok!("run", path(&tensile), "--out", path(&out));
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    assert_eq!(
+        result["young_modulus_gpa"].as_f64().unwrap().to_bits(),
+        case["e_cracks_gpa"].as_f64().unwrap().to_bits(),
+        "{} against the cooling's {}",
+        result["young_modulus_gpa"],
+        case["e_cracks_gpa"]
+    );
+}
+
+#[test]
 fn a_saved_cooled_box_tests_to_the_bits_the_cooling_measured() {
     let d = Dir::new();
     let cool = d.join("cool");

@@ -126,6 +126,11 @@ pub(crate) fn tensile(
         (materials, first)
     } else {
         let (model, materials) = BondedModel::from_state(&state)?;
+        // Softened bonds take part by their secant stiffness, as in the cooling's own test.
+        let model = match &state.stiffness_factors {
+            Some(f) => model.with_secant_stiffness(f)?,
+            None => model,
+        };
         let mut first = None;
         for &a in &axes {
             let cfg = crate::config::TestConfig {

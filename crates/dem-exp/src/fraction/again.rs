@@ -157,6 +157,16 @@ impl SavedCoolingExperiment {
             )?;
         }
         let state = samples::read_state(&self.header(source))?;
+        if state.stiffness_factors.is_some() {
+            return Err(source.invalid(
+                "sample.state",
+                Problem::NotUsedHere {
+                    kind: "sequentially linear cooling",
+                    what: "a sample with softened bonds",
+                    advice: "bonds soften in the explicit solver only, which does not start from a saved sample",
+                },
+            ));
+        }
         self.test
             .resolve_specimen(source, "test", &self.shape_config(&state))?;
         self.start_delta_t(source, &state)?;
@@ -227,7 +237,7 @@ impl SavedCoolingExperiment {
             reference_temperature_c: s.reference_temperature_c,
         };
         let before = damage(&state);
-        let e_before = cell.moduli(Some(&state.alive))?;
+        let e_before = cell.moduli(Some(&state.alive), None)?;
         let mut stages = vec![clock.stage("sample and test before")];
         let start = dem_solve::sequential_start(&state);
         let params = CoolingParams {
@@ -260,7 +270,7 @@ impl SavedCoolingExperiment {
                 Ok((r.resumed_from_event, r))
             })?;
         stages.push(clock.stage("cooling"));
-        let e_after = cell.moduli(Some(&result.active))?;
+        let e_after = cell.moduli(Some(&result.active), None)?;
         stages.push(clock.stage("test after"));
         // The history of this run: the breaks after the saved ones, cumulative from them.
         let mut history = String::from("temperature_c,broken_bonds\n");
