@@ -17,8 +17,8 @@ use dem_domain::{
 };
 use dem_fixtures::{Inclusions, Recipe, alumina, glass};
 use dem_solve::{
-    BondedModel, Boundary, CoolingSchedule, Damping, ExplicitParams, ExplicitSim, InterfaceRule,
-    Motion, PeriodicModel, TimeStep, face_sets,
+    BondedModel, Boundary, ExplicitParams, ExplicitSim, InterfaceRule, Motion, PeriodicModel,
+    TimeStep, face_sets,
 };
 
 fn fp(sim: &mut ExplicitSim) -> u64 {
@@ -78,20 +78,7 @@ fn quasi_static() -> ExplicitParams {
 
 /// The damping of a cooling run, and a cooling 450 → 20 °C over 1500 steps.
 fn damp_and_cool(sim: &mut ExplicitSim) {
-    let omega = sim.critical_step().unwrap().omega_max;
-    sim.set_damping(Damping::Combined {
-        alpha: 0.7,
-        coefficient: 2e-3 * omega,
-    })
-    .unwrap();
-    let dt = sim.time_step();
-    sim.set_temperature(CoolingSchedule {
-        start: 450.0,
-        end: 20.0,
-        rate: 430.0 / (1500.0 * dt),
-        reference: 450.0,
-    })
-    .unwrap();
+    sim.set_quasi_static_cooling(450.0, 20.0, 1500).unwrap();
 }
 
 /// 2000 steps, as one run or as single steps; the hash and the broken-bond count.

@@ -7,9 +7,8 @@ use std::sync::{Arc, Mutex};
 
 use dem_fixtures::{Inclusions, Recipe, alumina, glass};
 use dem_solve::{
-    BondedModel, CheckpointProblem, Checkpointing, CoolingSchedule, Damping, Equilibrium,
-    ExplicitParams, ExplicitSim, Failure, InterfaceRule, PeriodicModel, RunReport, SolveError,
-    TimeStep,
+    BondedModel, CheckpointProblem, Checkpointing, Equilibrium, ExplicitParams, ExplicitSim,
+    Failure, InterfaceRule, PeriodicModel, RunReport, SolveError, TimeStep,
 };
 
 /// A two-phase sample that cracks on cooling.
@@ -43,20 +42,7 @@ fn sim(periodic: bool) -> ExplicitSim {
         let m = BondedModel::from_sample(&s, &[weak, alumina()], InterfaceRule::Series).unwrap();
         ExplicitSim::new(&m, &density, params).unwrap()
     };
-    let omega = sim.critical_step().unwrap().omega_max;
-    sim.set_damping(Damping::Combined {
-        alpha: 0.7,
-        coefficient: 2e-3 * omega,
-    })
-    .unwrap();
-    let dt = sim.time_step();
-    sim.set_temperature(CoolingSchedule {
-        start: 450.0,
-        end: 20.0,
-        rate: 430.0 / (1000.0 * dt),
-        reference: 450.0,
-    })
-    .unwrap();
+    sim.set_quasi_static_cooling(450.0, 20.0, 1000).unwrap();
     sim
 }
 

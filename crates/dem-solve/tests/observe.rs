@@ -6,9 +6,9 @@ use std::ops::ControlFlow;
 
 use dem_fixtures::{Inclusions, Recipe};
 use dem_solve::{
-    BondedModel, Cadence, CoolingParams, CoolingSchedule, Damping, Equilibrium, EventObserver,
-    EventState, ExplicitParams, ExplicitSim, Failure, InterfaceRule, Moment, PeriodicModel,
-    PeriodicTest, StepObserver, TimeStep,
+    BondedModel, Cadence, CoolingParams, Equilibrium, EventObserver, EventState, ExplicitParams,
+    ExplicitSim, Failure, InterfaceRule, Moment, PeriodicModel, PeriodicTest, StepObserver,
+    TimeStep,
 };
 use glam::DVec3;
 
@@ -81,20 +81,7 @@ impl EventObserver for Looker {
 }
 
 fn explicit(sim: &mut ExplicitSim) {
-    let omega = sim.critical_step().unwrap().omega_max;
-    sim.set_damping(Damping::Combined {
-        alpha: 0.7,
-        coefficient: 2e-3 * omega,
-    })
-    .unwrap();
-    let dt = sim.time_step();
-    sim.set_temperature(CoolingSchedule {
-        start: 450.0,
-        end: 20.0,
-        rate: 430.0 / (600.0 * dt),
-        reference: 450.0,
-    })
-    .unwrap();
+    sim.set_quasi_static_cooling(450.0, 20.0, 600).unwrap();
 }
 
 fn params() -> ExplicitParams {

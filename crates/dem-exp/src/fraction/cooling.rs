@@ -338,22 +338,12 @@ impl CoolingConfig {
         watch: Option<&mut Watch<'_>>,
         checkpoint: Option<&CheckpointFile>,
     ) -> Result<Damage, ExpError> {
-        use dem_solve::{Damping, Equilibrium};
-        // Local damping for the quasi-static ramp, and a weak viscous part that also stops
-        // fragments that break free (no force acts on them).
-        let omega = sim.critical_step().map_or(0.0, |c| c.omega_max);
-        sim.set_damping(Damping::Combined {
-            alpha: 0.7,
-            coefficient: 2e-3 * omega,
-        })?;
-        let dt = sim.time_step();
-        let delta_t = self.end_temperature_c - self.start_temperature_c;
-        sim.set_temperature(dem_solve::CoolingSchedule {
-            start: self.start_temperature_c,
-            end: self.end_temperature_c,
-            rate: delta_t.abs() / (self.ramp_steps as f64 * dt),
-            reference: self.start_temperature_c,
-        })?;
+        use dem_solve::Equilibrium;
+        sim.set_quasi_static_cooling(
+            self.start_temperature_c,
+            self.end_temperature_c,
+            self.ramp_steps,
+        )?;
         let sink_error = checkpoint
             .map(|c| self.checkpoint_into(&mut sim, c))
             .transpose()?;

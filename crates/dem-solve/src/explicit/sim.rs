@@ -701,6 +701,36 @@ impl ExplicitSim {
         Ok(())
     }
 
+    /// Sets up a quasi-static cooling (or heating) from `start_c` to `end_c` °C over
+    /// `ramp_steps` time steps, stress-free at `start_c`: local damping α = 0.7 for the
+    /// quasi-static ramp with a weak viscous part, 2·10⁻³ ω_max, that also stops fragments
+    /// that break free (no force acts on them), and the schedule at the constant rate
+    /// |ΔT| / (`ramp_steps` Δt). This is the cooling of the `cooling` and `volume_fraction`
+    /// experiments.
+    ///
+    /// # Errors
+    /// [`SolveError::OutOfRange`] as [`ExplicitSim::set_temperature`] (e.g. `ramp_steps`
+    /// 0 with `start_c` ≠ `end_c`).
+    pub fn set_quasi_static_cooling(
+        &mut self,
+        start_c: f64,
+        end_c: f64,
+        ramp_steps: u64,
+    ) -> Result<(), SolveError> {
+        let omega = self.critical_step().map_or(0.0, |c| c.omega_max);
+        self.set_damping(Damping::Combined {
+            alpha: 0.7,
+            coefficient: 2e-3 * omega,
+        })?;
+        let dt = self.time_step();
+        self.set_temperature(CoolingSchedule {
+            start: start_c,
+            end: end_c,
+            rate: (end_c - start_c).abs() / (ramp_steps as f64 * dt),
+            reference: start_c,
+        })
+    }
+
     /// A strain gauge for the damage records: ε = (⟨x⟩_hi − ⟨x⟩_lo)/L₀ − 1 along `axis`,
     /// with L₀ the current distance of the mean positions.
     pub fn set_strain_gauge(&mut self, axis: usize, lo: Vec<u32>, hi: Vec<u32>) {
