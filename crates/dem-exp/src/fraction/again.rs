@@ -102,60 +102,9 @@ impl SavedCoolingExperiment {
                 "cool the saved sample twice, with window and window / 2",
             );
         }
-        for (key, t) in [
-            ("cooling.start_temperature_c", c.start_temperature_c),
-            ("cooling.end_temperature_c", c.end_temperature_c),
-        ] {
-            source.check(
-                key,
-                "temperature",
-                t,
-                " °C",
-                Allowed::AtLeast(-273.15),
-                Some("absolute zero is -273.15 °C"),
-            )?;
-        }
-        if c.start_temperature_c == c.end_temperature_c {
-            return Err(source.invalid(
-                "cooling.end_temperature_c",
-                Problem::NothingToCool {
-                    temperature_c: c.end_temperature_c,
-                },
-            ));
-        }
-        source.check(
-            "cooling.window",
-            "window",
-            c.window,
-            "",
-            Allowed::ClosedOpen(0.0, 0.1),
-            None,
-        )?;
-        source.check(
-            "cooling.cg_tolerance",
-            "the cooling's CG tolerance",
-            c.cg_tolerance,
-            "",
-            Allowed::OpenClosed(0.0, 1e-3),
-            Some("looser solves misplace the failures"),
-        )?;
-        source.check(
-            "cooling.checkpoint_minutes",
-            "checkpoint interval",
-            c.checkpoint_minutes,
-            " min",
-            Allowed::AtLeast(0.0),
-            Some("0 writes none"),
-        )?;
-        if let Some(n) = c.checkpoint_steps {
-            source.at_least(
-                "cooling.checkpoint_steps",
-                "events between checkpoints",
-                usize::try_from(n).unwrap_or(usize::MAX),
-                1,
-                None,
-            )?;
-        }
+        c.validate_temperatures(source)?;
+        c.validate_sequential(source)?;
+        c.validate_checkpoints(source)?;
         let state = samples::read_state(&self.header(source))?;
         if state.stiffness_factors.is_some() {
             return Err(source.invalid(

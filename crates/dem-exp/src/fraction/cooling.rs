@@ -184,6 +184,84 @@ impl Damage {
 }
 
 impl CoolingConfig {
+    /// Checks the schedule's temperatures: not below absolute zero, and not one and the
+    /// same.
+    pub(super) fn validate_temperatures(&self, source: &Source) -> Result<(), ExpError> {
+        let c = self;
+        for (key, t) in [
+            ("cooling.start_temperature_c", c.start_temperature_c),
+            ("cooling.end_temperature_c", c.end_temperature_c),
+        ] {
+            source.check(
+                key,
+                "temperature",
+                t,
+                " °C",
+                Allowed::AtLeast(-273.15),
+                Some("absolute zero is -273.15 °C"),
+            )?;
+        }
+        if c.start_temperature_c == c.end_temperature_c {
+            return Err(source.invalid(
+                "cooling.end_temperature_c",
+                Problem::NothingToCool {
+                    temperature_c: c.end_temperature_c,
+                },
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks the sequentially linear solver's event window and CG tolerance.
+    pub(super) fn validate_sequential(&self, source: &Source) -> Result<(), ExpError> {
+        let c = self;
+        source.check(
+            "cooling.window",
+            "window",
+            c.window,
+            "",
+            Allowed::ClosedOpen(0.0, 0.1),
+            None,
+        )?;
+        source.check(
+            "cooling.cg_tolerance",
+            "the cooling's CG tolerance",
+            c.cg_tolerance,
+            "",
+            Allowed::OpenClosed(0.0, 1e-3),
+            Some("looser solves misplace the failures"),
+        )?;
+        Ok(())
+    }
+
+    /// Checks the checkpoint interval, in minutes and in steps (explicit) or events
+    /// (sequential).
+    pub(super) fn validate_checkpoints(&self, source: &Source) -> Result<(), ExpError> {
+        let c = self;
+        source.check(
+            "cooling.checkpoint_minutes",
+            "checkpoint interval",
+            c.checkpoint_minutes,
+            " min",
+            Allowed::AtLeast(0.0),
+            Some("0 writes none"),
+        )?;
+        if let Some(n) = c.checkpoint_steps {
+            source.at_least(
+                "cooling.checkpoint_steps",
+                if c.solver == CoolingSolver::Sequential {
+                    "events between checkpoints"
+                } else {
+                    "steps between checkpoints"
+                },
+                usize::try_from(n).unwrap_or(usize::MAX),
+                1,
+                None,
+            )?;
+        }
+        Ok(())
+    }
+
     /// The same cooling, twice as slow: half the event window, or twice the ramp steps.
     pub(super) fn halved(&self) -> Self {
         Self {

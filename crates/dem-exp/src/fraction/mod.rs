@@ -442,27 +442,7 @@ impl FractionExperiment {
             None,
         )?;
         let c = &self.cooling;
-        for (key, t) in [
-            ("cooling.start_temperature_c", c.start_temperature_c),
-            ("cooling.end_temperature_c", c.end_temperature_c),
-        ] {
-            source.check(
-                key,
-                "temperature",
-                t,
-                " °C",
-                Allowed::AtLeast(-273.15),
-                Some("absolute zero is -273.15 °C"),
-            )?;
-        }
-        if c.start_temperature_c == c.end_temperature_c {
-            return Err(source.invalid(
-                "cooling.end_temperature_c",
-                Problem::NothingToCool {
-                    temperature_c: c.end_temperature_c,
-                },
-            ));
-        }
+        c.validate_temperatures(source)?;
         source.at_least(
             "cooling.ramp_steps",
             "ramp steps",
@@ -478,22 +458,7 @@ impl FractionExperiment {
             Allowed::Positive,
             None,
         )?;
-        source.check(
-            "cooling.window",
-            "window",
-            c.window,
-            "",
-            Allowed::ClosedOpen(0.0, 0.1),
-            None,
-        )?;
-        source.check(
-            "cooling.cg_tolerance",
-            "the cooling's CG tolerance",
-            c.cg_tolerance,
-            "",
-            Allowed::OpenClosed(0.0, 1e-3),
-            Some("looser solves misplace the failures"),
-        )?;
+        c.validate_sequential(source)?;
         if let Some(s) = &self.snapshots {
             s.validate_for_cooling(source, "snapshots")?;
         }
@@ -539,23 +504,7 @@ impl FractionExperiment {
                 "use solver = \"explicit\", or the events of damage_history.csv",
             );
         }
-        source.check(
-            "cooling.checkpoint_minutes",
-            "checkpoint interval",
-            c.checkpoint_minutes,
-            " min",
-            Allowed::AtLeast(0.0),
-            Some("0 writes none"),
-        )?;
-        if let Some(n) = c.checkpoint_steps {
-            source.at_least(
-                "cooling.checkpoint_steps",
-                "steps between checkpoints",
-                usize::try_from(n).unwrap_or(usize::MAX),
-                1,
-                None,
-            )?;
-        }
+        c.validate_checkpoints(source)?;
         source.at_least("samples", "samples per fraction", self.samples, 1, None)?;
         source.at_least(
             "strength.elements",
