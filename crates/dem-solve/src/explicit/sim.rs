@@ -362,8 +362,8 @@ impl ExplicitSim {
 
     /// Each bond's secant stiffness factor φ by the model's bond index: 1 for a bond that
     /// has not softened (and in a simulation without softening), 0 for one broken by
-    /// softening ([`super::softening`]). What a frozen test of the damaged sample scales its
-    /// beams by ([`BondedModel::with_secant_stiffness`]).
+    /// softening (the solver's `softening` module). What a frozen test of the damaged
+    /// sample scales its beams by ([`BondedModel::with_secant_stiffness`]).
     pub fn stiffness_factors(&self) -> Vec<f64> {
         let index = &self.bonds.index;
         match &self.softening {
