@@ -443,9 +443,10 @@ fn a_saved_sample_cooled_again_and_heated_back() {
     );
     let saved = d.join("part/states/fraction0.300_sample0/state.json");
     let again = d.join("again");
+    let watched = "[snapshots]\nevery_events = 5\n";
     dem_ok!(
         "run",
-        path(&cooling_of(&d, "again.toml", &saved, 100.0, 20.0, "")),
+        path(&cooling_of(&d, "again.toml", &saved, 100.0, 20.0, watched)),
         "--out",
         path(&again)
     );
@@ -453,6 +454,19 @@ fn a_saved_sample_cooled_again_and_heated_back() {
     assert_eq!(r["before"]["broken_bonds"].as_u64(), Some(early));
     let split = r["after"]["broken_bonds"].as_u64().unwrap();
     assert_eq!(r["newly_broken"].as_u64(), Some(split - early));
+    // Its snapshots: |ΔT| from the stress-free 450 °C, from past 350 K to 430 K, and the
+    // final crack pattern holds every broken bond, the saved ones included.
+    let series = again.join("snapshots/cooling");
+    let entries = crate::util::read_pvd(&series.join("series.pvd"));
+    let times: Vec<f64> = entries.chunks(4).map(|g| g[0].0).collect();
+    assert!(times.len() >= 2 && times.windows(2).all(|w| w[0] <= w[1]));
+    assert!(
+        times[0] >= 350.0 && (times.last().unwrap() - 430.0).abs() < 1e-9,
+        "{times:?}"
+    );
+    let last = times.len() - 1;
+    let cracks = crate::util::read_vtp(&series.join(format!("cracks_{last:04}.vtp")));
+    assert_eq!(cracks.count("NumberOfLines") as u64, split);
     assert!(
         split.abs_diff(all) as f64 <= 0.02 * all as f64,
         "{split} bonds broken in two goes, {all} in one"

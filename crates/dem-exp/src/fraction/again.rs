@@ -19,6 +19,10 @@ pub struct SavedCoolingExperiment {
     /// The frozen test before and after (a box's protocol, or `periodic` for a cell).
     #[serde(default)]
     pub test: TestConfig,
+    /// Snapshots of the cooling (`[snapshots]`, every n events or ΔT kelvin and the final
+    /// state), into `snapshots/cooling/`; none without the section.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub snapshots: Option<SnapshotConfig>,
 }
 
 /// `[sample]` of a cooling of a saved sample: the state alone.
@@ -105,6 +109,19 @@ impl SavedCoolingExperiment {
         c.validate_temperatures(source)?;
         c.validate_sequential(source)?;
         c.validate_checkpoints(source)?;
+        if let Some(s) = &self.snapshots {
+            s.validate_for_cooling(source, "snapshots")?;
+            if s.every_steps.is_some() {
+                return Err(source.invalid(
+                    "snapshots.every_steps",
+                    Problem::NotUsedHere {
+                        kind: "sequentially linear cooling",
+                        what: "time steps",
+                        advice: "give every_events or every_kelvin",
+                    },
+                ));
+            }
+        }
         let state = samples::read_state(&self.header(source))?;
         if state.stiffness_factors.is_some() {
             return Err(source.invalid(
@@ -200,24 +217,49 @@ impl SavedCoolingExperiment {
             resume: options.resume,
         };
         let start_ref = &start;
-        let result = self
-            .cooling
-            .sequentially(None, Some(&checkpoint), |_, checkpoints| {
+        // The observer sees ΔT from the state's stress-free temperature.
+        let mut watch = self.snapshots.as_ref().map(|cfg| {
+            let w = Watch::new(
+                &state.sample,
+                Some(cfg),
+                None,
+                crate::snapshots::case_dir(&options.out, "cooling"),
+                state.reference_temperature_c.unwrap_or(0.0),
+                params.criterion,
+            )
+            .with_beams(cell.beams());
+            match &cell {
+                Cell::Box { model, .. } => w.with_box_model(model),
+                Cell::Periodic { .. } => w,
+            }
+        });
+        let result = self.cooling.sequentially(
+            watch.as_mut(),
+            Some(&checkpoint),
+            |observer, checkpoints| {
                 let r = match &cell {
                     Cell::Box { model, .. } => dem_solve::cool_sequentially_from(
                         model,
                         &params,
                         start_ref,
-                        None,
+                        observer,
                         checkpoints,
                     )?,
                     Cell::Periodic { model, test } => {
-                        test.cool_sequentially_from(model, &params, start_ref, None, checkpoints)?
-                            .damage
+                        test.cool_sequentially_from(
+                            model,
+                            &params,
+                            start_ref,
+                            observer,
+                            checkpoints,
+                        )?
+                        .damage
                     }
                 };
                 Ok((r.resumed_from_event, r))
-            })?;
+            },
+        )?;
+        drop(watch);
         stages.push(clock.stage("cooling"));
         let e_after = cell.moduli(Some(&result.active), None)?;
         stages.push(clock.stage("test after"));
