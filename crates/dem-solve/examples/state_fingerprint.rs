@@ -34,20 +34,7 @@ fn fp(sim: &mut ExplicitSim) -> u64 {
         (b.bond, b.step, b.ratio.to_bits(), b.energy.to_bits()).hash(&mut h);
     }
     sim.alive().hash(&mut h);
-    let e = sim.energies();
-    [
-        e.kinetic_translational,
-        e.kinetic_rotational,
-        e.bonds,
-        e.contacts,
-        e.dissipated,
-        e.released,
-        e.external_work,
-        e.thermal_work,
-        e.initial,
-    ]
-    .map(f64::to_bits)
-    .hash(&mut h);
+    sim.energies().to_array().map(f64::to_bits).hash(&mut h);
     for s in sim.element_stress() {
         s.to_cols_array().map(f64::to_bits).hash(&mut h);
     }

@@ -261,22 +261,12 @@ impl ExplicitSim {
 impl EnergyAccount {
     /// The account's sums and peaks, for a checkpoint ([`super::checkpoint`]).
     pub(super) fn save(&self, w: &mut super::checkpoint::Writer) {
-        let e = &self.energy;
-        for x in [
-            e.kinetic_translational,
-            e.kinetic_rotational,
-            e.bonds,
-            e.contacts,
-            e.dissipated,
-            e.released,
-            e.external_work,
-            e.thermal_work,
-            e.initial,
+        for x in self.energy.to_array().into_iter().chain([
             self.peak_elastic,
             self.peak_internal,
             self.last_ratios.0,
             self.last_ratios.1,
-        ] {
+        ]) {
             w.f64(x);
         }
         w.bool(self.rebase_pending);
@@ -290,18 +280,7 @@ impl EnergyAccount {
         for x in &mut v {
             *x = r.f64()?;
         }
-        let e = &mut self.energy;
-        [
-            e.kinetic_translational,
-            e.kinetic_rotational,
-            e.bonds,
-            e.contacts,
-            e.dissipated,
-            e.released,
-            e.external_work,
-            e.thermal_work,
-            e.initial,
-        ] = v[..9].try_into().expect("nine");
+        self.energy = Energies::from_array(v[..9].try_into().expect("nine"));
         self.peak_elastic = v[9];
         self.peak_internal = v[10];
         self.last_ratios = (v[11], v[12]);

@@ -46,6 +46,49 @@ pub struct Energies {
 }
 
 impl Energies {
+    /// The nine terms in field order (kinetic translational and rotational, bonds,
+    /// contacts, dissipated, released, external work, thermal work, initial): the one list
+    /// a checkpoint or a fingerprint writes.
+    pub fn to_array(&self) -> [f64; 9] {
+        [
+            self.kinetic_translational,
+            self.kinetic_rotational,
+            self.bonds,
+            self.contacts,
+            self.dissipated,
+            self.released,
+            self.external_work,
+            self.thermal_work,
+            self.initial,
+        ]
+    }
+
+    /// The account of [`Energies::to_array`]'s nine terms.
+    pub fn from_array(v: [f64; 9]) -> Self {
+        let [
+            kinetic_translational,
+            kinetic_rotational,
+            bonds,
+            contacts,
+            dissipated,
+            released,
+            external_work,
+            thermal_work,
+            initial,
+        ] = v;
+        Self {
+            kinetic_translational,
+            kinetic_rotational,
+            bonds,
+            contacts,
+            dissipated,
+            released,
+            external_work,
+            thermal_work,
+            initial,
+        }
+    }
+
     /// Kinetic + elastic.
     pub fn mechanical(&self) -> f64 {
         self.kinetic_translational + self.kinetic_rotational + self.bonds + self.contacts
