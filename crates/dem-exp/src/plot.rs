@@ -226,75 +226,56 @@ impl Chart {
                 .map(|p| (p.0, p.1))
                 .filter(|p| p.0.is_finite() && p.1.is_finite())
                 .collect();
-            let anno =
-                match s.mark {
-                    Mark::Line => chart
-                        .draw_series(LineSeries::new(pts, color.stroke_width(px(2.0))))
-                        .map_err(err)?,
-                    Mark::Dashed => chart
-                        .draw_series(DashedLineSeries::new(
-                            pts,
-                            px(8.0),
-                            px(5.0),
-                            color.stroke_width(px(2.0)),
-                        ))
-                        .map_err(err)?,
-                    Mark::Points => chart
-                        .draw_series(
-                            pts.into_iter()
-                                .map(|p| Circle::new(p, px(4.0) as i32, color.filled())),
-                        )
-                        .map_err(err)?,
-                    Mark::OpenErrorBars => {
-                        chart
-                            .draw_series(
-                                s.points
-                                    .iter()
-                                    .filter(|p| p.0.is_finite() && p.1.is_finite())
-                                    .map(|&(x, y, e)| {
-                                        ErrorBar::new_vertical(
-                                            x,
-                                            y - e,
-                                            y,
-                                            y + e,
-                                            color.filled(),
-                                            px(12.0),
-                                        )
-                                    }),
-                            )
-                            .map_err(err)?;
-                        chart
-                            .draw_series(pts.into_iter().map(|p| {
-                                Circle::new(p, px(7.0) as i32, color.stroke_width(px(2.0)))
-                            }))
-                            .map_err(err)?
-                    }
-                    Mark::ErrorBars => {
-                        chart
-                            .draw_series(
-                                s.points
-                                    .iter()
-                                    .filter(|p| p.0.is_finite() && p.1.is_finite())
-                                    .map(|&(x, y, e)| {
-                                        ErrorBar::new_vertical(
-                                            x,
-                                            y - e,
-                                            y,
-                                            y + e,
-                                            color.filled(),
-                                            px(8.0),
-                                        )
-                                    }),
-                            )
-                            .map_err(err)?;
-                        chart
-                            .draw_series(
-                                pts.into_iter()
-                                    .map(|p| Circle::new(p, px(4.0) as i32, color.filled())),
-                            )
-                            .map_err(err)?
-                    }
-                };
+            // Error bars go under their markers.
+            let bar_width = match s.mark {
+                Mark::OpenErrorBars => Some(12.0),
+                Mark::ErrorBars => Some(8.0),
+                _ => None,
+            };
+            if let Some(width) = bar_width {
+                chart
+                    .draw_series(
+                        s.points
+                            .iter()
+                            .filter(|p| p.0.is_finite() && p.1.is_finite())
+                            .map(|&(x, y, e)| {
+                                ErrorBar::new_vertical(
+                                    x,
+                                    y - e,
+                                    y,
+                                    y + e,
+                                    color.filled(),
+                                    px(width),
+                                )
+                            }),
+                    )
+                    .map_err(err)?;
+            }
+            let anno = match s.mark {
+                Mark::Line => chart
+                    .draw_series(LineSeries::new(pts, color.stroke_width(px(2.0))))
+                    .map_err(err)?,
+                Mark::Dashed => chart
+                    .draw_series(DashedLineSeries::new(
+                        pts,
+                        px(8.0),
+                        px(5.0),
+                        color.stroke_width(px(2.0)),
+                    ))
+                    .map_err(err)?,
+                Mark::Points | Mark::ErrorBars => chart
+                    .draw_series(
+                        pts.into_iter()
+                            .map(|p| Circle::new(p, px(4.0) as i32, color.filled())),
+                    )
+                    .map_err(err)?,
+                Mark::OpenErrorBars => chart
+                    .draw_series(
+                        pts.into_iter()
+                            .map(|p| Circle::new(p, px(7.0) as i32, color.stroke_width(px(2.0)))),
+                    )
+                    .map_err(err)?,
+            };
             // The legend draws each mark as the plot does: a fit's line, a dashed bound's
             // dashes, the data's markers.
             let mark = s.mark;
