@@ -32,8 +32,14 @@ fn cool_and_save(d: &Dir, name: &str, out: &std::path::Path) -> serde_json::Valu
     let text = std::fs::read_to_string(format!("{CONFIGS}/{name}")).unwrap();
     // The box law serves the cell too: the damage, not the law, is under test here.
     let text = text.replace("[cooling]\n", "[cooling]\nsave_state = true\n");
-    let text = format!("allow_protocol_mismatch = true\n{text}");
-    let config = d.file(name, &text);
+    run_quick(d, name, &text, out);
+    summary(out)["result"]["cases"][0].clone()
+}
+
+/// The experiment `text`, written as `name`, run in quick mode with the module's law into
+/// `out` (the box law serves a cell too: protocol mismatch allowed).
+fn run_quick(d: &Dir, name: &str, text: &str, out: &std::path::Path) {
+    let config = d.file(name, &format!("allow_protocol_mismatch = true\n{text}"));
     dem_ok!(
         "run",
         path(&config),
@@ -43,7 +49,6 @@ fn cool_and_save(d: &Dir, name: &str, out: &std::path::Path) -> serde_json::Valu
         "--out",
         path(out)
     );
-    summary(out)["result"]["cases"][0].clone()
 }
 
 #[test]
@@ -58,20 +63,8 @@ fn a_saved_softened_box_tests_by_its_secant_stiffness_to_the_bits_the_cooling_me
             "thermal_expansion_per_k = 11.6e-6",
             "thermal_expansion_per_k = 11.6e-6\nfracture_energy_j_m2 = 200.0",
         );
-    let config = d.file(
-        "soft.toml",
-        &format!("allow_protocol_mismatch = true\n{text}"),
-    );
     let cool = d.join("cool");
-    dem_ok!(
-        "run",
-        path(&config),
-        "--quick",
-        "--law",
-        path(&law().1),
-        "--out",
-        path(&cool)
-    );
+    run_quick(&d, "soft.toml", &text, &cool);
     let case = summary(&cool)["result"]["cases"][0].clone();
     let state = cool.join("states/fraction0.300_sample0/state.json");
     let bonds = std::fs::read_to_string(state.with_file_name("bonds.csv")).unwrap();
@@ -301,20 +294,8 @@ fn every_case_of_a_saved_study_retests_to_the_bits_it_reported() {
         )
         .replace("halving_check = true", "halving_check = false")
         .replace("[cooling]\n", "[cooling]\nsave_state = true\n");
-    let config = d.file(
-        "fig7.toml",
-        &format!("allow_protocol_mismatch = true\n{text}"),
-    );
     let study = d.join("fig7");
-    dem_ok!(
-        "run",
-        path(&config),
-        "--quick",
-        "--law",
-        path(&law().1),
-        "--out",
-        path(&study)
-    );
+    run_quick(&d, "fig7.toml", &text, &study);
     let cases = summary(&study)["result"]["cases"].clone();
     let cases = cases.as_array().unwrap();
     assert_eq!(cases.len(), 2);
@@ -381,19 +362,7 @@ fn cool_config_sequentially_to(
             "end_temperature_c = 20.0",
             &format!("end_temperature_c = {end_c:?}"),
         );
-    let config = d.file(
-        &format!("cool{end_c}_{name}"),
-        &format!("allow_protocol_mismatch = true\n{text}"),
-    );
-    dem_ok!(
-        "run",
-        path(&config),
-        "--quick",
-        "--law",
-        path(&law().1),
-        "--out",
-        path(out)
-    );
+    run_quick(d, &format!("cool{end_c}_{name}"), &text, out);
     summary(out)["result"]["cases"][0].clone()
 }
 
