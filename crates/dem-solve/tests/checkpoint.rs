@@ -11,8 +11,9 @@ use dem_solve::{
     Failure, InterfaceRule, PeriodicModel, RunReport, SolveError, TimeStep,
 };
 
-/// A two-phase sample that cracks on cooling.
-fn sim(periodic: bool) -> ExplicitSim {
+/// A two-phase sample of `elements` elements (15 % inclusions) that cracks on cooling, and
+/// the weak glass that lets it.
+fn cracking(periodic: bool, elements: usize) -> (dem_domain::Sample, dem_beam::BeamMaterial) {
     let s = dem_fixtures::sample(&Recipe {
         periodic,
         inclusions: Some(Inclusions {
@@ -20,12 +21,18 @@ fn sim(periodic: bool) -> ExplicitSim {
             volume_fraction: 0.15,
             seed: 2,
         }),
-        ..Recipe::new(400, 4, 6.5)
+        ..Recipe::new(elements, 4, 6.5)
     });
     let weak = dem_beam::BeamMaterial {
         strength: 5e8,
         ..glass()
     };
+    (s, weak)
+}
+
+/// A two-phase sample that cracks on cooling.
+fn sim(periodic: bool) -> ExplicitSim {
+    let (s, weak) = cracking(periodic, 400);
     let params = ExplicitParams {
         time_step: TimeStep::Auto { safety: 0.5 },
         failure: Failure::Brittle {
@@ -218,18 +225,7 @@ fn cooled(r: &dem_solve::CoolingResult) -> Vec<u64> {
 #[test]
 fn a_sequential_cooling_restored_from_a_checkpoint_ends_with_the_same_bits() {
     use dem_solve::{CoolingParams, Preconditioning, SequentialCheckpointing};
-    let s = dem_fixtures::sample(&Recipe {
-        inclusions: Some(Inclusions {
-            diameter_over_edge: 0.4,
-            volume_fraction: 0.15,
-            seed: 2,
-        }),
-        ..Recipe::new(700, 4, 6.5)
-    });
-    let weak = dem_beam::BeamMaterial {
-        strength: 5e8,
-        ..glass()
-    };
+    let (s, weak) = cracking(false, 700);
     let model = BondedModel::from_sample(&s, &[weak, alumina()], InterfaceRule::Series).unwrap();
     for preconditioner in [
         Preconditioning::BlockJacobi,
@@ -318,19 +314,7 @@ fn cell_cooled(r: &dem_solve::PeriodicCooling) -> Vec<u64> {
 #[test]
 fn a_sequential_cell_cooling_restored_from_a_checkpoint_ends_with_the_same_bits() {
     use dem_solve::{CoolingParams, PeriodicTest, SequentialCheckpointing};
-    let s = dem_fixtures::sample(&Recipe {
-        periodic: true,
-        inclusions: Some(Inclusions {
-            diameter_over_edge: 0.4,
-            volume_fraction: 0.15,
-            seed: 2,
-        }),
-        ..Recipe::new(500, 4, 6.5)
-    });
-    let weak = dem_beam::BeamMaterial {
-        strength: 5e8,
-        ..glass()
-    };
+    let (s, weak) = cracking(true, 500);
     let model = PeriodicModel::from_sample(&s, &[weak, alumina()], InterfaceRule::Series).unwrap();
     let test = PeriodicTest::default();
     let params = CoolingParams::default();
