@@ -262,6 +262,14 @@ impl SnapshotConfig {
         self.formats.contains(&SnapshotFormat::Lammps)
     }
 
+    /// Whether a field needs the bonds' loads (a sequentially linear run computes them
+    /// from its model only then).
+    fn wants_bond_loads(&self) -> bool {
+        self.wants(SnapshotField::Stress)
+            || self.wants(SnapshotField::AxialForce)
+            || self.wants(SnapshotField::FailureRatio)
+    }
+
     fn wants(&self, f: SnapshotField) -> bool {
         self.fields.as_ref().is_none_or(|l| l.contains(&f))
     }
@@ -300,7 +308,7 @@ pub struct Watch<'a> {
     /// Each bond's `bpm/rotational` coefficients, for the LAMMPS data files.
     lammps_coeffs: Option<Vec<Vec<f64>>>,
     /// The mismatch model of a sequentially linear box, for its bond loads and stresses.
-    box_model: Option<BondedModel>,
+    box_model: Option<std::borrow::Cow<'a, BondedModel>>,
     entries: Vec<PvdEntry>,
     due: (bool, bool),
     error: Option<ExpError>,
@@ -338,17 +346,14 @@ impl<'a> Watch<'a> {
         sample: &'a Sample,
         snapshots: &'a SnapshotConfig,
         dir: PathBuf,
-        model: &BondedModel,
+        model: &'a BondedModel,
         criterion: FailureCriterion,
     ) -> Self {
         let mut w =
             Self::new(sample, Some(snapshots), None, dir, 0.0, criterion).with_beams(&model.beams);
         w.start_c = None;
-        if snapshots.wants(SnapshotField::Stress)
-            || snapshots.wants(SnapshotField::AxialForce)
-            || snapshots.wants(SnapshotField::FailureRatio)
-        {
-            w.box_model = Some(model.clone());
+        if snapshots.wants_bond_loads() {
+            w.box_model = Some(std::borrow::Cow::Borrowed(model));
         }
         w
     }
@@ -370,12 +375,10 @@ impl<'a> Watch<'a> {
     /// For a sequentially linear cooling of a box: its model, for the bond loads and
     /// element stresses of the snapshots.
     pub fn with_box_model(mut self, model: &BondedModel) -> Self {
-        if self.snapshots.is_some_and(|s| {
-            s.wants(SnapshotField::Stress)
-                || s.wants(SnapshotField::AxialForce)
-                || s.wants(SnapshotField::FailureRatio)
-        }) {
-            self.box_model = Some(dem_solve::sequential::mismatch_model(model));
+        if self.snapshots.is_some_and(SnapshotConfig::wants_bond_loads) {
+            self.box_model = Some(std::borrow::Cow::Owned(
+                dem_solve::sequential::mismatch_model(model),
+            ));
         }
         self
     }
