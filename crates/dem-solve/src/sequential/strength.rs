@@ -90,8 +90,9 @@ fn pull_to_failure(
     let mut lambda: f64 = 0.0;
     let mut solves = 0;
     let mut seen = Moment::default();
-    // The last event's response at its load, kept for the end state an observer is shown.
-    let mut last_shown: Option<(Vec<DVec3>, Vec<DVec3>, f64)> = None;
+    // The last event's unit-strain response, its load factor and strain, kept for the end
+    // state an observer is shown.
+    let mut last_shown: Option<(crate::TensileResult, f64, f64)> = None;
     loop {
         let r = match test.run_with_bonds(model, faces, Some(&active)) {
             Ok(r) => r,
@@ -135,22 +136,20 @@ fn pull_to_failure(
                 ..Moment::default()
             };
             let before = std::mem::replace(&mut seen, after);
-            let scaled = |v: &[DVec3]| v.iter().map(|x| *x * lambda).collect::<Vec<_>>();
-            let (displacement, rotation) = (scaled(&r.displacement), scaled(&r.rotation));
             if o.due(&before, &after) {
-                show(o, after, &active, &broken, &displacement, &rotation, strain)?;
+                show(o, after, &active, &broken, &r, lambda, strain)?;
             }
-            last_shown = Some((displacement, rotation, strain));
+            last_shown = Some((r, lambda, strain));
         }
     }
-    if let (Some(o), Some((displacement, rotation, strain))) = (observer, &last_shown) {
+    if let (Some(o), Some((r, lambda, strain))) = (observer, &last_shown) {
         let after = Moment {
             step: solves as u64,
             last: true,
             ..Moment::default()
         };
         if o.due(&seen, &after) {
-            show(o, after, &active, &broken, displacement, rotation, *strain)?;
+            show(o, after, &active, &broken, r, *lambda, *strain)?;
         }
     }
     Ok(StrengthResult {
@@ -162,21 +161,24 @@ fn pull_to_failure(
     })
 }
 
+/// Shows `observer` the state of an event: the unit-strain response `r` scaled by the load
+/// factor `lambda` that reaches the applied `strain`.
 fn show(
     observer: &mut dyn EventObserver,
     moment: Moment,
     active: &[bool],
     broken: &[BrokenBond],
-    displacement: &[DVec3],
-    rotation: &[DVec3],
+    r: &crate::TensileResult,
+    lambda: f64,
     strain: f64,
 ) -> Result<(), SolveError> {
+    let scaled = |v: &[DVec3]| v.iter().map(|x| *x * lambda).collect::<Vec<_>>();
     let state = EventState {
         moment,
         active,
         broken,
-        displacement,
-        rotation,
+        displacement: &scaled(&r.displacement),
+        rotation: &scaled(&r.rotation),
         cell_strain: None,
         strain: Some(strain),
     };
