@@ -102,6 +102,19 @@ fn hand_sample() -> Sample {
     read_csv(e.as_bytes(), "i,j\n0,1\n1,2\n".as_bytes()).unwrap()
 }
 
+/// A periodic cell of `elements` elements packed with `seed` and bonded by default.
+fn bonded_periodic_cell(elements: usize, seed: u64) -> Sample {
+    let mut s = pack(&PackingParams {
+        n_elements: elements,
+        container: ContainerShape::periodic_cube(),
+        seed,
+        ..Default::default()
+    })
+    .unwrap();
+    bond_to_coordination(&mut s, &BondingParams::default()).unwrap();
+    s
+}
+
 fn text(f: impl FnOnce(&mut Vec<u8>)) -> String {
     let mut out = Vec::new();
     f(&mut out);
@@ -377,14 +390,7 @@ fn a_bond_through_a_face_is_drawn_to_the_face_on_both_sides() {
 
 #[test]
 fn no_drawn_periodic_bond_is_longer_than_the_longest_bond() {
-    let mut s = pack(&PackingParams {
-        n_elements: 400,
-        container: ContainerShape::periodic_cube(),
-        seed: 3,
-        ..Default::default()
-    })
-    .unwrap();
-    bond_to_coordination(&mut s, &BondingParams::default()).unwrap();
+    let s = bonded_periodic_cell(400, 3);
     let l = s.periodic_cell().unwrap().lengths();
     // Bond lengths by brute force over the images, not through the cell's own geometry.
     let lengths: Vec<f64> = s
@@ -623,14 +629,7 @@ fn lammps_data_file_reads_back() {
 
 #[test]
 fn lammps_periodic_box_is_the_cell_with_every_atom_inside() {
-    let mut s = pack(&PackingParams {
-        n_elements: 200,
-        container: ContainerShape::periodic_cube(),
-        seed: 5,
-        ..Default::default()
-    })
-    .unwrap();
-    bond_to_coordination(&mut s, &BondingParams::default()).unwrap();
+    let s = bonded_periodic_cell(200, 5);
     let l = s.periodic_cell().unwrap().lengths();
     let d = parse_lammps(&text(|out| {
         write_lammps_data(&s, &LammpsOptions::default(), out).unwrap()
@@ -709,14 +708,7 @@ fn inclusions_given_as_a_list_label_the_elements_inside() {
 
 #[test]
 fn a_stretched_cell_draws_the_stretched_sample() {
-    let mut s = pack(&PackingParams {
-        n_elements: 300,
-        container: ContainerShape::periodic_cube(),
-        seed: 6,
-        ..Default::default()
-    })
-    .unwrap();
-    bond_to_coordination(&mut s, &BondingParams::default()).unwrap();
+    let s = bonded_periodic_cell(300, 6);
     let l = s.periodic_cell().unwrap().lengths();
     // The cell and every position stretched by 10 % along x: an affine state.
     let stretch = DVec3::new(1.1, 1.0, 1.0);
@@ -816,14 +808,7 @@ fn lammps_data_file_leaves_out_broken_bonds_and_carries_coefficients() {
 
 #[test]
 fn lammps_dump_frames_hold_every_element_and_the_selected_bonds() {
-    let mut s = pack(&PackingParams {
-        n_elements: 200,
-        container: ContainerShape::periodic_cube(),
-        seed: 5,
-        ..Default::default()
-    })
-    .unwrap();
-    bond_to_coordination(&mut s, &BondingParams::default()).unwrap();
+    let s = bonded_periodic_cell(200, 5);
     let l = s.periodic_cell().unwrap().lengths();
     let m = s.bonds.len();
     let alive: Vec<bool> = (0..m).map(|b| b % 3 != 0).collect();
