@@ -125,15 +125,18 @@ fn main() {
         }
         {
             // The stages of the real step inside a run, from the solver's counters (the sweep
-            // runs the gather and the next kick and drift inside the bond pass).
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(1)
-                .build()
-                .unwrap();
-            for (name, failure) in [
-                ("failure test", Failure::default()),
-                ("frozen", Failure::Frozen),
+            // runs the gather and the next kick and drift inside the bond pass), on one thread
+            // and on two.
+            for (threads, name, failure) in [
+                (1, "failure test", Failure::default()),
+                (1, "frozen", Failure::Frozen),
+                (2, "failure test", Failure::default()),
+                (2, "frozen", Failure::Frozen),
             ] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
                 let c = pool.install(|| {
                     let params = ExplicitParams {
                         failure,
@@ -142,17 +145,20 @@ fn main() {
                     let mut sim = ExplicitSim::new(&model, &density, params).unwrap();
                     sim.run_steps(5).unwrap();
                     sim.enable_counters();
+                    let start = Instant::now();
                     sim.run_steps(steps).unwrap();
-                    sim.counters().clone()
+                    (sim.counters().clone(), start.elapsed())
                 });
+                let (c, wall) = c;
                 let ns = |t: std::time::Duration| t.as_secs_f64() / c.bond_updates as f64 * 1e9;
                 println!(
-                    "  1 thread, {name}, per bond-update: kick/drift {:.1} ns, bond pass {:.1} ns, failure {:.1} ns, gather {:.1} ns, energy check {:.1} ns",
+                    "  {threads} thread(s), {name}, per bond-update: kick/drift {:.1} ns, bond pass {:.1} ns, failure {:.1} ns, gather {:.1} ns, energy check {:.1} ns; the run {:.1} ns",
                     ns(c.kick_drift),
                     ns(c.bond_pass),
                     ns(c.failure),
                     ns(c.gather),
-                    ns(c.energy_check)
+                    ns(c.energy_check),
+                    ns(wall)
                 );
             }
         }

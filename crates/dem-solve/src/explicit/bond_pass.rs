@@ -1,8 +1,10 @@
 //! The bond pass: every bond's loads from its two poses by dem-beam's block kernel, with the
-//! failure ratios, thermal sums, energies and virial a step wants. Two variants give the
-//! same bits: a parallel one that writes each bond's loads to a slot for the gather, and a
-//! serial one that adds them straight into the elements' sums in bond order (and, inside a
-//! run, sweeps the elements it completes, [`super::sweep`]).
+//! failure ratios, thermal sums, energies and virial a step wants. The serial pass adds them
+//! straight into the elements' sums in bond order (and, inside a run, sweeps the elements it
+//! completes, [`super::sweep`]); on more threads the same pass runs split into parts
+//! ([`super::split`]), with its bits. The slot pass writes each bond's loads to a slot for the
+//! gather: after bonds break, for the element stresses, and for the error report of a
+//! non-finite load.
 
 use dem_beam::{BLOCK, BlockLoads, BondArrays, ElementPose, FailureCriterion};
 use glam::{DMat3, DVec3};
@@ -12,25 +14,32 @@ use super::cell::outer;
 use super::state::{BondSlot, Partial, SIDE_SIGN};
 
 use super::params::Par;
+use super::split::PassPlan;
 use super::sweep::{SETTLE_BATCH, Settle};
 use super::update::ElementUpdate;
 use super::{BOND_CHUNK, ExplicitSim};
 
 impl ExplicitSim {
-    /// The bonds' loads, failure ratios and thermal sums, by the variant
-    /// [`BondPass::chosen`] picks: the same additions in the same order, so the same bits
-    /// either way.
+    /// The bonds' loads, failure ratios and thermal sums: by the serial pass on one thread
+    /// (or with [`Par::Seq`]), split over the rayon pool's threads otherwise
+    /// ([`super::split`]), its plan made again when the thread count changes. The same
+    /// additions in the same order, so the same bits either way.
     ///
     /// With `wants.sweep` (a step that carries the next one's kick,
-    /// [`super::step::Stages::carry`]), the serial pass may also update the elements as it
-    /// goes; it returns whether it did.
+    /// [`super::step::Stages::carry`]), the pass may also update the elements as it goes; it
+    /// returns whether it did.
     pub(super) fn bond_pass(&mut self, wants: PassWants) -> bool {
-        match BondPass::chosen(self.params.par) {
-            BondPass::Serial => self.scatter_bonds(wants),
-            BondPass::Slots => {
-                self.fill_slots(wants);
-                false
-            }
+        let threads = match self.params.par {
+            Par::Seq => 1,
+            Par::Rayon | Par::Auto => rayon::current_num_threads(),
+        };
+        if threads != self.pass_plan.threads {
+            self.pass_plan =
+                PassPlan::for_threads(threads, self.props.radii.len(), &self.bonds.ends);
+        }
+        match self.pass_plan.split {
+            None => self.scatter_bonds(wants),
+            Some(_) => self.split_bonds(wants),
         }
     }
 
@@ -141,6 +150,7 @@ impl ExplicitSim {
             vel_next: &mut self.next.velocity,
             spin_next: &mut self.next.spin,
             partials: &mut self.update_sums.chunks,
+            base: 0,
             done: 0,
             ok: true,
         });
@@ -252,30 +262,6 @@ impl ExplicitSim {
     }
 }
 
-/// How the bond pass runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) enum BondPass {
-    /// On the calling thread, each bond's loads added straight into its two elements' sums
-    /// in bond order ([`ExplicitSim::scatter_bonds`]): no slots written and read back, and
-    /// inside a run the sweep.
-    Serial,
-    /// In parallel chunks, each bond's loads written to its slot, which the gather sums per
-    /// element in that same order ([`ExplicitSim::fill_slots`]).
-    Slots,
-}
-
-impl BondPass {
-    /// The one place the variant is chosen, from the parallelism the simulation was given.
-    pub(super) fn chosen(par: Par) -> Self {
-        match par {
-            Par::Seq => BondPass::Serial,
-            Par::Rayon => BondPass::Slots,
-            Par::Auto if rayon::current_num_threads() == 1 => BondPass::Serial,
-            Par::Auto => BondPass::Slots,
-        }
-    }
-}
-
 /// What a bond pass computes besides the loads.
 #[derive(Clone, Copy)]
 pub(super) struct PassWants {
@@ -346,7 +332,14 @@ impl ChunkSums {
     /// Lane `l` of `out`, bond `b` (`kappa`: the bonds' thermal factors, read only when the
     /// thermal sum is wanted: an elastic step does not stream them).
     #[inline(always)]
-    fn add(&mut self, out: &BlockLoads, l: usize, kappa: &[f64], b: usize, wanted: SumsWanted) {
+    pub(super) fn add(
+        &mut self,
+        out: &BlockLoads,
+        l: usize,
+        kappa: &[f64],
+        b: usize,
+        wanted: SumsWanted,
+    ) {
         if wanted.thermal {
             self.thermal += out.axial_force[l] * kappa[b];
         }

@@ -49,12 +49,15 @@
 //! dem-beam's block kernel ([`dem_beam::BondArrays`]), on one AVX-512 or AVX2 register of
 //! eight or four bonds where the machine has it (chosen at run time: the same bits on every
 //! instruction set); it is tested against [`dem_beam::BeamBond::load`] to round-off. It runs
-//! in one of two ways, chosen from [`ExplicitParams::par`] ([`Par`]): serially, adding each
-//! bond's loads straight into its two elements' sums in bond order, or in parallel chunks
-//! that write per-bond slots, which the gather sums per element in that same order; both
-//! give the same bits (tested on one and two threads). A measured step (every
+//! on one thread, adding each bond's loads straight into its two elements' sums in bond
+//! order, or on more ([`Par`]) split into ranges of bonds, a few per thread, whose loads go
+//! into each range's window of elements, the loads on an earlier window's elements added after
+//! the join in the same order (module `split`); both give the same bits (tested on one to four
+//! threads). A pass that writes per-bond slots, which a gather sums per element in that same
+//! order, serves the steps that break bonds, the element stresses and the report of a
+//! non-finite load. A measured step (every
 //! `check_interval`) takes the bonds' elastic energy from the same pass. Inside a run
-//! (`run_steps`, the run loops), a serial step in a box without contacts also finishes each
+//! (`run_steps`, the run loops), a step in a box without contacts also finishes each
 //! element in the bond pass itself: an element's sums are complete once the pass is past its
 //! last bond (a count per block of bonds, made once); its gather and the next step's kick and
 //! drift then run while its data are in cache, into double buffers that replace the state
@@ -192,6 +195,7 @@ mod params;
 mod report;
 mod sim;
 mod softening;
+mod split;
 mod state;
 mod step;
 mod sweep;

@@ -110,12 +110,15 @@ impl Default for ContactParams {
 pub enum Par {
     /// The bond pass on the calling thread: each bond's loads added straight into its
     /// elements' sums, and inside a run, in a box without contacts, each element finished as
-    /// soon as its sums are complete. The fastest on one thread.
+    /// soon as its sums are complete.
     Seq,
-    /// The bond pass in parallel over the current rayon pool, through per-bond load slots
-    /// that the gather sums per element.
+    /// The same pass split over the current rayon pool's threads: contiguous ranges of
+    /// bonds (a few per thread, handed out by work stealing), each adding into its own window
+    /// of elements and finishing them there, the few loads on an earlier window's elements
+    /// added after the join. On a one-thread pool, or with fewer than two chunks of bonds,
+    /// [`Par::Seq`].
     Rayon,
-    /// [`Par::Seq`] when the step runs in a one-thread rayon pool, [`Par::Rayon`] otherwise.
+    /// [`Par::Rayon`].
     #[default]
     Auto,
 }

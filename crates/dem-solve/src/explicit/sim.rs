@@ -91,6 +91,8 @@ pub struct ExplicitSim {
     /// The softening bonds' state, if any bond softens ([`super::softening`]).
     pub(super) softening: Option<Box<SofteningState>>,
     pub(super) scratch: Scratch,
+    /// How the bond pass runs for the current thread count ([`super::split`]).
+    pub(super) pass_plan: super::split::PassPlan,
     pub(super) counters: Counters,
     /// The checkpoint schedule and the run loop's position ([`super::checkpoint`]).
     pub(super) checkpoints: super::checkpoint::CheckpointState,
@@ -206,6 +208,7 @@ impl ExplicitSim {
             thermal: Thermal::default(),
             damage: Damage::default(),
             scratch: Scratch::default(),
+            pass_plan: super::split::PassPlan::serial(),
             counters: Counters::default(),
             checkpoints: Default::default(),
             params,

@@ -37,6 +37,9 @@ pub(super) struct Settle<'a> {
     pub(super) vel_next: &'a mut [DVec3],
     pub(super) spin_next: &'a mut [DVec3],
     pub(super) partials: &'a mut [Partial],
+    /// The element at index 0 of the `_next` arrays, the loads and the chunk sums (a
+    /// multiple of [`ELEMENT_CHUNK`]; 0 but in a split pass, [`super::split`]).
+    pub(super) base: usize,
     /// The elements below this are updated.
     pub(super) done: usize,
     /// Whether the update is still wanted (no bond over its strength, no non-finite load).
@@ -44,7 +47,8 @@ pub(super) struct Settle<'a> {
 }
 
 impl Settle<'_> {
-    /// Updates the elements from `done` to `upto` from their complete bond sums.
+    /// Updates the elements from `done` to `upto` from their complete bond sums (`force` and
+    /// `torque` from element `base` on).
     pub(super) fn advance_to(
         &mut self,
         upto: usize,
@@ -55,9 +59,10 @@ impl Settle<'_> {
         if !self.ok {
             return;
         }
-        let (a, damped) = (self.done, self.update.damping != Damping::None);
+        let (a, damped, base) = (self.done, self.update.damping != Damping::None, self.base);
         for e in a..upto {
-            let (f, t) = (force[e], torque[e]);
+            let k = e - base;
+            let (f, t) = (force[k], torque[k]);
             if !(f.is_finite() && t.is_finite()) {
                 self.ok = false;
                 return;
@@ -66,17 +71,19 @@ impl Settle<'_> {
                 .update
                 .damp_and_kick(e, f, t, self.vel[e], self.spin[e], true);
             let mut pose = poses[e];
-            (self.vel_next[e], self.spin_next[e]) = self
+            (self.vel_next[k], self.spin_next[k]) = self
                 .update
                 .kick_drift(e, &mut pose, out.v, out.w, out.ft, out.tt);
-            self.poses_next[e] = pose;
+            self.poses_next[k] = pose;
             if damped {
                 // In the gather's chunks, so that the sums are the same.
-                self.partials[e / ELEMENT_CHUNK].dissipated -= out.work;
+                self.partials[k / ELEMENT_CHUNK].dissipated -= out.work;
             }
         }
-        self.update
-            .rotate(&mut self.poses_next[a..upto], &self.spin_next[a..upto]);
+        self.update.rotate(
+            &mut self.poses_next[a - base..upto - base],
+            &self.spin_next[a - base..upto - base],
+        );
         self.done = upto;
     }
 }

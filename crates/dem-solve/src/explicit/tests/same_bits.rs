@@ -2,6 +2,7 @@
 //! the model's bond indices against the solver's internal order.
 
 use super::*;
+use crate::explicit::split::PassPlan;
 
 /// A two-phase sample cooled with failure on, then pulled: the whole pipeline.
 /// The state after a pull and cooling that break bonds, and the element stresses (which read
@@ -17,7 +18,17 @@ fn damage_scene_with(
     strengths: [f64; 2],
     par: Par,
 ) -> DamageState {
-    let s = lattice(10, 1e-3, 0.1, 0.2, 1.3, 21);
+    damage_scene_of(10, steps, strengths, par)
+}
+
+/// [`damage_scene_with`] on a lattice of `side`³ elements.
+fn damage_scene_of(
+    side: usize,
+    steps: fn(&mut ExplicitSim, u64),
+    strengths: [f64; 2],
+    par: Par,
+) -> DamageState {
+    let s = lattice(side, 1e-3, 0.1, 0.2, 1.3, 21);
     let n = s.n;
     let centre = DVec3::splat((n - 1) as f64 * 1e-3);
     let (model, _) = one_inclusion(&s, centre, 3.5e-3, strengths);
@@ -124,8 +135,8 @@ fn same_bits_on_one_and_two_threads() {
     );
 }
 
-/// The serial bond pass (with its sweep inside runs) and the slot pass, each forced on one
-/// thread and on two, give the bits of the default on one thread.
+/// The serial bond pass (with its sweep inside runs) on one thread, and the split pass on
+/// two, three and four, give the same bits; [`Par::Seq`] keeps the serial pass on any pool.
 #[test]
 fn every_bond_pass_variant_gives_the_same_bits() {
     let in_pool = |threads, par| {
@@ -137,13 +148,42 @@ fn every_bond_pass_variant_gives_the_same_bits() {
     };
     let reference = in_pool(1, Par::Auto);
     assert!(reference.broken > 0, "the scene must exercise failure");
-    for threads in [1, 2] {
+    for threads in [1, 2, 3, 4] {
         for par in [Par::Seq, Par::Rayon] {
             assert!(
                 in_pool(threads, par) == reference,
                 "{par:?} on {threads} thread(s) differs from the default on one"
             );
         }
+    }
+}
+
+/// On a sample of 4096 elements the split pass's windows hold elements it sweeps inside
+/// its parts as well as ones it sweeps after the overflow: both give the serial bits.
+#[test]
+fn a_split_pass_gives_the_serial_bits_on_a_larger_sample() {
+    let s = lattice(16, 1e-3, 0.1, 0.2, 1.3, 21);
+    let (model, _) = one_inclusion(&s, DVec3::splat(15e-3), 3.5e-3, [3e8, 3e9]);
+    let sim = ExplicitSim::new(&model, &vec![2500.0; model.len()], Default::default()).unwrap();
+    for threads in [2, 3] {
+        let plan = PassPlan::for_threads(threads, model.len(), &sim.bonds.ends);
+        let (pure, overflow) = plan.split.as_ref().expect("a split plan").shape();
+        assert!(
+            pure > 0 && pure < model.len() && overflow > 0,
+            "{threads} threads"
+        );
+    }
+    let in_pool = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| damage_scene_of(16, in_one_run, [3e8, 3e9], Par::Auto))
+    };
+    let reference = in_pool(1);
+    assert!(reference.broken > 0, "the scene must exercise failure");
+    for threads in [2, 3] {
+        assert!(in_pool(threads) == reference, "{threads} threads");
     }
 }
 
