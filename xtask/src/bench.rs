@@ -8,7 +8,7 @@
 //!
 //! What it runs: the explicit step at each size on one and two threads, with the failure test
 //! and frozen (`explicit_speed`, best of five short runs, and the solver's stage counters on
-//! one thread); the static tensile test at each size (`dem bench`); one explicit box cooling
+//! one and two threads); the static tensile test at each size (`dem bench`); one explicit box cooling
 //! (`dem run configs/cooling.toml`, with the law of a quick calibration made first, untimed).
 //! This machine's memory bandwidth (the `memory_bandwidth` example: STREAM triad, one thread
 //! and all), and the ceiling it sets on the explicit step: bandwidth over the bytes the bond
@@ -81,9 +81,7 @@ pub(crate) fn bench(root: &Path, plan: &Plan) -> Result<String, String> {
         for line in out.lines() {
             if let Some(row) = explicit_row(n, line) {
                 explicit.push(row);
-            } else if line.trim_start().starts_with("1 thread, ")
-                && line.contains("per bond-update")
-            {
+            } else if line.contains(" thread(s), ") && line.contains("per bond-update") {
                 stages.push((n, line.trim().to_string()));
             }
         }
@@ -409,7 +407,7 @@ fn render(
         t.push('\n');
     }
     if !stages.is_empty() {
-        t.push_str("Stages of the step inside a run, one thread (the solver's counters; the bond pass includes the sweep's element updates):\n\n");
+        t.push_str("Stages of the step inside a run, one and two threads (the solver's counters; the bond pass includes the sweep's element updates):\n\n");
         for (n, line) in stages {
             let _ = writeln!(t, "- {n} elements: {line}");
         }
