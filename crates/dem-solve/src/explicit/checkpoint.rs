@@ -23,7 +23,7 @@ use super::ExplicitSim;
 use crate::SolveError;
 
 /// The checkpoint version this code writes and reads.
-pub const CHECKPOINT_VERSION: u32 = 2;
+pub const CHECKPOINT_VERSION: u32 = 3;
 const MAGIC: &[u8; 8] = b"DEMCKPT\0";
 
 /// Why bytes are not a checkpoint this simulation can go on from.

@@ -24,6 +24,9 @@ pub(super) struct Contacts {
     pub(super) margin: f64,
     /// Whether the list must be rebuilt before the next contact pass.
     pub(super) refresh_due: bool,
+    /// The bonds (by pass position) broken since the list was made, whose pairs the next
+    /// contact pass lists first ([`ExplicitSim::list_broken_pairs`]).
+    pub(super) broken_since: Vec<u32>,
     pub(super) grid: CellGrid,
     /// The listed pairs, sorted by their ends.
     pub(super) pairs: Vec<ContactPair>,
@@ -90,6 +93,7 @@ impl Contacts {
             margin: margin * radii.iter().copied().fold(f64::INFINITY, f64::min),
             on: false,
             refresh_due: false,
+            broken_since: Vec::new(),
             grid: CellGrid::default(),
             pairs: Vec::new(),
             spare: Vec::new(),
@@ -189,6 +193,90 @@ impl ExplicitSim {
         pairs.sort_unstable_by_key(|c| c.ends);
         self.contacts.pairs = pairs;
         self.contacts.spare = old;
+        self.contacts.broken_since.clear();
+        self.index_contacts();
+        self.contacts.refresh_positions = positions;
+        self.contacts.refresh_due = false;
+        self.contact_time_step();
+    }
+
+    /// Lists the pairs of the bonds broken since the list was made, without a search of the
+    /// grid: a step that breaks bonds (most steps of a cooling once it cracks) would otherwise
+    /// pay a search over the whole sample. Each pair gets what a refresh would give it (its
+    /// broken bond's axial stiffness, a rest distance of R_i + R_j or its current distance if
+    /// smaller, the bond's image in a cell), and is listed whatever its distance: until the
+    /// next refresh, which the motion since the last one still decides, every element stays
+    /// within half the margin of where it was then, so no other pair can come into touch
+    /// unlisted. The other pairs keep their listing until that refresh.
+    pub(super) fn list_broken_pairs(&mut self) {
+        let mut broken = std::mem::take(&mut self.contacts.broken_since);
+        let mut added: Vec<ContactPair> = broken
+            .iter()
+            .map(|&b| self.broken_pair(b as usize))
+            .collect();
+        added.sort_unstable_by_key(|c| c.ends);
+        broken.clear();
+        self.contacts.broken_since = broken;
+        let old = std::mem::take(&mut self.contacts.pairs);
+        let mut merged = std::mem::take(&mut self.contacts.spare);
+        merged.clear();
+        merged.reserve(old.len() + added.len());
+        // Both sorted by ends, and no pair in both (a pair is listed only once its bond is
+        // broken).
+        let (mut a, mut b) = (old.iter().peekable(), added.iter().peekable());
+        while let (Some(x), Some(y)) = (a.peek(), b.peek()) {
+            if x.ends < y.ends {
+                merged.push(**x);
+                a.next();
+            } else {
+                merged.push(**y);
+                b.next();
+            }
+        }
+        merged.extend(a);
+        merged.extend(b);
+        self.contacts.pairs = merged;
+        self.contacts.spare = old;
+        self.index_contacts();
+        self.contact_time_step();
+    }
+
+    /// The contact a refresh would list for the pair of broken bond `b` (pass position).
+    fn broken_pair(&self, b: usize) -> ContactPair {
+        let [p, q] = self.bonds.ends[b];
+        // The reference offset of the bond's second end, the image the pair is in touch by.
+        let (offset, map) = match self.cell.as_deref() {
+            Some(c) => (
+                c.crossing
+                    .binary_search_by_key(&(b as u32), |&(k, _)| k)
+                    .map_or(DVec3::ZERO, |k| c.crossing[k].1),
+                Some(c.map),
+            ),
+            None => (DVec3::ZERO, None),
+        };
+        let (i, j, image) = if p < q {
+            (p as usize, q as usize, offset)
+        } else {
+            (q as usize, p as usize, -offset)
+        };
+        let radii = &self.props.radii;
+        let expansion = &self.contacts.element_expansion;
+        let (ri, rj) = (radii[i], radii[j]);
+        let alpha = (ri * expansion[i] + rj * expansion[j]) / (ri + rj);
+        let chord = self.state.poses[j].position - self.state.poses[i].position
+            + map.map_or(DVec3::ZERO, |f| f * image);
+        let rest = (ri + rj).min(chord.length() / (1.0 + alpha * self.thermal.delta_t));
+        ContactPair {
+            ends: [i as u32, j as u32],
+            stiffness: self.bonds.beams[b].axial_stiffness * self.params.contact.stiffness_scale,
+            rest,
+            expansion: rest * alpha,
+            image,
+        }
+    }
+
+    /// The contacts' forces and incidence, made again for the current list.
+    fn index_contacts(&mut self) {
         self.contacts.force.clear();
         self.contacts
             .force
@@ -215,9 +303,6 @@ impl ExplicitSim {
                 fill[e] += 1;
             }
         }
-        self.contacts.refresh_positions = positions;
-        self.contacts.refresh_due = false;
-        self.contact_time_step();
     }
 
     /// With an automatic step, adds the contacts' Gershgorin rows (k n nᵀ: at most
@@ -323,6 +408,7 @@ impl Contacts {
         w.u32s(&self.inc_start);
         w.u32s(&self.incidence);
         w.vec3s(&self.refresh_positions);
+        w.u32s(&self.broken_since);
     }
 
     pub(super) fn load(
@@ -346,6 +432,7 @@ impl Contacts {
         self.inc_start = r.u32s()?;
         self.incidence = r.u32s()?;
         self.refresh_positions = r.vec3s()?;
+        self.broken_since = r.u32s()?;
         Ok(())
     }
 }

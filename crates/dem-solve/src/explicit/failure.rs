@@ -70,8 +70,13 @@ impl ExplicitSim {
             ratio,
             energy,
         });
-        self.contacts.on = true;
-        self.contacts.refresh_due = true;
+        if self.contacts.on {
+            self.contacts.broken_since.push(b);
+        } else {
+            // The first break: the list is made from the grid.
+            self.contacts.on = true;
+            self.contacts.refresh_due = true;
+        }
     }
 }
 

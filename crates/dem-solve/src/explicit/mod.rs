@@ -42,8 +42,9 @@
 //! temperature changes), breakage (only when failure is on), contacts (only once a bond has
 //! broken), gather and kick. Each parallel pass works on fixed chunks and writes per-chunk
 //! partial sums that are added in chunk order, so results do not depend on the number of
-//! threads. A step allocates nothing; only a contact-list refresh (after an element has
-//! moved half the search margin) and the damage log do.
+//! threads. A step allocates nothing; only the contact list (a refresh after an element has
+//! moved half the search margin, or the listing of the pairs of bonds just broken) and the
+//! damage log do.
 //!
 //! The bond pass evaluates the force law (and the failure ratios) 16 bonds at a time with
 //! dem-beam's block kernel ([`dem_beam::BondArrays`]), on one AVX-512 or AVX2 register of
@@ -137,6 +138,13 @@
 //! the axial stiffness k_n of the broken bond for a broken pair, and otherwise the mean of
 //! the two elements' mean bond k_n (the stiffness of a bond in those elements' materials),
 //! times [`ContactParams::stiffness_scale`].
+//!
+//! The list is made from the cell search at the first break and whenever an element has
+//! moved half the margin since the last search; between searches, the pairs of the bonds a
+//! step breaks are merged into it, each as a search would list it, and whatever its
+//! distance (the motion test that lets a search leave out pairs beyond reach counts from
+//! that search, not from the break). A cooling that cracks breaks bonds in most of its
+//! steps: one search per such step was most of its run time.
 //!
 //! # Energies
 //!

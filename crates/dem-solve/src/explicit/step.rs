@@ -422,6 +422,8 @@ impl ExplicitSim {
             let t = self.counters.start();
             if self.contacts.refresh_due {
                 self.refresh_contacts();
+            } else if !self.contacts.broken_since.is_empty() {
+                self.list_broken_pairs();
             }
             self.contact_pass();
             self.counters.stop(Stage::Contacts, t);

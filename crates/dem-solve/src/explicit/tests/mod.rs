@@ -7,6 +7,7 @@ use glam::{DMat3, DQuat, DVec3};
 use super::*;
 use crate::{BondedModel, FaceSets, SolveError, TensileTest};
 
+mod contacts;
 mod dynamics;
 mod same_bits;
 mod setup;

@@ -22,7 +22,7 @@ fn damage_scene_with(
 }
 
 /// [`damage_scene_with`] on a lattice of `side`³ elements.
-fn damage_scene_of(
+pub(super) fn damage_scene_of(
     side: usize,
     steps: fn(&mut ExplicitSim, u64),
     strengths: [f64; 2],
@@ -87,12 +87,12 @@ fn damage_scene_of(
 
 /// What [`damage_scene`] leaves, to be compared bit for bit between thread counts.
 #[derive(Debug, PartialEq)]
-struct DamageState {
+pub(super) struct DamageState {
     positions: Vec<DVec3>,
     orientations: Vec<DQuat>,
     velocities: Vec<DVec3>,
     spins: Vec<DVec3>,
-    broken: usize,
+    pub(super) broken: usize,
     energies: Energies,
     stress: Vec<DMat3>,
     /// Each element's internal load (bonds and contacts): what reactions are made of.
