@@ -2,9 +2,10 @@
 //! failure ratios, thermal sums, energies and virial a step wants. The serial pass adds them
 //! straight into the elements' sums in bond order (and, inside a run, sweeps the elements it
 //! completes, [`super::sweep`]); on more threads the same pass runs split into parts
-//! ([`super::split`]), with its bits. The slot pass writes each bond's loads to a slot for the
-//! gather: after bonds break, for the element stresses, and for the error report of a
-//! non-finite load.
+//! ([`super::split`]), with its bits. After bonds break, the sums of their elements are made
+//! again ([`ExplicitSim::rescatter_after_breaks`]). The slot pass writes each bond's loads to
+//! a slot for the gather: after bonds break on a measured or softening step, for the element
+//! stresses, and for the error report of a non-finite load.
 
 use dem_beam::{BLOCK, BlockLoads, BondArrays, ElementPose, FailureCriterion};
 use glam::{DMat3, DVec3};
@@ -367,5 +368,88 @@ pub(super) fn load_block(
         arrays.load_block_with_energy(block, poses, delta_t, out);
     } else {
         arrays.load_block(block, poses, delta_t, out);
+    }
+}
+
+impl ExplicitSim {
+    /// After a step broke the bonds `broken` (pass positions, their arrays already cut), the
+    /// elements' sums that the pass scattered, and in a cell the virial of each bond chunk,
+    /// made again from the live bonds, for the elements and chunks the breaks touch only:
+    /// the values [`ExplicitSim::fill_slots`] and the gather from its slots would give (each
+    /// element's sum over its bonds in incidence order, from the same block kernel; each
+    /// chunk's virial over its bonds in order), where that pass evaluates every bond again.
+    /// Not for a measured step, whose per-element internal sums the gather takes from the
+    /// slots.
+    pub(super) fn rescatter_after_breaks(&mut self, broken: &[u32]) {
+        let (bonds, poses, delta_t) = (&self.bonds, &self.state.poses, self.thermal.delta_t);
+        let mut elements: Vec<u32> = broken
+            .iter()
+            .flat_map(|&b| bonds.ends[b as usize])
+            .collect();
+        elements.sort_unstable();
+        elements.dedup();
+        let row = |e: u32| {
+            &bonds.incidence
+                [bonds.inc_start[e as usize] as usize..bonds.inc_start[e as usize + 1] as usize]
+        };
+        let mut blocks: Vec<u32> = elements
+            .iter()
+            .flat_map(|&e| row(e).iter().map(|&code| (code >> 1) / BLOCK as u32))
+            .collect();
+        blocks.sort_unstable();
+        blocks.dedup();
+        let loads: Vec<BlockLoads> = blocks
+            .iter()
+            .map(|&block| {
+                let mut out = BlockLoads::default();
+                bonds
+                    .arrays
+                    .load_block(block as usize, poses, delta_t, &mut out);
+                out
+            })
+            .collect();
+        for &e in &elements {
+            let (mut f, mut t) = (DVec3::ZERO, DVec3::ZERO);
+            for &code in row(e) {
+                let b = (code >> 1) as usize;
+                let side = (code & 1) as usize;
+                let k = blocks
+                    .binary_search(&((b / BLOCK) as u32))
+                    .expect("every incident bond's block is evaluated");
+                let (out, l) = (&loads[k], b % BLOCK);
+                let t_side = if side == 0 {
+                    out.torque1(l)
+                } else {
+                    out.torque2(l)
+                };
+                f += out.force2(l) * SIDE_SIGN[side];
+                t += t_side;
+            }
+            self.loads.internal_force[e as usize] = f;
+            self.loads.internal_torque[e as usize] = t;
+        }
+        if self.cell.is_some() {
+            let mut chunks: Vec<usize> = broken.iter().map(|&b| b as usize / BOND_CHUNK).collect();
+            chunks.sort_unstable();
+            chunks.dedup();
+            let wanted = SumsWanted {
+                thermal: false,
+                measure: false,
+                periodic: true,
+            };
+            let mut out = BlockLoads::default();
+            for c in chunks {
+                let mut sums = ChunkSums::default();
+                let first = c * (BOND_CHUNK / BLOCK);
+                let last = (first + BOND_CHUNK / BLOCK).min(bonds.arrays.blocks());
+                for block in first..last {
+                    bonds.arrays.load_block(block, poses, delta_t, &mut out);
+                    for l in 0..out.len {
+                        sums.add(&out, l, &bonds.kappa, block * BLOCK + l, wanted);
+                    }
+                }
+                self.sums.bond_virial[c] = sums.virial;
+            }
+        }
     }
 }

@@ -54,9 +54,11 @@
 //! order, or on more ([`Par`]) split into ranges of bonds, a few per thread, whose loads go
 //! into each range's window of elements, the loads on an earlier window's elements added after
 //! the join in the same order (module `split`); both give the same bits (tested on one to four
-//! threads). A pass that writes per-bond slots, which a gather sums per element in that same
-//! order, serves the steps that break bonds, the element stresses and the report of a
-//! non-finite load. A measured step (every
+//! threads). A step that breaks bonds sums its broken bonds' elements again from the live
+//! bonds (and in a cell the virial of their chunks), as a pass over all bonds would. A pass
+//! that writes per-bond slots, which a gather sums per element in that same order, serves
+//! the measured and softening steps that break bonds, the element stresses and the report
+//! of a non-finite load. A measured step (every
 //! `check_interval`) takes the bonds' elastic energy from the same pass. Inside a run
 //! (`run_steps`, the run loops), a step in a box without contacts also finishes each
 //! element in the bond pass itself: an element's sums are complete once the pass is past its

@@ -410,10 +410,15 @@ impl ExplicitSim {
         } else if criterion.is_some() && self.break_over_one() {
             // The energy includes the bonds that just broke (released now).
             self.sums.bond_energy = None;
-            if self.sums.scattered || self.cell.is_some() {
-                // So do the serial pass's sums and, in a periodic cell, either pass's virial:
-                // both start over from the live bonds, so that the gather, and the cell
-                // stress the servo reads, see the same bonds in every variant.
+            // So do the pass's sums and, in a periodic cell, its virial: both start over
+            // from the live bonds, so that the gather, and the cell stress the servo reads,
+            // see the same bonds in every variant; for the elements and chunks the breaks
+            // touch, unless the gather wants every element's internal sum.
+            if self.sums.scattered && !measure {
+                let broken = std::mem::take(&mut self.damage.broken_now);
+                self.rescatter_after_breaks(&broken);
+                self.damage.broken_now = broken;
+            } else if self.sums.scattered || self.cell.is_some() {
                 self.fill_slots(PassWants::LOADS);
             }
         }
