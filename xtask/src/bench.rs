@@ -16,7 +16,7 @@
 //! ends' poses and the write-back of their loads come on top, so the true ceiling is lower).
 //!
 //! LAMMPS, where its Python module imports (the PyPI wheel `lammps`, with its BPM package): the
-//! same packing at each explicit size (`peer_export`), `docs/peers/lammps_bpm_break.in` on one
+//! same packing at each explicit size up to 100k elements (`peer_export`), `docs/peers/lammps_bpm_break.in` on one
 //! process (`bpm/rotational` with its breaking test on), bond-updates per second from the
 //! "Loop time" of its timed run, beside `dem`'s one-thread failure-test figure. Yade and
 //! ESyS-Particle are not run: `docs/peers/` has their scripts, run by hand.
@@ -47,6 +47,10 @@ struct ExplicitRow {
     failure: &'static str,
     rate: f64,
 }
+
+/// The largest sample the peers run: LAMMPS's timed 2200 steps of `lammps_bpm_break.in`
+/// take about 40 minutes at a million elements on a 2-core machine.
+const PEER_MAX_ELEMENTS: usize = 100_000;
 
 /// Runs `plan` and writes the table into `root/docs/performance.md`; returns the table.
 ///
@@ -118,7 +122,11 @@ pub(crate) fn bench(root: &Path, plan: &Plan) -> Result<String, String> {
             "--example",
             "peer_export",
         ]))?;
-        for &n in &plan.explicit_sizes {
+        for &n in plan
+            .explicit_sizes
+            .iter()
+            .filter(|&&n| n <= PEER_MAX_ELEMENTS)
+        {
             eprintln!("LAMMPS, {n} elements");
             peers.push((n, lammps_rate(root, n)?));
         }

@@ -228,6 +228,28 @@ struct PartSlices<'a> {
 }
 
 impl<'a> PartSlices<'a> {
+    /// The whole arrays, for the run of all parts.
+    fn whole(
+        loads: &'a mut super::state::ElementLoads,
+        sums: &'a mut super::state::PassSums,
+        next: &'a mut super::state::ElementState,
+        update_sums: &'a mut super::state::UpdateSums,
+        overflow: &'a mut [OverflowSide],
+    ) -> Self {
+        Self {
+            force: &mut loads.internal_force[..],
+            torque: &mut loads.internal_torque[..],
+            internal: &mut sums.bond_internal[..],
+            poses_next: &mut next.poses[..],
+            vel_next: &mut next.velocity[..],
+            spin_next: &mut next.spin[..],
+            partials: &mut update_sums.chunks[..],
+            bond_chunks: &mut sums.bond_chunks[..],
+            bond_virial: &mut sums.bond_virial[..],
+            overflow,
+        }
+    }
+
     /// The slices of `first`'s run of parts, split where `mid` begins.
     fn split_at(self, first: &Part, mid: &Part) -> (Self, Self) {
         let e = mid.elements.start - first.elements.start;
@@ -356,18 +378,7 @@ impl ExplicitSim {
         let parts = &plan.parts;
         let ok = for_parts(
             parts,
-            PartSlices {
-                force: &mut loads.internal_force[..],
-                torque: &mut loads.internal_torque[..],
-                internal: &mut sums.bond_internal[..],
-                poses_next: &mut next.poses[..],
-                vel_next: &mut next.velocity[..],
-                spin_next: &mut next.spin[..],
-                partials: &mut update_sums.chunks[..],
-                bond_chunks: &mut sums.bond_chunks[..],
-                bond_virial: &mut sums.bond_virial[..],
-                overflow: &mut plan.overflow[..],
-            },
+            PartSlices::whole(loads, sums, next, update_sums, &mut plan.overflow),
             &|part, s| scatter_part::<FAILURE_TEST>(&shared, part, s),
         );
         // The overflow sides, in each element's incidence order (module documentation).
@@ -389,18 +400,7 @@ impl ExplicitSim {
         // The rest of each window, now complete.
         let ok = for_parts(
             parts,
-            PartSlices {
-                force: &mut loads.internal_force[..],
-                torque: &mut loads.internal_torque[..],
-                internal: &mut sums.bond_internal[..],
-                poses_next: &mut next.poses[..],
-                vel_next: &mut next.velocity[..],
-                spin_next: &mut next.spin[..],
-                partials: &mut update_sums.chunks[..],
-                bond_chunks: &mut sums.bond_chunks[..],
-                bond_virial: &mut sums.bond_virial[..],
-                overflow: &mut plan.overflow[..],
-            },
+            PartSlices::whole(loads, sums, next, update_sums, &mut plan.overflow),
             &|part, s| {
                 let mut settle = Settle {
                     update,
