@@ -256,9 +256,7 @@ impl ExplicitSim {
         if !s.ok {
             return false;
         }
-        std::mem::swap(&mut self.state.poses, &mut self.next.poses);
-        std::mem::swap(&mut self.state.velocity, &mut self.next.velocity);
-        std::mem::swap(&mut self.state.spin, &mut self.next.spin);
+        std::mem::swap(&mut self.state, &mut self.next);
         true
     }
 }

@@ -155,20 +155,18 @@ impl ExplicitSim {
                     }
                 }
                 let k = broken_k.unwrap_or(0.5 * (mean_kn[i as usize] + mean_kn[j as usize]));
-                // A contact is born unloaded: its rest distance is R_i + R_j, or the distance
-                // at its first listing if that is smaller (pairs overlapping in the packing,
-                // or brought closer by thermal shrinkage); it keeps it while listed. The two
-                // elements expand with the temperature as their bonds do (R(1 + α ΔT)), and
-                // so does the rest distance: a uniform thermal shrinkage loads no contact.
-                let (ri, rj) = (radii[i as usize], radii[j as usize]);
-                let alpha = (ri * expansion[i as usize] + rj * expansion[j as usize]) / (ri + rj);
-                let chord = positions[j as usize] - positions[i as usize]
-                    + map.map_or(DVec3::ZERO, |f| f * image);
+                // A pair listed before keeps its rest distance while listed.
                 let (rest, grow) = match old.binary_search_by_key(&[i, j], |c| c.ends) {
                     Ok(k) => (old[k].rest, old[k].expansion),
                     Err(_) => {
-                        let rest = (ri + rj).min(chord.length() / (1.0 + alpha * delta_t));
-                        (rest, rest * alpha)
+                        let chord = positions[j as usize] - positions[i as usize]
+                            + map.map_or(DVec3::ZERO, |f| f * image);
+                        rest_at_listing(
+                            [radii[i as usize], radii[j as usize]],
+                            [expansion[i as usize], expansion[j as usize]],
+                            chord,
+                            delta_t,
+                        )
                     }
                 };
                 pairs.push(ContactPair {
@@ -259,18 +257,20 @@ impl ExplicitSim {
         } else {
             (q as usize, p as usize, -offset)
         };
-        let radii = &self.props.radii;
-        let expansion = &self.contacts.element_expansion;
-        let (ri, rj) = (radii[i], radii[j]);
-        let alpha = (ri * expansion[i] + rj * expansion[j]) / (ri + rj);
+        let (radii, expansion) = (&self.props.radii, &self.contacts.element_expansion);
         let chord = self.state.poses[j].position - self.state.poses[i].position
             + map.map_or(DVec3::ZERO, |f| f * image);
-        let rest = (ri + rj).min(chord.length() / (1.0 + alpha * self.thermal.delta_t));
+        let (rest, expansion) = rest_at_listing(
+            [radii[i], radii[j]],
+            [expansion[i], expansion[j]],
+            chord,
+            self.thermal.delta_t,
+        );
         ContactPair {
             ends: [i as u32, j as u32],
             stiffness: self.bonds.beams[b].axial_stiffness * self.params.contact.stiffness_scale,
             rest,
-            expansion: rest * alpha,
+            expansion,
             image,
         }
     }
@@ -376,6 +376,19 @@ impl ExplicitSim {
                 *thermal = th;
             });
     }
+}
+
+/// The rest distance at ΔT = 0 and its d/dΔT of a pair listed for the first time, with radii
+/// `radii`, its elements' CTEs `expansion` and chord `chord` at `delta_t`. A contact is born
+/// unloaded: its rest distance is R_i + R_j, or the distance at its first listing if that is
+/// smaller (pairs overlapping in the packing, or brought closer by thermal shrinkage). The two
+/// elements expand with the temperature as their bonds do (R(1 + α ΔT)), and so does the rest
+/// distance: a uniform thermal shrinkage loads no contact.
+fn rest_at_listing(radii: [f64; 2], expansion: [f64; 2], chord: DVec3, delta_t: f64) -> (f64, f64) {
+    let [ri, rj] = radii;
+    let alpha = (ri * expansion[0] + rj * expansion[1]) / (ri + rj);
+    let rest = (ri + rj).min(chord.length() / (1.0 + alpha * delta_t));
+    (rest, rest * alpha)
 }
 
 /// A contact's chord from its first element to (the image of) its second; `map` is the

@@ -13,8 +13,6 @@ pub(super) struct Damage {
     pub(super) broken: Vec<BrokenBond>,
     /// The bonds over their strength in the current step, (ratio, bond).
     pub(super) candidates: Vec<(f64, u32)>,
-    /// The bonds (pass positions) the current step's failure test broke.
-    pub(super) broken_now: Vec<u32>,
     /// The strain gauge: axis, the two element sets, their initial distance.
     pub(super) gauge: Option<(usize, Vec<u32>, Vec<u32>, f64)>,
 }
@@ -36,11 +34,9 @@ impl ExplicitSim {
         let cap = max_per_step
             .unwrap_or(usize::MAX)
             .min(self.damage.candidates.len());
-        self.damage.broken_now.clear();
         for k in 0..cap {
             let (r, b) = self.damage.candidates[k];
             self.remove_bond(b, r);
-            self.damage.broken_now.push(b);
         }
         true
     }

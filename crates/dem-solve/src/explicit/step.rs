@@ -397,6 +397,8 @@ impl ExplicitSim {
         };
         self.sums.bond_energy = measure.then(|| self.sums.bond_chunks.iter().map(|p| p[2]).sum());
         let t = self.counters.start();
+        // The damage log's length before this step's breaks.
+        let logged = self.damage.broken.len();
         if let Some(crit) = criterion.filter(|_| self.softening.is_some()) {
             let (changed, broke) = self.soften_step(crit);
             if changed || broke {
@@ -415,9 +417,12 @@ impl ExplicitSim {
             // see the same bonds in every variant; for the elements and chunks the breaks
             // touch, unless the gather wants every element's internal sum.
             if self.sums.scattered && !measure {
-                let broken = std::mem::take(&mut self.damage.broken_now);
+                // The bonds this step broke, by pass position.
+                let broken: Vec<u32> = self.damage.broken[logged..]
+                    .iter()
+                    .map(|b| self.bonds.index.position_of[b.bond as usize])
+                    .collect();
                 self.rescatter_after_breaks(&broken);
-                self.damage.broken_now = broken;
             } else if self.sums.scattered || self.cell.is_some() {
                 self.fill_slots(PassWants::LOADS);
             }
