@@ -42,9 +42,10 @@
 //! temperature changes), breakage (only when failure is on), contacts (only once a bond has
 //! broken), gather and kick. Each parallel pass works on fixed chunks and writes per-chunk
 //! partial sums that are added in chunk order, so results do not depend on the number of
-//! threads. A step allocates nothing; only the contact list (a refresh after an element has
-//! moved half the search margin, or the listing of the pairs of bonds just broken) and the
-//! damage log do.
+//! threads. A step that breaks no bond allocates nothing; only the contact list (a refresh
+//! after an element has moved half the search margin) does. A step that breaks bonds also
+//! grows the damage log, lists the broken pairs and sums their elements again, with buffers
+//! the size of the breaks.
 //!
 //! The bond pass evaluates the force law (and the failure ratios) 16 bonds at a time with
 //! dem-beam's block kernel ([`dem_beam::BondArrays`]), on one AVX-512 or AVX2 register of
