@@ -24,6 +24,10 @@
 //!   coarse correction (symmetric, so CG may use it) and a dense Cholesky on the coarsest
 //!   level.
 //!
+//! Memory: the set-up holds the fine matrix, P and one coarse level at a time. P is formed in
+//! the storage of A T; Pᵀ is never stored (an index of P's blocks by column reads them
+//! transposed); A_c = Pᵀ A P is formed a coarse row at a time, so Pᵀ A is never held whole.
+//!
 //! Prescribed DOFs enter as identity rows and columns: the residual CG hands over is zero
 //! there, and the near-null space is zero there, so the cycle never moves them.
 //!
@@ -186,37 +190,6 @@ impl BlockCsr {
         });
     }
 
-    fn transpose(&self) -> Self {
-        let mut count = vec![0usize; self.cols];
-        for &j in &self.col {
-            count[j as usize] += 1;
-        }
-        let mut row_start = vec![0usize; self.cols + 1];
-        for j in 0..self.cols {
-            row_start[j + 1] = row_start[j] + count[j];
-        }
-        let mut next = row_start.clone();
-        let mut col = vec![0u32; self.col.len()];
-        let mut val = vec![ZERO; self.col.len()];
-        // Rows in increasing order, so each transposed row comes out sorted.
-        for i in 0..self.rows {
-            let (cols, vals) = self.row(i);
-            for (&j, a) in cols.iter().zip(vals) {
-                let k = next[j as usize];
-                next[j as usize] += 1;
-                col[k] = i as u32;
-                val[k] = transpose_block(a);
-            }
-        }
-        Self {
-            rows: self.cols,
-            cols: self.rows,
-            row_start,
-            col,
-            val,
-        }
-    }
-
     /// C = A B, rows in parallel, in two phases: a symbolic one that finds each row's
     /// sorted columns, and a numeric one that sums the products straight into C's arrays
     /// (so C is never held twice, as per-row vectors and packed). Each output block is summed
@@ -309,6 +282,218 @@ impl BlockCsr {
     }
 }
 
+/// Where the blocks of Pᵀ live in P: for each column c of P (a row of Pᵀ), the rows of P
+/// that store a block in it, in increasing order, and that block's slot in P's arrays.
+/// The restriction R = Pᵀ is applied through it instead of being stored: 12 bytes a block
+/// against the 288 of a transposed copy, which at 10⁶ elements is about 2 GB.
+struct Transpose {
+    row_start: Vec<usize>,
+    col: Vec<u32>,
+    slot: Vec<usize>,
+}
+
+impl Transpose {
+    fn of(p: &BlockCsr) -> Self {
+        let mut count = vec![0usize; p.cols];
+        for &j in &p.col {
+            count[j as usize] += 1;
+        }
+        let mut row_start = vec![0usize; p.cols + 1];
+        for j in 0..p.cols {
+            row_start[j + 1] = row_start[j] + count[j];
+        }
+        let mut next = row_start[..p.cols].to_vec();
+        let mut col = vec![0u32; p.col.len()];
+        let mut slot = vec![0usize; p.col.len()];
+        // P's rows in increasing order, so each row of Pᵀ comes out sorted.
+        for i in 0..p.rows {
+            for k in p.row_start[i]..p.row_start[i + 1] {
+                let j = p.col[k] as usize;
+                col[next[j]] = i as u32;
+                slot[next[j]] = k;
+                next[j] += 1;
+            }
+        }
+        Self {
+            row_start,
+            col,
+            slot,
+        }
+    }
+}
+
+/// Pᵀ as a left factor, its blocks transposed as they are read.
+struct TransposeOf<'a> {
+    p: &'a BlockCsr,
+    index: &'a Transpose,
+}
+
+impl TransposeOf<'_> {
+    /// y = Pᵀ x, in parallel over the rows of Pᵀ, each summed in increasing row order of P.
+    fn multiply(&self, x: &[f64], y: &mut [f64]) {
+        par::fill_chunks(y, |out, range| {
+            for (k, yi) in out.chunks_mut(6).enumerate() {
+                let c = range.start / 6 + k;
+                let mut acc = [0.0; 6];
+                for e in self.index.row_start[c]..self.index.row_start[c + 1] {
+                    let i = self.index.col[e] as usize;
+                    mul_block_transpose_vec(
+                        &self.p.val[self.index.slot[e]],
+                        &x[6 * i..6 * i + 6],
+                        &mut acc,
+                    );
+                }
+                yi.copy_from_slice(&acc);
+            }
+            0.0
+        });
+    }
+}
+
+/// A_c = Pᵀ A P, a coarse row at a time: row c of Pᵀ A is formed in a per-worker buffer and
+/// multiplied by P at once, so Pᵀ A (the largest matrix of the set-up, about 1.3 times the
+/// fine A) is never held whole. Each block is summed in the order of the two-step product
+/// (Pᵀ A first, its row in increasing column order, then with P), whatever the thread count.
+fn galerkin_product(p: &BlockCsr, pt: &Transpose, a: &BlockCsr) -> BlockCsr {
+    let unset = u32::MAX;
+    let coarse_rows = p.cols;
+    // The columns of row c of Pᵀ A, sorted; `marker` is all `unset` on entry and on exit.
+    let fine_columns = |c: usize, marker: &mut [u32], cols: &mut Vec<u32>| {
+        cols.clear();
+        for &i in &pt.col[pt.row_start[c]..pt.row_start[c + 1]] {
+            for &k in a.row(i as usize).0 {
+                if marker[k as usize] == unset {
+                    marker[k as usize] = 0;
+                    cols.push(k);
+                }
+            }
+        }
+        for &k in cols.iter() {
+            marker[k as usize] = unset;
+        }
+        cols.sort_unstable();
+    };
+    let pattern: Vec<Vec<u32>> = (0..coarse_rows)
+        .into_par_iter()
+        .map_init(
+            || (vec![unset; a.cols], vec![unset; p.cols], Vec::new()),
+            |(fine_marker, coarse_marker, ra_cols), c| {
+                fine_columns(c, fine_marker, ra_cols);
+                let mut cols: Vec<u32> = vec![];
+                for &k in ra_cols.iter() {
+                    for &j in p.row(k as usize).0 {
+                        if coarse_marker[j as usize] == unset {
+                            coarse_marker[j as usize] = 0;
+                            cols.push(j);
+                        }
+                    }
+                }
+                for &j in &cols {
+                    coarse_marker[j as usize] = unset;
+                }
+                cols.sort_unstable();
+                cols
+            },
+        )
+        .collect();
+    let mut row_start = Vec::with_capacity(coarse_rows + 1);
+    row_start.push(0);
+    for cols in &pattern {
+        row_start.push(row_start.last().copied().unwrap_or(0) + cols.len());
+    }
+    let nnz = row_start[coarse_rows];
+    let mut col = Vec::with_capacity(nnz);
+    for cols in &pattern {
+        col.extend_from_slice(cols);
+    }
+    drop(pattern);
+    let mut val = vec![ZERO; nnz];
+    let mut out_rows: Vec<&mut [Block]> = Vec::with_capacity(coarse_rows);
+    let mut rest = &mut val[..];
+    for c in 0..coarse_rows {
+        let (row, tail) = rest.split_at_mut(row_start[c + 1] - row_start[c]);
+        out_rows.push(row);
+        rest = tail;
+    }
+    // First product into `out`: a block is stored, then added to, so no zero is summed in.
+    fn accumulate(out: &mut Block, touched: &mut bool, product: Block) {
+        if *touched {
+            add_block(out, &product);
+        } else {
+            *out = product;
+            *touched = true;
+        }
+    }
+    out_rows.into_par_iter().enumerate().for_each_init(
+        || {
+            (
+                vec![unset; a.cols],
+                vec![unset; p.cols],
+                Vec::new(),
+                Vec::new(),
+                Vec::new(),
+            )
+        },
+        |(fine_marker, coarse_marker, ra_cols, ra_vals, touched), (c, out)| {
+            fine_columns(c, fine_marker, ra_cols);
+            for (s, &k) in ra_cols.iter().enumerate() {
+                fine_marker[k as usize] = s as u32;
+            }
+            ra_vals.clear();
+            ra_vals.resize(ra_cols.len(), ZERO);
+            touched.clear();
+            touched.resize(ra_cols.len(), false);
+            for e in pt.row_start[c]..pt.row_start[c + 1] {
+                let left = transpose_block(&p.val[pt.slot[e]]);
+                let (acols, avals) = a.row(pt.col[e] as usize);
+                for (&k, ab) in acols.iter().zip(avals) {
+                    let s = fine_marker[k as usize] as usize;
+                    accumulate(&mut ra_vals[s], &mut touched[s], mul_block(&left, ab));
+                }
+            }
+            for &k in ra_cols.iter() {
+                fine_marker[k as usize] = unset;
+            }
+            let cols = &col[row_start[c]..row_start[c + 1]];
+            for (s, &j) in cols.iter().enumerate() {
+                coarse_marker[j as usize] = s as u32;
+            }
+            touched.clear();
+            touched.resize(cols.len(), false);
+            for (&k, left) in ra_cols.iter().zip(ra_vals.iter()) {
+                let (pcols, pvals) = p.row(k as usize);
+                for (&j, pb) in pcols.iter().zip(pvals) {
+                    let s = coarse_marker[j as usize] as usize;
+                    accumulate(&mut out[s], &mut touched[s], mul_block(left, pb));
+                }
+            }
+            for &j in cols {
+                coarse_marker[j as usize] = unset;
+            }
+        },
+    );
+    BlockCsr {
+        rows: coarse_rows,
+        cols: p.cols,
+        row_start,
+        col,
+        val,
+    }
+}
+
+/// acc += aᵀ x for one 6×6 block, in the order [`mul_block_vec`] sums a stored transpose.
+#[inline(always)]
+fn mul_block_transpose_vec(a: &Block, x: &[f64], acc: &mut [f64; 6]) {
+    for (r, acc) in acc.iter_mut().enumerate() {
+        *acc += a[0][r] * x[0]
+            + a[1][r] * x[1]
+            + a[2][r] * x[2]
+            + a[3][r] * x[3]
+            + a[4][r] * x[4]
+            + a[5][r] * x[5];
+    }
+}
+
 /// One smoothed level of the hierarchy (every level but the coarsest, which is solved
 /// directly): its matrix, smoother data and the prolongator to it from the next coarser
 /// level.
@@ -318,9 +503,18 @@ struct Level {
     diagonal_inverse: Vec<Block>,
     /// Estimate of ρ(D⁻¹A).
     spectral_radius: f64,
-    /// Fine × coarse prolongator, and its transpose (the restriction).
+    /// Fine × coarse prolongator; the restriction is its transpose, read through `pt`.
     p: BlockCsr,
-    r: BlockCsr,
+    pt: Transpose,
+}
+
+impl Level {
+    fn restriction(&self) -> TransposeOf<'_> {
+        TransposeOf {
+            p: &self.p,
+            index: &self.pt,
+        }
+    }
 }
 
 /// Work vectors of one level, reused by every cycle.
@@ -452,44 +646,35 @@ impl Amg {
             let (tentative, coarse_modes, coarse_centres) =
                 tentative_prolongator(&aggregate, count, &modes, &centres, first);
             first = false;
-            // P = T − (ω/ρ) D⁻¹ A T.
-            let at = matrix.matmul(&tentative);
+            // P = T − (ω/ρ) D⁻¹ A T, formed in the storage of A T: its pattern holds T's,
+            // since every row of A has its diagonal block.
+            let mut p = matrix.matmul(&tentative);
             let weight = params.prolongator_weight / rho;
-            let p_rows: Vec<(Vec<u32>, Vec<Block>)> = (0..matrix.rows)
-                .into_par_iter()
-                .map(|i| {
-                    let (acols, avals) = at.row(i);
-                    let (tcols, tvals) = tentative.row(i);
-                    let mut cols: Vec<u32> = acols.to_vec();
-                    let mut vals: Vec<Block> = avals
-                        .iter()
-                        .map(|v| {
-                            let mut s = mul_block(&dinv[i], v);
-                            s.iter_mut().flatten().for_each(|x| *x *= -weight);
-                            s
-                        })
-                        .collect();
-                    for (&j, t) in tcols.iter().zip(tvals) {
-                        match cols.binary_search(&j) {
-                            Ok(k) => add_block(&mut vals[k], t),
-                            Err(k) => {
-                                cols.insert(k, j);
-                                vals.insert(k, *t);
-                            }
-                        }
+            {
+                let mut rows: Vec<(usize, &[u32], &mut [Block])> = Vec::with_capacity(p.rows);
+                let mut rest = &mut p.val[..];
+                for i in 0..p.rows {
+                    let s = p.row_start[i]..p.row_start[i + 1];
+                    let (row, tail) = rest.split_at_mut(s.len());
+                    rows.push((i, &p.col[s], row));
+                    rest = tail;
+                }
+                rows.into_par_iter().for_each(|(i, cols, vals)| {
+                    for v in vals.iter_mut() {
+                        let mut s = mul_block(&dinv[i], v);
+                        s.iter_mut().flatten().for_each(|x| *x *= -weight);
+                        *v = s;
                     }
-                    (cols, vals)
-                })
-                .collect();
-            let p = BlockCsr::from_rows(count, p_rows);
-            // A T and T are the largest temporaries of a level: gone before R A is formed.
-            drop(at);
+                    let (tcols, tvals) = tentative.row(i);
+                    for (&j, t) in tcols.iter().zip(tvals) {
+                        let k = cols.binary_search(&j).expect("A T holds the pattern of T");
+                        add_block(&mut vals[k], t);
+                    }
+                });
+            }
             drop(tentative);
-            let r = p.transpose();
-            // A_c = (R A) P: R A has a row per aggregate, A P one per fine node, so the
-            // intermediate is several times smaller this way round (and takes fewer block
-            // products).
-            let mut coarse = r.matmul(&matrix).matmul(&p);
+            let pt = Transpose::of(&p);
+            let mut coarse = galerkin_product(&p, &pt, &matrix);
             // Dropped modes leave empty rows: give them a unit diagonal (decoupled DOFs).
             for i in 0..coarse.rows {
                 let k = coarse.row_start[i]
@@ -511,7 +696,7 @@ impl Amg {
                 diagonal_inverse: dinv,
                 spectral_radius: rho,
                 p,
-                r,
+                pt,
             });
             modes = coarse_modes;
             centres = coarse_centres;
@@ -548,7 +733,7 @@ impl Amg {
         // Restrict the residual.
         l.a.residual(&this.x, &this.b, &mut this.r);
         let next = &mut rest[0];
-        l.r.multiply(&this.r, &mut next.b);
+        l.restriction().multiply(&this.r, &mut next.b);
         self.cycle(level + 1, rest);
         l.p.multiply_add(&rest[0].x, &mut this.x);
         chebyshev(l, self.degree, this, false);

@@ -158,3 +158,81 @@ fn hierarchy_and_solution_do_not_depend_on_the_thread_count() {
     assert_eq!(one, run(2));
     assert_eq!(one, run(3));
 }
+
+/// A random block-sparse matrix: `rows` × `cols` blocks, each row with `per_row` distinct
+/// columns (sorted), entries in (−1, 1).
+fn random_csr(rows: usize, cols: usize, per_row: usize, seed: &mut u64) -> BlockCsr {
+    let mut draw = || {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let rows_data = (0..rows)
+        .map(|_| {
+            let mut c: Vec<u32> = (0..per_row)
+                .map(|_| (draw() * cols as f64) as u32)
+                .collect();
+            c.sort_unstable();
+            c.dedup();
+            let v = c
+                .iter()
+                .map(|_| std::array::from_fn(|_| std::array::from_fn(|_| 2.0 * draw() - 1.0)))
+                .collect();
+            (c, v)
+        })
+        .collect();
+    BlockCsr::from_rows(cols, rows_data)
+}
+
+fn dense(m: &BlockCsr) -> Vec<Vec<f64>> {
+    let mut d = vec![vec![0.0; 6 * m.cols]; 6 * m.rows];
+    for i in 0..m.rows {
+        let (cols, vals) = m.row(i);
+        for (&j, b) in cols.iter().zip(vals) {
+            for r in 0..6 {
+                for c in 0..6 {
+                    d[6 * i + r][6 * j as usize + c] = b[r][c];
+                }
+            }
+        }
+    }
+    d
+}
+
+#[test]
+fn galerkin_product_and_restriction_match_dense_products() {
+    let mut seed = 7u64;
+    let (fine, coarse) = (40, 9);
+    let a = random_csr(fine, fine, 5, &mut seed);
+    let p = random_csr(fine, coarse, 3, &mut seed);
+    let pt = Transpose::of(&p);
+    let ac = dense(&galerkin_product(&p, &pt, &a));
+    let (ad, pd) = (dense(&a), dense(&p));
+    let scale = 6.0 * fine as f64 * 6.0 * fine as f64;
+    for r in 0..6 * coarse {
+        for c in 0..6 * coarse {
+            let mut expected = 0.0;
+            for i in 0..6 * fine {
+                for k in 0..6 * fine {
+                    expected += pd[i][r] * ad[i][k] * pd[k][c];
+                }
+            }
+            assert!(
+                (ac[r][c] - expected).abs() <= 1e-13 * scale,
+                "({r},{c}): {} vs {expected}",
+                ac[r][c]
+            );
+        }
+    }
+    let x: Vec<f64> = (0..6 * fine).map(|i| (i as f64 * 0.37).sin()).collect();
+    let mut y = vec![0.0; 6 * coarse];
+    TransposeOf { p: &p, index: &pt }.multiply(&x, &mut y);
+    for (c, y) in y.iter().enumerate() {
+        let expected: f64 = (0..6 * fine).map(|i| pd[i][c] * x[i]).sum();
+        assert!(
+            (y - expected).abs() <= 1e-13 * fine as f64,
+            "{c}: {y} vs {expected}"
+        );
+    }
+}
