@@ -1,8 +1,13 @@
 //! The calibration sweep (the paper's Tab. 2 grid) and the laws fitted to it.
 //!
 //! A case is one (sample, cn): the k-th packing bonded to cn, then a static tensile test for
-//! every (E_m, r_m) of the grid — each solved from scratch, so E_M ∝ E_m is measured, not
-//! assumed. Cases are stored one file each and can be resumed and sharded.
+//! every (E_m, r_m) of the grid, each on its own assembled model. The first E_m of each r_m
+//! is solved from the affine guess; the next ones start from the field of the one before
+//! (on cubes), which is their exact answer if E_M ∝ E_m holds: CG accepts it when it meets
+//! the tolerance on the new model's system and iterates otherwise, so the proportionality is
+//! still checked on every test, at the cost of an assembly and a residual instead of a
+//! multigrid set-up and 20–50 iterations. Cases are stored one file each and can be resumed
+//! and sharded.
 
 use std::collections::BTreeMap;
 use std::sync::Mutex;
@@ -209,9 +214,12 @@ impl CalibrationExperiment {
                 let info = samples::bond(&mut sample, cn, self.sample.seed + k as u64)?;
                 let mut tests = vec![];
                 for &r in &self.sweep.radius_ratio {
+                    let mut earlier = None;
                     for &em in &self.sweep.young_modulus_gpa {
                         let material = BeamMaterial::elastic(em * 1e9, r);
-                        let result = specimen.measure(&sample, &[material])?;
+                        let (result, field) =
+                            specimen.measure_from(&sample, &[material], earlier.as_ref())?;
+                        earlier = field;
                         tests.push(TestRecord {
                             micro_young_modulus_gpa: em,
                             radius_ratio: r,

@@ -7,7 +7,7 @@
 use dem_beam::BeamMaterial;
 use dem_domain::Sample;
 use dem_solve::periodic::{PeriodicModel, PeriodicTest};
-use dem_solve::{BondedModel, InterfaceRule, TensileTest};
+use dem_solve::{BondedModel, InterfaceRule, TensileResult, TensileTest};
 
 use crate::ExpError;
 
@@ -42,22 +42,39 @@ impl Specimen {
         sample: &Sample,
         materials: &[BeamMaterial],
     ) -> Result<Measurement, ExpError> {
+        Ok(self.measure_from(sample, materials, None)?.0)
+    }
+
+    /// [`Specimen::measure`], a box's test warm-started from the field of an `earlier` test
+    /// of the same sample ([`TensileTest::run_from`]); returns the field for the next one
+    /// (None for a periodic cell, whose solves always start from zero).
+    pub fn measure_from(
+        &self,
+        sample: &Sample,
+        materials: &[BeamMaterial],
+        earlier: Option<&TensileResult>,
+    ) -> Result<(Measurement, Option<TensileResult>), ExpError> {
         Ok(match self {
             Self::Box(test) => {
                 let model = BondedModel::from_sample(sample, materials, InterfaceRule::Series)?;
-                let r = test.run(&model, &test.faces(sample))?;
-                Measurement {
+                let faces = test.faces(sample);
+                let r = match earlier {
+                    Some(e) => test.run_from(&model, &faces, e)?,
+                    None => test.run(&model, &faces)?,
+                };
+                let m = Measurement {
                     young_modulus: r.young_modulus,
                     poisson_ratio: r.poisson_ratio,
                     iterations: r.solve.iterations,
                     residual: r.solve.relative_residual,
                     wall_seconds: r.wall_seconds,
-                }
+                };
+                (m, Some(r))
             }
             Self::Periodic(test) => {
                 let model = PeriodicModel::from_sample(sample, materials, InterfaceRule::Series)?;
                 let r = test.stiffness(&model)?;
-                Measurement {
+                let m = Measurement {
                     young_modulus: r.isotropic.young_modulus,
                     poisson_ratio: r.isotropic.poisson_ratio,
                     iterations: r.solves.iter().map(|s| s.iterations).sum(),
@@ -67,7 +84,8 @@ impl Specimen {
                         .map(|s| s.relative_residual)
                         .fold(0.0, f64::max),
                     wall_seconds: r.wall_seconds,
-                }
+                };
+                (m, None)
             }
         })
     }

@@ -148,6 +148,11 @@ impl Preconditioner for BlockJacobi {
 /// Solves K u = f on the free DOFs with the preconditioner `params` names (`positions`, the
 /// element centres, give multigrid its rigid-body modes); `u` holds the prescribed values on
 /// entry (and a warm start on the free DOFs) and the solution on exit.
+///
+/// A warm start that already meets the tolerance (in the plain norm and in block-Jacobi's
+/// energy norm) is returned as it is, with no iteration, before a multigrid hierarchy is
+/// built: the set-up costs about as much as 20 iterations, and a start that is the answer
+/// (a test repeated with every stiffness scaled) needs none.
 pub fn solve(
     a: &BlockMatrix,
     fixed: &[bool],
@@ -156,6 +161,20 @@ pub fn solve(
     u: &mut [f64],
     params: &CgParams,
 ) -> Result<CgReport, SolveError> {
+    if params
+        .preconditioner
+        .uses_multigrid(a.pattern().len())
+        .is_some()
+    {
+        let check = CgParams {
+            max_iterations: 0,
+            ..*params
+        };
+        match solve_with(a, fixed, f, u, &check, &BlockJacobi::new(a, fixed)?) {
+            Err(SolveError::NotConverged { iterations: 0, .. }) => {}
+            done => return done,
+        }
+    }
     let precond = params.preconditioner.build(a, fixed, positions)?;
     solve_with(a, fixed, f, u, params, precond.as_ref())
 }

@@ -172,6 +172,46 @@ impl TensileTest {
         faces: &FaceSets,
         bond_active: Option<&[bool]>,
     ) -> Result<TensileResult, SolveError> {
+        self.run_started(model, faces, bond_active, None)
+    }
+
+    /// [`TensileTest::run`] with the free DOFs starting from the field of `earlier`, a test of
+    /// the same elements and faces: a warm start. When only the stiffness scale changed (a
+    /// beam modulus E_m times a constant, the bonds and radius ratio kept), that field is
+    /// already the answer: if it meets the tolerance on this model's own system, the test
+    /// takes no CG iteration and builds no preconditioner ([`crate::cg::solve`]).
+    ///
+    /// # Errors
+    /// As [`TensileTest::run`], and [`SolveError::LengthMismatch`] when `earlier` is not of
+    /// this model's elements.
+    pub fn run_from(
+        &self,
+        model: &BondedModel,
+        faces: &FaceSets,
+        earlier: &TensileResult,
+    ) -> Result<TensileResult, SolveError> {
+        for (what, got) in [
+            ("earlier displacements", earlier.displacement.len()),
+            ("earlier rotations", earlier.rotation.len()),
+        ] {
+            if got != model.len() {
+                return Err(SolveError::LengthMismatch {
+                    what,
+                    expected: model.len(),
+                    got,
+                });
+            }
+        }
+        self.run_started(model, faces, None, Some(earlier))
+    }
+
+    fn run_started(
+        &self,
+        model: &BondedModel,
+        faces: &FaceSets,
+        bond_active: Option<&[bool]>,
+        earlier: Option<&TensileResult>,
+    ) -> Result<TensileResult, SolveError> {
         let start = Instant::now();
         if self.axis > 2 {
             return Err(SolveError::OutOfRange {
@@ -224,6 +264,11 @@ impl TensileTest {
             let d = 6 * e as usize;
             if !active(e) {
                 fixed[d..d + 6].fill(true);
+                continue;
+            }
+            if let Some(r) = earlier {
+                let (du, dw) = (r.displacement[e as usize], r.rotation[e as usize]);
+                u[d..d + 6].copy_from_slice(&[du.x, du.y, du.z, dw.x, dw.y, dw.z]);
                 continue;
             }
             let p = model.positions[e as usize];

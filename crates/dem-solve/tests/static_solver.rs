@@ -418,3 +418,49 @@ fn the_mid_region_strain_sees_through_clamped_ends() {
         free.young_modulus
     );
 }
+
+/// A warm start from the field of a test whose beams were all half as stiff is the exact
+/// answer (the system scales, its solution does not): it is taken with no iteration and gives
+/// E twice as large; a warm start from another radius ratio's field is not the answer, and
+/// iterates to what a cold start gives. Reference: the Cholesky solve of each model.
+#[test]
+fn a_warm_start_that_solves_the_system_is_taken_and_one_that_does_not_iterates() {
+    let s = sample(2500, 6.5, 3);
+    let faces = face_sets(&s);
+    let test = TensileTest::default();
+    let direct = TensileTest {
+        solver: dem_solve::LinearSolver::Cholesky,
+        ..Default::default()
+    };
+    let model = |e: f64, r: f64| {
+        BondedModel::from_sample(&s, &[BeamMaterial::elastic(e, r)], InterfaceRule::Series).unwrap()
+    };
+    let soft = test.run(&model(300e9, 0.5), &faces).unwrap();
+    assert!(soft.solve.iterations > 0);
+    let stiff = model(600e9, 0.5);
+    let warm = test.run_from(&stiff, &faces, &soft).unwrap();
+    let exact = direct.run(&stiff, &faces).unwrap();
+    assert_eq!(warm.solve.iterations, 0);
+    assert!(warm.solve.relative_residual < test.cg.tolerance);
+    assert!((warm.young_modulus / exact.young_modulus - 1.0).abs() < 1e-8);
+    assert!((warm.young_modulus / soft.young_modulus - 2.0).abs() < 1e-8);
+    assert!((warm.poisson_ratio - exact.poisson_ratio).abs() < 1e-8);
+
+    let other = model(600e9, 0.8);
+    let from_other = test.run_from(&other, &faces, &soft).unwrap();
+    let exact = direct.run(&other, &faces).unwrap();
+    assert!(from_other.solve.iterations > 0);
+    assert!((from_other.young_modulus / exact.young_modulus - 1.0).abs() < 1e-8);
+    assert!((from_other.poisson_ratio - exact.poisson_ratio).abs() < 1e-8);
+
+    let wrong = BondedModel::from_sample(
+        &sample(1000, 6.5, 3),
+        &[BeamMaterial::elastic(600e9, 0.5)],
+        InterfaceRule::Series,
+    )
+    .unwrap();
+    assert!(matches!(
+        test.run_from(&wrong, &face_sets(&sample(1000, 6.5, 3)), &soft),
+        Err(dem_solve::SolveError::LengthMismatch { .. })
+    ));
+}
