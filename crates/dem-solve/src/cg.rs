@@ -106,7 +106,7 @@ impl BlockJacobi {
         let inverse = (0..n)
             .into_par_iter()
             .map(|i| {
-                let mut b = *a.diagonal_block(i);
+                let mut b = a.diagonal_block(i);
                 for d in 0..6 {
                     if fixed[6 * i + d] {
                         for k in 0..6 {
