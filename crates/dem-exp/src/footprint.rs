@@ -5,8 +5,9 @@
 //! The estimate is the largest sample of the run times what an element costs in the solver
 //! that holds the most, plus the inclusions placed in it:
 //! - a static tensile test (every kind that measures E ends with one; the sequentially linear
-//!   cooling solves the same system): 13 kB per element — `dem bench` at 300k elements
-//!   peaks at 3.92 GB resident on 2 threads, its multigrid set-up (docs/performance.md);
+//!   cooling solves the same system): 9 kB per element — `dem bench` peaks at 2.70 GB
+//!   resident at 300k elements and 8.88 GB at 1M on 2 threads, in its multigrid set-up
+//!   (docs/performance.md);
 //! - packing and bonding alone (`kind = "sample"`): 4 kB per element — a 100k-element
 //!   explicit run, packing included, peaks at 405 MB;
 //! - 200 B per inclusion (its centre, radius and the placement's lists);
@@ -24,7 +25,7 @@ use crate::ExpError;
 use crate::config::SampleConfig;
 use crate::run::MemoryLimit;
 
-const STATIC_TEST_BYTES_PER_ELEMENT: f64 = 13e3;
+const STATIC_TEST_BYTES_PER_ELEMENT: f64 = 9e3;
 const PACKING_BYTES_PER_ELEMENT: f64 = 4e3;
 const BYTES_PER_INCLUSION: f64 = 200.0;
 const PROGRAM_BYTES: f64 = 100e6;
