@@ -203,19 +203,8 @@ impl BlockCsr {
             .map_init(
                 || vec![unset; b.cols],
                 |slot, i| {
-                    let mut cols: Vec<u32> = vec![];
-                    for &k in self.row(i).0 {
-                        for &j in b.row(k as usize).0 {
-                            if slot[j as usize] == unset {
-                                slot[j as usize] = 0;
-                                cols.push(j);
-                            }
-                        }
-                    }
-                    for &j in &cols {
-                        slot[j as usize] = unset;
-                    }
-                    cols.sort_unstable();
+                    let mut cols = vec![];
+                    row_union(self.row(i).0, b, slot, &mut cols);
                     cols
                 },
             )
@@ -350,6 +339,26 @@ impl TransposeOf<'_> {
     }
 }
 
+/// Into `out`, sorted: the distinct columns of the rows `of` of `b`, the pattern of a row of
+/// a product whose left row has the columns `of`. `marker` has an entry per column of `b`,
+/// all `u32::MAX`, and is left so.
+fn row_union(of: &[u32], b: &BlockCsr, marker: &mut [u32], out: &mut Vec<u32>) {
+    const UNSET: u32 = u32::MAX;
+    out.clear();
+    for &k in of {
+        for &j in b.row(k as usize).0 {
+            if marker[j as usize] == UNSET {
+                marker[j as usize] = 0;
+                out.push(j);
+            }
+        }
+    }
+    for &j in out.iter() {
+        marker[j as usize] = UNSET;
+    }
+    out.sort_unstable();
+}
+
 /// A_c = Pᵀ A P, a coarse row at a time: row c of Pᵀ A is formed in a per-worker buffer and
 /// multiplied by P at once, so Pᵀ A (the largest matrix of the set-up, about 1.3 times the
 /// fine A) is never held whole. Each block is summed in the order of the two-step product
@@ -357,21 +366,14 @@ impl TransposeOf<'_> {
 fn galerkin_product(p: &BlockCsr, pt: &Transpose, a: &BlockCsr) -> BlockCsr {
     let unset = u32::MAX;
     let coarse_rows = p.cols;
-    // The columns of row c of Pᵀ A, sorted; `marker` is all `unset` on entry and on exit.
+    // The columns of row c of Pᵀ A: those of the rows of A that column c of P touches.
     let fine_columns = |c: usize, marker: &mut [u32], cols: &mut Vec<u32>| {
-        cols.clear();
-        for &i in &pt.col[pt.row_start[c]..pt.row_start[c + 1]] {
-            for &k in a.row(i as usize).0 {
-                if marker[k as usize] == unset {
-                    marker[k as usize] = 0;
-                    cols.push(k);
-                }
-            }
-        }
-        for &k in cols.iter() {
-            marker[k as usize] = unset;
-        }
-        cols.sort_unstable();
+        row_union(
+            &pt.col[pt.row_start[c]..pt.row_start[c + 1]],
+            a,
+            marker,
+            cols,
+        );
     };
     let pattern: Vec<Vec<u32>> = (0..coarse_rows)
         .into_par_iter()
@@ -379,19 +381,8 @@ fn galerkin_product(p: &BlockCsr, pt: &Transpose, a: &BlockCsr) -> BlockCsr {
             || (vec![unset; a.cols], vec![unset; p.cols], Vec::new()),
             |(fine_marker, coarse_marker, ra_cols), c| {
                 fine_columns(c, fine_marker, ra_cols);
-                let mut cols: Vec<u32> = vec![];
-                for &k in ra_cols.iter() {
-                    for &j in p.row(k as usize).0 {
-                        if coarse_marker[j as usize] == unset {
-                            coarse_marker[j as usize] = 0;
-                            cols.push(j);
-                        }
-                    }
-                }
-                for &j in &cols {
-                    coarse_marker[j as usize] = unset;
-                }
-                cols.sort_unstable();
+                let mut cols = vec![];
+                row_union(ra_cols, p, coarse_marker, &mut cols);
                 cols
             },
         )
