@@ -11,7 +11,7 @@
 //! two SIMD registers per column instead of six horizontal sums. The kernel is compiled for
 //! the best instructions the machine has (pulp's dispatch) and adds each row's six products
 //! in the same order with separate multiplies and adds (no fused multiply-add), so its bits
-//! do not depend on the instruction set: y_i[r] += ((A_ir0 x0 + A_ir1 x1) + …) + A_ir5 x5,
+//! do not depend on the instruction set: `y_i[r] += ((A_ir0 x0 + A_ir1 x1) + …) + A_ir5 x5`,
 //! exactly as a scalar row-major loop sums it.
 
 use rayon::prelude::*;
