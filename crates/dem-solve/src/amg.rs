@@ -43,13 +43,16 @@ use rayon::prelude::*;
 use crate::SolveError;
 use crate::cg::{Preconditioner, invert6};
 use crate::par;
-use crate::sparse::{Block, BlockMatrix, mul_block_vec};
+use crate::sparse::{Block, BlockMatrix, mul_block_vec, transpose};
 
 mod aggregate;
 
 use aggregate::{aggregate, tentative_prolongator};
 
 const ZERO: Block = [[0.0; 6]; 6];
+
+/// A marker array's "no slot here".
+const UNSET: u32 = u32::MAX;
 
 /// Settings of the multigrid hierarchy.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -113,16 +116,6 @@ fn add_block(a: &mut Block, b: &Block) {
             a[i][j] += b[i][j];
         }
     }
-}
-
-fn transpose_block(a: &Block) -> Block {
-    let mut t = ZERO;
-    for i in 0..6 {
-        for j in 0..6 {
-            t[j][i] = a[i][j];
-        }
-    }
-    t
 }
 
 impl BlockCsr {
@@ -197,11 +190,10 @@ impl BlockCsr {
     /// count; a per-worker marker array maps columns to slots so no row sorts its products.
     fn matmul(&self, b: &BlockCsr) -> BlockCsr {
         debug_assert_eq!(self.cols, b.rows);
-        let unset = u32::MAX;
         let pattern: Vec<Vec<u32>> = (0..self.rows)
             .into_par_iter()
             .map_init(
-                || vec![unset; b.cols],
+                || vec![UNSET; b.cols],
                 |slot, i| {
                     let mut cols = vec![];
                     row_union(self.row(i).0, b, slot, &mut cols);
@@ -209,29 +201,10 @@ impl BlockCsr {
                 },
             )
             .collect();
-        let mut row_start = Vec::with_capacity(self.rows + 1);
-        row_start.push(0);
-        for cols in &pattern {
-            row_start.push(row_start.last().copied().unwrap_or(0) + cols.len());
-        }
-        let nnz = row_start[self.rows];
-        let mut col = Vec::with_capacity(nnz);
-        for cols in &pattern {
-            col.extend_from_slice(cols);
-        }
-        drop(pattern);
-        let mut val = vec![ZERO; nnz];
-        let mut rows: Vec<&mut [Block]> = Vec::with_capacity(self.rows);
-        let mut rest = &mut val[..];
-        for i in 0..self.rows {
-            let (row, tail) = rest.split_at_mut(row_start[i + 1] - row_start[i]);
-            rows.push(row);
-            rest = tail;
-        }
-        rows.into_par_iter().enumerate().for_each_init(
-            || (vec![unset; b.cols], Vec::new()),
-            |(slot, touched), (i, out)| {
-                let cols = &col[row_start[i]..row_start[i + 1]];
+        let mut c = BlockCsr::with_pattern(b.cols, pattern);
+        c.rows_mut().into_par_iter().enumerate().for_each_init(
+            || (vec![UNSET; b.cols], Vec::new()),
+            |(slot, touched), (i, (cols, out))| {
                 for (k, &j) in cols.iter().enumerate() {
                     slot[j as usize] = k as u32;
                 }
@@ -242,27 +215,52 @@ impl BlockCsr {
                     let (bcols, bvals) = b.row(k as usize);
                     for (&j, bb) in bcols.iter().zip(bvals) {
                         let s = slot[j as usize] as usize;
-                        let product = mul_block(a, bb);
-                        if touched[s] {
-                            add_block(&mut out[s], &product);
-                        } else {
-                            out[s] = product;
-                            touched[s] = true;
-                        }
+                        accumulate(&mut out[s], &mut touched[s], mul_block(a, bb));
                     }
                 }
                 for &j in cols {
-                    slot[j as usize] = unset;
+                    slot[j as usize] = UNSET;
                 }
             },
         );
-        BlockCsr {
-            rows: self.rows,
-            cols: b.cols,
+        c
+    }
+
+    /// The matrix of `pattern` (each row's sorted block columns) over `cols` block columns,
+    /// its blocks zero.
+    fn with_pattern(cols: usize, pattern: Vec<Vec<u32>>) -> Self {
+        let mut row_start = Vec::with_capacity(pattern.len() + 1);
+        row_start.push(0);
+        for c in &pattern {
+            row_start.push(row_start.last().copied().unwrap_or(0) + c.len());
+        }
+        let (rows, nnz) = (pattern.len(), row_start[pattern.len()]);
+        let mut col = Vec::with_capacity(nnz);
+        for c in &pattern {
+            col.extend_from_slice(c);
+        }
+        // The per-row lists go before the blocks are allocated.
+        drop(pattern);
+        Self {
+            rows,
+            cols,
             row_start,
             col,
-            val,
+            val: vec![ZERO; nnz],
         }
+    }
+
+    /// Each row's block columns and its blocks, to be filled row by row in parallel.
+    fn rows_mut(&mut self) -> Vec<(&[u32], &mut [Block])> {
+        let mut rows = Vec::with_capacity(self.rows);
+        let mut rest = &mut self.val[..];
+        for i in 0..self.rows {
+            let s = self.row_start[i]..self.row_start[i + 1];
+            let (row, tail) = rest.split_at_mut(s.len());
+            rows.push((&self.col[s], row));
+            rest = tail;
+        }
+        rows
     }
 
     fn diagonal(&self, i: usize) -> Block {
@@ -311,7 +309,8 @@ impl Transpose {
     }
 }
 
-/// Pᵀ as a left factor, its blocks transposed as they are read.
+/// Pᵀ, read from P's blocks through a [`Transpose`] index, each block transposed as it is
+/// read.
 struct TransposeOf<'a> {
     p: &'a BlockCsr,
     index: &'a Transpose,
@@ -339,11 +338,21 @@ impl TransposeOf<'_> {
     }
 }
 
+/// Adds a block product into `out`: the first one is stored, not added to zero, so that a
+/// block's sum is its products in the order they come and nothing else.
+fn accumulate(out: &mut Block, touched: &mut bool, product: Block) {
+    if *touched {
+        add_block(out, &product);
+    } else {
+        *out = product;
+        *touched = true;
+    }
+}
+
 /// Into `out`, sorted: the distinct columns of the rows `of` of `b`, the pattern of a row of
 /// a product whose left row has the columns `of`. `marker` has an entry per column of `b`,
 /// all `u32::MAX`, and is left so.
 fn row_union(of: &[u32], b: &BlockCsr, marker: &mut [u32], out: &mut Vec<u32>) {
-    const UNSET: u32 = u32::MAX;
     out.clear();
     for &k in of {
         for &j in b.row(k as usize).0 {
@@ -364,7 +373,6 @@ fn row_union(of: &[u32], b: &BlockCsr, marker: &mut [u32], out: &mut Vec<u32>) {
 /// fine A) is never held whole. Each block is summed in the order of the two-step product
 /// (Pᵀ A first, its row in increasing column order, then with P), whatever the thread count.
 fn galerkin_product(p: &BlockCsr, pt: &Transpose, a: &BlockCsr) -> BlockCsr {
-    let unset = u32::MAX;
     let coarse_rows = p.cols;
     // The columns of row c of Pᵀ A: those of the rows of A that column c of P touches.
     let fine_columns = |c: usize, marker: &mut [u32], cols: &mut Vec<u32>| {
@@ -378,7 +386,7 @@ fn galerkin_product(p: &BlockCsr, pt: &Transpose, a: &BlockCsr) -> BlockCsr {
     let pattern: Vec<Vec<u32>> = (0..coarse_rows)
         .into_par_iter()
         .map_init(
-            || (vec![unset; a.cols], vec![unset; p.cols], Vec::new()),
+            || (vec![UNSET; a.cols], vec![UNSET; p.cols], Vec::new()),
             |(fine_marker, coarse_marker, ra_cols), c| {
                 fine_columns(c, fine_marker, ra_cols);
                 let mut cols = vec![];
@@ -387,45 +395,18 @@ fn galerkin_product(p: &BlockCsr, pt: &Transpose, a: &BlockCsr) -> BlockCsr {
             },
         )
         .collect();
-    let mut row_start = Vec::with_capacity(coarse_rows + 1);
-    row_start.push(0);
-    for cols in &pattern {
-        row_start.push(row_start.last().copied().unwrap_or(0) + cols.len());
-    }
-    let nnz = row_start[coarse_rows];
-    let mut col = Vec::with_capacity(nnz);
-    for cols in &pattern {
-        col.extend_from_slice(cols);
-    }
-    drop(pattern);
-    let mut val = vec![ZERO; nnz];
-    let mut out_rows: Vec<&mut [Block]> = Vec::with_capacity(coarse_rows);
-    let mut rest = &mut val[..];
-    for c in 0..coarse_rows {
-        let (row, tail) = rest.split_at_mut(row_start[c + 1] - row_start[c]);
-        out_rows.push(row);
-        rest = tail;
-    }
-    // First product into `out`: a block is stored, then added to, so no zero is summed in.
-    fn accumulate(out: &mut Block, touched: &mut bool, product: Block) {
-        if *touched {
-            add_block(out, &product);
-        } else {
-            *out = product;
-            *touched = true;
-        }
-    }
-    out_rows.into_par_iter().enumerate().for_each_init(
+    let mut coarse = BlockCsr::with_pattern(p.cols, pattern);
+    coarse.rows_mut().into_par_iter().enumerate().for_each_init(
         || {
             (
-                vec![unset; a.cols],
-                vec![unset; p.cols],
+                vec![UNSET; a.cols],
+                vec![UNSET; p.cols],
                 Vec::new(),
                 Vec::new(),
                 Vec::new(),
             )
         },
-        |(fine_marker, coarse_marker, ra_cols, ra_vals, touched), (c, out)| {
+        |(fine_marker, coarse_marker, ra_cols, ra_vals, touched), (c, (cols, out))| {
             fine_columns(c, fine_marker, ra_cols);
             for (s, &k) in ra_cols.iter().enumerate() {
                 fine_marker[k as usize] = s as u32;
@@ -435,7 +416,7 @@ fn galerkin_product(p: &BlockCsr, pt: &Transpose, a: &BlockCsr) -> BlockCsr {
             touched.clear();
             touched.resize(ra_cols.len(), false);
             for e in pt.row_start[c]..pt.row_start[c + 1] {
-                let left = transpose_block(&p.val[pt.slot[e]]);
+                let left = transpose(&p.val[pt.slot[e]]);
                 let (acols, avals) = a.row(pt.col[e] as usize);
                 for (&k, ab) in acols.iter().zip(avals) {
                     let s = fine_marker[k as usize] as usize;
@@ -443,9 +424,8 @@ fn galerkin_product(p: &BlockCsr, pt: &Transpose, a: &BlockCsr) -> BlockCsr {
                 }
             }
             for &k in ra_cols.iter() {
-                fine_marker[k as usize] = unset;
+                fine_marker[k as usize] = UNSET;
             }
-            let cols = &col[row_start[c]..row_start[c + 1]];
             for (s, &j) in cols.iter().enumerate() {
                 coarse_marker[j as usize] = s as u32;
             }
@@ -459,17 +439,11 @@ fn galerkin_product(p: &BlockCsr, pt: &Transpose, a: &BlockCsr) -> BlockCsr {
                 }
             }
             for &j in cols {
-                coarse_marker[j as usize] = unset;
+                coarse_marker[j as usize] = UNSET;
             }
         },
     );
-    BlockCsr {
-        rows: coarse_rows,
-        cols: p.cols,
-        row_start,
-        col,
-        val,
-    }
+    coarse
 }
 
 /// acc += aᵀ x for one 6×6 block, in the order [`mul_block_vec`] sums a stored transpose.
@@ -641,16 +615,10 @@ impl Amg {
             // since every row of A has its diagonal block.
             let mut p = matrix.matmul(&tentative);
             let weight = params.prolongator_weight / rho;
-            {
-                let mut rows: Vec<(usize, &[u32], &mut [Block])> = Vec::with_capacity(p.rows);
-                let mut rest = &mut p.val[..];
-                for i in 0..p.rows {
-                    let s = p.row_start[i]..p.row_start[i + 1];
-                    let (row, tail) = rest.split_at_mut(s.len());
-                    rows.push((i, &p.col[s], row));
-                    rest = tail;
-                }
-                rows.into_par_iter().for_each(|(i, cols, vals)| {
+            p.rows_mut()
+                .into_par_iter()
+                .enumerate()
+                .for_each(|(i, (cols, vals))| {
                     for v in vals.iter_mut() {
                         let mut s = mul_block(&dinv[i], v);
                         s.iter_mut().flatten().for_each(|x| *x *= -weight);
@@ -662,7 +630,6 @@ impl Amg {
                         add_block(&mut vals[k], t);
                     }
                 });
-            }
             drop(tentative);
             let pt = Transpose::of(&p);
             let mut coarse = galerkin_product(&p, &pt, &matrix);

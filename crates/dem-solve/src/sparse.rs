@@ -107,7 +107,8 @@ pub struct BlockMatrix {
     columns: Vec<Block>,
 }
 
-fn transpose(a: &Block) -> Block {
+/// The transpose of a 6×6 block.
+pub(crate) fn transpose(a: &Block) -> Block {
     std::array::from_fn(|r| std::array::from_fn(|c| a[c][r]))
 }
 
