@@ -148,12 +148,24 @@ impl Preconditioner for BlockJacobi {
 /// Solves K u = f on the free DOFs with the preconditioner `params` names (`positions`, the
 /// element centres, give multigrid its rigid-body modes); `u` holds the prescribed values on
 /// entry (and a warm start on the free DOFs) and the solution on exit.
-///
-/// A warm start that already meets the tolerance (in the plain norm and in block-Jacobi's
-/// energy norm) is returned as it is, with no iteration, before a multigrid hierarchy is
-/// built: the set-up costs about as much as 20 iterations, and a start that is the answer
-/// (a test repeated with every stiffness scaled) needs none.
 pub fn solve(
+    a: &BlockMatrix,
+    fixed: &[bool],
+    positions: &[DVec3],
+    f: &[f64],
+    u: &mut [f64],
+    params: &CgParams,
+) -> Result<CgReport, SolveError> {
+    let precond = params.preconditioner.build(a, fixed, positions)?;
+    solve_with(a, fixed, f, u, params, precond.as_ref())
+}
+
+/// [`solve`] for a warm start that may already be the answer (a test repeated with every
+/// stiffness scaled): if `u` meets the tolerance as it is (in the plain norm and in
+/// block-Jacobi's energy norm), it is returned with no iteration and no multigrid hierarchy
+/// built, whose set-up costs about as much as 20 iterations; otherwise [`solve`] goes on from
+/// it. Under block-Jacobi, [`solve`] makes that check itself.
+pub fn solve_from_start(
     a: &BlockMatrix,
     fixed: &[bool],
     positions: &[DVec3],
@@ -175,8 +187,7 @@ pub fn solve(
             done => return done,
         }
     }
-    let precond = params.preconditioner.build(a, fixed, positions)?;
-    solve_with(a, fixed, f, u, params, precond.as_ref())
+    solve(a, fixed, positions, f, u, params)
 }
 
 /// [`solve`] with any preconditioner.

@@ -179,7 +179,7 @@ impl TensileTest {
     /// the same elements and faces: a warm start. When only the stiffness scale changed (a
     /// beam modulus E_m times a constant, the bonds and radius ratio kept), that field is
     /// already the answer: if it meets the tolerance on this model's own system, the test
-    /// takes no CG iteration and builds no preconditioner ([`crate::cg::solve`]).
+    /// takes no CG iteration and builds no multigrid hierarchy ([`crate::cg::solve_from_start`]).
     ///
     /// # Errors
     /// As [`TensileTest::run`], and [`SolveError::LengthMismatch`] when `earlier` is not of
@@ -307,6 +307,9 @@ impl TensileTest {
         k.refill(model, bond_active);
         let f = vec![0.0; 6 * n];
         let solve = match self.solver {
+            LinearSolver::ConjugateGradient if earlier.is_some() => {
+                cg::solve_from_start(&k, &fixed, &model.positions, &f, &mut u, &self.cg)?
+            }
             LinearSolver::ConjugateGradient => {
                 cg::solve(&k, &fixed, &model.positions, &f, &mut u, &self.cg)?
             }
